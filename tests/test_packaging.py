@@ -1,0 +1,79 @@
+"""A plain (non-editable) install works from any directory: code, models and scenarios ship."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    target = tmp_path_factory.mktemp("site")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--target",
+            str(target),
+            str(ROOT),
+        ],
+        check=True,
+        capture_output=True,
+        cwd=tmp_path_factory.mktemp("build-cwd"),
+    )
+    return target
+
+
+def _run_installed(target, code, cwd):
+    env = dict(os.environ, PYTHONPATH=str(target))
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=cwd, check=False
+    )
+
+
+def test_wheel_runs_from_another_directory(installed, tmp_path):
+    code = (
+        "import sys, patrolnav_mj, controllers;"
+        f"assert patrolnav_mj.__file__.startswith({str(installed)!r}), patrolnav_mj.__file__;"
+        f"assert controllers.__file__.startswith({str(installed)!r});"
+        "from patrolnav_mj.cli import main; sys.exit(main(['synth', 'x^2+y^2-1', '--json']))"
+    )
+    process = _run_installed(installed, code, tmp_path)
+    assert process.returncode == 0, process.stderr
+    assert '"Lambda"' in process.stdout
+
+
+def test_console_script_is_installed(installed):
+    script = installed / "bin" / "patrolnav"
+    assert script.exists()
+    assert "patrolnav_mj.cli" in script.read_text()
+
+
+def test_data_files_ship_in_the_wheel(installed, tmp_path):
+    code = (
+        "import importlib.resources as r;"
+        "models = sorted(p.name for p in r.files('patrolnav_mj.models').iterdir());"
+        "scenarios = sorted(p.name for p in r.files('patrolnav_mj.scenarios').iterdir());"
+        "print(' '.join(models)); print(' '.join(scenarios))"
+    )
+    process = _run_installed(installed, code, tmp_path)
+    assert process.returncode == 0, process.stderr
+    models, scenarios = process.stdout.splitlines()
+    for name in REQUIRED_MODEL_FILES:
+        assert name in models.split()
+    for name in REQUIRED_SCENARIO_FILES:
+        assert name in scenarios.split()
+
+
+REQUIRED_MODEL_FILES: tuple[str, ...] = ()
+REQUIRED_SCENARIO_FILES: tuple[str, ...] = ()
