@@ -8,11 +8,12 @@ file, then rename), so an error never leaves a half-written file.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable, Sequence
+from typing import NoReturn
 
 from controllers.errors import InputError
+from patrolnav_mj import commands
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -21,39 +22,21 @@ EXIT_INTERRUPTED = 130
 class _OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line (no usage dump) and exit 2."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:  # type: ignore[override]
         raise InputError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
-def _synth(args: argparse.Namespace) -> int:
-    from controllers.algorithm1 import synthesize
-    from controllers.expressions import default_variables, parse_polynomial, parse_variables
-    from controllers.report import synthesis_to_json, synthesis_to_text
-
-    variables = parse_variables(args.vars) if args.vars else default_variables(args.expr)
-    polynomials = []
-    for index, text in enumerate(args.expr, start=1):
-        try:
-            polynomials.append(parse_polynomial(text, variables))
-        except InputError as error:
-            raise InputError(f"expression {index} ({text[:40]!r}): {error}") from None
-    result = synthesize(polynomials, variables)
-    if args.json:
-        print(json.dumps(synthesis_to_json(result), indent=2))
-    else:
-        print(synthesis_to_text(result))
-    return 0
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
 
 
-def _demo(args: argparse.Namespace) -> int:
-    from controllers.algorithm1 import synthesize
-    from controllers.expressions import parse_polynomial, parse_variables
-    from controllers.report import synthesis_to_text
-
-    variables = parse_variables("x,y")
-    result = synthesize([parse_polynomial("x^2 + y^2 - 1", variables)], variables)
-    print(synthesis_to_text(result))
-    return 0
+SCENARIO_HELP = "a built-in name (see 'patrolnav scenarios') or a scenario TOML file"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -68,17 +51,26 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog="Run 'patrolnav COMMAND --help' for the options of a command.",
     )
-    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
-    commands.required = True
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
+    sub.required = True
 
-    demo = commands.add_parser(
+    demo = sub.add_parser(
         "demo",
-        help="run the main job on its embedded default scenario",
-        description="Run the main job on its embedded default scenario and print the result.",
+        help="the main job: the paper's seven-obstacle scenario (paper-fig4)",
+        description="Run the paper's seven-obstacle scenario (paper-fig4) and print the metrics.",
     )
-    demo.set_defaults(handler=_demo)
+    demo.set_defaults(handler=commands.demo)
 
-    synth = commands.add_parser(
+    scenarios = sub.add_parser(
+        "scenarios",
+        help="list the built-in scenarios, or export one as a TOML file",
+        description="List the built-in scenarios with a one-line description.",
+    )
+    scenarios.add_argument("--export", metavar="NAME", help="print (or -o write) NAME as TOML")
+    scenarios.add_argument("-o", "--output", metavar="FILE", help="with --export: write FILE")
+    scenarios.set_defaults(handler=commands.scenarios)
+
+    synth = sub.add_parser(
         "synth",
         help="Algorithm 1: vector fields f, g and Lambda for a path p(x) = 0",
         description=(
@@ -99,7 +91,51 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument(
         "--json", action="store_true", help="print exact JSON (strings sympy parses back)"
     )
-    synth.set_defaults(handler=_synth)
+    synth.set_defaults(handler=commands.synth)
+
+    run = sub.add_parser(
+        "run",
+        help="simulate a scenario (MuJoCo by default) and print its metrics",
+        description=(
+            "Simulate a scenario and print the metrics: in MuJoCo (default; collisions are "
+            "robot-obstacle contacts) or kinematically (--kinematic; the closed loop (17) on "
+            "the virtual integrator, collisions are the controlled point entering a W_i)."
+        ),
+    )
+    run.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    run.add_argument("--kinematic", action="store_true", help="kinematic model instead of MuJoCo")
+    run.add_argument(
+        "--model",
+        choices=("integrator", "unicycle"),
+        default="integrator",
+        help="kinematic model: virtual integrator (4) or unicycle (2) with point-offset "
+        "feedback linearization (default: integrator)",
+    )
+    run.add_argument("--duration", type=_positive_float, metavar="S", help="simulated time")
+    run.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
+    run.add_argument("--csv", metavar="FILE", help="write the trajectory: t,x,y,theta")
+    run.add_argument(
+        "--no-avoidance",
+        action="store_true",
+        help="negative control: beta = 0 (the controller ignores the obstacles)",
+    )
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=commands.run)
+
+    figures = sub.add_parser(
+        "figures",
+        help="PNG plots in the spirit of the paper's Figs. 1-7",
+        description=(
+            "Write <scenario>-trajectory.png (path V, obstacles W_i, the set Lambda of (16), "
+            "the trajectory) and <scenario>-beta-V.png (beta and V = p^2/100 along the run)."
+        ),
+    )
+    figures.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    figures.add_argument(
+        "-o", "--output", default="figures", metavar="DIR", help="folder (default: figures)"
+    )
+    figures.add_argument("--duration", type=_positive_float, metavar="S", help="simulated time")
+    figures.set_defaults(handler=commands.figures)
     return parser
 
 

@@ -28,3 +28,20 @@ def syntheses():
         variables = parse_variables(names)
         results[name] = synthesize([parse_polynomial(t, variables) for t in texts], variables)
     return results
+
+
+@pytest.fixture(scope="session")
+def paper_problems():
+    """The four built-in paper scenarios, resolved."""
+    from patrolnav_mj.scenario_files import load_builtin
+    from patrolnav_mj.validation import validated_problem
+
+    return {f"paper-fig{k}": validated_problem(load_builtin(f"paper-fig{k}")) for k in range(1, 5)}
+
+
+@pytest.fixture(scope="session")
+def paper_runs(paper_problems):
+    """Kinematic runs (virtual integrator, default accuracy) of the four paper scenarios."""
+    from controllers.kinematic import run_kinematic
+
+    return {name: run_kinematic(problem) for name, problem in paper_problems.items()}

@@ -1,0 +1,125 @@
+"""The kinematic mode: the closed loop (17) on the virtual integrator (4) or the unicycle (2).
+
+Collisions here are the controlled point entering a C-space obstacle ``W_i``
+(Definition 2), found exactly by event location; MuJoCo runs use contacts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.errors import InputError
+from controllers.filippov import HybridTrajectory, IntegratorOptions, simulate
+from controllers.lifts import PointLift, UnicycleLift
+from controllers.metrics import Metrics, clearance, path_progress
+from controllers.obstacles import min_w
+from controllers.scenario import Problem
+
+SINGULAR_START_DISTANCE = 0.01
+"""A start closer than this (path units) to the singular set is rejected."""
+
+MODELS = ("integrator", "unicycle")
+
+
+@dataclass(frozen=True)
+class KinematicRun:
+    """A finished kinematic run."""
+
+    problem: Problem
+    model: str
+    trajectory: HybridTrajectory
+    metrics: Metrics
+
+
+def start_problems(problem: Problem) -> list[str]:
+    """Why the start cannot be simulated (empty when it can).
+
+    Inside an obstacle, or on or next to the singular set where the field vanishes.
+    """
+    x, y = problem.start_point
+    reasons = []
+    for obstacle in problem.obstacles:
+        if float(obstacle.w(np.array([x, y]))) <= 0:
+            reasons.append(f"the start ({x:g}, {y:g}) is inside obstacle {obstacle.name!r}")
+    singular = problem.synthesis.singular
+    distance = singular.distance((x, y))
+    if distance is None:
+        distance = float(np.linalg.norm(problem.geometry.gradient(np.array([[x, y]]))[0]))
+    if distance < SINGULAR_START_DISTANCE:
+        reasons.append(
+            f"the start ({x:g}, {y:g}) is {distance:.3g} from the singular set "
+            f"({singular.description}), where the field vanishes and the robot would stall"
+        )
+    return reasons
+
+
+def run_kinematic(
+    problem: Problem,
+    *,
+    duration: float | None = None,
+    model: str = "integrator",
+    options: IntegratorOptions | None = None,
+) -> KinematicRun:
+    """Simulate a resolved scenario kinematically and compute its metrics.
+
+    Args:
+      problem: the resolved scenario.
+      duration: simulated time (paper time units); default the scenario's.
+      model: ``"integrator"`` (eq. (4)) or ``"unicycle"`` (eq. (2) with point-offset
+        feedback linearization, offset ``robot.offset``).
+      options: integrator settings; default: tolerances of ``IntegratorOptions`` and
+        the scenario's ``control.speed_limit``.
+
+    Raises:
+      InputError: unknown model, or a start inside an obstacle / on the singular set.
+    """
+    if model not in MODELS:
+        raise InputError(f"unknown kinematic model {model!r} (choose from {', '.join(MODELS)})")
+    reasons = start_problems(problem)
+    if reasons:
+        raise InputError("; ".join(reasons))
+    scenario = problem.scenario
+    duration = scenario.duration_s if duration is None else float(duration)
+    if options is None:
+        options = IntegratorOptions(speed_limit=scenario.control.speed_limit)
+    lift = PointLift() if model == "integrator" else UnicycleLift(scenario.robot.offset)
+    x, y = problem.start_point
+    initial = lift.initial_state(x, y, problem.start_heading)
+    trajectory = simulate(problem.field, lift, initial, duration, options)
+    metrics = kinematic_metrics(problem, trajectory, model=model)
+    return KinematicRun(problem, model, trajectory, metrics)
+
+
+def kinematic_metrics(problem: Problem, trajectory: HybridTrajectory, *, model: str) -> Metrics:
+    """The SPEC's metrics of a kinematic trajectory."""
+    positions = trajectory.positions
+    entries = [e.t for e in trajectory.events if e.kind == "enter_obstacle"]
+    inside = min_w(problem.obstacles, positions) < 0
+    first_inside = float(trajectory.t[np.argmax(inside)]) if np.any(inside) else None
+    candidates = [t for t in [*entries[:1], first_inside] if t is not None]
+    first_contact = min(candidates) if candidates else None
+    distance, smallest_w = clearance(problem.obstacles, positions)
+    progress = path_progress(trajectory.t, positions, trajectory.velocities, problem.geometry)
+    final = positions[-1]
+    return Metrics(
+        scenario=problem.scenario.name,
+        mode="kinematic",
+        model=model,
+        duration_s=float(trajectory.t[-1]),
+        collided=first_contact is not None,
+        first_contact_s=first_contact,
+        contact_steps=None,
+        min_clearance_m=distance,
+        reached_path=progress.reached,
+        time_to_path_s=progress.time_to_path,
+        path_error_rms_m=progress.error_rms,
+        patrol_speed_mean=progress.patrol_speed,
+        switches=trajectory.count("cross"),
+        final_state=(float(final[0]), float(final[1]), float(trajectory.headings[-1])),
+        min_w=smallest_w,
+        sliding_entries=trajectory.count("slide_in"),
+        sliding_exits=trajectory.count("slide_out"),
+        sliding_time_s=trajectory.sliding_time,
+    )

@@ -1,0 +1,144 @@
+"""Handlers of the ``patrolnav`` subcommands (the parser lives in :mod:`patrolnav_mj.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+from pathlib import Path
+
+from controllers.errors import InputError
+
+
+def synth(args: argparse.Namespace) -> int:
+    """``patrolnav synth``: Algorithm 1 on the given polynomials."""
+    from controllers.algorithm1 import synthesize
+    from controllers.expressions import default_variables, parse_polynomial, parse_variables
+    from controllers.report import synthesis_to_json, synthesis_to_text
+
+    variables = parse_variables(args.vars) if args.vars else default_variables(args.expr)
+    polynomials = []
+    for index, text in enumerate(args.expr, start=1):
+        try:
+            polynomials.append(parse_polynomial(text, variables))
+        except InputError as error:
+            raise InputError(f"expression {index} ({text[:40]!r}): {error}") from None
+    result = synthesize(polynomials, variables)
+    if args.json:
+        print(json.dumps(synthesis_to_json(result), indent=2))
+    else:
+        print(synthesis_to_text(result))
+    return 0
+
+
+def scenarios(args: argparse.Namespace) -> int:
+    """``patrolnav scenarios``: list the built-ins, or export one as TOML."""
+    from patrolnav_mj.atomic import write_text_atomic
+    from patrolnav_mj.scenario_files import builtin_names, dump_scenario, load_builtin
+
+    if args.export:
+        text = dump_scenario(load_builtin(args.export))
+        if args.output:
+            write_text_atomic(args.output, text)
+        else:
+            print(text, end="")
+        return 0
+    names = builtin_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name.ljust(width)}  {load_builtin(name).description}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """``patrolnav run``: one rollout, metrics printed and optionally written."""
+    from patrolnav_mj.atomic import check_writable, write_text_atomic
+    from patrolnav_mj.scenario_files import load_scenario
+    from patrolnav_mj.validation import validated_problem
+
+    for output in (args.json, args.csv):
+        if output:
+            check_writable(output)
+    if args.duration is not None and not (0 < args.duration <= 3600):
+        raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
+    scenario = load_scenario(args.scenario)
+    problem = validated_problem(scenario, avoidance=False if args.no_avoidance else None)
+    if args.kinematic:
+        from controllers.kinematic import run_kinematic
+
+        result = run_kinematic(problem, duration=args.duration, model=args.model)
+        metrics = result.metrics
+        rows = zip(
+            result.trajectory.t,
+            result.trajectory.positions[:, 0],
+            result.trajectory.positions[:, 1],
+            result.trajectory.headings,
+            strict=True,
+        )
+    else:
+        from patrolnav_mj.rollout import rollout
+
+        result = rollout(problem, duration=args.duration, progress=not args.quiet)
+        metrics = result.metrics
+        rows = zip(
+            result.t, result.positions[:, 0], result.positions[:, 1], result.headings, strict=True
+        )
+    print(metrics.summary())
+    if args.csv:
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(["t", "x", "y", "theta"])
+        writer.writerows((f"{a:.9g}", f"{b:.9g}", f"{c:.9g}", f"{d:.9g}") for a, b, c, d in rows)
+        write_text_atomic(args.csv, buffer.getvalue())
+    if args.json:
+        write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
+    return 0 if metrics.status == "ok" else 1
+
+
+def figures(args: argparse.Namespace) -> int:
+    """``patrolnav figures``: the paper-style PNGs of a kinematic run."""
+    from controllers.kinematic import run_kinematic
+    from patrolnav_mj.figures import barrier_lyapunov_figure, trajectory_figure
+    from patrolnav_mj.scenario_files import load_scenario
+    from patrolnav_mj.validation import validated_problem
+
+    folder = Path(args.output)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{folder}: not a folder")
+    folder.mkdir(parents=True, exist_ok=True)
+    scenario = load_scenario(args.scenario)
+    problem = validated_problem(scenario)
+    result = run_kinematic(problem, duration=args.duration)
+    trajectory = result.trajectory
+    written = [
+        trajectory_figure(
+            problem,
+            trajectory.t,
+            trajectory.positions,
+            trajectory.modes,
+            folder / f"{scenario.name}-trajectory.png",
+            title=f"{scenario.name}: trajectory of (17) from x0 = {problem.start_point}",
+        ),
+        barrier_lyapunov_figure(
+            problem,
+            trajectory.t,
+            trajectory.positions,
+            folder / f"{scenario.name}-beta-V.png",
+            title=f"{scenario.name}: barrier beta and Lyapunov V along the run",
+        ),
+    ]
+    for path in written:
+        print(path)
+    return 0
+
+
+def demo(args: argparse.Namespace) -> int:
+    """``patrolnav demo``: the main job on its embedded default scenario."""
+    from controllers.kinematic import run_kinematic
+    from patrolnav_mj.scenario_files import load_builtin
+    from patrolnav_mj.validation import validated_problem
+
+    problem = validated_problem(load_builtin("paper-fig4"))
+    print(run_kinematic(problem).metrics.summary())
+    return 0
