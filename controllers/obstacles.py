@@ -201,25 +201,34 @@ class Ellipse:
             foot_v = b * b * v / (t + b * b)
             result[outside] = np.hypot(u - foot_u, v - foot_v)
         if np.any(~outside):
-            # nearest vertex of a 4096-gon, then a ternary search of |q(t) - y| around it
-            u, v = local[~outside, 0], local[~outside, 1]
-            count = _BOUNDARY_SAMPLES
-            t = np.linspace(0, 2 * np.pi, count, endpoint=False)
-            gaps = np.hypot(u[:, None] - a * np.cos(t), v[:, None] - b * np.sin(t))
-            best = t[np.argmin(gaps, axis=1)]
-            low, high = best - 2 * np.pi / count, best + 2 * np.pi / count
-
-            def gap(angle: np.ndarray) -> np.ndarray:
-                return np.hypot(u - a * np.cos(angle), v - b * np.sin(angle))
-
-            for _ in range(80):
-                m1 = low + (high - low) / 3
-                m2 = high - (high - low) / 3
-                closer = gap(m1) < gap(m2)
-                high = np.where(closer, m2, high)
-                low = np.where(closer, low, m1)
-            result[~outside] = -gap((low + high) / 2)
+            inside_index = np.flatnonzero(~outside)
+            for chunk in np.array_split(inside_index, max(1, len(inside_index) // 512)):
+                result[chunk] = -_inside_distance(local[chunk, 0], local[chunk, 1], a, b)
         return result
+
+
+def _inside_distance(u: np.ndarray, v: np.ndarray, a: float, b: float) -> np.ndarray:
+    """Distance from inside points (axis frame) to the ellipse ``(a, b)``.
+
+    The nearest vertex of a 4096-gon, refined by a ternary search of the
+    boundary parameter around it.
+    """
+    count = _BOUNDARY_SAMPLES
+    t = np.linspace(0, 2 * np.pi, count, endpoint=False)
+    gaps = np.hypot(u[:, None] - a * np.cos(t), v[:, None] - b * np.sin(t))
+    best = t[np.argmin(gaps, axis=1)]
+    low, high = best - 2 * np.pi / count, best + 2 * np.pi / count
+
+    def gap(angle: np.ndarray) -> np.ndarray:
+        return np.hypot(u - a * np.cos(angle), v - b * np.sin(angle))
+
+    for _ in range(80):
+        m1 = low + (high - low) / 3
+        m2 = high - (high - low) / 3
+        closer = gap(m1) < gap(m2)
+        high = np.where(closer, m2, high)
+        low = np.where(closer, low, m1)
+    return gap((low + high) / 2)
 
 
 def barrier_expression(obstacles: Sequence[Ellipse], variables: Sequence[sp.Symbol]) -> sp.Expr:

@@ -51,11 +51,15 @@ class ObstacleConfig:
 
 @dataclass(frozen=True)
 class StartConfig:
-    """Initial pose: the controlled point ``(x, y)`` and the heading (degrees)."""
+    """Initial pose: the controlled point ``(x, y)`` and the heading (degrees).
+
+    ``theta_deg = None`` (the default) faces the robot along the closed loop's
+    initial direction of motion (the paper's point model has no heading).
+    """
 
     x: float = 5.0
     y: float = 0.0
-    theta_deg: float = 90.0
+    theta_deg: float | None = None
 
 
 @dataclass(frozen=True)
@@ -160,8 +164,13 @@ class Problem:
 
     @property
     def start_heading(self) -> float:
-        """The start heading (rad)."""
-        return math.radians(self.scenario.start.theta_deg)
+        """The start heading (rad): given, or along the initial field (17) at the start."""
+        if self.scenario.start.theta_deg is not None:
+            return math.radians(self.scenario.start.theta_deg)
+        ux, uy = self.field.rule_field(self.start_point)
+        if ux == 0 and uy == 0:
+            return 0.0
+        return math.atan2(uy, ux)
 
 
 def obstacle_ellipse(config: ObstacleConfig, variables: tuple, robot: RobotConfig) -> Ellipse:

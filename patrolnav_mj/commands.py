@@ -134,11 +134,12 @@ def figures(args: argparse.Namespace) -> int:
 
 
 def demo(args: argparse.Namespace) -> int:
-    """``patrolnav demo``: the main job on its embedded default scenario."""
-    from controllers.kinematic import run_kinematic
+    """``patrolnav demo``: the paper's seven-obstacle scenario in MuJoCo, metrics printed."""
+    from patrolnav_mj.rollout import rollout
     from patrolnav_mj.scenario_files import load_builtin
     from patrolnav_mj.validation import validated_problem
 
-    problem = validated_problem(load_builtin("paper-fig4"))
-    print(run_kinematic(problem).metrics.summary())
-    return 0
+    problem = validated_problem(load_builtin("paper-fig4"), source="paper-fig4")
+    result = rollout(problem, progress=True)
+    print(result.metrics.summary())
+    return 0 if result.metrics.status == "ok" else 1

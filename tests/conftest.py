@@ -45,3 +45,11 @@ def paper_runs(paper_problems):
     from controllers.kinematic import run_kinematic
 
     return {name: run_kinematic(problem) for name, problem in paper_problems.items()}
+
+
+@pytest.fixture(scope="session")
+def mujoco_runs(paper_problems):
+    """MuJoCo rollouts of the four paper scenarios (states recorded)."""
+    from patrolnav_mj.rollout import rollout
+
+    return {name: rollout(problem, record_states=True) for name, problem in paper_problems.items()}

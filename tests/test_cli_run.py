@@ -88,3 +88,13 @@ def test_export_round_trip(tmp_path, capsys):
     target = tmp_path / "fig4.toml"
     assert main(["scenarios", "--export", "paper-fig4", "-o", str(target)]) == 0
     assert load_scenario(str(target)) == load_builtin("paper-fig4")
+
+
+def test_run_mujoco_default_mode(tmp_path, capsys):
+    metrics_file = tmp_path / "m.json"
+    assert main(["run", "paper-fig2", "--duration", "3", "--json", str(metrics_file), "-q"]) == 0
+    metrics = json.loads(metrics_file.read_text())
+    assert metrics["mode"] == "mujoco"
+    assert metrics["collided"] is False and metrics["contact_steps"] == 0
+    assert metrics["min_clearance_m"] > 0 and metrics["status"] == "ok"
+    assert "(mujoco)" in capsys.readouterr().out

@@ -75,5 +75,17 @@ def test_data_files_ship_in_the_wheel(installed, tmp_path):
         assert name in scenarios.split()
 
 
-REQUIRED_MODEL_FILES: tuple[str, ...] = ()
-REQUIRED_SCENARIO_FILES: tuple[str, ...] = ()
+REQUIRED_MODEL_FILES = ("robot.xml", "scene.xml", "README.md")
+REQUIRED_SCENARIO_FILES = tuple(f"paper-fig{k}.toml" for k in range(1, 5))
+
+
+def test_installed_wheel_builds_a_mujoco_scene(installed, tmp_path):
+    code = (
+        "from patrolnav_mj.scenario_files import load_builtin;"
+        "from patrolnav_mj.validation import validated_problem;"
+        "from patrolnav_mj.model import build_scene;"
+        "print(build_scene(validated_problem(load_builtin('paper-fig4'))).model.ngeom)"
+    )
+    process = _run_installed(installed, code, tmp_path)
+    assert process.returncode == 0, process.stderr
+    assert int(process.stdout) > 20

@@ -1,0 +1,243 @@
+"""Build the MuJoCo model of a scenario: the robot scene plus obstacles, outlines and path markers.
+
+The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
+:class:`mujoco.MjSpec`; the code then
+
+* sizes the robot to the scenario's ``[robot]`` section (wheel radius, track
+  width, footprint radius, offset of the controlled point, wheel speed limit);
+* adds one static obstacle per C-space ellipse ``W_i``: a vertical prism whose
+  cross-section is a polygon inscribed in the *physical* ellipse of
+  :func:`controllers.footprint.physical_obstacle` (``W_i`` shrunk by
+  ``R + l + margin``), so ``prism (+) disk(R + l) subset W_i`` holds with the
+  margin to spare;
+* adds visual-only geoms (``contype = conaffinity = 0``): a translucent floor
+  disc per ``W_i`` and dots along the path ``V``;
+* places the overview camera above the scene.
+
+Units: metres (1 path unit = 1 m), seconds, radians.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from controllers.footprint import physical_obstacle
+from controllers.obstacles import Ellipse
+from controllers.scenario import Problem, RobotConfig
+from patrolnav_mj import names
+
+OBSTACLE_HEIGHT = 0.4
+"""Height of the obstacle prisms (m)."""
+
+OBSTACLE_POLYGON = 96
+"""Vertices of the inscribed polygon of each obstacle's cross-section."""
+
+PATH_MARKER_SPACING = 0.08
+"""Distance between path marker dots (m)."""
+
+MAX_PATH_MARKERS = 400
+
+WHEEL_HALF_WIDTH = 0.0125
+CASTER_RADIUS = 0.015
+CHASSIS_HALF_HEIGHT = 0.03
+CONTROL_SITE_HEIGHT = 0.07
+FRONT_CASTER_LIFT = 0.003
+"""The front caster rides this high above the floor (m): the robot rests on wheels + rear caster."""
+
+
+@dataclass(frozen=True)
+class SceneModel:
+    """A compiled scenario scene and the ids the rollout needs.
+
+    Attributes:
+      model: the compiled ``MjModel``.
+      robot_geoms: ids of the robot's collision geoms.
+      obstacle_geoms: ids of the physical obstacle geoms, in scenario order.
+      physical: the physical ellipses (the prisms are inscribed in them).
+      cspace: the C-space ellipses ``W_i``.
+      control_site: id of the controlled point's site.
+      base_body: id of the robot base.
+    """
+
+    model: mujoco.MjModel
+    robot_geoms: tuple[int, ...]
+    obstacle_geoms: tuple[int, ...]
+    physical: tuple[Ellipse, ...]
+    cspace: tuple[Ellipse, ...]
+    control_site: int
+    base_body: int
+    left_actuator: int
+    right_actuator: int
+    left_joint_dof: int
+    right_joint_dof: int
+    free_qpos: int
+    free_dof: int
+
+
+def scene_spec() -> mujoco.MjSpec:
+    """The shipped scene (robot included) as an editable spec."""
+    folder = importlib.resources.files("patrolnav_mj.models")
+    with importlib.resources.as_file(folder / names.SCENE_FILE) as path:
+        return mujoco.MjSpec.from_file(str(path))
+
+
+def apply_robot(spec: mujoco.MjSpec, robot: RobotConfig) -> None:
+    """Resize the robot of ``spec`` to ``robot`` (in place)."""
+    r = robot.wheel_radius
+    half_track = robot.track_width / 2
+    spec.body(names.BASE_BODY).pos = [0.0, 0.0, r]
+    spec.geom(names.CHASSIS_GEOM).size = [robot.footprint_radius, CHASSIS_HALF_HEIGHT, 0.0]
+    spec.geom(names.CHASSIS_GEOM).pos = [0.0, 0.0, CHASSIS_HALF_HEIGHT]
+    spec.body(names.LEFT_WHEEL_BODY).pos = [0.0, half_track, 0.0]
+    spec.body(names.RIGHT_WHEEL_BODY).pos = [0.0, -half_track, 0.0]
+    for geom in (names.LEFT_WHEEL_GEOM, names.RIGHT_WHEEL_GEOM):
+        spec.geom(geom).size = [r, WHEEL_HALF_WIDTH, r]  # ellipsoid tyre
+    for geom in (names.LEFT_WHEEL_VISUAL, names.RIGHT_WHEEL_VISUAL):
+        spec.geom(geom).size = [r, WHEEL_HALF_WIDTH, 0.0]
+    caster_x = 0.7 * robot.footprint_radius
+    spec.geom(names.FRONT_CASTER_GEOM).pos = [caster_x, 0.0, CASTER_RADIUS - r + FRONT_CASTER_LIFT]
+    spec.geom(names.REAR_CASTER_GEOM).pos = [-caster_x, 0.0, CASTER_RADIUS - r]
+    spec.site(names.CONTROL_SITE).pos = [robot.offset, 0.0, CONTROL_SITE_HEIGHT]
+    for motor in (names.LEFT_MOTOR, names.RIGHT_MOTOR):
+        spec.actuator(motor).ctrlrange = [-robot.max_wheel_speed, robot.max_wheel_speed]
+
+
+def robot_fits_footprint(robot: RobotConfig) -> bool:
+    """Every robot geom lies within ``footprint_radius`` of the axle centre (in the plane)."""
+    wheel_corner = math.hypot(robot.track_width / 2 + WHEEL_HALF_WIDTH, robot.wheel_radius)
+    caster = 0.7 * robot.footprint_radius + CASTER_RADIUS
+    return wheel_corner <= robot.footprint_radius and caster <= robot.footprint_radius
+
+
+def ellipse_prism(ellipse: Ellipse, height: float, count: int = OBSTACLE_POLYGON) -> np.ndarray:
+    """Vertices ``(2 count, 3)`` of a prism over a polygon inscribed in ``ellipse`` (local)."""
+    a, b, angle = ellipse.semi_axes()
+    t = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
+    c, s = math.cos(angle), math.sin(angle)
+    local = np.stack([a * np.cos(t), b * np.sin(t)], axis=-1) @ np.array([[c, s], [-s, c]])
+    bottom = np.column_stack([local, np.zeros(count)])
+    top = np.column_stack([local, np.full(count, height)])
+    return np.vstack([bottom, top])
+
+
+def _path_markers(problem: Problem) -> np.ndarray:
+    """Points of ``V`` at least ``PATH_MARKER_SPACING`` apart, ``(M, 2)``."""
+    from patrolnav_mj.validation import path_samples
+
+    kept = np.empty((0, 2))
+    for point in path_samples(problem):
+        if len(kept) >= MAX_PATH_MARKERS:
+            break
+        if len(kept) == 0 or np.min(np.linalg.norm(kept - point, axis=1)) >= PATH_MARKER_SPACING:
+            kept = np.vstack([kept, point])
+    return kept
+
+
+def build_scene(problem: Problem) -> SceneModel:
+    """Compile the MuJoCo model of a resolved scenario."""
+    robot = problem.scenario.robot
+    spec = scene_spec()
+    apply_robot(spec, robot)
+    reach = robot.reach + robot.margin
+    physical = tuple(physical_obstacle(w, reach) for w in problem.obstacles)
+    for cspace, shape in zip(problem.obstacles, physical, strict=True):
+        mesh = spec.add_mesh()
+        mesh.name = f"{names.OBSTACLE_MESH_PREFIX}{cspace.name}"
+        mesh.uservert = ellipse_prism(shape, OBSTACLE_HEIGHT).ravel().tolist()
+        geom = spec.worldbody.add_geom()
+        geom.name = names.obstacle_geom(cspace.name)
+        geom.type = mujoco.mjtGeom.mjGEOM_MESH
+        geom.meshname = mesh.name
+        geom.pos = [shape.center[0], shape.center[1], 0.0]
+        geom.rgba = [0.82, 0.42, 0.32, 1.0]
+        geom.contype = 1
+        geom.conaffinity = 1
+        geom.condim = 3
+        outline_mesh = spec.add_mesh()
+        outline_mesh.name = f"{names.OBSTACLE_MESH_PREFIX}cspace_{cspace.name}"
+        outline_mesh.uservert = ellipse_prism(cspace, 0.004, 128).ravel().tolist()
+        outline = spec.worldbody.add_geom()
+        outline.name = names.cspace_geom(cspace.name)
+        outline.type = mujoco.mjtGeom.mjGEOM_MESH
+        outline.meshname = outline_mesh.name
+        outline.pos = [cspace.center[0], cspace.center[1], 0.001]
+        outline.rgba = [0.95, 0.55, 0.3, 0.35]
+        outline.contype = 0
+        outline.conaffinity = 0
+        outline.group = 1
+        outline.density = 0
+    for index, point in enumerate(_path_markers(problem)):
+        dot = spec.worldbody.add_geom()
+        dot.name = f"{names.PATH_MARKER_PREFIX}{index}"
+        dot.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        dot.size = [0.018, 0.002, 0.0]
+        dot.pos = [float(point[0]), float(point[1]), 0.002]
+        dot.rgba = [0.1, 0.1, 0.1, 1.0]
+        dot.contype = 0
+        dot.conaffinity = 0
+        dot.group = 1
+        dot.density = 0
+    _place_overview(spec, problem)
+    model = spec.compile()
+    return SceneModel(
+        model=model,
+        robot_geoms=tuple(
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names.ROBOT_GEOMS
+        ),
+        obstacle_geoms=tuple(
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.obstacle_geom(w.name))
+            for w in problem.obstacles
+        ),
+        physical=physical,
+        cspace=problem.obstacles,
+        control_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, names.CONTROL_SITE),
+        base_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, names.BASE_BODY),
+        left_actuator=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, names.LEFT_MOTOR),
+        right_actuator=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, names.RIGHT_MOTOR),
+        left_joint_dof=int(
+            model.jnt_dofadr[
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.LEFT_WHEEL_JOINT)
+            ]
+        ),
+        right_joint_dof=int(
+            model.jnt_dofadr[
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.RIGHT_WHEEL_JOINT)
+            ]
+        ),
+        free_qpos=int(
+            model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.BASE_JOINT)]
+        ),
+        free_dof=int(
+            model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.BASE_JOINT)]
+        ),
+    )
+
+
+def scene_bounds(problem: Problem) -> tuple[float, float, float, float]:
+    """``(xmin, xmax, ymin, ymax)`` around the start, the obstacles and the unit box."""
+    points = [np.array([problem.start_point]), np.array([[-1.2, -1.2], [1.2, 1.2]])]
+    points += [w.boundary(64) for w in problem.obstacles]
+    stacked = np.vstack(points)
+    low, high = stacked.min(axis=0), stacked.max(axis=0)
+    return float(low[0]), float(high[0]), float(low[1]), float(high[1])
+
+
+def _place_overview(spec: mujoco.MjSpec, problem: Problem) -> None:
+    """Put the overview camera above the scene centre, tilted 15 degrees, framing it all."""
+    x0, x1, y0, y1 = scene_bounds(problem)
+    center = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+    half = 0.5 * max(x1 - x0, (y1 - y0) * 4 / 3) + 0.6
+    fovy = math.radians(45.0)
+    height = half / math.tan(fovy / 2) * 0.8
+    tilt = math.radians(15.0)
+    camera = spec.camera(names.OVERVIEW_CAMERA)
+    camera.pos = [center[0], center[1] - height * math.tan(tilt), height]
+    camera.fovy = 45.0
+    # x axis along world x; y axis tilted towards +y
+    camera.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    camera.alt.xyaxes = [1, 0, 0, 0, math.cos(tilt), math.sin(tilt)]
