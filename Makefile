@@ -38,7 +38,7 @@ bench: $(STAMP)
 	$(BIN)/python -m bench
 
 videos: $(STAMP)
-	$(BIN)/patrolnav render --all-paper -o videos
+	for k in 1 2 3 4; do $(BIN)/patrolnav render paper-fig$$k -o videos/paper-fig$$k.mp4 -q || exit 1; done
 
 # Clone HEAD into a temporary folder and run both quick-start commands there from nothing.
 clone-check:

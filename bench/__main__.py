@@ -10,9 +10,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bench import algorithm1
+from bench import algorithm1, render
 
-SECTIONS = {"algorithm1": algorithm1.run}
+SECTIONS = {"algorithm1": algorithm1.run, "render": render.run}
 
 
 def main(argv: list[str] | None = None) -> int:

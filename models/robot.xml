@@ -37,16 +37,18 @@
       <inertial pos="-0.02 0 0.03" mass="1.5" diaginertia="0.0058 0.0058 0.0108"/>
       <geom name="chassis" class="collision" type="cylinder" size="0.12 0.03" pos="0 0 0.03"
         rgba="0.16 0.38 0.71 1"/>
+      <geom name="chassis_visual" class="visual" type="cylinder" size="0.12 0.03" pos="0 0 0.03"
+        rgba="0.16 0.38 0.71 1"/>
       <geom name="chassis_top" class="visual" type="cylinder" size="0.1 0.002" pos="0 0 0.061"
         rgba="0.9 0.9 0.92 1"/>
-      <geom name="nose" class="visual" type="box" size="0.02 0.01 0.003" pos="0.09 0 0.062"
+      <geom name="nose" class="visual" type="box" size="0.03 0.015 0.004" pos="0.08 0 0.064"
         rgba="0.95 0.75 0.1 1"/>
       <!-- the front caster rides 3 mm above the floor: it only catches pitching -->
       <geom name="front_caster" class="caster" pos="0.085 0 -0.022"/>
       <geom name="rear_caster" class="caster" pos="-0.085 0 -0.025"/>
       <site name="axle_center" pos="0 0 0" size="0.01" rgba="1 1 1 1" group="4"/>
       <site name="control_point" pos="0.06 0 0.07" size="0.012" rgba="1 0.2 0.1 1"/>
-      <camera name="chase" mode="track" pos="-2.2 0 1.4" xyaxes="0 -1 0 0.54 0 0.84"/>
+      <camera name="chase" mode="track" pos="0 -1.2 2.6" xyaxes="1 0 0 0 0.908 0.419"/>
       <body name="left_wheel" pos="0 0.1 0">
         <joint name="left_wheel_hinge" class="wheel"/>
         <geom name="left_wheel_tyre" class="wheel"/>

@@ -16,8 +16,8 @@
   </visual>
 
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.92 0.93 0.95" rgb2="0.84 0.86 0.9"
-      width="512" height="512" mark="edge" markrgb="0.7 0.72 0.76"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.9 0.91 0.93" rgb2="0.87 0.88 0.91"
+      width="512" height="512" mark="edge" markrgb="0.72 0.74 0.78"/>
     <material name="floor_grid" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0.05"/>
     <texture name="sky" type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0"
       width="512" height="512"/>

@@ -43,6 +43,9 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     )
     os.close(handle)
     temporary_path = Path(temporary)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(temporary_path, 0o666 & ~umask)  # mkstemp makes 0600; a plain file gets 0666 - umask
     try:
         yield temporary_path
         os.replace(temporary_path, target)

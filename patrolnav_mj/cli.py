@@ -56,8 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = sub.add_parser(
         "demo",
-        help="the main job: the paper's seven-obstacle scenario (paper-fig4)",
-        description="Run the paper's seven-obstacle scenario (paper-fig4) and print the metrics.",
+        help="the main job: the paper's seven-obstacle scenario in MuJoCo, video and metrics",
+        description=(
+            "Run the paper's seven-obstacle scenario (paper-fig4) in MuJoCo, write "
+            "videos/paper-fig4.mp4 and print the metrics."
+        ),
     )
     demo.set_defaults(handler=commands.demo)
 
@@ -121,6 +124,31 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=commands.run)
+
+    render = sub.add_parser(
+        "render",
+        help="MuJoCo rollout to an mp4 video (offscreen EGL), with a progress bar",
+        description=(
+            "Simulate a scenario in MuJoCo and render it offscreen (EGL, or OSMesa when EGL "
+            "cannot start; MUJOCO_GL chooses) to an mp4: the path, the C-space obstacles "
+            "beside the physical ones, the trail of the controlled point and a caption. "
+            "Frames are sampled by simulated time: the video lasts the simulated duration."
+        ),
+    )
+    render.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    render.add_argument("-o", "--output", metavar="FILE", help="the .mp4 (default: SCENARIO.mp4)")
+    render.add_argument(
+        "--camera",
+        metavar="NAME",
+        help="overview (fixed, whole scene), chase (follows the robot) or follow "
+        "(fixed, turns to the robot); default from the scenario (overview)",
+    )
+    render.add_argument("--width", type=int, metavar="W", help="pixels (even; default 640)")
+    render.add_argument("--height", type=int, metavar="H", help="pixels (even; default 480)")
+    render.add_argument("--fps", type=int, metavar="F", help="frames per simulated second (30)")
+    render.add_argument("--duration", type=_positive_float, metavar="S", help="simulated seconds")
+    render.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    render.set_defaults(handler=commands.render)
 
     figures = sub.add_parser(
         "figures",

@@ -133,13 +133,64 @@ def figures(args: argparse.Namespace) -> int:
     return 0
 
 
+DEMO_VIDEO = Path("videos") / "paper-fig4.mp4"
+
+
+def render(args: argparse.Namespace) -> int:
+    """``patrolnav render``: a MuJoCo rollout to mp4, with a progress bar."""
+    from patrolnav_mj.gl import select_backend
+    from patrolnav_mj.scenario_files import load_scenario
+    from patrolnav_mj.validation import validated_problem
+
+    scenario = load_scenario(args.scenario)
+    output = Path(args.output) if args.output else Path(f"{scenario.name}.mp4")
+    _check_video_target(output)
+    if args.duration is not None and not (0 < args.duration <= 3600):
+        raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
+    problem = validated_problem(scenario, source=args.scenario)
+    from patrolnav_mj.render import settings_from_scenario
+
+    settings = settings_from_scenario(
+        problem, width=args.width, height=args.height, fps=args.fps, camera=args.camera
+    )
+    select_backend()
+    from patrolnav_mj.render import render_video
+
+    report = render_video(
+        problem, output, settings, duration=args.duration, progress=not args.quiet
+    )
+    print(
+        f"wrote {report.path} ({report.frames} frames, {report.width}x{report.height}, "
+        f"{report.fps} fps, {report.duration_s:g} s)"
+    )
+    return 0
+
+
+def _check_video_target(output: Path) -> None:
+    from patrolnav_mj.atomic import check_writable
+
+    check_writable(output)
+    if output.suffix.lower() != ".mp4":
+        raise InputError(f"{output}: the video must be an .mp4 file")
+
+
 def demo(args: argparse.Namespace) -> int:
-    """``patrolnav demo``: the paper's seven-obstacle scenario in MuJoCo, metrics printed."""
-    from patrolnav_mj.rollout import rollout
+    """``patrolnav demo``: paper-fig4 in MuJoCo, its video and its metrics."""
+    from patrolnav_mj.gl import select_backend
     from patrolnav_mj.scenario_files import load_builtin
     from patrolnav_mj.validation import validated_problem
 
+    DEMO_VIDEO.parent.mkdir(parents=True, exist_ok=True)
+    _check_video_target(DEMO_VIDEO)
     problem = validated_problem(load_builtin("paper-fig4"), source="paper-fig4")
-    result = rollout(problem, progress=True)
+    select_backend()
+    from patrolnav_mj.render import render_video, settings_from_scenario
+    from patrolnav_mj.rollout import rollout
+
+    result = rollout(problem, progress=True, record_states=True)
+    report = render_video(
+        problem, DEMO_VIDEO, settings_from_scenario(problem), progress=True, rollout_result=result
+    )
     print(result.metrics.summary())
+    print(f"video: {report.path} ({report.frames} frames, {report.duration_s:g} s)")
     return 0 if result.metrics.status == "ok" else 1

@@ -11,7 +11,7 @@ The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
   ``R + l + margin``), so ``prism (+) disk(R + l) subset W_i`` holds with the
   margin to spare;
 * adds visual-only geoms (``contype = conaffinity = 0``): a translucent floor
-  disc per ``W_i`` and dots along the path ``V``;
+  disc per ``W_i`` and one mesh of dots along the path ``V``;
 * places the overview camera above the scene.
 
 Units: metres (1 path unit = 1 m), seconds, radians.
@@ -41,6 +41,9 @@ PATH_MARKER_SPACING = 0.08
 """Distance between path marker dots (m)."""
 
 MAX_PATH_MARKERS = 400
+PATH_MARKER_HALF_SIZE = 0.015
+PATH_MARKER_HEIGHT = 0.002
+PATH_MARKER_LIFT = 0.001
 
 WHEEL_HALF_WIDTH = 0.0125
 CASTER_RADIUS = 0.015
@@ -93,6 +96,7 @@ def apply_robot(spec: mujoco.MjSpec, robot: RobotConfig) -> None:
     spec.body(names.BASE_BODY).pos = [0.0, 0.0, r]
     spec.geom(names.CHASSIS_GEOM).size = [robot.footprint_radius, CHASSIS_HALF_HEIGHT, 0.0]
     spec.geom(names.CHASSIS_GEOM).pos = [0.0, 0.0, CHASSIS_HALF_HEIGHT]
+    spec.geom(names.CHASSIS_VISUAL).size = [robot.footprint_radius, CHASSIS_HALF_HEIGHT, 0.0]
     spec.body(names.LEFT_WHEEL_BODY).pos = [0.0, half_track, 0.0]
     spec.body(names.RIGHT_WHEEL_BODY).pos = [0.0, -half_track, 0.0]
     for geom in (names.LEFT_WHEEL_GEOM, names.RIGHT_WHEEL_GEOM):
@@ -138,6 +142,31 @@ def _path_markers(problem: Problem) -> np.ndarray:
     return kept
 
 
+def marker_boxes(
+    points: np.ndarray, half_size: float, height: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One mesh of flat boxes at ``points`` ``(M, 2)``: vertices ``(8M, 3)``, faces ``(12M, 3)``.
+
+    A single geom draws in one call: on a software rasteriser each geom has a
+    fixed cost, so a path of hundreds of separate dots would dominate a frame.
+    """
+    corners = np.array(
+        [[sx, sy, sz] for sz in (0.0, 1.0) for sy in (-1.0, 1.0) for sx in (-1.0, 1.0)]
+    )
+    corners[:, :2] *= half_size
+    corners[:, 2] *= height
+    box_faces = np.array(
+        [
+            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6],  # bottom, top
+            [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7],  # -y, +y
+            [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],  # -x, +x
+        ]
+    )  # fmt: skip
+    vertices = np.concatenate([corners + np.array([p[0], p[1], PATH_MARKER_LIFT]) for p in points])
+    faces = np.concatenate([box_faces + 8 * k for k in range(len(points))])
+    return vertices, faces
+
+
 def build_scene(problem: Problem) -> SceneModel:
     """Compile the MuJoCo model of a resolved scenario."""
     robot = problem.scenario.robot
@@ -160,7 +189,7 @@ def build_scene(problem: Problem) -> SceneModel:
         geom.condim = 3
         outline_mesh = spec.add_mesh()
         outline_mesh.name = f"{names.OBSTACLE_MESH_PREFIX}cspace_{cspace.name}"
-        outline_mesh.uservert = ellipse_prism(cspace, 0.004, 128).ravel().tolist()
+        outline_mesh.uservert = ellipse_prism(cspace, 0.004, 64).ravel().tolist()
         outline = spec.worldbody.add_geom()
         outline.name = names.cspace_geom(cspace.name)
         outline.type = mujoco.mjtGeom.mjGEOM_MESH
@@ -171,17 +200,22 @@ def build_scene(problem: Problem) -> SceneModel:
         outline.conaffinity = 0
         outline.group = 1
         outline.density = 0
-    for index, point in enumerate(_path_markers(problem)):
-        dot = spec.worldbody.add_geom()
-        dot.name = f"{names.PATH_MARKER_PREFIX}{index}"
-        dot.type = mujoco.mjtGeom.mjGEOM_CYLINDER
-        dot.size = [0.018, 0.002, 0.0]
-        dot.pos = [float(point[0]), float(point[1]), 0.002]
-        dot.rgba = [0.1, 0.1, 0.1, 1.0]
-        dot.contype = 0
-        dot.conaffinity = 0
-        dot.group = 1
-        dot.density = 0
+    markers = _path_markers(problem)
+    if len(markers):
+        mesh = spec.add_mesh()
+        mesh.name = names.PATH_MARKER_MESH
+        vertices, faces = marker_boxes(markers, PATH_MARKER_HALF_SIZE, PATH_MARKER_HEIGHT)
+        mesh.uservert = vertices.ravel().tolist()
+        mesh.userface = faces.ravel().tolist()
+        dots = spec.worldbody.add_geom()
+        dots.name = names.PATH_MARKER_GEOM
+        dots.type = mujoco.mjtGeom.mjGEOM_MESH
+        dots.meshname = mesh.name
+        dots.rgba = [0.1, 0.1, 0.1, 1.0]
+        dots.contype = 0
+        dots.conaffinity = 0
+        dots.group = 1
+        dots.density = 0
     _place_overview(spec, problem)
     model = spec.compile()
     return SceneModel(

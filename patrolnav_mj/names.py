@@ -9,6 +9,7 @@ SCENE_FILE = "scene.xml"
 BASE_BODY = "base"
 BASE_JOINT = "base_free"
 CHASSIS_GEOM = "chassis"
+CHASSIS_VISUAL = "chassis_visual"
 LEFT_WHEEL_BODY = "left_wheel"
 RIGHT_WHEEL_BODY = "right_wheel"
 LEFT_WHEEL_JOINT = "left_wheel_hinge"
@@ -43,7 +44,9 @@ OBSTACLE_BODY_PREFIX = "obstacle_"
 OBSTACLE_GEOM_PREFIX = "obstacle_"
 OBSTACLE_MESH_PREFIX = "obstacle_mesh_"
 CSPACE_GEOM_PREFIX = "cspace_"
-PATH_MARKER_PREFIX = "path_marker_"
+PATH_MARKER_PREFIX = "path_marker"
+PATH_MARKER_MESH = "path_marker_mesh"
+PATH_MARKER_GEOM = "path_markers"
 
 
 def obstacle_geom(name: str) -> str:

@@ -127,5 +127,5 @@ def test_path_markers_and_cspace_outlines_have_no_contacts(paper_problems):
             (names.PATH_MARKER_PREFIX, names.CSPACE_GEOM_PREFIX)
         )
     ]
-    assert len(visual) > 20
+    assert len(visual) == 1 + len(paper_problems["paper-fig4"].obstacles)  # one marker mesh
     assert all(model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0 for g in visual)

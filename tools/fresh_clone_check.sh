@@ -8,6 +8,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 git clone --quiet "$source_repo" "$work/patrolnav"
 cd "$work/patrolnav"
+rm -f videos/paper-fig4.mp4  # the committed example: prove the demo writes it anew
 make demo
-# (the demo writes videos/paper-fig4.mp4 once the MuJoCo demo exists)
+test -s videos/paper-fig4.mp4 || { echo "fresh clone: make demo wrote no videos/paper-fig4.mp4" >&2; exit 1; }
 echo "fresh clone check: OK ($work/patrolnav)"

@@ -1,0 +1,111 @@
+"""Benchmark: the render pipeline against a bare ``mujoco.Renderer.render()`` loop.
+
+Pipeline = scene update from the recorded state + trail overlay + caption +
+h264 encoding (mediapy/ffmpeg), per frame. Bare = ``update_scene`` +
+``render`` on the same model and settings. Both at 640x480 (quick: 160x120),
+interleaved in blocks, medians; the ratio is frames/s of the pipeline over the
+bare loop.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from bench.timing import table
+
+
+def _problem() -> object:
+    from patrolnav_mj.scenario_files import load_builtin
+    from patrolnav_mj.validation import validated_problem
+
+    return validated_problem(load_builtin("paper-fig4"))
+
+
+def run(quick: bool) -> str:
+    """Pipeline vs bare renderer, and the CPU preset vs MuJoCo's default visuals."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+
+    from patrolnav_mj.render import FrameRenderer, RenderSettings, frame_steps, video_writer
+    from patrolnav_mj.rollout import rollout
+
+    width, height = (160, 120) if quick else (640, 480)
+    frames_per_block = 10 if quick else 60
+    blocks = 2 if quick else 5
+    problem = _problem()
+    result = rollout(problem, duration=2.0 if quick else 20.0, record_states=True)
+    steps = frame_steps(result.t, 30)
+
+    def frame_renderer(preset: str) -> FrameRenderer:
+        settings = RenderSettings(width=width, height=height, preset=preset)
+        return FrameRenderer(
+            problem, result.scene, result.t, result.qpos, result.positions, result.sigma, settings
+        )
+
+    cpu = frame_renderer("cpu")
+    bare_renderer = cpu.renderer
+    data = mujoco.MjData(cpu.model)
+    camera = cpu.camera
+
+    def bare_block(start: int) -> float:
+        begin = time.perf_counter()
+        for step in steps[start : start + frames_per_block]:
+            data.qpos[:] = result.qpos[step]
+            mujoco.mj_kinematics(cpu.model, data)
+            mujoco.mj_comPos(cpu.model, data)
+            mujoco.mj_camlight(cpu.model, data)
+            bare_renderer.update_scene(data, camera=camera)
+            bare_renderer.render()
+        return (time.perf_counter() - begin) / frames_per_block
+
+    def pipeline_block(start: int, folder: Path, index: int) -> float:
+        settings = RenderSettings(width=width, height=height)
+        begin = time.perf_counter()
+        with video_writer(folder / f"b{index}.mp4", settings) as writer:
+            for step in steps[start : start + frames_per_block]:
+                writer.add_image(cpu.render(int(step)))
+        return (time.perf_counter() - begin) / frames_per_block
+
+    default = frame_renderer("default")
+    default_renderer = default.renderer
+    default_data = mujoco.MjData(default.model)
+
+    def default_block(start: int) -> float:
+        begin = time.perf_counter()
+        for step in steps[start : start + frames_per_block]:
+            default_data.qpos[:] = result.qpos[step]
+            mujoco.mj_kinematics(default.model, default_data)
+            mujoco.mj_comPos(default.model, default_data)
+            mujoco.mj_camlight(default.model, default_data)
+            default_renderer.update_scene(default_data, camera=camera)
+            default_renderer.render()
+        return (time.perf_counter() - begin) / frames_per_block
+
+    bare, pipeline, defaults = [], [], []
+    with tempfile.TemporaryDirectory() as folder:
+        for block in range(blocks):
+            start = (block * frames_per_block) % max(1, len(steps) - frames_per_block)
+            bare.append(bare_block(start))
+            pipeline.append(pipeline_block(start, Path(folder), block))
+            defaults.append(default_block(start))
+    cpu.close()
+    default.close()
+    bare_s, pipeline_s, default_s = (statistics.median(x) for x in (bare, pipeline, defaults))
+    rows = [
+        ("bare Renderer.render() loop (CPU preset)", f"{1 / bare_s:.1f}", "1.00"),
+        (
+            "render pipeline (overlays + encoding)",
+            f"{1 / pipeline_s:.1f}",
+            f"{bare_s / pipeline_s:.2f}",
+        ),
+        ("MuJoCo default visuals (bare loop)", f"{1 / default_s:.1f}", f"{bare_s / default_s:.2f}"),
+    ]
+    return (
+        f"Rendering at {width}x{height}, frames/s (ratio to the bare CPU-preset loop)\n"
+        + table(rows, ("loop", "frames/s", "ratio"))
+        + f"\nCPU preset speed-up over MuJoCo defaults: {default_s / bare_s:.1f}x"
+    )
