@@ -46,6 +46,9 @@ BRANCH_MINUS = -1
 SLIDING = 0
 
 
+_NON_FINITE = (math.nan,) * 9 + (1.0,)
+
+
 class SimulationError(RuntimeError):
     """The simulation could not continue (Zeno switching, non-finite state, delta <= 0)."""
 
@@ -165,7 +168,12 @@ class _Dynamics:
 
     def _values(self, state: np.ndarray) -> tuple[float, ...]:
         x, y = self.lift.position(state)
-        values = self.evaluate(x, y)
+        try:
+            values = self.evaluate(x, y)
+        except (OverflowError, ZeroDivisionError):
+            # a trial step far outside the scene: non-finite values make the solver
+            # reject the step and shrink it
+            return _NON_FINITE
         if values[9] <= 0:
             raise SimulationError(f"delta(x) = {values[9]:.6g} <= 0 at ({x:.6g}, {y:.6g})")
         return values

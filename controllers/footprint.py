@@ -32,6 +32,25 @@ from controllers.obstacles import Ellipse, ObstacleError
 PARALLEL_SAMPLES = 8192
 SAFETY = 1e-9
 
+WHEEL_HALF_WIDTH = 0.0125
+"""Half-width of a tyre (m), as in ``models/robot.xml``."""
+
+CASTER_RADIUS = 0.015
+"""Radius of the caster spheres (m)."""
+
+CASTER_FRACTION = 0.7
+"""The casters sit this fraction of the footprint radius ahead of / behind the axle."""
+
+
+def robot_fits_footprint(robot: object) -> bool:
+    """Every robot geom lies within ``footprint_radius`` of the axle centre (in the plane).
+
+    ``robot`` is a :class:`controllers.scenario.RobotConfig`.
+    """
+    wheel_corner = math.hypot(robot.track_width / 2 + WHEEL_HALF_WIDTH, robot.wheel_radius)
+    caster = CASTER_FRACTION * robot.footprint_radius + CASTER_RADIUS
+    return wheel_corner <= robot.footprint_radius and caster <= robot.footprint_radius
+
 
 def parallel_curve(a: float, b: float, r: float, count: int = PARALLEL_SAMPLES) -> np.ndarray:
     """Outer parallel curve at distance ``r`` of ellipse ``(a, b)``: ``(count, 2)``."""
@@ -78,7 +97,10 @@ def physical_obstacle(cspace: Ellipse, reach: float) -> Ellipse:
             low = middle
     extra = high
     if b - reach - extra <= 0:
-        raise ObstacleError(f"obstacle {cspace.name!r}: too thin for a robot of reach {reach:.3g}")
+        raise ObstacleError(
+            f"obstacle {cspace.name!r}: C-space ellipse (semi-axes {a:.3g}, {b:.3g}) is too thin "
+            f"for a robot of reach R + l + margin = {reach:.3g}"
+        )
     return _rebuild(cspace, a - reach - extra, b - reach - extra, angle, cspace.name)
 
 

@@ -54,6 +54,19 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
             temporary_path.unlink()
 
 
+def write_csv_atomic(
+    path: str | os.PathLike[str], header: list[str], columns: list, *, chunk: int = 20000
+) -> None:
+    """Write equal-length numeric ``columns`` as CSV (``%.9g``), streamed in chunks, atomically."""
+    import numpy as np
+
+    data = np.column_stack([np.asarray(c, dtype=float) for c in columns])
+    with atomic_path(path) as temporary, temporary.open("w", encoding="utf-8") as handle:
+        handle.write(",".join(header) + "\n")
+        for start in range(0, len(data), chunk):
+            np.savetxt(handle, data[start : start + chunk], fmt="%.9g", delimiter=",")
+
+
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
     with atomic_path(path) as temporary:

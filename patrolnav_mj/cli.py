@@ -96,6 +96,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     synth.set_defaults(handler=commands.synth)
 
+    validate = sub.add_parser(
+        "validate",
+        help="check a scenario file (no simulation) and print what it contains",
+        description=(
+            "Run every check of a scenario without simulating: the TOML keys and types, the "
+            "path (real, a curve), the obstacles (ellipses, fitting the robot), Assumption 1 "
+            "(no obstacle meets the path, the start is outside them), the singular set, "
+            "the gains. Prints the resolved scenario; exit status 2 on the first problem."
+        ),
+    )
+    validate.add_argument("scenario", metavar="FILE", help=SCENARIO_HELP)
+    validate.set_defaults(handler=commands.validate)
+
     run = sub.add_parser(
         "run",
         help="simulate a scenario (MuJoCo by default) and print its metrics",

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 from pathlib import Path
 
@@ -51,9 +49,19 @@ def scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def validate(args: argparse.Namespace) -> int:
+    """``patrolnav validate``: the checks alone, and what the scenario contains."""
+    from patrolnav_mj.scenario_files import load_scenario
+    from patrolnav_mj.validation import describe, validated_problem
+
+    problem = validated_problem(load_scenario(args.scenario), source=args.scenario)
+    print(describe(problem, args.scenario))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """``patrolnav run``: one rollout, metrics printed and optionally written."""
-    from patrolnav_mj.atomic import check_writable, write_text_atomic
+    from patrolnav_mj.atomic import check_writable, write_csv_atomic, write_text_atomic
     from patrolnav_mj.scenario_files import load_scenario
     from patrolnav_mj.validation import validated_problem
 
@@ -63,34 +71,29 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not (0 < args.duration <= 3600):
         raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
     scenario = load_scenario(args.scenario)
-    problem = validated_problem(scenario, avoidance=False if args.no_avoidance else None)
+    problem = validated_problem(
+        scenario, avoidance=False if args.no_avoidance else None, source=args.scenario
+    )
     if args.kinematic:
         from controllers.kinematic import run_kinematic
 
         result = run_kinematic(problem, duration=args.duration, model=args.model)
         metrics = result.metrics
-        rows = zip(
+        columns = [
             result.trajectory.t,
             result.trajectory.positions[:, 0],
             result.trajectory.positions[:, 1],
             result.trajectory.headings,
-            strict=True,
-        )
+        ]
     else:
         from patrolnav_mj.rollout import rollout
 
         result = rollout(problem, duration=args.duration, progress=not args.quiet)
         metrics = result.metrics
-        rows = zip(
-            result.t, result.positions[:, 0], result.positions[:, 1], result.headings, strict=True
-        )
+        columns = [result.t, result.positions[:, 0], result.positions[:, 1], result.headings]
     print(metrics.summary())
     if args.csv:
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(["t", "x", "y", "theta"])
-        writer.writerows((f"{a:.9g}", f"{b:.9g}", f"{c:.9g}", f"{d:.9g}") for a, b, c, d in rows)
-        write_text_atomic(args.csv, buffer.getvalue())
+        write_csv_atomic(args.csv, ["t", "x", "y", "theta"], columns)
     if args.json:
         write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
     return 0 if metrics.status == "ok" else 1
@@ -108,7 +111,7 @@ def figures(args: argparse.Namespace) -> int:
         raise InputError(f"{folder}: not a folder")
     folder.mkdir(parents=True, exist_ok=True)
     scenario = load_scenario(args.scenario)
-    problem = validated_problem(scenario)
+    problem = validated_problem(scenario, source=args.scenario)
     result = run_kinematic(problem, duration=args.duration)
     trajectory = result.trajectory
     written = [
@@ -139,6 +142,8 @@ DEMO_VIDEO = Path("videos") / "paper-fig4.mp4"
 def render(args: argparse.Namespace) -> int:
     """``patrolnav render``: a MuJoCo rollout to mp4, with a progress bar."""
     from patrolnav_mj.gl import select_backend
+
+    select_backend()  # before anything imports mujoco: MUJOCO_GL is read at import
     from patrolnav_mj.scenario_files import load_scenario
     from patrolnav_mj.validation import validated_problem
 
@@ -153,7 +158,6 @@ def render(args: argparse.Namespace) -> int:
     settings = settings_from_scenario(
         problem, width=args.width, height=args.height, fps=args.fps, camera=args.camera
     )
-    select_backend()
     from patrolnav_mj.render import render_video
 
     report = render_video(
@@ -177,13 +181,14 @@ def _check_video_target(output: Path) -> None:
 def demo(args: argparse.Namespace) -> int:
     """``patrolnav demo``: paper-fig4 in MuJoCo, its video and its metrics."""
     from patrolnav_mj.gl import select_backend
+
+    select_backend()  # before anything imports mujoco: MUJOCO_GL is read at import
     from patrolnav_mj.scenario_files import load_builtin
     from patrolnav_mj.validation import validated_problem
 
     DEMO_VIDEO.parent.mkdir(parents=True, exist_ok=True)
     _check_video_target(DEMO_VIDEO)
     problem = validated_problem(load_builtin("paper-fig4"), source="paper-fig4")
-    select_backend()
     from patrolnav_mj.render import render_video, settings_from_scenario
     from patrolnav_mj.rollout import rollout
 

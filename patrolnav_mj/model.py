@@ -26,7 +26,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from controllers.footprint import physical_obstacle
+from controllers.footprint import (
+    CASTER_FRACTION,
+    CASTER_RADIUS,
+    WHEEL_HALF_WIDTH,
+    physical_obstacle,
+    robot_fits_footprint,
+)
 from controllers.obstacles import Ellipse
 from controllers.scenario import Problem, RobotConfig
 from patrolnav_mj import names
@@ -45,8 +51,6 @@ PATH_MARKER_HALF_SIZE = 0.015
 PATH_MARKER_HEIGHT = 0.002
 PATH_MARKER_LIFT = 0.001
 
-WHEEL_HALF_WIDTH = 0.0125
-CASTER_RADIUS = 0.015
 CHASSIS_HALF_HEIGHT = 0.03
 CONTROL_SITE_HEIGHT = 0.07
 FRONT_CASTER_LIFT = 0.003
@@ -103,19 +107,12 @@ def apply_robot(spec: mujoco.MjSpec, robot: RobotConfig) -> None:
         spec.geom(geom).size = [r, WHEEL_HALF_WIDTH, r]  # ellipsoid tyre
     for geom in (names.LEFT_WHEEL_VISUAL, names.RIGHT_WHEEL_VISUAL):
         spec.geom(geom).size = [r, WHEEL_HALF_WIDTH, 0.0]
-    caster_x = 0.7 * robot.footprint_radius
+    caster_x = CASTER_FRACTION * robot.footprint_radius
     spec.geom(names.FRONT_CASTER_GEOM).pos = [caster_x, 0.0, CASTER_RADIUS - r + FRONT_CASTER_LIFT]
     spec.geom(names.REAR_CASTER_GEOM).pos = [-caster_x, 0.0, CASTER_RADIUS - r]
     spec.site(names.CONTROL_SITE).pos = [robot.offset, 0.0, CONTROL_SITE_HEIGHT]
     for motor in (names.LEFT_MOTOR, names.RIGHT_MOTOR):
         spec.actuator(motor).ctrlrange = [-robot.max_wheel_speed, robot.max_wheel_speed]
-
-
-def robot_fits_footprint(robot: RobotConfig) -> bool:
-    """Every robot geom lies within ``footprint_radius`` of the axle centre (in the plane)."""
-    wheel_corner = math.hypot(robot.track_width / 2 + WHEEL_HALF_WIDTH, robot.wheel_radius)
-    caster = 0.7 * robot.footprint_radius + CASTER_RADIUS
-    return wheel_corner <= robot.footprint_radius and caster <= robot.footprint_radius
 
 
 def ellipse_prism(ellipse: Ellipse, height: float, count: int = OBSTACLE_POLYGON) -> np.ndarray:
@@ -171,6 +168,8 @@ def build_scene(problem: Problem) -> SceneModel:
     """Compile the MuJoCo model of a resolved scenario."""
     robot = problem.scenario.robot
     spec = scene_spec()
+    if not robot_fits_footprint(robot):
+        raise ValueError("the robot's wheels or casters stick out of its footprint radius")
     apply_robot(spec, robot)
     reach = robot.reach + robot.margin
     physical = tuple(physical_obstacle(w, reach) for w in problem.obstacles)

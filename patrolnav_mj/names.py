@@ -37,7 +37,10 @@ SENSOR_BASE_VELOCITY = "base_velocity"
 FLOOR_GEOM = "floor"
 OVERVIEW_CAMERA = "overview"
 CHASE_CAMERA = "chase"
+FOLLOW_CAMERA = "follow"
 CAMERAS = (OVERVIEW_CAMERA, CHASE_CAMERA)
+CAMERA_CHOICES = (OVERVIEW_CAMERA, CHASE_CAMERA, FOLLOW_CAMERA)
+"""Cameras a video can be rendered from."""
 
 # added in code (patrolnav_mj.model)
 OBSTACLE_BODY_PREFIX = "obstacle_"

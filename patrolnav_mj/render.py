@@ -34,7 +34,7 @@ from patrolnav_mj import names
 from patrolnav_mj.atomic import atomic_path, check_writable
 from patrolnav_mj.gl import INSTALL_HINT, RenderError
 
-CAMERA_CHOICES = (names.OVERVIEW_CAMERA, names.CHASE_CAMERA, "follow")
+CAMERA_CHOICES = names.CAMERA_CHOICES
 TRAIL_POINTS = 150
 """Most line segments in the trail of the controlled point (each geom costs a draw call)."""
 

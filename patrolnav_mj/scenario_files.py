@@ -89,6 +89,13 @@ _SECTIONS: dict[str, type] = {
 }
 
 
+_FIELD_TYPES: dict[type, dict[str, Any]] = {
+    config_type: typing.get_type_hints(config_type)
+    for config_type in (*_SECTIONS.values(), ObstacleConfig)
+}
+"""Field types of every config dataclass, resolved once at import (not while reading a file)."""
+
+
 class ScenarioFileError(InputError):
     """A scenario file was rejected; the message names the file, the key and the value."""
 
@@ -199,7 +206,7 @@ class _Context:
     def dataclass(self, config_type: type, table: dict, prefix: str) -> Any:
         fields = {f.name: f for f in dataclasses.fields(config_type)}
         self.reject_unknown(table, set(fields), prefix)
-        hints = typing.get_type_hints(config_type)
+        hints = _FIELD_TYPES[config_type]
         values = {
             name: self.value(table, name, hints[name], prefix) for name in fields if name in table
         }
@@ -222,6 +229,9 @@ class _Context:
         origin = typing.get_origin(expected)
         if origin in (typing.Union, types.UnionType):
             options = typing.get_args(expected)
+            concrete = [o for o in options if o is not type(None)]
+            if len(concrete) == 1:
+                return self.convert(raw, concrete[0], key)  # Optional[X]: X's own message
             errors = []
             for option in options:
                 if option is type(None):

@@ -92,7 +92,21 @@ def test_export_round_trip(tmp_path, capsys):
 
 def test_run_mujoco_default_mode(tmp_path, capsys):
     metrics_file = tmp_path / "m.json"
-    assert main(["run", "paper-fig2", "--duration", "3", "--json", str(metrics_file), "-q"]) == 0
+    csv_file = tmp_path / "t.csv"
+    argv = [
+        "run",
+        "paper-fig2",
+        "--duration",
+        "3",
+        "--json",
+        str(metrics_file),
+        "--csv",
+        str(csv_file),
+    ]
+    assert main([*argv, "-q"]) == 0
+    data = np.loadtxt(csv_file, delimiter=",", skiprows=1)
+    assert csv_file.read_text().startswith("t,x,y,theta\n")
+    assert data.shape == (1501, 4) and data[-1, 0] == pytest.approx(3.0)
     metrics = json.loads(metrics_file.read_text())
     assert metrics["mode"] == "mujoco"
     assert metrics["collided"] is False and metrics["contact_steps"] == 0

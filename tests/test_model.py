@@ -8,8 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from controllers.footprint import robot_fits_footprint
 from patrolnav_mj import names
-from patrolnav_mj.model import build_scene, robot_fits_footprint, scene_spec
+from patrolnav_mj.model import build_scene, scene_spec
 
 NAMED_TYPES = [
     (mujoco.mjtObj.mjOBJ_BODY, "nbody", 1),  # body 0 is the world
