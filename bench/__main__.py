@@ -10,9 +10,26 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bench import algorithm1, render
+from bench import algorithm1, kinematic, render, rollout
 
-SECTIONS = {"algorithm1": algorithm1.run, "render": render.run}
+SECTIONS = {
+    "rollout": rollout.run,
+    "render": render.run,
+    "parallel-render": render.run_parallel,
+    "kinematic": kinematic.run,
+    "algorithm1": algorithm1.run,
+}
+
+
+NEEDS_GL = {"render", "parallel-render"}
+
+
+def _have_gl() -> bool:
+    import os
+
+    from patrolnav_mj import gl
+
+    return gl.probe(os.environ.get("MUJOCO_GL", "egl")) or gl.probe("osmesa")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"unknown section {unknown[0]!r} (choose from {', '.join(SECTIONS)})")
     for name in args.sections or list(SECTIONS):
+        if name in NEEDS_GL and not _have_gl():
+            print(f"{name}: skipped (no OpenGL backend: EGL or OSMesa)\n")
+            continue
         print(SECTIONS[name](args.quick))
         print()
     return 0

@@ -1,10 +1,11 @@
 """Benchmark: the render pipeline against a bare ``mujoco.Renderer.render()`` loop.
 
-Pipeline = scene update from the recorded state + trail overlay + caption +
-h264 encoding (mediapy/ffmpeg), per frame. Bare = ``update_scene`` +
-``render`` on the same model and settings. Both at 640x480 (quick: 160x120),
-interleaved in blocks, medians; the ratio is frames/s of the pipeline over the
-bare loop.
+Pipeline = the physics (the recorded rollout, per frame of video) + scene
+update from the recorded state + trail overlay + caption + h264 encoding
+(mediapy/ffmpeg, one long-lived encoder as in a real render), per frame.
+Bare = ``update_scene`` + ``render`` on the same model and settings. Both at
+640x480 (quick: 160x120), interleaved in blocks, medians; the ratio is frames/s
+of the pipeline over the bare loop.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ def run(quick: bool) -> str:
 
     width, height = (160, 120) if quick else (640, 480)
     frames_per_block = 10 if quick else 60
-    blocks = 2 if quick else 5
+    blocks = 2 if quick else 9
     problem = _problem()
     result = rollout(problem, duration=2.0 if quick else 20.0, record_states=True)
     steps = frame_steps(result.t, 30)
@@ -43,7 +44,13 @@ def run(quick: bool) -> str:
     def frame_renderer(preset: str) -> FrameRenderer:
         settings = RenderSettings(width=width, height=height, preset=preset)
         return FrameRenderer(
-            problem, result.scene, result.t, result.qpos, result.positions, result.sigma, settings
+            problem.scenario.name,
+            result.scene.model,
+            result.t,
+            result.qpos,
+            result.positions,
+            result.sigma,
+            settings,
         )
 
     cpu = frame_renderer("cpu")
@@ -56,19 +63,19 @@ def run(quick: bool) -> str:
         for step in steps[start : start + frames_per_block]:
             data.qpos[:] = result.qpos[step]
             mujoco.mj_kinematics(cpu.model, data)
-            mujoco.mj_comPos(cpu.model, data)
             mujoco.mj_camlight(cpu.model, data)
             bare_renderer.update_scene(data, camera=camera)
             bare_renderer.render()
         return (time.perf_counter() - begin) / frames_per_block
 
-    def pipeline_block(start: int, folder: Path, index: int) -> float:
-        settings = RenderSettings(width=width, height=height)
+    sim_seconds_per_frame = {"value": 0.0}
+
+    def pipeline_block(start: int, writer: object) -> float:
         begin = time.perf_counter()
-        with video_writer(folder / f"b{index}.mp4", settings) as writer:
-            for step in steps[start : start + frames_per_block]:
-                writer.add_image(cpu.render(int(step)))
-        return (time.perf_counter() - begin) / frames_per_block
+        for step in steps[start : start + frames_per_block]:
+            writer.add_image(cpu.render(int(step)))
+        elapsed = time.perf_counter() - begin
+        return elapsed / frames_per_block + sim_seconds_per_frame["value"]
 
     default = frame_renderer("default")
     default_renderer = default.renderer
@@ -79,18 +86,25 @@ def run(quick: bool) -> str:
         for step in steps[start : start + frames_per_block]:
             default_data.qpos[:] = result.qpos[step]
             mujoco.mj_kinematics(default.model, default_data)
-            mujoco.mj_comPos(default.model, default_data)
             mujoco.mj_camlight(default.model, default_data)
             default_renderer.update_scene(default_data, camera=camera)
             default_renderer.render()
         return (time.perf_counter() - begin) / frames_per_block
 
+    # the physics of the pipeline: the recorded rollout, per frame of video
+    begin = time.perf_counter()
+    rollout(problem, duration=2.0 if quick else 20.0, record_states=True, scene=result.scene)
+    sim_seconds_per_frame["value"] = (time.perf_counter() - begin) / len(steps)
     bare, pipeline, defaults = [], [], []
-    with tempfile.TemporaryDirectory() as folder:
+    settings = RenderSettings(width=width, height=height)
+    with (
+        tempfile.TemporaryDirectory() as folder,
+        video_writer(Path(folder) / "b.mp4", settings) as writer,
+    ):
         for block in range(blocks):
             start = (block * frames_per_block) % max(1, len(steps) - frames_per_block)
             bare.append(bare_block(start))
-            pipeline.append(pipeline_block(start, Path(folder), block))
+            pipeline.append(pipeline_block(start, writer))
             defaults.append(default_block(start))
     cpu.close()
     default.close()
@@ -108,4 +122,54 @@ def run(quick: bool) -> str:
         f"Rendering at {width}x{height}, frames/s (ratio to the bare CPU-preset loop)\n"
         + table(rows, ("loop", "frames/s", "ratio"))
         + f"\nCPU preset speed-up over MuJoCo defaults: {default_s / bare_s:.1f}x"
+    )
+
+
+def run_parallel(quick: bool) -> str:
+    """A whole video rendered by one renderer against one process per core."""
+    import os as _os
+
+    _os.environ.setdefault("MUJOCO_GL", "egl")
+    from patrolnav_mj.parallel_render import default_workers
+    from patrolnav_mj.render import RenderSettings, render_video
+    from patrolnav_mj.rollout import rollout
+
+    problem = _problem()
+    duration = 5.0 if quick else 20.0
+    width, height = (160, 120) if quick else (640, 480)
+    result = rollout(problem, duration=duration, record_states=True)
+    settings = RenderSettings(width=width, height=height)
+    cores = default_workers()
+    repeats = 1 if quick else 3
+    serial, parallel = [], []
+    with tempfile.TemporaryDirectory() as folder:
+        for _ in range(repeats):
+            begin = time.perf_counter()
+            render_video(
+                problem, Path(folder) / "s.mp4", settings, rollout_result=result, workers=1
+            )
+            serial.append(time.perf_counter() - begin)
+            begin = time.perf_counter()
+            render_video(
+                problem, Path(folder) / "p.mp4", settings, rollout_result=result, workers=cores
+            )
+            parallel.append(time.perf_counter() - begin)
+    serial_s, parallel_s = statistics.median(serial), statistics.median(parallel)
+    frames = round(duration * settings.fps)
+    rows = [
+        (
+            "one renderer (llvmpipe threads: default)",
+            f"{serial_s:.2f} s",
+            f"{frames / serial_s:.1f}",
+            "1.00",
+        ),
+        (
+            f"{cores} processes, frame ranges joined",
+            f"{parallel_s:.2f} s",
+            f"{frames / parallel_s:.1f}",
+            f"{serial_s / parallel_s:.2f}",
+        ),
+    ]
+    return f"Whole video ({frames} frames, {width}x{height}) on {cores} cores\n" + table(
+        rows, ("renderer", "wall", "frames/s", "speed-up")
     )

@@ -8,6 +8,8 @@ exactly ``|r - 1|``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from controllers.algorithm1 import Synthesis
@@ -27,6 +29,13 @@ class PathGeometry:
     def p(self, points: np.ndarray) -> np.ndarray:
         """``p`` at points ``(N, 2)`` -> ``(N,)``."""
         return self._p(np.atleast_2d(points))
+
+    def first_order_distance(self, x: float, y: float) -> float:
+        """``|p| / |grad p|`` at one point (scalar fast path; ``inf`` where ``grad p = 0``)."""
+        value = self._p.scalar(x, y)[0]
+        gx, gy = self._grad.scalar(x, y)
+        norm = math.hypot(gx, gy)
+        return abs(value) / norm if norm > 0 else math.inf
 
     def gradient(self, points: np.ndarray) -> np.ndarray:
         """``grad p`` at points ``(N, 2)`` -> ``(N, 2)``."""

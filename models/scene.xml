@@ -31,5 +31,12 @@
       friction="1 0.005 0.0001"/>
     <camera name="overview" pos="1 -4 15" xyaxes="1 0 0 0 0.966 0.259"/>
     <camera name="follow" mode="targetbody" target="base" pos="0 -9 9"/>
+    <!-- static container of the scenario's obstacle geoms (added in code) -->
+    <body name="obstacles"/>
   </worldbody>
+
+  <sensor>
+    <!-- number of contacts between the robot and any obstacle: a collision when > 0 -->
+    <contact name="robot_obstacle_contacts" subtree1="base" body2="obstacles" data="found"/>
+  </sensor>
 </mujoco>

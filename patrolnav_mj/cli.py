@@ -160,6 +160,14 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--height", type=int, metavar="H", help="pixels (even; default 480)")
     render.add_argument("--fps", type=int, metavar="F", help="frames per simulated second (30)")
     render.add_argument("--duration", type=_positive_float, metavar="S", help="simulated seconds")
+    render.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="render frame ranges in N processes and join them (default 1; 0 = one per core). "
+        "Worth it with many cores: on 2 cores llvmpipe already uses both",
+    )
     render.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     render.set_defaults(handler=commands.render)
 

@@ -147,6 +147,8 @@ def render(args: argparse.Namespace) -> int:
     from patrolnav_mj.scenario_files import load_scenario
     from patrolnav_mj.validation import validated_problem
 
+    if not 0 <= args.workers <= 256:
+        raise InputError(f"--workers must be in [0, 256], got {args.workers}")
     scenario = load_scenario(args.scenario)
     output = Path(args.output) if args.output else Path(f"{scenario.name}.mp4")
     _check_video_target(output)
@@ -161,7 +163,12 @@ def render(args: argparse.Namespace) -> int:
     from patrolnav_mj.render import render_video
 
     report = render_video(
-        problem, output, settings, duration=args.duration, progress=not args.quiet
+        problem,
+        output,
+        settings,
+        duration=args.duration,
+        progress=not args.quiet,
+        workers=args.workers or None,
     )
     print(
         f"wrote {report.path} ({report.frames} frames, {report.width}x{report.height}, "

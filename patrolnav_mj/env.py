@@ -16,8 +16,11 @@ robot-obstacle contact, else 1.
 
 The paper's controller is a policy, :class:`PaperPolicy`, callable on a
 ``TimeStep``; any other policy with the same signature plugs in the same way.
-The environment steps ``mujoco.mj_step`` directly (``legacy_step=False``), so
-a rollout through it equals :func:`patrolnav_mj.rollout.rollout` bit for bit.
+The environment steps with dm_control's ``legacy_step`` (``mj_step2`` then
+``mj_step1``), so an observation holds the kinematics of the current state --
+what :func:`patrolnav_mj.rollout.rollout`'s control callback sees inside
+``mj_step``: a rollout through the environment equals the fast loop bit for bit
+(tested).
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ from patrolnav_mj.model import SceneModel, build_scene
 from patrolnav_mj.rollout import (
     CLEARANCE_RANGE,
     control_decimation,
-    make_controller,
+    controller_for,
     set_initial_state,
 )
 
@@ -76,6 +79,10 @@ class PatrolPhysics(dm_mujoco.Physics):
         """Measured ``(left, right)`` wheel speeds (rad/s)."""
         qvel = self.data.qvel
         return np.array([qvel[self.scene.left_joint_dof], qvel[self.scene.right_joint_dof]])
+
+    def touching_obstacle(self) -> bool:
+        """Whether the robot touches an obstacle now (MuJoCo's contact sensor, no Python loop)."""
+        return bool(self.data.sensordata[self.model.sensor_adr[self.scene.contact_sensor]])
 
     def robot_obstacle_contacts(self) -> list[tuple[str, str, float]]:
         """``(robot geom, obstacle geom, dist)`` for every current robot-obstacle contact."""
@@ -134,10 +141,15 @@ class PatrolTask(base.Task):
         )
 
     def get_reward(self, physics: PatrolPhysics) -> float:
-        """``(1 - tanh(d / 0.1))``, zero while the robot touches an obstacle."""
-        if physics.robot_obstacle_contacts():
+        """``(1 - tanh(d / 0.1))``, zero while the robot touches an obstacle.
+
+        ``d = |p| / |grad p|``, the first-order distance to the path (exact for a line,
+        ``|r^2 - 1| / (2 r)`` for the unit circle).
+        """
+        if physics.touching_obstacle():
             return 0.0
-        distance = float(self.problem.geometry.distance(physics.control_point()[None, :])[0])
+        x, y = physics.control_point()
+        distance = self.problem.geometry.first_order_distance(x, y)
         return 1.0 - math.tanh(distance / REWARD_LENGTH_SCALE)
 
 
@@ -145,7 +157,7 @@ class PaperPolicy:
     """The paper's controller as a policy: ``policy(time_step) -> (left, right)`` (rad/s)."""
 
     def __init__(self, problem: Problem, decimation: int = 1) -> None:
-        self.controller = make_controller(problem, None)
+        self.controller = controller_for(problem)
         self.decimation = decimation
         self._calls = 0
         self._action = np.zeros(2)
@@ -189,7 +201,7 @@ def load(
     kwargs = {
         "time_limit": problem.scenario.duration_s,
         "control_timestep": scene.model.opt.timestep,
-        "legacy_step": False,
+        "legacy_step": True,
     }
     kwargs.update(environment_kwargs or {})
     return control.Environment(physics, task, **kwargs)

@@ -69,6 +69,7 @@ class SceneModel:
       cspace: the C-space ellipses ``W_i``.
       control_site: id of the controlled point's site.
       base_body: id of the robot base.
+      contact_sensor: id of the robot-obstacle contact sensor.
     """
 
     model: mujoco.MjModel
@@ -84,6 +85,7 @@ class SceneModel:
     right_joint_dof: int
     free_qpos: int
     free_dof: int
+    contact_sensor: int
 
 
 def scene_spec() -> mujoco.MjSpec:
@@ -177,7 +179,7 @@ def build_scene(problem: Problem) -> SceneModel:
         mesh = spec.add_mesh()
         mesh.name = f"{names.OBSTACLE_MESH_PREFIX}{cspace.name}"
         mesh.uservert = ellipse_prism(shape, OBSTACLE_HEIGHT).ravel().tolist()
-        geom = spec.worldbody.add_geom()
+        geom = spec.body(names.OBSTACLES_BODY).add_geom()
         geom.name = names.obstacle_geom(cspace.name)
         geom.type = mujoco.mjtGeom.mjGEOM_MESH
         geom.meshname = mesh.name
@@ -217,37 +219,26 @@ def build_scene(problem: Problem) -> SceneModel:
         dots.density = 0
     _place_overview(spec, problem)
     model = spec.compile()
+
+    def index(kind: mujoco.mjtObj, name: str) -> int:
+        return mujoco.mj_name2id(model, kind, name)
+
+    joint, geom = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_GEOM
     return SceneModel(
         model=model,
-        robot_geoms=tuple(
-            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names.ROBOT_GEOMS
-        ),
-        obstacle_geoms=tuple(
-            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.obstacle_geom(w.name))
-            for w in problem.obstacles
-        ),
+        robot_geoms=tuple(index(geom, n) for n in names.ROBOT_GEOMS),
+        obstacle_geoms=tuple(index(geom, names.obstacle_geom(w.name)) for w in problem.obstacles),
         physical=physical,
         cspace=problem.obstacles,
-        control_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, names.CONTROL_SITE),
-        base_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, names.BASE_BODY),
-        left_actuator=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, names.LEFT_MOTOR),
-        right_actuator=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, names.RIGHT_MOTOR),
-        left_joint_dof=int(
-            model.jnt_dofadr[
-                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.LEFT_WHEEL_JOINT)
-            ]
-        ),
-        right_joint_dof=int(
-            model.jnt_dofadr[
-                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.RIGHT_WHEEL_JOINT)
-            ]
-        ),
-        free_qpos=int(
-            model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.BASE_JOINT)]
-        ),
-        free_dof=int(
-            model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.BASE_JOINT)]
-        ),
+        control_site=index(mujoco.mjtObj.mjOBJ_SITE, names.CONTROL_SITE),
+        base_body=index(mujoco.mjtObj.mjOBJ_BODY, names.BASE_BODY),
+        left_actuator=index(mujoco.mjtObj.mjOBJ_ACTUATOR, names.LEFT_MOTOR),
+        right_actuator=index(mujoco.mjtObj.mjOBJ_ACTUATOR, names.RIGHT_MOTOR),
+        left_joint_dof=int(model.jnt_dofadr[index(joint, names.LEFT_WHEEL_JOINT)]),
+        right_joint_dof=int(model.jnt_dofadr[index(joint, names.RIGHT_WHEEL_JOINT)]),
+        free_qpos=int(model.jnt_qposadr[index(joint, names.BASE_JOINT)]),
+        free_dof=int(model.jnt_dofadr[index(joint, names.BASE_JOINT)]),
+        contact_sensor=index(mujoco.mjtObj.mjOBJ_SENSOR, names.CONTACT_SENSOR),
     )
 
 

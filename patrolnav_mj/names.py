@@ -42,6 +42,9 @@ CAMERAS = (OVERVIEW_CAMERA, CHASE_CAMERA)
 CAMERA_CHOICES = (OVERVIEW_CAMERA, CHASE_CAMERA, FOLLOW_CAMERA)
 """Cameras a video can be rendered from."""
 
+OBSTACLES_BODY = "obstacles"
+CONTACT_SENSOR = "robot_obstacle_contacts"
+
 # added in code (patrolnav_mj.model)
 OBSTACLE_BODY_PREFIX = "obstacle_"
 OBSTACLE_GEOM_PREFIX = "obstacle_"

@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import itertools
 import math
+import queue
 import sys
+import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,14 +36,18 @@ from patrolnav_mj.atomic import atomic_path, check_writable
 from patrolnav_mj.gl import INSTALL_HINT, RenderError
 
 CAMERA_CHOICES = names.CAMERA_CHOICES
-TRAIL_POINTS = 150
-"""Most line segments in the trail of the controlled point (each geom costs a draw call)."""
+TRAIL_POINTS = 400
+"""Most vertices of the trail polyline of the controlled point."""
 
-TRAIL_WIDTH_PX = 3.0
-TRAIL_COLOR = np.array([0.1, 0.35, 0.85, 1.0], dtype=np.float32)
+TRAIL_WIDTH_PX = 3
+TRAIL_RGB = (25, 90, 215)
 TRAIL_HEIGHT = 0.012
 ENCODER_CRF = 30
 """h264 constant rate factor: small files, good enough for these flat scenes."""
+
+ENCODER_ARGS = ["-preset", "ultrafast", "-threads", "1"]
+"""x264's cheapest preset on one thread: the encoder competes with the software
+rasteriser for the same cores, so its CPU time is rendering time lost."""
 
 
 @dataclass(frozen=True)
@@ -123,15 +128,17 @@ class FrameRenderer:
     """Renders frames of a recorded rollout (one GL context; use one per process).
 
     Args:
-      problem: the scenario (caption).
-      scene: the simulated :class:`~patrolnav_mj.model.SceneModel`.
-      qpos: recorded states ``(K, nq)``; positions ``(K, 2)``; sigma ``(K,)``; t ``(K,)``.
+      title: the caption's first words (the scenario name).
+      model: the simulated ``MjModel`` (copied: the preset edits visual options).
+      t: recorded times ``(K,)``; qpos: states ``(K, nq)``; positions ``(K, 2)``;
+        sigma ``(K,)`` (the branch in force).
+      settings: size, camera, preset.
     """
 
     def __init__(
         self,
-        problem: Problem,
-        scene: object,
+        title: str,
+        model: object,
         t: np.ndarray,
         qpos: np.ndarray,
         positions: np.ndarray,
@@ -141,16 +148,20 @@ class FrameRenderer:
         import mujoco
 
         self._mujoco = mujoco
-        self.problem = problem
-        self.model = copy.deepcopy(scene.model)  # the preset edits visual options: keep a copy
+        self.title = title
+        self.model = copy.deepcopy(model)
         self.data = mujoco.MjData(self.model)
         self.t, self.qpos, self.positions, self.sigma = t, qpos, positions, sigma
         self.settings = settings
         self.renderer = make_renderer(self.model, settings)
         self.camera = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, settings.camera)
-        from PIL import ImageFont
-
-        self._font = ImageFont.load_default(size=max(12, settings.height // 30))
+        self._fixed_camera = (
+            int(self.model.cam_mode[self.camera]) == int(mujoco.mjtCamLight.mjCAMLIGHT_FIXED)
+            and int(self.model.cam_bodyid[self.camera]) == 0
+        )
+        self._trail_pixels = np.empty(0, dtype=np.int64)
+        self._trail_end = 0
+        self._captions = CaptionPainter(max(12, settings.height // 30))
 
     def close(self) -> None:
         """Free the GL context."""
@@ -161,55 +172,146 @@ class FrameRenderer:
         mujoco = self._mujoco
         self.data.qpos[:] = self.qpos[step]
         mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_comPos(self.model, self.data)
-        mujoco.mj_camlight(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)  # tracking cameras use body positions
         self.renderer.update_scene(self.data, camera=self.camera)
-        self._add_trail(step)
         frame = self.renderer.render()
+        frame = self._draw_trail(frame, step)
         return self._caption(frame, step)
 
-    def _add_trail(self, step: int) -> None:
-        """The controlled point's path so far, as line segments on the floor."""
-        scene = self.renderer.scene
-        mujoco = self._mujoco
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pixel coordinates ``(M, 2)`` of world points ``(M, 3)`` and which are in front."""
+        position = self.data.cam_xpos[self.camera]
+        rotation = self.data.cam_xmat[self.camera].reshape(3, 3)
+        local = (points - position) @ rotation  # camera frame: x right, y up, -z forward
+        depth = -local[:, 2]
+        front = depth > 1e-6
+        half_fov = math.radians(self.model.cam_fovy[self.camera]) / 2
+        focal = 0.5 * self.settings.height / math.tan(half_fov)
+        safe = np.where(front, depth, 1.0)
+        u = 0.5 * self.settings.width + focal * local[:, 0] / safe
+        v = 0.5 * self.settings.height - focal * local[:, 1] / safe
+        return np.stack([u, v], axis=1), front
+
+    def _draw_trail(self, frame: np.ndarray, step: int) -> np.ndarray:
+        """The controlled point's path so far, projected and painted onto the frame.
+
+        One polyline painted into the image costs far less than hundreds of line geoms
+        in MuJoCo's scene on a software rasteriser. The trail lies on the floor, so it
+        is only wrong where an obstacle stands in front of it. For a fixed camera the
+        painted pixels are kept and only the new segments are rasterised each frame.
+        """
         if step < 1:
-            return
+            return frame
+        flat = frame.reshape(-1, 3)
+        if self._fixed_camera:
+            end = step + 1
+            if end < self._trail_end:  # an earlier frame than the last one: start over
+                self._trail_pixels = np.empty(0, dtype=np.int64)
+                self._trail_end = 0
+            if end > self._trail_end:
+                start = max(0, self._trail_end - 1)
+                world = np.column_stack(
+                    [self.positions[start:end], np.full(end - start, TRAIL_HEIGHT)]
+                )
+                pixels, front = self.project(world)
+                new = rasterize_polyline(pixels[front], self.settings.width, self.settings.height)
+                self._trail_pixels = np.union1d(self._trail_pixels, new)
+                self._trail_end = end
+            flat[self._trail_pixels] = TRAIL_RGB
+            return frame
         stride = max(1, math.ceil(step / TRAIL_POINTS))
         points = self.positions[: step + 1 : stride]
         if not np.array_equal(points[-1], self.positions[step]):
             points = np.vstack([points, self.positions[step]])
-        room = scene.maxgeom - scene.ngeom
-        points = points[-(room + 1) :]
-        line = mujoco.mjtGeom.mjGEOM_LINE
-        zero3, zero9 = np.zeros(3), np.zeros(9)
-        for a, b in itertools.pairwise(points):
-            geom = scene.geoms[scene.ngeom]
-            mujoco.mjv_initGeom(geom, line, zero3, zero3, zero9, TRAIL_COLOR)
-            mujoco.mjv_connector(
-                geom,
-                line,
-                TRAIL_WIDTH_PX,
-                np.array([a[0], a[1], TRAIL_HEIGHT]),
-                np.array([b[0], b[1], TRAIL_HEIGHT]),
-            )
-            scene.ngeom += 1
+        world = np.column_stack([points, np.full(len(points), TRAIL_HEIGHT)])
+        pixels, front = self.project(world)
+        flat[rasterize_polyline(pixels[front], self.settings.width, self.settings.height)] = (
+            TRAIL_RGB
+        )
+        return frame
 
     def _caption(self, frame: np.ndarray, step: int) -> np.ndarray:
-        from PIL import Image, ImageDraw
-
         sigma = float(self.sigma[step])
         if abs(sigma) < 1 - 1e-12:
             branch = f"sliding (sigma_eq = {sigma:+.2f})"
         else:
             branch = f"sigma = {sigma:+.0f} ({'F0 + K' if sigma > 0 else 'F0 - K'})"
-        text = f"{self.problem.scenario.name}   t = {self.t[step]:5.2f} s   {branch}"
-        image = Image.fromarray(frame)
-        draw = ImageDraw.Draw(image, "RGBA")
-        box = draw.textbbox((0, 0), text, font=self._font)
+        text = f"{self.title}   t = {self.t[step]:5.2f} s   {branch}"
+        self._captions.draw(frame, text)
+        return frame
+
+
+def rasterize_polyline(
+    pixels: np.ndarray, width: int, height: int, thickness: int = TRAIL_WIDTH_PX
+) -> np.ndarray:
+    """Flat pixel indices of a polyline ``(M, 2)`` (column, row) drawn ``thickness`` px wide."""
+    if len(pixels) < 2:
+        return np.empty(0, dtype=np.int64)
+    starts, ends = pixels[:-1], pixels[1:]
+    lengths = np.linalg.norm(ends - starts, axis=1)
+    counts = np.maximum(2, np.ceil(lengths / 0.5).astype(np.int64) + 1)
+    counts = np.minimum(counts, 4 * (width + height))  # a segment cut by the view: bounded
+    owner = np.repeat(np.arange(len(starts)), counts)
+    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    fraction = (offsets / np.repeat(counts - 1, counts))[:, None]
+    samples = starts[owner] + fraction * (ends[owner] - starts[owner])
+    radius = thickness // 2
+    grid = np.arange(-radius, radius + 1)
+    disk = np.array(
+        [(dx, dy) for dx in grid for dy in grid if dx * dx + dy * dy <= radius * radius + 1]
+    )
+    cells = np.rint(samples).astype(np.int64)[:, None, :] + disk[None, :, :]
+    cells = cells.reshape(-1, 2)
+    inside = (
+        (cells[:, 0] >= 0) & (cells[:, 0] < width) & (cells[:, 1] >= 0) & (cells[:, 1] < height)
+    )
+    cells = cells[inside]
+    return np.unique(cells[:, 1] * width + cells[:, 0])
+
+
+class CaptionPainter:
+    """Draws one line of text in a dark box onto frames, from a cache of glyph masks.
+
+    Each character is rasterised once (Pillow, FreeType); a frame then costs a few
+    numpy blends on the caption's box instead of a full-image round trip through PIL.
+    """
+
+    def __init__(self, size: int) -> None:
+        from PIL import ImageFont
+
+        self._font = ImageFont.load_default(size=size)
+        ascent, descent = self._font.getmetrics()
+        self._height = ascent + descent
+        self._glyphs: dict[str, tuple[np.ndarray, int]] = {}
+
+    def _glyph(self, char: str) -> tuple[np.ndarray, int]:
+        if char not in self._glyphs:
+            from PIL import Image, ImageDraw
+
+            advance = max(1, round(self._font.getlength(char)))
+            image = Image.new("L", (advance + 2, self._height), 0)
+            ImageDraw.Draw(image).text((0, 0), char, font=self._font, fill=255)
+            self._glyphs[char] = (np.asarray(image, dtype=np.float32) / 255.0, advance)
+        return self._glyphs[char]
+
+    def draw(self, frame: np.ndarray, text: str, origin: tuple[int, int] = (4, 4)) -> None:
+        """Paint ``text`` onto ``frame`` ``(H, W, 3)`` uint8 in place."""
         pad = 6
-        draw.rectangle((4, 4, 4 + box[2] + 2 * pad, 4 + box[3] + 2 * pad), fill=(0, 0, 0, 150))
-        draw.text((4 + pad, 4 + pad), text, font=self._font, fill=(255, 255, 255, 255))
-        return np.asarray(image)
+        glyphs = [self._glyph(c) for c in text]
+        width = sum(advance for _, advance in glyphs) + 2 * pad + 2
+        x0, y0 = origin
+        x1 = min(frame.shape[1], x0 + width)
+        y1 = min(frame.shape[0], y0 + self._height + 2 * pad)
+        alpha = np.zeros((y1 - y0, width), dtype=np.float32)
+        cursor = pad
+        for mask, advance in glyphs:
+            h, w = mask.shape
+            piece = alpha[pad : pad + h, cursor : cursor + w]
+            np.maximum(piece, mask[: piece.shape[0], : piece.shape[1]], out=piece)
+            cursor += advance
+        alpha = alpha[:, : x1 - x0, None]
+        box = frame[y0:y1, x0:x1].astype(np.float32) * 0.42  # dark translucent box
+        frame[y0:y1, x0:x1] = (box + (255.0 - box) * alpha).astype(np.uint8)
 
 
 @dataclass(frozen=True)
@@ -231,9 +333,48 @@ def _configure_ffmpeg() -> None:
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
 
 
+class _BackgroundWriter:
+    """Feeds frames to a mediapy writer from a thread.
+
+    Rendering goes on while a frame is piped to ffmpeg (a write blocks until ffmpeg
+    has read the whole frame).
+    """
+
+    def __init__(self, writer: object, depth: int = 4) -> None:
+        self._writer = writer
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="video-writer", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            frame = self._queue.get()
+            if frame is None:
+                return
+            if self._error is None:
+                try:
+                    self._writer.add_image(frame)
+                except BaseException as error:
+                    self._error = error
+
+    def add_image(self, frame: np.ndarray) -> None:
+        """Queue one frame (raises what the writer thread met)."""
+        if self._error is not None:
+            raise self._error
+        self._queue.put(frame)
+
+    def close(self) -> None:
+        """Wait until every queued frame is written."""
+        self._queue.put(None)
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+
+
 @contextlib.contextmanager
 def video_writer(path: Path, settings: RenderSettings) -> Iterator[object]:
-    """A streaming mediapy writer (h264, ``ENCODER_CRF``)."""
+    """A streaming mediapy writer (h264, ``ENCODER_CRF``) fed from a background thread."""
     import mediapy
 
     _configure_ffmpeg()
@@ -242,9 +383,13 @@ def video_writer(path: Path, settings: RenderSettings) -> Iterator[object]:
         shape=(settings.height, settings.width),
         fps=settings.fps,
         crf=ENCODER_CRF,
-        ffmpeg_args=["-preset", "veryfast"],
+        ffmpeg_args=ENCODER_ARGS,
     ) as writer:
-        yield writer
+        background = _BackgroundWriter(writer)
+        try:
+            yield background
+        finally:
+            background.close()
 
 
 def render_frames(
@@ -280,6 +425,7 @@ def render_video(
     duration: float | None = None,
     progress: bool = False,
     rollout_result: object | None = None,
+    workers: int | None = 1,
 ) -> RenderReport:
     """Simulate a scenario in MuJoCo and write its video to ``output`` (atomically).
 
@@ -290,7 +436,12 @@ def render_video(
       duration: simulated seconds (default: the scenario's).
       progress: progress bars on stderr.
       rollout_result: a rollout with recorded states to render instead of simulating.
+      workers: rendering processes (1, the default: this process only; ``None``: one
+        per core). Fewer are used for short videos (:func:`parallel_render.worker_count`).
+        On a 2-core machine llvmpipe already spreads one renderer over both cores, so
+        extra processes gain little there (see the benchmark); they pay off with more cores.
     """
+    from patrolnav_mj.parallel_render import RecordedRun, render_parallel, worker_count
     from patrolnav_mj.rollout import rollout
 
     settings = settings or settings_from_scenario(problem)
@@ -303,8 +454,34 @@ def render_video(
     if result.qpos is None:
         raise ValueError("render_video needs a rollout with record_states=True")
     steps = frame_steps(result.t, settings.fps)
+    count = worker_count(workers, len(steps))
+    if count > 1:
+        run = RecordedRun(
+            problem.scenario.name,
+            result.scene.model,
+            result.t,
+            result.qpos,
+            result.positions,
+            result.sigma,
+        )
+        with atomic_path(target) as temporary:
+            render_parallel(run, steps, temporary, settings, count, progress=progress)
+        return RenderReport(
+            path=target,
+            frames=len(steps),
+            width=settings.width,
+            height=settings.height,
+            fps=settings.fps,
+            duration_s=len(steps) / settings.fps,
+        )
     renderer = FrameRenderer(
-        problem, result.scene, result.t, result.qpos, result.positions, result.sigma, settings
+        problem.scenario.name,
+        result.scene.model,
+        result.t,
+        result.qpos,
+        result.positions,
+        result.sigma,
+        settings,
     )
     try:
         with atomic_path(target) as temporary, video_writer(temporary, settings) as writer:

@@ -29,6 +29,7 @@ import numpy as np
 from controllers.drive import DifferentialDrive, PatrolController
 from controllers.kinematic import start_problems
 from controllers.metrics import Metrics, path_progress
+from controllers.native import LOG_COLUMNS, native_controller
 from controllers.obstacles import min_w
 from controllers.scenario import Problem
 from patrolnav_mj.model import SceneModel, build_scene
@@ -75,6 +76,7 @@ class RolloutResult:
     scene: SceneModel
     qpos: np.ndarray | None = None
     qvel: np.ndarray | None = field(default=None, repr=False)
+    native: bool = False
 
 
 def make_controller(problem: Problem, model: mujoco.MjModel) -> PatrolController:
@@ -116,6 +118,16 @@ def control_decimation(problem: Problem, model: mujoco.MjModel) -> int:
     return max(1, round(1.0 / (rate * model.opt.timestep)))
 
 
+def controller_for(problem: Problem, model: mujoco.MjModel | None = None) -> object:
+    """The compiled controller when a C compiler is available, else the Python one.
+
+    Both have ``wheel_command(x, y, theta)`` and ``reset()``; the compiled one also
+    runs as a MuJoCo control callback. They agree to 1e-12 (tested).
+    """
+    python = make_controller(problem, model)
+    return native_controller(python) or python
+
+
 def rollout(
     problem: Problem,
     *,
@@ -123,6 +135,7 @@ def rollout(
     scene: SceneModel | None = None,
     progress: bool = False,
     record_states: bool = False,
+    native: bool | None = None,
 ) -> RolloutResult:
     """Simulate a resolved scenario in MuJoCo.
 
@@ -132,6 +145,13 @@ def rollout(
       scene: a prebuilt scene (default: built from ``problem``).
       progress: show a progress bar on stderr.
       record_states: also keep ``qpos``/``qvel`` of every step (for rendering).
+      native: force (``True``) or forbid (``False``) the compiled controller;
+        default: compiled when a C compiler is available.
+
+    The controller runs as MuJoCo's control callback (``mjcb_control``): inside
+    ``mj_step``, after the kinematics of the current state, so it sees its
+    sensors without delay. The log row ``k`` is the state at ``t = k dt`` and
+    the command applied from it.
 
     A start inside an obstacle or on the singular set is not simulated: the
     result holds the start pose only and ``metrics.status = "invalid_start"``
@@ -144,31 +164,31 @@ def rollout(
     model = scene.model
     data = mujoco.MjData(model)
     set_initial_state(scene, data, problem)
-    controller = make_controller(problem, model)
     duration = problem.scenario.duration_s if duration is None else float(duration)
     dt = model.opt.timestep
     steps = max(1, round(duration / dt))
     decimation = control_decimation(problem, model)
 
-    is_robot = np.zeros(model.ngeom, dtype=bool)
-    is_robot[list(scene.robot_geoms)] = True
-    is_obstacle = np.zeros(model.ngeom, dtype=bool)
-    is_obstacle[list(scene.obstacle_geoms)] = True
-    pair_table = np.logical_or(np.outer(is_robot, is_obstacle), np.outer(is_obstacle, is_robot))
-
-    t_log = np.empty(steps + 1)
-    positions = np.empty((steps + 1, 2))
-    headings = np.empty(steps + 1)
-    sigmas = np.empty(steps + 1)
-    commands = np.empty((steps + 1, 2))
+    python_controller = make_controller(problem, model)
+    compiled = None if native is False else native_controller(python_controller)
+    if native is True and compiled is None:
+        raise RuntimeError("the compiled controller is not available (no C compiler?)")
+    log = np.zeros((steps + 1, len(LOG_COLUMNS)))
+    site = data.site_xpos[scene.control_site]
+    xmat = data.xmat[scene.base_body]
+    if compiled is not None:
+        compiled.bind(
+            site, xmat, data.ctrl, scene.left_actuator, scene.right_actuator, log, decimation
+        )
+        callback = compiled.callback
+    else:
+        callback = _python_callback(
+            python_controller, scene, site, xmat, data.ctrl, log, decimation
+        )
+    contact_sensor = int(model.sensor_adr[scene.contact_sensor])
+    sensordata = data.sensordata
     qpos_log = np.empty((steps + 1, model.nq)) if record_states else None
     qvel_log = np.empty((steps + 1, model.nv)) if record_states else None
-
-    site_xpos = data.site_xpos[scene.control_site]
-    base_xmat = data.xmat[scene.base_body]
-    ctrl = data.ctrl
-    left_index, right_index = scene.left_actuator, scene.right_actuator
-    wheel_command = controller.wheel_command
 
     contacts: list[tuple[float, str, str, float]] = []
     contact_steps = 0
@@ -176,83 +196,63 @@ def rollout(
     status, message = "ok", ""
     stuck_window = max(1, round(STUCK_TIME_S / dt))
     bar = _progress_bar(steps, dt, enabled=progress)
-
-    def log(k: int, sigma: float) -> None:
-        t_log[k] = data.time
-        positions[k, 0] = site_xpos[0]
-        positions[k, 1] = site_xpos[1]
-        headings[k] = math.atan2(base_xmat[3], base_xmat[0])
-        sigmas[k] = sigma
-        commands[k, 0] = ctrl[left_index]
-        commands[k, 1] = ctrl[right_index]
-        if qpos_log is not None:
-            qpos_log[k] = data.qpos
-            qvel_log[k] = data.qvel
-
-    sigma = 1.0
-    log(0, sigma)
-    last = 0
-    for k in range(steps):
-        if k % decimation == 0:
-            theta = math.atan2(base_xmat[3], base_xmat[0])
-            left, right, sigma = wheel_command(site_xpos[0], site_xpos[1], theta)
-            ctrl[left_index] = left
-            ctrl[right_index] = right
-        mujoco.mj_step(model, data)
-        ncon = data.ncon
-        if ncon:
-            geoms = data.contact.geom[:ncon]
-            hits = pair_table[geoms[:, 0], geoms[:, 1]]
-            if hits.any():
+    done = 0
+    previous_callback = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(callback)
+    try:
+        for k in range(steps):
+            if qpos_log is not None:
+                qpos_log[k] = data.qpos
+                qvel_log[k] = data.qvel
+            mujoco.mj_step(model, data)
+            done = k + 1
+            if sensordata[contact_sensor]:
                 contact_steps += 1
-                for index in np.flatnonzero(hits):
-                    g1, g2 = geoms[index]
-                    contacts.append(
-                        (
-                            float(data.time),
-                            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(g1)),
-                            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(g2)),
-                            float(data.contact.dist[index]),
-                        )
-                    )
-        log(k + 1, sigma)
-        last = k + 1
-        if k % CLEARANCE_EVERY == 0 and scene.obstacle_geoms:
-            clearance = min(clearance, _clearance(model, data, scene))
-        if k % WARNING_CHECK_EVERY == 0:
-            problem_text = _instability(model, data)
-            if problem_text:
-                status, message = "unstable", f"t = {data.time:.3f} s: {problem_text}"
-                break
-            if k >= stuck_window:
-                moved = np.linalg.norm(positions[k + 1] - positions[k + 1 - stuck_window])
-                if moved < STUCK_DISTANCE:
-                    status = "stuck"
-                    message = (
-                        f"t = {data.time:.3f} s: the controlled point moved {moved:.3g} m in the "
-                        f"last {STUCK_TIME_S:g} s (at {positions[k + 1, 0]:.3f}, "
-                        f"{positions[k + 1, 1]:.3f})"
-                    )
+                contacts.extend(_robot_obstacle_contacts(model, data, scene, k * dt))
+            if k % CLEARANCE_EVERY == 0 and scene.obstacle_geoms:
+                clearance = min(clearance, _clearance(model, data, scene))
+            if k % WARNING_CHECK_EVERY == 0:
+                problem_text = _instability(model, data)
+                if problem_text:
+                    status, message = "unstable", f"t = {k * dt:.3f} s: {problem_text}"
                     break
-        if bar is not None and k % 500 == 0:
-            bar.update(min(500, steps - k))
-    if bar is not None:
-        bar.close()
+                if k >= stuck_window:
+                    moved = float(np.hypot(*(log[k, :2] - log[k - stuck_window, :2])))
+                    if moved < STUCK_DISTANCE:
+                        status = "stuck"
+                        message = (
+                            f"t = {k * dt:.3f} s: the controlled point moved {moved:.3g} m in "
+                            f"the last {STUCK_TIME_S:g} s (at {log[k, 0]:.3f}, {log[k, 1]:.3f})"
+                        )
+                        break
+            if bar is not None and k % 500 == 0:
+                bar.update(min(500, steps - k))
+    finally:
+        mujoco.set_mjcb_control(previous_callback)
+        if bar is not None:
+            bar.close()
+    # the state after the last step: kinematics without the callback
+    mujoco.mj_kinematics(model, data)
+    log[done, :3] = site[0], site[1], math.atan2(xmat[3], xmat[0])
+    log[done, 3:] = log[done - 1, 3:]
+    if qpos_log is not None:
+        qpos_log[done] = data.qpos
+        qvel_log[done] = data.qvel
     problem_text = _instability(model, data)
     if status == "ok" and problem_text:
-        status, message = "unstable", f"t = {data.time:.3f} s: {problem_text}"
+        status, message = "unstable", f"t = {done * dt:.3f} s: {problem_text}"
     if scene.obstacle_geoms:
         clearance = min(clearance, _clearance(model, data, scene))
 
-    count = last + 1
-    t = t_log[:count]
-    result_positions = positions[:count]
+    count = done + 1
+    log = log[:count]
+    t = np.arange(count) * dt
     metrics = _metrics(
         problem,
         t,
-        result_positions,
-        headings[:count],
-        sigmas[:count],
+        log[:, :2],
+        log[:, 2],
+        log[:, 3],
         contacts,
         contact_steps,
         clearance if math.isfinite(clearance) else None,
@@ -261,16 +261,59 @@ def rollout(
     )
     return RolloutResult(
         t=t,
-        positions=result_positions,
-        headings=headings[:count],
-        sigma=sigmas[:count],
-        wheel_commands=commands[:count],
+        positions=log[:, :2].copy(),
+        headings=log[:, 2].copy(),
+        sigma=log[:, 3].copy(),
+        wheel_commands=log[:, 4:6].copy(),
         contacts=contacts,
         metrics=metrics,
         scene=scene,
         qpos=None if qpos_log is None else qpos_log[:count],
         qvel=None if qvel_log is None else qvel_log[:count],
+        native=compiled is not None,
     )
+
+
+def _python_callback(controller, scene, site, xmat, ctrl, log, decimation):  # noqa: ANN001, ANN202
+    """The Python twin of the compiled ``patrol_callback`` (same log layout)."""
+    controller.reset()
+    left_index, right_index = scene.left_actuator, scene.right_actuator
+    capacity = log.shape[0]
+    state = {"calls": 0, "sigma": 1.0}
+
+    def callback(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        calls = state["calls"]
+        x, y = site[0], site[1]
+        theta = math.atan2(xmat[3], xmat[0])
+        if calls % decimation == 0:
+            left, right, state["sigma"] = controller.wheel_command(x, y, theta)
+            ctrl[left_index] = left
+            ctrl[right_index] = right
+        if calls < capacity:
+            log[calls] = (x, y, theta, state["sigma"], ctrl[left_index], ctrl[right_index])
+        state["calls"] = calls + 1
+
+    return callback
+
+
+def _robot_obstacle_contacts(
+    model: mujoco.MjModel, data: mujoco.MjData, scene: SceneModel, t: float
+) -> list[tuple[float, str, str, float]]:
+    """The robot-obstacle pairs in MuJoCo's contact list (read when the sensor fires)."""
+    robot, obstacles = set(scene.robot_geoms), set(scene.obstacle_geoms)
+    found = []
+    for index in range(data.ncon):
+        g1, g2 = (int(g) for g in data.contact.geom[index])
+        if (g1 in robot and g2 in obstacles) or (g2 in robot and g1 in obstacles):
+            found.append(
+                (
+                    t,
+                    mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g1),
+                    mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g2),
+                    float(data.contact.dist[index]),
+                )
+            )
+    return found
 
 
 def _invalid_start(problem: Problem, scene: SceneModel, reason: str) -> RolloutResult:
@@ -307,24 +350,26 @@ def _invalid_start(problem: Problem, scene: SceneModel, reason: str) -> RolloutR
 
 
 def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: SceneModel) -> float:
-    """Smallest signed distance between a robot geom and an obstacle geom (m), capped."""
+    """Smallest signed distance between the robot and an obstacle geom (m), capped.
+
+    The chassis is the robot's nearest geom to any obstacle: every other robot geom
+    lies within the chassis' footprint disk and below its top, and the obstacles are
+    vertical prisms taller than the robot (a test checks this against all robot geoms).
+    """
     best = CLEARANCE_RANGE
+    chassis = scene.robot_geoms[0]
     for obstacle in scene.obstacle_geoms:
-        for robot_geom in scene.robot_geoms:
-            distance = mujoco.mj_geomDistance(
-                model, data, robot_geom, obstacle, CLEARANCE_RANGE, None
-            )
-            best = min(best, distance)
+        best = min(best, mujoco.mj_geomDistance(model, data, chassis, obstacle, best, None))
     return best
 
 
 def _instability(model: mujoco.MjModel, data: mujoco.MjData) -> str:
     """A message when MuJoCo raised a warning or the state is not finite, else ``""``."""
-    for index, warning in enumerate(data.warning):
-        if warning.number > 0:
-            name = mujoco.mjtWarning(index).name
-            return f"MuJoCo warning {name} (x{warning.number})"
-    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+    counts = data.warning.number
+    if counts.any():
+        index = int(np.flatnonzero(counts)[0])
+        return f"MuJoCo warning {mujoco.mjtWarning(index).name} (x{counts[index]})"
+    if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
         return "non-finite state"
     return ""
 

@@ -130,7 +130,7 @@ def test_unstable_simulation_is_reported(paper_problems, monkeypatch):
         return float("nan"), float("nan"), 1.0
 
     monkeypatch.setattr(PatrolController, "wheel_command", broken)
-    result = rollout(paper_problems["paper-fig1"], duration=2.0)
+    result = rollout(paper_problems["paper-fig1"], duration=2.0, native=False)
     assert result.metrics.status == "unstable"
     assert "MuJoCo warning" in result.metrics.message or "non-finite" in result.metrics.message
 
@@ -156,3 +156,39 @@ def test_mujoco_orbit_matches_kinematic_unicycle_heading_convention(paper_proble
     run = run_kinematic(problem, duration=0.001)
     ux, uy = run.trajectory.velocities[0]
     assert problem.start_heading == pytest.approx(np.arctan2(uy, ux))
+
+
+def test_compiled_and_python_controllers_give_the_same_run(paper_problems):
+    # the two implementations agree to 1e-12 per command; over a run the orbit matches closely
+    problem = paper_problems["paper-fig4"]
+    compiled = rollout(problem, duration=4.0, native=True)
+    python = rollout(problem, duration=4.0, native=False)
+    assert compiled.native and not python.native
+    assert np.max(np.abs(compiled.positions - python.positions)) < 1e-6
+    assert compiled.metrics.contact_steps == python.metrics.contact_steps == 0
+
+
+def test_contact_sensor_agrees_with_the_contact_list(paper_problems):
+    # the rollout counts collisions with MuJoCo's contact sensor; the negative control's
+    # contact steps equal those found by scanning MuJoCo's contact list after every step
+    from patrolnav_mj.rollout import set_initial_state
+
+    problem = resolve(paper_problems["paper-fig2"].scenario, avoidance=False)
+    result = rollout(problem, duration=3.0, record_states=True)
+    model = result.scene.model
+    data = mujoco.MjData(model)
+    set_initial_state(result.scene, data, problem)
+    scanned = 0
+    for k in range(len(result.t) - 1):
+        data.qpos[:] = result.qpos[k]
+        data.qvel[:] = result.qvel[k]
+        data.ctrl[:] = result.wheel_commands[k]
+        mujoco.mj_step(model, data)
+        robot, obstacles = set(result.scene.robot_geoms), set(result.scene.obstacle_geoms)
+        if any(
+            (int(c.geom[0]) in robot and int(c.geom[1]) in obstacles)
+            or (int(c.geom[1]) in robot and int(c.geom[0]) in obstacles)
+            for c in data.contact[: data.ncon]
+        ):
+            scanned += 1
+    assert scanned == result.metrics.contact_steps > 0

@@ -1,0 +1,91 @@
+"""Benchmark: the closed-loop MuJoCo rollout against a bare ``mj_step`` loop.
+
+* bare: ``for _ in range(n): mujoco.mj_step(model, data)`` on the same compiled
+  paper-fig4 model, constant wheel commands;
+* closed loop: :func:`patrolnav_mj.rollout.rollout` -- the paper's controller at
+  every physics step, contact monitoring, trajectory logging, periodic clearance;
+* dm_control: the same controller as a policy through ``Environment.step``.
+
+Repetitions are interleaved (bare, closed loop, dm_control, bare, ...) and the
+medians compared: the ratio is steps/s of each loop over the bare loop.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from bench.timing import table
+
+
+def run(quick: bool) -> str:
+    """Steps per second of each loop and their ratios to the bare loop."""
+    import mujoco
+
+    from patrolnav_mj.env import load, paper_policy
+    from patrolnav_mj.model import build_scene
+    from patrolnav_mj.rollout import rollout, set_initial_state
+    from patrolnav_mj.scenario_files import load_builtin
+    from patrolnav_mj.validation import validated_problem
+
+    problem = validated_problem(load_builtin("paper-fig4"))
+    scene = build_scene(problem)
+    model = scene.model
+    duration = 1.0 if quick else 20.0
+    steps = round(duration / model.opt.timestep)
+    env_steps = min(steps, 500 if quick else 2500)
+    repeats = 1 if quick else 5
+    data = mujoco.MjData(model)
+
+    def bare() -> float:
+        set_initial_state(scene, data, problem)
+        data.ctrl[:] = 20.0
+        begin = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(model, data)
+        return (time.perf_counter() - begin) / steps
+
+    def closed_loop() -> float:
+        begin = time.perf_counter()
+        rollout(problem, duration=duration, scene=scene)
+        return (time.perf_counter() - begin) / steps
+
+    environment = load(problem)
+
+    def through_dm_control() -> float:
+        policy = paper_policy(environment)
+        time_step = environment.reset()
+        begin = time.perf_counter()
+        for _ in range(env_steps):
+            time_step = environment.step(policy(time_step))
+        return (time.perf_counter() - begin) / env_steps
+
+    samples: dict[str, list[float]] = {"bare": [], "closed": [], "dm": []}
+    for _ in range(repeats):
+        samples["bare"].append(bare())
+        samples["closed"].append(closed_loop())
+        samples["dm"].append(through_dm_control())
+    bare_s, closed_s, dm_s = (statistics.median(samples[k]) for k in ("bare", "closed", "dm"))
+    rows = [
+        (
+            "bare mj_step loop (constant controls)",
+            f"{1 / bare_s:,.0f}",
+            f"{bare_s * 1e6:.1f}",
+            "1.00",
+        ),
+        (
+            "closed loop: controller every step + contacts + log",
+            f"{1 / closed_s:,.0f}",
+            f"{closed_s * 1e6:.1f}",
+            f"{bare_s / closed_s:.2f}",
+        ),
+        (
+            "closed loop through dm_control Environment.step",
+            f"{1 / dm_s:,.0f}",
+            f"{dm_s * 1e6:.1f}",
+            f"{bare_s / dm_s:.2f}",
+        ),
+    ]
+    return "MuJoCo rollout of paper-fig4 (steps/s; ratio to the bare loop)\n" + table(
+        rows, ("loop", "steps/s", "us/step", "ratio")
+    )

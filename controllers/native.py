@@ -1,0 +1,332 @@
+"""The paper's controller compiled to native code (C, through the system compiler) for speed.
+
+The closed-loop field (17) of a scenario is exported from its exact sympy
+expressions with common sub-expression elimination and sympy's C99 printer;
+the controller chain of :mod:`controllers.drive` (sampled sliding, hysteresis,
+speed cap, point-offset feedback linearization, wheel kinematics and
+saturation) is written once in C below, line for line the Python one. The
+source contains only numbers, arithmetic and ``libm`` calls: nothing a user
+typed. It is compiled with ``cc -O2 -ffp-contract=off`` into a shared library
+cached under ``~/.cache/patrolnav`` (keyed by the source's SHA-256) and loaded
+with ``ctypes``.
+
+Two entry points:
+
+* ``patrol_command(params, x, y, theta, state, out)``: one command (the
+  :class:`NativeController` method ``wheel_command``);
+* ``patrol_callback(m, d)``: a ``mjcb_control`` callback. Bound once per
+  rollout (:meth:`NativeController.bind`) to the ``MjData`` arrays it reads
+  (the controlled point's site, the base's rotation) and writes (``ctrl``) and to
+  the trajectory log; MuJoCo then runs the controller inside ``mj_step`` with
+  no Python in the loop.
+
+Without a C compiler (or with ``PATROLNAV_NATIVE=0``) :func:`native_controller`
+returns ``None`` and callers use the Python controller: same results to
+1e-12 (tested), about five times slower. This module never imports mujoco.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import weakref
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+from controllers.drive import PatrolController
+
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+_CHAIN = r"""
+/* the chain of controllers.drive, in the same order of operations */
+enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING, NPARAM };
+
+static void capped(double *ux, double *uy, double cap) {
+  double speed = hypot(*ux, *uy);
+  if (speed > cap) { *ux = *ux * cap / speed; *uy = *uy * cap / speed; }
+}
+
+void patrol_command(const double *prm, double x, double y, double theta,
+                    double *state, double *out) {
+  double v[7];
+  field(x, y, v);
+  double F0x = v[0], F0y = v[1], Kx = v[2], Ky = v[3], phi = v[4], dpx = v[5], dpy = v[6];
+  double cap = prm[CAP], ux, uy, sigma;
+  if (prm[SWITCHING] == 0.0) {
+    ux = F0x + Kx; uy = F0y + Ky; capped(&ux, &uy, cap); sigma = 1.0;
+  } else {
+    double nF0 = dpx * F0x + dpy * F0y;
+    double nK = dpx * Kx + dpy * Ky;
+    double g2 = dpx * dpx + dpy * dpy;
+    if (nK > 0 && nF0 + nK > 0 && 0 > nF0 - nK
+        && phi * phi < prm[BAND] * prm[BAND] * g2) {
+      sigma = -nF0 / nK;
+      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      double speed = hypot(ux, uy);
+      if (speed > cap) { ux = ux * cap / speed; uy = uy * cap / speed; }
+      double pull = prm[GAIN] * phi / g2;
+      ux = ux - pull * dpx; uy = uy - pull * dpy;
+      capped(&ux, &uy, cap);
+      *state = 0.0;
+    } else {
+      double rule = phi <= 0 ? 1.0 : -1.0;
+      if (*state == 0.0 || phi * phi > prm[HYST] * prm[HYST] * g2) *state = rule;
+      sigma = *state;
+      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      capped(&ux, &uy, cap);
+    }
+  }
+  double c = cos(theta), s = sin(theta);
+  double speed = ux * c + uy * s, omega = (-ux * s + uy * c) / prm[OFFSET];
+  double left = (speed - omega * prm[HALF_TRACK]) / prm[RADIUS];
+  double right = (speed + omega * prm[HALF_TRACK]) / prm[RADIUS];
+  double largest = fmax(fabs(left), fabs(right));
+  if (largest > prm[WMAX]) {
+    double scale = prm[WMAX] / largest;
+    left = left * scale; right = right * scale;
+  }
+  out[0] = left; out[1] = right; out[2] = sigma;
+}
+
+/* mjcb_control: MuJoCo calls this inside mj_step, after the kinematics of the
+   current state; it logs the state and (every `decimation` calls) the command. */
+static struct {
+  const double *prm, *site, *xmat;
+  double *ctrl, *state, *log;
+  long left, right, decimation, capacity, calls;
+  double last[3];
+} ctx;
+
+void patrol_bind(const double *prm, const double *site, const double *xmat, double *ctrl,
+                 long left, long right, double *state, double *log, long capacity,
+                 long decimation) {
+  ctx.prm = prm; ctx.site = site; ctx.xmat = xmat; ctx.ctrl = ctrl;
+  ctx.left = left; ctx.right = right; ctx.state = state; ctx.log = log;
+  ctx.capacity = capacity; ctx.decimation = decimation; ctx.calls = 0;
+  ctx.last[0] = ctx.last[1] = 0.0; ctx.last[2] = 1.0;
+}
+
+long patrol_calls(void) { return ctx.calls; }
+
+/* the field alone: F0x, F0y, Kx, Ky, phi, dphi/dx, dphi/dy (for the tests) */
+void patrol_field(double x, double y, double *out) { field(x, y, out); }
+
+void patrol_callback(const void *m, void *d) {
+  (void)m; (void)d;
+  double x = ctx.site[0], y = ctx.site[1];
+  double theta = atan2(ctx.xmat[3], ctx.xmat[0]);
+  if (ctx.calls % ctx.decimation == 0) {
+    patrol_command(ctx.prm, x, y, theta, ctx.state, ctx.last);
+    ctx.ctrl[ctx.left] = ctx.last[0];
+    ctx.ctrl[ctx.right] = ctx.last[1];
+  }
+  if (ctx.calls < ctx.capacity) {
+    double *row = ctx.log + 6 * ctx.calls;
+    row[0] = x; row[1] = y; row[2] = theta; row[3] = ctx.last[2];
+    row[4] = ctx.ctrl[ctx.left]; row[5] = ctx.ctrl[ctx.right];
+  }
+  ctx.calls++;
+}
+"""
+
+LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
+"""Columns of the trajectory log the callback fills (one row per physics step)."""
+
+
+def field_source(controller: PatrolController) -> str:
+    """C source of ``static void field(double x, double y, double *out)`` (7 outputs)."""
+    field = controller.field
+    expressions = list(field._compiled.expressions[:7])
+    x_symbol, y_symbol = field.synthesis.variables
+    mapping = {x_symbol: sp.Symbol("x_in", real=True), y_symbol: sp.Symbol("y_in", real=True)}
+    expressions = [e.xreplace(mapping) for e in expressions]
+    replacements, reduced = sp.cse(expressions, symbols=sp.numbered_symbols("t"))
+    printer = C99CodePrinter()
+    lines = ["static void field(double x_in, double y_in, double *out) {"]
+    for symbol, expression in replacements:
+        lines.append(f"  const double {symbol} = {printer.doprint(expression)};")
+    for index, expression in enumerate(reduced):
+        lines.append(f"  out[{index}] = {printer.doprint(expression)};")
+    lines.append("}")
+    return "\n".join(lines)
+
+
+def controller_source(controller: PatrolController) -> str:
+    """The whole C translation unit."""
+    return "#include <math.h>\n\n" + field_source(controller) + "\n" + _CHAIN
+
+
+def _compiler() -> str | None:
+    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if candidate and shutil.which(candidate):
+            return shutil.which(candidate)
+    return None
+
+
+def _cache_folder() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    folder = Path(base) / "patrolnav" / "native"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".writable"
+        probe.touch()
+        return folder
+    except OSError:
+        fallback = Path(tempfile.gettempdir()) / f"patrolnav-native-{os.getuid()}"
+        fallback.mkdir(parents=True, exist_ok=True)
+        return fallback
+
+
+def compile_library(source: str) -> Path | None:
+    """Compile ``source`` to a shared library (cached); ``None`` when no compiler works."""
+    compiler = _compiler()
+    if compiler is None:
+        return None
+    digest = hashlib.sha256(source.encode()).hexdigest()[:24]
+    folder = _cache_folder()
+    library = folder / f"patrol_{digest}.so"
+    if library.exists():
+        return library
+    with tempfile.TemporaryDirectory(dir=folder) as work:
+        c_file = Path(work) / "patrol.c"
+        c_file.write_text(source)
+        built = Path(work) / "patrol.so"
+        command = [compiler, "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-o", str(built),
+                   str(c_file), "-lm"]  # fmt: skip
+        try:
+            subprocess.run(command, check=True, capture_output=True, timeout=120)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        os.replace(built, library)  # atomic: concurrent builders agree
+    return library
+
+
+class NativeController:
+    """The compiled controller, with :class:`~controllers.drive.PatrolController`'s interface.
+
+    Attributes:
+      library: the loaded ``ctypes.CDLL``.
+      callback: ``patrol_callback`` as a C function pointer (for ``mujoco.set_mjcb_control``).
+    """
+
+    def __init__(self, controller: PatrolController, library_path: Path) -> None:
+        self.python = controller
+        self.library = ctypes.CDLL(str(library_path))
+        drive = controller.drive
+        self.params = np.array(
+            [
+                controller.speed_cap,
+                controller.sliding_gain,
+                controller.band,
+                controller.hysteresis,
+                controller.offset,
+                drive.wheel_radius,
+                0.5 * drive.track_width,
+                drive.max_wheel_speed,
+                1.0 if controller.field.has_switching else 0.0,
+            ]
+        )
+        self._state = np.zeros(1)
+        self._out = np.zeros(3)
+        command = self.library.patrol_command
+        command.argtypes = [_DOUBLE_P, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                            _DOUBLE_P, _DOUBLE_P]  # fmt: skip
+        command.restype = None
+        self._command = command
+        self._params_p = self.params.ctypes.data_as(_DOUBLE_P)
+        self._state_p = self._state.ctypes.data_as(_DOUBLE_P)
+        self._out_p = self._out.ctypes.data_as(_DOUBLE_P)
+        bind = self.library.patrol_bind
+        long = ctypes.c_long
+        bind.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, long, long,
+                         _DOUBLE_P, _DOUBLE_P, long, long]  # fmt: skip
+        bind.restype = None
+        self._bind = bind
+        self.library.patrol_calls.restype = ctypes.c_long
+        self.callback = self.library.patrol_callback
+        self._bound: tuple = ()
+
+    def reset(self) -> None:
+        """Forget the branch in force."""
+        self._state[0] = 0.0
+
+    def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        """``(w_left, w_right, sigma)``, as :meth:`PatrolController.wheel_command`."""
+        self._command(self._params_p, x, y, theta, self._state_p, self._out_p)
+        out = self._out
+        return float(out[0]), float(out[1]), float(out[2])
+
+    def bind(
+        self,
+        site: np.ndarray,
+        xmat: np.ndarray,
+        ctrl: np.ndarray,
+        left: int,
+        right: int,
+        log: np.ndarray,
+        decimation: int,
+    ) -> None:
+        """Point the callback at ``MjData`` arrays and a log ``(capacity, 6)`` (float64, C order).
+
+        ``site``/``xmat`` are views of the controlled point's ``site_xpos`` row and the
+        base's ``xmat`` row; the arrays must outlive the rollout (references are kept).
+        """
+        for array in (site, xmat, ctrl, log):
+            if array.dtype != np.float64 or not array.flags.c_contiguous:
+                raise ValueError("bind needs C-contiguous float64 arrays")
+        self.reset()
+        self._bound = (site, xmat, ctrl, log)
+        self._bind(
+            self._params_p,
+            site.ctypes.data_as(_DOUBLE_P),
+            xmat.ctypes.data_as(_DOUBLE_P),
+            ctrl.ctypes.data_as(_DOUBLE_P),
+            left,
+            right,
+            self._state_p,
+            log.ctypes.data_as(_DOUBLE_P),
+            log.shape[0],
+            decimation,
+        )
+
+    def field_values(self, x: float, y: float) -> np.ndarray:
+        """The compiled field ``(F0x, F0y, Kx, Ky, phi, dphi_x, dphi_y)`` at one point."""
+        out = np.zeros(7)
+        function = self.library.patrol_field
+        function.argtypes = [ctypes.c_double, ctypes.c_double, _DOUBLE_P]
+        function.restype = None
+        function(x, y, out.ctypes.data_as(_DOUBLE_P))
+        return out
+
+    @property
+    def calls(self) -> int:
+        """How many times the callback ran since :meth:`bind`."""
+        return int(self.library.patrol_calls())
+
+
+def native_enabled() -> bool:
+    """False when ``PATROLNAV_NATIVE=0`` asks for the Python controller."""
+    return os.environ.get("PATROLNAV_NATIVE", "1") != "0"
+
+
+_LIBRARIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Compiled library per closed-loop field object (code generation costs ~0.1 s)."""
+
+
+def native_controller(controller: PatrolController) -> NativeController | None:
+    """The compiled twin of ``controller``, or ``None`` (no compiler, or disabled)."""
+    if not native_enabled():
+        return None
+    if controller.field not in _LIBRARIES:
+        _LIBRARIES[controller.field] = compile_library(controller_source(controller))
+    library = _LIBRARIES[controller.field]
+    if library is None:
+        return None
+    return NativeController(controller, library)
