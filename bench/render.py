@@ -31,7 +31,13 @@ def run(quick: bool) -> str:
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
-    from patrolnav_mj.render import FrameRenderer, RenderSettings, frame_steps, video_writer
+    from patrolnav_mj.render import (
+        FrameRenderer,
+        RecordedRun,
+        RenderSettings,
+        frame_steps,
+        video_writer,
+    )
     from patrolnav_mj.rollout import rollout
 
     width, height = (160, 120) if quick else (640, 480)
@@ -41,33 +47,29 @@ def run(quick: bool) -> str:
     result = rollout(problem, duration=2.0 if quick else 20.0, record_states=True)
     steps = frame_steps(result.t, 30)
 
+    run = RecordedRun.of(problem, result)
+
     def frame_renderer(preset: str) -> FrameRenderer:
-        settings = RenderSettings(width=width, height=height, preset=preset)
-        return FrameRenderer(
-            problem.scenario.name,
-            result.scene.model,
-            result.t,
-            result.qpos,
-            result.positions,
-            result.sigma,
-            settings,
-        )
+        return FrameRenderer(run, RenderSettings(width=width, height=height, preset=preset))
+
+    def bare_loop(renderer: FrameRenderer) -> object:
+        """``update_scene`` + ``render`` only, on ``renderer``'s model and settings."""
+        data = mujoco.MjData(renderer.model)
+
+        def block(start: int) -> float:
+            begin = time.perf_counter()
+            for step in steps[start : start + frames_per_block]:
+                data.qpos[:] = result.qpos[step]
+                mujoco.mj_kinematics(renderer.model, data)
+                mujoco.mj_camlight(renderer.model, data)
+                renderer.renderer.update_scene(data, camera=renderer.camera)
+                renderer.renderer.render()
+            return (time.perf_counter() - begin) / frames_per_block
+
+        return block
 
     cpu = frame_renderer("cpu")
-    bare_renderer = cpu.renderer
-    data = mujoco.MjData(cpu.model)
-    camera = cpu.camera
-
-    def bare_block(start: int) -> float:
-        begin = time.perf_counter()
-        for step in steps[start : start + frames_per_block]:
-            data.qpos[:] = result.qpos[step]
-            mujoco.mj_kinematics(cpu.model, data)
-            mujoco.mj_camlight(cpu.model, data)
-            bare_renderer.update_scene(data, camera=camera)
-            bare_renderer.render()
-        return (time.perf_counter() - begin) / frames_per_block
-
+    bare_block = bare_loop(cpu)
     sim_seconds_per_frame = {"value": 0.0}
 
     def pipeline_block(start: int, writer: object) -> float:
@@ -78,18 +80,7 @@ def run(quick: bool) -> str:
         return elapsed / frames_per_block + sim_seconds_per_frame["value"]
 
     default = frame_renderer("default")
-    default_renderer = default.renderer
-    default_data = mujoco.MjData(default.model)
-
-    def default_block(start: int) -> float:
-        begin = time.perf_counter()
-        for step in steps[start : start + frames_per_block]:
-            default_data.qpos[:] = result.qpos[step]
-            mujoco.mj_kinematics(default.model, default_data)
-            mujoco.mj_camlight(default.model, default_data)
-            default_renderer.update_scene(default_data, camera=camera)
-            default_renderer.render()
-        return (time.perf_counter() - begin) / frames_per_block
+    default_block = bare_loop(default)
 
     # the physics of the pipeline: the recorded rollout, per frame of video
     begin = time.perf_counter()

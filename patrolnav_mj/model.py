@@ -166,6 +166,38 @@ def marker_boxes(
     return vertices, faces
 
 
+def _add_mesh_geom(
+    body: object,
+    spec: mujoco.MjSpec,
+    name: str,
+    vertices: np.ndarray,
+    *,
+    position: tuple[float, float, float],
+    rgba: tuple[float, float, float, float],
+    collides: bool,
+    faces: np.ndarray | None = None,
+) -> None:
+    """A mesh geom (and its mesh, named ``<name>_mesh``) in ``body``.
+
+    ``collides=False`` makes it visual-only: no contacts, no mass, geom group 1.
+    """
+    mesh = spec.add_mesh()
+    mesh.name = f"{name}_mesh"
+    mesh.uservert = np.asarray(vertices).ravel().tolist()
+    if faces is not None:
+        mesh.userface = np.asarray(faces).ravel().tolist()
+    geom = body.add_geom()
+    geom.name = name
+    geom.type = mujoco.mjtGeom.mjGEOM_MESH
+    geom.meshname = mesh.name
+    geom.pos = list(position)
+    geom.rgba = list(rgba)
+    if collides:
+        geom.contype, geom.conaffinity, geom.condim = 1, 1, 3
+    else:
+        geom.contype, geom.conaffinity, geom.group, geom.density = 0, 0, 1, 0
+
+
 def build_scene(problem: Problem) -> SceneModel:
     """Compile the MuJoCo model of a resolved scenario."""
     robot = problem.scenario.robot
@@ -175,48 +207,39 @@ def build_scene(problem: Problem) -> SceneModel:
     apply_robot(spec, robot)
     reach = robot.reach + robot.margin
     physical = tuple(physical_obstacle(w, reach) for w in problem.obstacles)
+    obstacles_body = spec.body(names.OBSTACLES_BODY)
     for cspace, shape in zip(problem.obstacles, physical, strict=True):
-        mesh = spec.add_mesh()
-        mesh.name = f"{names.OBSTACLE_MESH_PREFIX}{cspace.name}"
-        mesh.uservert = ellipse_prism(shape, OBSTACLE_HEIGHT).ravel().tolist()
-        geom = spec.body(names.OBSTACLES_BODY).add_geom()
-        geom.name = names.obstacle_geom(cspace.name)
-        geom.type = mujoco.mjtGeom.mjGEOM_MESH
-        geom.meshname = mesh.name
-        geom.pos = [shape.center[0], shape.center[1], 0.0]
-        geom.rgba = [0.82, 0.42, 0.32, 1.0]
-        geom.contype = 1
-        geom.conaffinity = 1
-        geom.condim = 3
-        outline_mesh = spec.add_mesh()
-        outline_mesh.name = f"{names.OBSTACLE_MESH_PREFIX}cspace_{cspace.name}"
-        outline_mesh.uservert = ellipse_prism(cspace, 0.004, 64).ravel().tolist()
-        outline = spec.worldbody.add_geom()
-        outline.name = names.cspace_geom(cspace.name)
-        outline.type = mujoco.mjtGeom.mjGEOM_MESH
-        outline.meshname = outline_mesh.name
-        outline.pos = [cspace.center[0], cspace.center[1], 0.001]
-        outline.rgba = [0.95, 0.55, 0.3, 0.35]
-        outline.contype = 0
-        outline.conaffinity = 0
-        outline.group = 1
-        outline.density = 0
+        _add_mesh_geom(
+            obstacles_body,
+            spec,
+            names.obstacle_geom(cspace.name),
+            ellipse_prism(shape, OBSTACLE_HEIGHT),
+            position=(shape.center[0], shape.center[1], 0.0),
+            rgba=(0.82, 0.42, 0.32, 1.0),
+            collides=True,
+        )
+        _add_mesh_geom(
+            spec.worldbody,
+            spec,
+            names.cspace_geom(cspace.name),
+            ellipse_prism(cspace, 0.004, 64),
+            position=(cspace.center[0], cspace.center[1], 0.001),
+            rgba=(0.95, 0.55, 0.3, 0.35),
+            collides=False,
+        )
     markers = _path_markers(problem)
     if len(markers):
-        mesh = spec.add_mesh()
-        mesh.name = names.PATH_MARKER_MESH
         vertices, faces = marker_boxes(markers, PATH_MARKER_HALF_SIZE, PATH_MARKER_HEIGHT)
-        mesh.uservert = vertices.ravel().tolist()
-        mesh.userface = faces.ravel().tolist()
-        dots = spec.worldbody.add_geom()
-        dots.name = names.PATH_MARKER_GEOM
-        dots.type = mujoco.mjtGeom.mjGEOM_MESH
-        dots.meshname = mesh.name
-        dots.rgba = [0.1, 0.1, 0.1, 1.0]
-        dots.contype = 0
-        dots.conaffinity = 0
-        dots.group = 1
-        dots.density = 0
+        _add_mesh_geom(
+            spec.worldbody,
+            spec,
+            names.PATH_MARKER_GEOM,
+            vertices,
+            faces=faces,
+            position=(0.0, 0.0, 0.0),
+            rgba=(0.1, 0.1, 0.1, 1.0),
+            collides=False,
+        )
     _place_overview(spec, problem)
     model = spec.compile()
 

@@ -48,10 +48,8 @@ CONTACT_SENSOR = "robot_obstacle_contacts"
 # added in code (patrolnav_mj.model)
 OBSTACLE_BODY_PREFIX = "obstacle_"
 OBSTACLE_GEOM_PREFIX = "obstacle_"
-OBSTACLE_MESH_PREFIX = "obstacle_mesh_"
 CSPACE_GEOM_PREFIX = "cspace_"
 PATH_MARKER_PREFIX = "path_marker"
-PATH_MARKER_MESH = "path_marker_mesh"
 PATH_MARKER_GEOM = "path_markers"
 
 

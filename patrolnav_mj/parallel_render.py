@@ -31,22 +31,10 @@ MIN_FRAMES_PER_WORKER = 60
 
 
 @dataclass(frozen=True)
-class RecordedRun:
-    """What a worker needs to render frames (all picklable)."""
-
-    title: str
-    model: object
-    t: np.ndarray
-    qpos: np.ndarray
-    positions: np.ndarray
-    sigma: np.ndarray
-
-
-@dataclass(frozen=True)
 class SegmentJob:
     """One worker's share: ``steps`` (logged step per frame) into ``path``."""
 
-    run: RecordedRun
+    run: object  # patrolnav_mj.render.RecordedRun
     steps: np.ndarray
     path: str
     settings: object
@@ -74,10 +62,7 @@ def render_segment(job: SegmentJob, report: object = None) -> None:
     from patrolnav_mj.render import FrameRenderer, video_writer
 
     report = report or (lambda n: print(n, flush=True))
-    run = job.run
-    renderer = FrameRenderer(
-        run.title, run.model, run.t, run.qpos, run.positions, run.sigma, job.settings
-    )
+    renderer = FrameRenderer(job.run, job.settings)
     try:
         with video_writer(Path(job.path), job.settings) as writer:
             for index, step in enumerate(job.steps):
@@ -103,7 +88,7 @@ def concatenate(segments: list[Path], output: Path) -> None:
 
 
 def render_parallel(
-    run: RecordedRun,
+    run: object,
     steps: np.ndarray,
     output: Path,
     settings: object,
@@ -111,7 +96,10 @@ def render_parallel(
     *,
     progress: bool = False,
 ) -> None:
-    """Render ``steps`` of ``run`` with ``workers`` processes into ``output`` (a path to fill)."""
+    """Render ``steps`` of ``run`` with ``workers`` processes into the path ``output``.
+
+    ``run`` is a :class:`~patrolnav_mj.render.RecordedRun`.
+    """
     chunks = [c for c in np.array_split(np.asarray(steps), workers) if len(c)]
     environment = dict(os.environ, LP_NUM_THREADS=str(max(1, default_workers() // len(chunks))))
     bar = _bar(len(steps), progress)

@@ -124,34 +124,55 @@ def make_renderer(model: object, settings: RenderSettings):  # noqa: ANN201
     return renderer
 
 
+@dataclass(frozen=True)
+class RecordedRun:
+    """A rollout as the renderer needs it (picklable, for worker processes).
+
+    Attributes:
+      title: the caption's first words (the scenario name).
+      model: the simulated ``MjModel``.
+      t: logged times ``(K,)`` (s); qpos: states ``(K, nq)``; positions: the
+        controlled point ``(K, 2)`` (m); sigma: the branch in force ``(K,)``.
+    """
+
+    title: str
+    model: object
+    t: np.ndarray
+    qpos: np.ndarray
+    positions: np.ndarray
+    sigma: np.ndarray
+
+    @classmethod
+    def of(cls, problem: Problem, result: object) -> RecordedRun:
+        """From a :class:`~patrolnav_mj.rollout.RolloutResult` recorded with ``record_states``."""
+        if result.qpos is None:
+            raise ValueError("rendering needs a rollout with record_states=True")
+        return cls(
+            problem.scenario.name,
+            result.scene.model,
+            result.t,
+            result.qpos,
+            result.positions,
+            result.sigma,
+        )
+
+
 class FrameRenderer:
     """Renders frames of a recorded rollout (one GL context; use one per process).
 
     Args:
-      title: the caption's first words (the scenario name).
-      model: the simulated ``MjModel`` (copied: the preset edits visual options).
-      t: recorded times ``(K,)``; qpos: states ``(K, nq)``; positions ``(K, 2)``;
-        sigma ``(K,)`` (the branch in force).
+      run: the recorded rollout (its model is copied: the preset edits visual options).
       settings: size, camera, preset.
     """
 
-    def __init__(
-        self,
-        title: str,
-        model: object,
-        t: np.ndarray,
-        qpos: np.ndarray,
-        positions: np.ndarray,
-        sigma: np.ndarray,
-        settings: RenderSettings,
-    ) -> None:
+    def __init__(self, run: RecordedRun, settings: RenderSettings) -> None:
         import mujoco
 
         self._mujoco = mujoco
-        self.title = title
-        self.model = copy.deepcopy(model)
+        self.title = run.title
+        self.model = copy.deepcopy(run.model)
         self.data = mujoco.MjData(self.model)
-        self.t, self.qpos, self.positions, self.sigma = t, qpos, positions, sigma
+        self.t, self.qpos, self.positions, self.sigma = run.t, run.qpos, run.positions, run.sigma
         self.settings = settings
         self.renderer = make_renderer(self.model, settings)
         self.camera = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, settings.camera)
@@ -441,7 +462,7 @@ def render_video(
         On a 2-core machine llvmpipe already spreads one renderer over both cores, so
         extra processes gain little there (see the benchmark); they pay off with more cores.
     """
-    from patrolnav_mj.parallel_render import RecordedRun, render_parallel, worker_count
+    from patrolnav_mj.parallel_render import render_parallel, worker_count
     from patrolnav_mj.rollout import rollout
 
     settings = settings or settings_from_scenario(problem)
@@ -451,44 +472,22 @@ def render_video(
     result = rollout_result or rollout(
         problem, duration=duration, progress=progress, record_states=True
     )
-    if result.qpos is None:
-        raise ValueError("render_video needs a rollout with record_states=True")
+    run = RecordedRun.of(problem, result)
     steps = frame_steps(result.t, settings.fps)
     count = worker_count(workers, len(steps))
-    if count > 1:
-        run = RecordedRun(
-            problem.scenario.name,
-            result.scene.model,
-            result.t,
-            result.qpos,
-            result.positions,
-            result.sigma,
-        )
-        with atomic_path(target) as temporary:
+    with atomic_path(target) as temporary:
+        if count > 1:
             render_parallel(run, steps, temporary, settings, count, progress=progress)
-        return RenderReport(
-            path=target,
-            frames=len(steps),
-            width=settings.width,
-            height=settings.height,
-            fps=settings.fps,
-            duration_s=len(steps) / settings.fps,
-        )
-    renderer = FrameRenderer(
-        problem.scenario.name,
-        result.scene.model,
-        result.t,
-        result.qpos,
-        result.positions,
-        result.sigma,
-        settings,
-    )
-    try:
-        with atomic_path(target) as temporary, video_writer(temporary, settings) as writer:
-            for frame in render_frames(renderer, steps, progress=progress, label="rendering"):
-                writer.add_image(frame)
-    finally:
-        renderer.close()
+        else:
+            renderer = FrameRenderer(run, settings)
+            try:
+                with video_writer(temporary, settings) as writer:
+                    for frame in render_frames(
+                        renderer, steps, progress=progress, label="rendering"
+                    ):
+                        writer.add_image(frame)
+            finally:
+                renderer.close()
     return RenderReport(
         path=target,
         frames=len(steps),
