@@ -111,8 +111,9 @@ class SupervisoryField:
         p = synthesis.p[0]
         f = F_SCALE * synthesis.f
         g = synthesis.g[:, 0]
-        beta = barrier_expression(self.obstacles, synthesis.variables) if avoidance else 0
-        beta = sp.sympify(beta)
+        beta = (
+            barrier_expression(self.obstacles, synthesis.variables) if avoidance else sp.Integer(0)
+        )
         grad_beta = [sp.diff(beta, x), sp.diff(beta, y)]
         phi = grad_beta[0] * g[0] + grad_beta[1] * g[1]
         F0 = [self.delta_expression * f[k] + self.u_p * g[k] for k in range(2)]

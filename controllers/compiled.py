@@ -35,7 +35,7 @@ class CompiledArray:
         array = sp.Array(expressions) if not isinstance(expressions, sp.Expr) else None
         if array is None:
             self.shape: tuple[int, ...] = ()
-            flat = [sp.sympify(expressions)]
+            flat = [expressions]
         else:
             self.shape = tuple(array.shape)
             flat = [array[index] for index in itertools.product(*map(range, self.shape))]
