@@ -184,6 +184,11 @@ def build_parser() -> argparse.ArgumentParser:
         "-o", "--output", default="figures", metavar="DIR", help="folder (default: figures)"
     )
     figures.add_argument("--duration", type=_positive_float, metavar="S", help="simulated time")
+    figures.add_argument(
+        "--mujoco",
+        action="store_true",
+        help="also simulate in MuJoCo and draw the robot's controlled point beside the orbit",
+    )
     figures.set_defaults(handler=commands.figures)
     return parser
 

@@ -114,6 +114,12 @@ def figures(args: argparse.Namespace) -> int:
     problem = validated_problem(scenario, source=args.scenario)
     result = run_kinematic(problem, duration=args.duration)
     trajectory = result.trajectory
+    extra = []
+    if args.mujoco:
+        from patrolnav_mj.rollout import rollout
+
+        physical = rollout(problem, duration=args.duration, progress=True)
+        extra.append(("MuJoCo robot (controlled point)", physical.positions))
     written = [
         trajectory_figure(
             problem,
@@ -122,6 +128,7 @@ def figures(args: argparse.Namespace) -> int:
             trajectory.modes,
             folder / f"{scenario.name}-trajectory.png",
             title=f"{scenario.name}: trajectory of (17) from x0 = {problem.start_point}",
+            extra=extra,
         ),
         barrier_lyapunov_figure(
             problem,

@@ -99,8 +99,8 @@ def trajectory_figure(
             zorder=5,
             label="sliding on the switching curve",
         )
-    for label, other in extra:
-        ax.plot(other[:, 0], other[:, 1], lw=1.0, zorder=4, label=label)
+    for (label, other), color in zip(extra, ("#2ca02c", "#9467bd", "#8c564b"), strict=False):
+        ax.plot(other[:, 0], other[:, 1], color=color, lw=1.2, ls="--", zorder=6, label=label)
     ax.plot(*positions[0], "o", color="#1f4e9c", ms=7, zorder=6, label=r"start $x_0$")
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)

@@ -112,3 +112,8 @@ def test_run_mujoco_default_mode(tmp_path, capsys):
     assert metrics["collided"] is False and metrics["contact_steps"] == 0
     assert metrics["min_clearance_m"] > 0 and metrics["status"] == "ok"
     assert "(mujoco)" in capsys.readouterr().out
+
+
+def test_figures_with_the_mujoco_run(tmp_path):
+    assert main(["figures", "paper-fig2", "-o", str(tmp_path), "--mujoco", "--duration", "4"]) == 0
+    assert (tmp_path / "paper-fig2-trajectory.png").stat().st_size > 10_000
