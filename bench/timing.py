@@ -17,19 +17,6 @@ def median_seconds(function: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
-def interleaved_medians(
-    functions: dict[str, Callable[[], object]], repeats: int
-) -> dict[str, float]:
-    """Median time of each function, the calls interleaved (A B A B ...) to share machine noise."""
-    samples: dict[str, list[float]] = {name: [] for name in functions}
-    for _ in range(repeats):
-        for name, function in functions.items():
-            start = time.perf_counter()
-            function()
-            samples[name].append(time.perf_counter() - start)
-    return {name: statistics.median(values) for name, values in samples.items()}
-
-
 def table(rows: list[tuple[str, ...]], header: tuple[str, ...]) -> str:
     """A plain text table."""
     widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]

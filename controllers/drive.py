@@ -62,14 +62,6 @@ class DifferentialDrive:
         return left * scale, right * scale
 
 
-def sliding_zone(values: tuple[float, ...]) -> bool:
-    """Whether both one-sided fields point at the switching curve (``a+ > 0 > a-``) here."""
-    F0x, F0y, Kx, Ky, _phi, dpx, dpy = values[:7]
-    normal_F0 = dpx * F0x + dpy * F0y
-    normal_K = dpx * Kx + dpy * Ky
-    return normal_K > 0 and normal_F0 + normal_K > 0 > normal_F0 - normal_K
-
-
 def _capped(ux: float, uy: float, cap: float) -> tuple[float, float]:
     speed = math.hypot(ux, uy)
     if speed > cap:
