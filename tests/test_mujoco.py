@@ -160,7 +160,12 @@ def test_mujoco_orbit_matches_kinematic_unicycle_heading_convention(paper_proble
 
 def test_compiled_and_python_controllers_give_the_same_run(paper_problems):
     # the two implementations agree to 1e-12 per command; over a run the orbit matches closely
+    from controllers.native import native_controller
+    from patrolnav_mj.rollout import make_controller
+
     problem = paper_problems["paper-fig4"]
+    if native_controller(make_controller(problem, None)) is None:
+        pytest.skip("no C compiler: only the Python controller exists here")
     compiled = rollout(problem, duration=4.0, native=True)
     python = rollout(problem, duration=4.0, native=False)
     assert compiled.native and not python.native
