@@ -218,7 +218,10 @@ def _reduced_basis_with_relations(
     Returns ``(basis, relations)`` in the paper's step-2 order, where
     ``basis[j] = sum_m relations[j][m] * columns[m]``.
     """
-    module = ring.free_module(s).submodule(*columns, order="ilex", TOP=False)
+    # sympy's module code cannot take a zero generator: leave zero columns out and put
+    # zeros back into the transition vectors
+    kept = [k for k, column in enumerate(columns) if any(entry != 0 for entry in column)]
+    module = ring.free_module(s).submodule(*[columns[k] for k in kept], order="ilex", TOP=False)
     order = module.order
     gb, gbe = module._groebner(extended=True)  # minimal basis and transition vectors
     domain = ring.dom
@@ -236,7 +239,12 @@ def _reduced_basis_with_relations(
     for index, (element, phantom) in enumerate(pairs):
         others = [pair for k, pair in enumerate(pairs) if k != index]
         reduced.append(_tail_reduce(element, phantom, others, order, domain))
-    vectors = [(ring._sdm_to_vector(e, s), ring._sdm_to_vector(r, n)) for e, r in reduced]
+    vectors = []
+    for e, r in reduced:
+        full = [ring.convert(0)] * n
+        for position, value in zip(kept, ring._sdm_to_vector(r, len(kept)), strict=True):
+            full[position] = value
+        vectors.append((ring._sdm_to_vector(e, s), full))
     converted = [([ring.to_sympy(x) for x in e], [ring.to_sympy(x) for x in r]) for e, r in vectors]
     # step 2 order: elements living in the last positions first; inside a
     # block, sympy's order (stable sort).

@@ -128,3 +128,18 @@ def test_a_line_has_an_unbounded_domain():
     assert (result.jacobian * result.f + result.Lambda * sp.Matrix(result.p)).applyfunc(
         sp.expand
     ) == sp.zeros(1, 1)
+
+
+@pytest.mark.parametrize("text", ["x", "y", "x - 2*y", "x^2 + y - 1", "y^3 - x"])
+def test_paths_whose_jacobian_has_a_zero_column(text):
+    # dp/dx = (1, 0) for p = x: sympy's module code needs the zero column left out
+    # (found by the property-based test with the text 'x')
+    from controllers.algorithm1 import synthesize
+    from controllers.expressions import parse_polynomial, parse_variables
+
+    variables = parse_variables("x,y")
+    result = synthesize([parse_polynomial(text, variables)], variables)
+    p = sp.Matrix(result.p)
+    assert (result.jacobian * result.f + result.Lambda * p).applyfunc(sp.expand) == sp.zeros(1, 1)
+    assert (result.jacobian * result.g).applyfunc(sp.expand) == sp.zeros(1, 1)
+    assert result.g.cols == 1 and result.g != sp.zeros(2, 1)

@@ -70,14 +70,32 @@ def test_many_random_scenarios_mujoco(seed):
 
 
 @contextlib.contextmanager
-def forbid_evaluation():
-    """Inside the block, any call of eval/exec/sympify/parse_expr fails the test."""
+def forbid_evaluation(*, include_exec=True):
+    """Inside the block, any call of eval/sympify/parse_expr (and exec) fails the test.
+
+    ``include_exec=False`` allows ``exec``: sympy's lambdify compiles the code it
+    prints from our own expression trees with it (never user text).
+    """
 
     def forbidden(*args, **kwargs):
         raise AssertionError("user text reached an evaluator")
 
     saved = builtins.eval, builtins.exec, sympy.sympify, sympy.parsing.sympy_parser.parse_expr
-    builtins.eval = builtins.exec = forbidden
+    real_eval, real_exec = builtins.eval, builtins.exec
+
+    def text_guard(real):
+        # text is what must never be evaluated; code objects are Python's own imports
+        # (sympy imports some modules lazily, the first time they are needed)
+        def guarded(source, *args, **kwargs):
+            if isinstance(source, str | bytes):
+                forbidden()
+            return real(source, *args, **kwargs)
+
+        return guarded
+
+    builtins.eval = text_guard(real_eval)
+    if include_exec:
+        builtins.exec = text_guard(real_exec)
     sympy.sympify = sympy.parsing.sympy_parser.parse_expr = forbidden
     try:
         yield
@@ -122,7 +140,13 @@ def test_python_like_text_is_rejected_or_parsed_never_evaluated(text):
 def test_random_text_in_a_scenario_file_is_a_clean_error(text):
     document = f'name = "r"\n[path]\nexpressions = [{_toml_string(text)}]\n'
     try:
-        with forbid_evaluation():
+        with forbid_evaluation():  # reading the file and parsing its text: no evaluator at all
+            scenario = parse_scenario(document)
+            parse_polynomial(scenario.path.expressions[0], parse_variables("x,y"))
+    except InputError as error:
+        assert "\n" not in str(error)
+    try:
+        with forbid_evaluation(include_exec=False):  # the whole validation, synthesis included
             validated_problem(parse_scenario(document))
     except InputError as error:
         assert "\n" not in str(error)
@@ -132,3 +156,13 @@ def _toml_string(text):
     import json
 
     return json.dumps(text)
+
+
+def test_the_trap_catches_text_evaluation():
+    # negative control: the guard used above does fire on evaluated text
+    with pytest.raises(AssertionError, match="reached an evaluator"), forbid_evaluation():
+        eval("1 + 1")
+    with pytest.raises(AssertionError, match="reached an evaluator"), forbid_evaluation():
+        sympy.sympify("x + 1")
+    with pytest.raises(AssertionError, match="reached an evaluator"), forbid_evaluation():
+        exec("y = 2")
