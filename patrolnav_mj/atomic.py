@@ -1,54 +1,268 @@
-"""Atomic output files: write to a temporary file in the target folder, rename when complete.
+"""Output files: checked before any work, written to a temporary file, renamed when complete.
 
 An interrupted or failed write leaves the previous file (or none), never a
 partial one: ``os.replace`` is atomic on POSIX within one file system.
+
+What an output may be (:func:`check_output_target`, called before any work and
+again just before the rename): a new name in a writable folder, or an existing
+*regular* file that may be replaced. Refused, each with a one-line
+``InputError``: an empty name, a name component longer than the file system
+allows, a directory, a character or block device, a FIFO, a socket, a
+symbolic link (outputs are never written through links: name the file
+itself), an immutable, append-only or read-only file, and any input of the
+run (the scenario file read by :func:`protect_input`, or the ``inputs``
+given).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import os
+import stat
+import struct
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
 from controllers.errors import InputError
 
+MAX_PATH_BYTES = 4095
+"""Longest accepted output path (Linux PATH_MAX, less the terminating NUL)."""
 
-def check_writable(path: str | os.PathLike[str]) -> Path:
-    """Fail early (before any work) if ``path`` cannot be created: one-line ``InputError``."""
-    target = Path(path)
+_PROTECTED: set[tuple[int, int]] = set()
+"""``(st_dev, st_ino)`` of the input files read by this process: never an output."""
+
+_FS_IOC_GETFLAGS = 0x80086601
+_FS_IMMUTABLE_FL = 0x00000010
+_FS_APPEND_FL = 0x00000020
+
+_KINDS = (
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def protect_input(identity: str | os.PathLike[str] | os.stat_result) -> None:
+    """Remember an input file (a path or its ``stat``) so that no output may replace it."""
+    try:
+        info = identity if isinstance(identity, os.stat_result) else os.stat(identity)
+    except OSError:
+        return
+    _PROTECTED.add((info.st_dev, info.st_ino))
+
+
+def show_path(path: str | os.PathLike[str]) -> str:
+    """``path`` for a one-line message: control and non-printable characters escaped."""
+    text = os.fspath(path)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if text.isprintable():
+        return text
+    return repr(text)[1:-1]
+
+
+def _name_max(folder: Path) -> int:
+    for candidate in (folder, Path(".")):
+        try:
+            return int(os.pathconf(candidate, "PC_NAME_MAX"))
+        except (OSError, ValueError):
+            continue
+    return 255
+
+
+def _inode_flags(target: Path) -> int:
+    """Linux inode flags (``chattr``) of a regular file; 0 where they cannot be read."""
+    try:
+        handle = os.open(target, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC)
+    except OSError:
+        return 0
+    try:
+        raw = fcntl.ioctl(handle, _FS_IOC_GETFLAGS, struct.pack("l", 0))
+        return struct.unpack("l", raw)[0]
+    except OSError:
+        return 0
+    finally:
+        os.close(handle)
+
+
+def _same_file(info: os.stat_result, inputs: Iterable[str | os.PathLike[str]]) -> bool:
+    identity = (info.st_dev, info.st_ino)
+    if identity in _PROTECTED:
+        return True
+    for item in inputs:
+        if item is None:
+            continue
+        try:
+            other = os.stat(item)
+        except (OSError, ValueError):
+            continue
+        if (other.st_dev, other.st_ino) == identity:
+            return True
+    return False
+
+
+def check_output_target(
+    path: str | os.PathLike[str], *, inputs: Iterable[str | os.PathLike[str]] = ()
+) -> Path:
+    """Fail early (before any work) unless ``path`` may be written: one-line ``InputError``.
+
+    Returns the target as a ``Path``. See the module docstring for what is refused.
+    """
+    text = os.fspath(path)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    shown = show_path(text)
+    if not text.strip():
+        raise InputError(f"{shown!r}: an empty output file name")
+    if "\x00" in text:
+        raise InputError(f"{shown}: a file name cannot contain a NUL character")
+    if text.endswith(os.sep):
+        raise InputError(f"{shown}: names a folder, expected a file name")
+    if len(os.fsencode(text)) > MAX_PATH_BYTES:
+        raise InputError(f"{shown[:60]}...: path too long (> {MAX_PATH_BYTES} bytes)")
+    target = Path(text)
     folder = target.parent if str(target.parent) else Path(".")
-    if target.exists() and target.is_dir():
-        raise InputError(f"{target}: is a directory, expected a file name")
-    if not folder.exists():
-        raise InputError(f"{target}: folder {folder} does not exist")
-    if not folder.is_dir():
-        raise InputError(f"{target}: {folder} is not a folder")
+    limit = _name_max(folder)
+    for part in target.parts:
+        size = len(os.fsencode(part))
+        if size > limit:
+            raise InputError(
+                f"{shown[:60]}...: a name component is {size} bytes long "
+                f"(the file system allows {limit})"
+            )
+    try:
+        folder_info = os.stat(folder)
+    except FileNotFoundError:
+        raise InputError(f"{shown}: folder {show_path(folder)} does not exist") from None
+    except NotADirectoryError:
+        raise InputError(f"{shown}: {show_path(folder)} is not a folder") from None
+    except OSError as error:
+        raise InputError(f"{shown}: folder {show_path(folder)}: {error.strerror}") from None
+    if not stat.S_ISDIR(folder_info.st_mode):
+        raise InputError(f"{shown}: {show_path(folder)} is not a folder")
+    try:
+        info: os.stat_result | None = os.lstat(target)
+    except FileNotFoundError:
+        info = None
+    except OSError as error:
+        raise InputError(f"{shown}: {error.strerror}") from None
+    if info is not None:
+        _check_existing(target, info, folder_info, shown, inputs)
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputError(f"{target}: folder {folder} is not writable")
+        raise InputError(f"{shown}: folder {show_path(folder)} is not writable")
     return target
+
+
+def _check_existing(
+    target: Path,
+    info: os.stat_result,
+    folder_info: os.stat_result,
+    shown: str,
+    inputs: Iterable[str | os.PathLike[str]],
+) -> None:
+    mode = info.st_mode
+    if stat.S_ISLNK(mode):
+        raise InputError(
+            f"{shown}: is a symbolic link; outputs are not written through links "
+            "(name the file itself, or remove the link)"
+        )
+    if stat.S_ISDIR(mode):
+        raise InputError(f"{shown}: is a directory, expected a file name")
+    for test, kind in _KINDS:
+        if test(mode):
+            raise InputError(f"{shown}: is {kind}; outputs go only to regular files or new names")
+    if not stat.S_ISREG(mode):
+        raise InputError(f"{shown}: not a regular file; outputs go only to regular files")
+    if _same_file(info, inputs):
+        raise InputError(f"{shown}: is an input of this run; choose another output name")
+    flags = _inode_flags(target)
+    if flags & _FS_IMMUTABLE_FL:
+        raise InputError(f"{shown}: the file is immutable (chattr +i); it cannot be replaced")
+    if flags & _FS_APPEND_FL:
+        raise InputError(f"{shown}: the file is append-only (chattr +a); it cannot be replaced")
+    if not os.access(target, os.W_OK):
+        raise InputError(f"{shown}: the file is not writable (read-only or immutable)")
+    euid = os.geteuid()
+    if (
+        folder_info.st_mode & stat.S_ISVTX
+        and euid != 0
+        and euid not in (info.st_uid, folder_info.st_uid)
+    ):
+        raise InputError(
+            f"{shown}: belongs to another user in a sticky folder; it cannot be replaced"
+        )
+
+
+check_writable = check_output_target
+"""The former name of :func:`check_output_target`."""
+
+
+def check_output_targets(
+    outputs: Mapping[str, str | os.PathLike[str] | None],
+    *,
+    inputs: Iterable[str | os.PathLike[str]] = (),
+) -> None:
+    """:func:`check_output_target` on each given output (``None``: not asked for); distinct.
+
+    ``outputs`` maps an option name (``"--json"``) to its value, so that two options
+    naming the same file are refused too.
+    """
+    inputs = list(inputs)
+    seen: dict[str, str] = {}
+    for option, value in outputs.items():
+        if value is None:
+            continue
+        try:
+            target = check_output_target(value, inputs=inputs)
+        except InputError as error:
+            raise InputError(f"{option} {error}") from None
+        key = os.path.realpath(target)
+        if key in seen:
+            raise InputError(f"{option} and {seen[key]} name the same file {show_path(target)}")
+        seen[key] = option
+
+
+def _temporary_name_parts(target: Path) -> tuple[str, str]:
+    """Prefix and suffix of the temporary file: bounded, whatever the target's length."""
+    suffix = target.suffix if len(target.suffix) <= 16 else ""
+    return f".{target.name[:64]}.", ".tmp" + suffix
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; on success rename it to ``path``.
 
-    On any exception (including ``KeyboardInterrupt``) the temporary file is removed
-    and ``path`` is left untouched.
+    The target is checked before (:func:`check_output_target`) and again just before
+    the rename (it may have changed while the output was produced). On any exception
+    (including ``KeyboardInterrupt`` and the interrupts of :mod:`patrolnav_mj.signals`)
+    the temporary file is removed and ``path`` is left untouched.
     """
-    target = check_writable(path)
-    handle, temporary = tempfile.mkstemp(
-        prefix=f".{target.name}.", suffix=".tmp" + target.suffix, dir=target.parent or "."
-    )
-    os.close(handle)
-    temporary_path = Path(temporary)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(temporary_path, 0o666 & ~umask)  # mkstemp makes 0600; a plain file gets 0666 - umask
+    target = check_output_target(path)
+    prefix, suffix = _temporary_name_parts(target)
     try:
+        handle, temporary = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=target.parent or ".")
+    except OSError as error:
+        raise InputError(f"{show_path(target)}: cannot create a file: {error.strerror}") from None
+    temporary_path = Path(temporary)
+    try:
+        os.close(handle)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary_path, 0o666 & ~umask)  # mkstemp: 0600; a plain file: 0666 - umask
         yield temporary_path
-        os.replace(temporary_path, target)
+        check_output_target(target)  # what is there now, just before replacing it
+        try:
+            os.replace(temporary_path, target)
+        except OSError as error:
+            if error.errno in (errno.EPERM, errno.EACCES, errno.EISDIR, errno.EROFS):
+                raise InputError(
+                    f"{show_path(target)}: cannot replace it: {error.strerror}"
+                ) from None
+            raise
     finally:
         with contextlib.suppress(FileNotFoundError):
             temporary_path.unlink()

@@ -37,7 +37,7 @@ def scenarios(args: argparse.Namespace) -> int:
 
     if args.export:
         text = dump_scenario(load_builtin(args.export))
-        if args.output:
+        if args.output is not None:
             write_text_atomic(args.output, text)
         else:
             print(text, end="")
@@ -61,13 +61,11 @@ def validate(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """``patrolnav run``: one rollout, metrics printed and optionally written."""
-    from patrolnav_mj.atomic import check_writable, write_csv_atomic, write_text_atomic
+    from patrolnav_mj.atomic import check_output_targets, write_csv_atomic, write_text_atomic
     from patrolnav_mj.scenario_files import load_scenario
     from patrolnav_mj.validation import validated_problem
 
-    for output in (args.json, args.csv):
-        if output:
-            check_writable(output)
+    check_output_targets({"--json": args.json, "--csv": args.csv}, inputs=[args.scenario])
     if args.duration is not None and not (0 < args.duration <= 3600):
         raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
     scenario = load_scenario(args.scenario)
@@ -157,7 +155,7 @@ def render(args: argparse.Namespace) -> int:
     if not 0 <= args.workers <= 256:
         raise InputError(f"--workers must be in [0, 256], got {args.workers}")
     scenario = load_scenario(args.scenario)
-    output = Path(args.output) if args.output else Path(f"{scenario.name}.mp4")
+    output = Path(args.output) if args.output is not None else Path(f"{scenario.name}.mp4")
     _check_video_target(output)
     if args.duration is not None and not (0 < args.duration <= 3600):
         raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
