@@ -40,12 +40,34 @@ from controllers.compiled import CompiledArray
 from controllers.errors import InputError
 from controllers.expressions import parse_polynomial
 from controllers.obstacles import Ellipse, barrier_expression
+from controllers.switching_law import (
+    DEFAULT_BUFFER_M,
+    DEFAULT_SAFETY_RATE,
+    RULES,
+    SafetyFilter,
+    commit_sign,
+    filtered,
+)
 
 F_SCALE = 2
 """``f`` of the closed loop is ``F_SCALE`` times Algorithm 1's ``f`` (eq. (12) for the circle)."""
 
-FIELD_OUTPUTS = ("F0x", "F0y", "Kx", "Ky", "phi", "dphi_x", "dphi_y", "beta", "p", "delta")
-"""Names of the entries returned by :attr:`SupervisoryField.evaluate`, in order."""
+FIELD_OUTPUTS = (
+    "F0x",
+    "F0y",
+    "Kx",
+    "Ky",
+    "phi",
+    "dphi_x",
+    "dphi_y",
+    "beta",
+    "p",
+    "delta",
+    "dbeta_x",
+    "dbeta_y",
+)
+"""Names of the entries returned by :attr:`SupervisoryField.evaluate`, in order
+(:class:`controllers.switching_law.Out` names the indices)."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +81,7 @@ class FieldValues:
     beta: float
     p: float
     delta: float
+    grad_beta: np.ndarray
 
     def field(self, sigma: float) -> np.ndarray:
         """``F0 + sigma K`` (``sigma`` = +-1 on the branches, ``|sigma| <= 1`` when sliding)."""
@@ -81,6 +104,10 @@ class SupervisoryField:
         in the path variables (Remark 2); checked positive wherever it is evaluated.
       avoidance: ``False`` forces ``beta = 0`` (a negative control: the obstacles are
         then ignored by the controller but still checked by the metrics).
+      rule: ``"robust"`` (default: rule (14) with the safety filter and the commitment of
+        :mod:`controllers.switching_law`) or ``"paper"`` (rule (14) alone).
+      safety_buffer: distance (path units) the robust rule keeps from every ``W_i``.
+      safety_rate: ``kappa`` (1 / path unit) of the robust rule's barrier constraint.
     """
 
     def __init__(
@@ -91,6 +118,9 @@ class SupervisoryField:
         u_p: float = 1.0,
         delta: float | str = 1.0,
         avoidance: bool = True,
+        rule: str = "robust",
+        safety_buffer: float = DEFAULT_BUFFER_M,
+        safety_rate: float = DEFAULT_SAFETY_RATE,
     ) -> None:
         if synthesis.n != 2 or synthesis.s != 1:
             raise InputError(
@@ -101,6 +131,8 @@ class SupervisoryField:
             raise InputError("the path has no single tangent direction g (Syz(dp/dx) rank != 1)")
         if not np.isfinite(u_p):
             raise InputError(f"u_p must be finite (got {u_p})")
+        if rule not in RULES:
+            raise InputError(f"rule must be one of {', '.join(RULES)} (got {rule!r})")
         self.synthesis = synthesis
         self.obstacles = tuple(obstacles)
         self.u_p = float(u_p)
@@ -129,13 +161,21 @@ class SupervisoryField:
             beta,
             p,
             self.delta_expression,
+            grad_beta[0],
+            grad_beta[1],
         ]
-        self.phi_expression = phi
-        self.beta_expression = beta
         self._compiled = CompiledArray(outputs, synthesis.variables)
         self.evaluate: Callable[[float, float], tuple[float, ...]] = self._compiled.scalar
         """Fast scalar path: ``evaluate(x, y)`` -> the tuple named by ``FIELD_OUTPUTS``."""
         self.has_switching = avoidance and bool(self.obstacles)
+        self.rule = rule
+        self.commit_sign = commit_sign(self.u_p)
+        self.safety: SafetyFilter | None = (
+            SafetyFilter.for_obstacles(self.obstacles, safety_buffer, safety_rate)
+            if rule == "robust" and self.has_switching
+            else None
+        )
+        """The robust rule's barrier constraint (``None``: paper rule, or nothing to avoid)."""
 
     @staticmethod
     def _delta_expression(delta: float | str, variables: Sequence[sp.Symbol]) -> sp.Expr:
@@ -157,6 +197,7 @@ class SupervisoryField:
             beta=out[7],
             p=out[8],
             delta=out[9],
+            grad_beta=np.array(out[10:12]),
         )
 
     def batch(self, points: np.ndarray) -> np.ndarray:
@@ -164,6 +205,15 @@ class SupervisoryField:
         return self._compiled(points)
 
     def rule_field(self, point: Sequence[float]) -> np.ndarray:
-        """The right-hand side of (17) with the sign of rule (14) (no sliding logic)."""
+        """The right-hand side of (17) with the sign of rule (14) (no sliding logic).
+
+        Under the robust rule the command is passed through the safety filter.
+        """
         values = self.values(point)
-        return values.field(values.rule_sigma if self.has_switching else 1)
+        u = values.field(values.rule_sigma if self.has_switching else 1)
+        if self.safety is None:
+            return u
+        allowed = self.safety.bound(values.beta)
+        return np.array(
+            filtered(float(u[0]), float(u[1]), *values.grad_beta, allowed, self.commit_sign)
+        )

@@ -23,6 +23,15 @@ tolerance. The adaptive steps resolve the fast start (at the paper's
 paper scenario moves by less than 1e-6 path units when the tolerance is
 halved (the tests check 1e-4).
 
+Under the robust rule (:mod:`controllers.switching_law`, ``docs/safety.md``)
+both branch fields pass through the safety filter, the one-sided ``a+-`` are
+those of the filtered fields, and two more modes exist: *committed* ``+1`` and
+``-1`` (modes ``+2`` / ``-2``), entered instead of sliding where the sliding
+motion meets the barrier constraint (an event along the sliding segment, or at
+its start), and left where ``phi`` returns through 0 to the side on which rule
+(14) agrees with the committed branch. A sliding segment is only kept while
+both one-sided fields satisfy the constraint, so its field is the paper's.
+
 An optional speed limit scales the whole command ``u`` to at most ``v_max``
 (keeping its direction): a time reparametrisation that keeps the orbit and
 the signs of ``a+-``, hence the switching and sliding logic.
@@ -40,13 +49,23 @@ from scipy.integrate import OdeSolution, solve_ivp
 from controllers.closed_loop import SupervisoryField
 from controllers.errors import InputError
 from controllers.lifts import Lift
+from controllers.switching_law import Out, filtered, safety_excess
 
 BRANCH_PLUS = 1
 BRANCH_MINUS = -1
 SLIDING = 0
+COMMITTED_PLUS = 2
+"""Robust rule: branch +1 held on the side ``phi > 0`` where rule (14) says -1."""
+COMMITTED_MINUS = -2
+"""Robust rule: branch -1 held on the side ``phi <= 0`` where rule (14) says +1."""
 
 
-_NON_FINITE = (math.nan,) * 9 + (1.0,)
+def branch_sign(mode: int) -> int:
+    """The switching sign ``sigma`` of a branch or committed mode (+-1)."""
+    return 1 if mode > 0 else -1
+
+
+_NON_FINITE = (math.nan,) * 9 + (1.0, math.nan, math.nan)
 
 
 class SimulationError(RuntimeError):
@@ -58,7 +77,9 @@ class Event:
     """A mode change or an obstacle entry.
 
     ``kind``: ``"cross"`` (transversal crossing of ``phi = 0``), ``"slide_in"``,
-    ``"slide_out"``, or ``"enter_obstacle"`` (with ``obstacle`` its index).
+    ``"slide_out"``, ``"commit"`` (robust rule: a committed branch entered instead of
+    sliding into the barrier constraint), ``"release"`` (back to rule (14)), or
+    ``"enter_obstacle"`` (with ``obstacle`` its index).
     """
 
     t: float
@@ -87,7 +108,8 @@ class HybridTrajectory:
         ``sample_dt`` and every event, merged and sorted).
       states: lift states ``(K, d)``.
       positions: the controlled point ``(K, 2)``.
-      modes: ``(K,)``: +1, -1 or 0 (sliding) in force right after each sample.
+      modes: ``(K,)``: +1, -1, 0 (sliding) or +-2 (committed, robust rule) in force right
+        after each sample.
       velocities: the controlled point's velocity ``(K, 2)`` (the command ``u``; the
         feedback linearization makes it exact for the unicycle too).
       headings: ``(K,)`` rad (direction of motion for the point model).
@@ -165,6 +187,7 @@ class _Dynamics:
         self.evaluate = field.evaluate
         self.limit = options.speed_limit
         self.gain = options.sliding_gain
+        self.safety = field.safety
 
     def _values(self, state: np.ndarray) -> tuple[float, ...]:
         x, y = self.lift.position(state)
@@ -188,13 +211,34 @@ class _Dynamics:
         return ux, uy
 
     def command(self, state: np.ndarray, mode: int) -> tuple[float, float]:
-        """The (speed-limited) virtual command in ``mode``."""
-        F0x, F0y, Kx, Ky, phi, dpx, dpy, *_ = self._values(state)
+        """The (filtered, speed-limited) virtual command in ``mode``."""
+        values = self._values(state)
+        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
         if mode == SLIDING:
             sigma = self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
-        else:
-            sigma = mode if self.field.has_switching else 1
-        return self._scaled(F0x + sigma * Kx, F0y + sigma * Ky)
+            return self._scaled(F0x + sigma * Kx, F0y + sigma * Ky)
+        sigma = branch_sign(mode) if self.field.has_switching else 1
+        return self._scaled(*self._safe(values, F0x + sigma * Kx, F0y + sigma * Ky))
+
+    def _safe(self, values: tuple[float, ...], ux: float, uy: float) -> tuple[float, float]:
+        """The robust rule's safety filter (identity under the paper's rule)."""
+        if self.safety is None:
+            return ux, uy
+        allowed = self.safety.bound(values[Out.BETA])
+        return filtered(
+            ux, uy, values[Out.DBETA_X], values[Out.DBETA_Y], allowed, self.field.commit_sign
+        )
+
+    def safety_excess(self, state: np.ndarray) -> float:
+        """Robust rule: how far the worse one-sided field breaks the barrier constraint."""
+        values = self._values(state)
+        F0x, F0y, Kx, Ky = values[:4]
+        dbx, dby = values[Out.DBETA_X], values[Out.DBETA_Y]
+        allowed = self.safety.bound(values[Out.BETA]) if self.safety else math.inf
+        return max(
+            safety_excess(F0x + Kx, F0y + Ky, dbx, dby, allowed),
+            safety_excess(F0x - Kx, F0y - Ky, dbx, dby, allowed),
+        )
 
     def sliding_sigma_from(self, F0x, F0y, Kx, Ky, phi, dpx, dpy) -> float:  # noqa: ANN001
         """``sigma_eq`` of the equivalent field (with the drift correction)."""
@@ -213,11 +257,12 @@ class _Dynamics:
         return self._values(state)[4]
 
     def one_sided(self, state: np.ndarray) -> tuple[float, float]:
-        """``(a+, a-) = (grad phi . F+, grad phi . F-)``."""
-        F0x, F0y, Kx, Ky, _, dpx, dpy, *_ = self._values(state)
-        normal_F0 = dpx * F0x + dpy * F0y
-        normal_K = dpx * Kx + dpy * Ky
-        return normal_F0 + normal_K, normal_F0 - normal_K
+        """``(a+, a-) = (grad phi . F+, grad phi . F-)`` of the (filtered) branch fields."""
+        values = self._values(state)
+        F0x, F0y, Kx, Ky, _, dpx, dpy = values[:7]
+        plus = self._safe(values, F0x + Kx, F0y + Ky)
+        minus = self._safe(values, F0x - Kx, F0y - Ky)
+        return dpx * plus[0] + dpy * plus[1], dpx * minus[0] + dpy * minus[1]
 
     def sliding_sigma(self, state: np.ndarray) -> float:
         """``sigma_eq`` at a state."""
@@ -278,7 +323,7 @@ def simulate(
         else:
             mode = _mode_at_curve(*dynamics.one_sided(state))
             if mode == SLIDING:
-                events.append(Event(0.0, "slide_in", lift.position(state)))
+                mode = _slide_or_commit(dynamics, state, 0.0, lift.position(state), events)
     else:
         mode = BRANCH_PLUS
 
@@ -325,15 +370,22 @@ def simulate(
         position = lift.position(state)
         if mode == SLIDING:
             events.append(Event(t, "slide_out", position))
-            mode = BRANCH_PLUS if fired[0] == 0 else BRANCH_MINUS
-        else:
-            a_plus, a_minus = dynamics.one_sided(state)
-            next_mode = _mode_at_curve(a_plus, a_minus)
-            if next_mode == mode:  # tangential touch: continue, the other branch is not entered
-                next_mode = -mode
-            if next_mode == SLIDING:
-                events.append(Event(t, "slide_in", position))
+            if fired[0] == 2:  # the sliding motion met the barrier constraint
+                events.append(Event(t, "commit", position))
+                mode = 2 * int(field.commit_sign)
             else:
+                mode = BRANCH_PLUS if fired[0] == 0 else BRANCH_MINUS
+            continue
+        a_plus, a_minus = dynamics.one_sided(state)
+        next_mode = _mode_at_curve(a_plus, a_minus)
+        if abs(mode) == 2:
+            events.append(Event(t, "release", position))
+        elif next_mode == mode:  # tangential touch: continue, the other branch is not entered
+            next_mode = -mode
+        if next_mode == SLIDING:
+            mode = _slide_or_commit(dynamics, state, t, position, events)
+        else:
+            if abs(mode) == 1:
                 events.append(Event(t, "cross", position))
             mode = next_mode
 
@@ -354,14 +406,43 @@ def _switch_events(dynamics: _Dynamics, mode: int) -> list:
 
         leave_plus.terminal, leave_plus.direction = True, 1
         leave_minus.terminal, leave_minus.direction = True, -1
-        return [leave_plus, leave_minus]
+        if dynamics.safety is None:
+            return [leave_plus, leave_minus]
+
+        def meet_constraint(t: float, state: np.ndarray, mode: int) -> float:
+            return dynamics.safety_excess(state)
+
+        meet_constraint.terminal, meet_constraint.direction = True, 1
+        return [leave_plus, leave_minus, meet_constraint]
 
     def reach_curve(t: float, state: np.ndarray, mode: int) -> float:
         return dynamics.phi(state)
 
     reach_curve.terminal = True
-    reach_curve.direction = 1 if mode == BRANCH_PLUS else -1
+    # a branch ends where phi crosses into the other side; a committed branch (robust
+    # rule, held where rule (14) disagrees) ends where phi comes back
+    reach_curve.direction = {
+        BRANCH_PLUS: 1,
+        BRANCH_MINUS: -1,
+        COMMITTED_PLUS: -1,
+        COMMITTED_MINUS: 1,
+    }[mode]
     return [reach_curve]
+
+
+def _slide_or_commit(
+    dynamics: _Dynamics,
+    state: np.ndarray,
+    t: float,
+    position: tuple[float, float],
+    events: list[Event],
+) -> int:
+    """Enter sliding, or (robust rule) commit where sliding would break the barrier constraint."""
+    if dynamics.safety is not None and dynamics.safety_excess(state) >= 0:
+        events.append(Event(t, "commit", position))
+        return 2 * int(dynamics.field.commit_sign)
+    events.append(Event(t, "slide_in", position))
+    return SLIDING
 
 
 def _obstacle_events(field: SupervisoryField, lift: Lift) -> list:

@@ -21,6 +21,7 @@ from controllers.errors import InputError
 from controllers.expressions import parse_polynomial, parse_variables
 from controllers.obstacles import Ellipse
 from controllers.path_geometry import PathGeometry
+from controllers.switching_law import DEFAULT_BUFFER_M, DEFAULT_SAFETY_RATE
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,10 @@ class ControlConfig:
         (orbit-preserving); ``None`` integrates (17) as printed.
       control_rate_hz: MuJoCo mode: how often the controller runs (Hz); ``None``
         means every physics step.
+      rule: the switching rule: ``"robust"`` (rule (14) with the safety filter and the
+        commitment, ``docs/safety.md``) or ``"paper"`` (rule (14) alone).
+      safety_buffer: robust rule: the distance (m) kept from every C-space ellipse.
+      safety_rate: robust rule: ``kappa`` (1/m) of ``dbeta/ds <= kappa (beta_max - beta)``.
     """
 
     u_p: float = 1.0
@@ -81,6 +86,9 @@ class ControlConfig:
     avoidance: bool = True
     speed_limit: float | None = None
     control_rate_hz: float | None = None
+    rule: str = "robust"
+    safety_buffer: float = DEFAULT_BUFFER_M
+    safety_rate: float = DEFAULT_SAFETY_RATE
 
 
 @dataclass(frozen=True)
@@ -212,5 +220,8 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> Problem:
         u_p=scenario.control.u_p,
         delta=scenario.control.delta,
         avoidance=use_avoidance,
+        rule=scenario.control.rule,
+        safety_buffer=scenario.control.safety_buffer,
+        safety_rate=scenario.control.safety_rate,
     )
     return Problem(scenario, synthesis, obstacles, closed_loop, PathGeometry(synthesis))

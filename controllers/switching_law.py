@@ -1,0 +1,177 @@
+"""The switching law of the closed loop (17), written once.
+
+Everything that decides the command from the field values at a point lives
+here, as small scalar functions; the kinematic integrator
+(:mod:`controllers.filippov`), the sampled Python controller
+(:mod:`controllers.drive`) and the compiled controller (:mod:`controllers.native`,
+whose C is checked against these functions on random states to 1e-12) all use
+it. The argument for the robust rule is in ``docs/safety.md``.
+
+Two rules (``[control] rule``):
+
+* ``"paper"``: rule (14) exactly: ``sigma = +1`` where ``phi <= 0``, ``-1`` otherwise,
+  with Filippov sliding on ``phi = 0`` (the equivalent control
+  ``sigma_eq = -(grad phi . F0) / (grad phi . K)``).
+* ``"robust"`` (default): the same law, plus
+
+  1. a *safety filter* on the barrier ``beta = sum 1/w_i`` (a control barrier
+     function along the orbit): the command ``u`` is turned, at the same speed, to
+     the closest direction with ``grad beta . u <= kappa (beta_max - beta) |u|``,
+     i.e. ``dbeta/ds <= kappa (beta_max - beta)`` per metre travelled (closed form,
+     one constraint; invariant under speed caps and time reparametrisations);
+  2. a *commitment* that leaves a sliding motion which runs into that
+     constraint: the branch ``c = sign(u_p)`` (the patrol direction) is kept
+     until rule (14) agrees with it again (past a hysteresis in the sampled
+     controller), instead of sliding into a deadlock on ``phi = 0``.
+
+  Then ``beta(t) <= max(beta(0), beta_max)`` along every solution, so the
+  controlled point never enters a ``W_i``; ``beta_max`` is chosen so that
+  ``beta <= beta_max`` keeps it at least ``buffer`` metres from every ``W_i``.
+
+Units: path units (= m) and time units (= s in MuJoCo mode).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import IntEnum
+
+from controllers.errors import InputError
+from controllers.obstacles import Ellipse
+
+RULES = ("robust", "paper")
+"""The switching rules: ``"robust"`` (default) and ``"paper"`` (rule (14) alone)."""
+
+DEFAULT_BUFFER_M = 0.05
+"""Default safety buffer (m): the robust rule keeps the controlled point this far from every W_i."""
+
+DEFAULT_SAFETY_RATE = 4.0
+"""Default ``kappa`` (1/m) of the safety constraint ``dbeta/ds <= kappa (beta_max - beta)``."""
+
+
+class Out(IntEnum):
+    """Names of the field outputs (:data:`controllers.closed_loop.FIELD_OUTPUTS`), by index."""
+
+    F0X = 0
+    F0Y = 1
+    KX = 2
+    KY = 3
+    PHI = 4
+    DPHI_X = 5
+    DPHI_Y = 6
+    BETA = 7
+    P = 8
+    DELTA = 9
+    DBETA_X = 10
+    DBETA_Y = 11
+
+
+@dataclass(frozen=True)
+class SafetyFilter:
+    """The control-barrier constraint of the robust rule.
+
+    Attributes:
+      beta_max: the barrier level kept (``beta <= beta_max`` keeps ``buffer`` from every W_i).
+      rate: ``kappa`` (1 / path unit: per metre travelled).
+      buffer: the distance (path units) that ``beta_max`` guarantees.
+    """
+
+    beta_max: float
+    rate: float
+    buffer: float
+
+    @classmethod
+    def for_obstacles(
+        cls, obstacles: Sequence[Ellipse], buffer: float, rate: float
+    ) -> SafetyFilter:
+        """``beta_max = 1 / max_i c_i`` with ``c_i = rho_i^2 ((1 + buffer / b_i)^2 - 1)``.
+
+        ``b_i`` is the smallest semi-axis of ``W_i``. Since every term of ``beta`` is
+        positive outside the obstacles, ``beta <= beta_max`` gives ``w_i >= c_i``; the
+        level set ``{w_i = c_i}`` is ``W_i`` scaled about its centre by
+        ``1 + buffer / b_i``, which is at least ``buffer`` from ``W_i`` (``docs/safety.md``).
+        """
+        if not (math.isfinite(buffer) and buffer > 0):
+            raise InputError(f"safety buffer must be > 0 (got {buffer})")
+        if not (math.isfinite(rate) and rate > 0):
+            raise InputError(f"safety rate must be > 0 (got {rate})")
+        if not obstacles:
+            return cls(math.inf, rate, buffer)
+        levels = []
+        for obstacle in obstacles:
+            smallest = obstacle.semi_axes()[1]
+            levels.append(obstacle.rho**2 * ((1.0 + buffer / smallest) ** 2 - 1.0))
+        return cls(1.0 / max(levels), rate, buffer)
+
+    def bound(self, beta: float) -> float:
+        """The largest allowed ``dbeta/ds`` (per path unit): ``kappa (beta_max - beta)``."""
+        return self.rate * (self.beta_max - beta)
+
+
+def rule_sigma(phi: float) -> float:
+    """Rule (14): ``+1`` where ``phi <= 0``, else ``-1``."""
+    return 1.0 if phi <= 0 else -1.0
+
+
+def commit_sign(u_p: float) -> float:
+    """The branch the robust rule commits to: the patrol direction ``sign(u_p)`` (+1 for 0)."""
+    return -1.0 if u_p < 0 else 1.0
+
+
+def equivalent_sigma(normal_F0: float, normal_K: float, correction: float = 0.0) -> float:
+    """Filippov's ``sigma_eq = -(grad phi . F0 + correction) / (grad phi . K)``."""
+    return -(normal_F0 + correction) / normal_K
+
+
+def capped(ux: float, uy: float, cap: float) -> tuple[float, float]:
+    """Scale ``u`` to ``|u| <= cap`` keeping its direction (a time reparametrisation)."""
+    speed = math.hypot(ux, uy)
+    if speed > cap:
+        return ux * cap / speed, uy * cap / speed
+    return ux, uy
+
+
+def safety_excess(ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed: float) -> float:
+    """``grad beta . u - allowed |u|``: > 0 when ``u`` breaks the barrier constraint.
+
+    ``allowed = kappa (beta_max - beta)`` (:meth:`SafetyFilter.bound`), per unit of path length.
+    """
+    return dbeta_x * ux + dbeta_y * uy - allowed * math.hypot(ux, uy)
+
+
+def filtered(
+    ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed: float, turn: float = 1.0
+) -> tuple[float, float]:
+    """The command turned, at the same speed, so that ``grad beta . u <= allowed |u|``.
+
+    With ``n = grad beta / |grad beta|`` the constraint asks that the direction ``d`` of
+    ``u`` have ``n . d <= c = allowed / |grad beta|``. A direction that breaks it is
+    replaced by the closest one that meets it, ``d = c n + sqrt(1 - c^2) t`` with ``t``
+    the unit vector orthogonal to ``n`` on the side of ``u`` (``turn`` times ``n`` turned
+    by +90 degrees when ``u`` is parallel to ``n``); where ``c < -1`` no direction meets
+    it and ``d = -n``, the steepest descent of ``beta``. Speed is kept, and the
+    constraint is invariant under any positive scaling of ``u`` (a speed cap, a stiff
+    start): it bounds ``dbeta/ds`` along the orbit.
+
+    Where ``grad beta = 0`` or ``u = 0`` the constraint does not bind and ``u`` is kept.
+    """
+    speed = math.hypot(ux, uy)
+    norm = math.hypot(dbeta_x, dbeta_y)
+    if speed == 0 or norm == 0:
+        return ux, uy
+    nx, ny = dbeta_x / norm, dbeta_y / norm
+    along = (nx * ux + ny * uy) / speed
+    cosine = allowed / norm
+    if along <= cosine:
+        return ux, uy
+    cosine = max(-1.0, min(1.0, cosine))
+    sine = math.sqrt(1.0 - cosine * cosine)
+    tx, ty = ux / speed - along * nx, uy / speed - along * ny
+    tangent = math.hypot(tx, ty)
+    if tangent > 1e-12:
+        tx, ty = tx / tangent, ty / tangent
+    else:
+        tx, ty = -turn * ny, turn * nx
+    return speed * (cosine * nx + sine * tx), speed * (cosine * ny + sine * ty)
