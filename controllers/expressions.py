@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import ast
 import keyword
+import math
 import re
+import unicodedata
 from collections.abc import Sequence
 from fractions import Fraction
 
@@ -35,6 +37,18 @@ MAX_DEGREE = 64
 
 MAX_VARIABLES = 6
 """Most variables a path may be declared in."""
+
+MAX_MAGNITUDE_EXPONENT = 150
+"""Every coefficient of the expanded polynomial lies in [1e-150, 1e150] in magnitude (or is 0):
+well inside double precision, with room for the squares the controller takes."""
+
+MAX_LITERAL_EXPONENT = 400
+"""Largest ``|e|`` accepted in a literal ``1.5e<e>`` (checked before the exact conversion)."""
+
+MAX_NUMBER_BITS = 4096
+"""Largest numerator or denominator (bits) a constant power may produce while parsing."""
+
+_EXPONENT_PART = re.compile(r"[eE]([+-]?[0-9_]+)$")
 
 _VARIABLE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,15}")
 
@@ -60,6 +74,7 @@ def parse_variables(names: str | Sequence[str]) -> tuple[sp.Symbol, ...]:
         raise ExpressionError(f"too many variables ({len(items)} > {MAX_VARIABLES})")
     seen: set[str] = set()
     for item in items:
+        check_ascii(item, "variable name", hint="ASCII letters, digits and _")
         if not _VARIABLE_NAME.fullmatch(item):
             raise ExpressionError(
                 f"bad variable name {item!r}: use a letter followed by letters, digits or _"
@@ -100,6 +115,7 @@ def parse_polynomial(text: str, variables: Sequence[sp.Symbol]) -> sp.Expr:
         )
     if "\x00" in text:
         raise ExpressionError("expression contains a NUL character")
+    check_ascii(text, "expression")
     if not text.strip():
         raise ExpressionError("empty expression")
     if _parenthesis_depth(text) > MAX_NESTING_DEPTH:
@@ -114,8 +130,45 @@ def parse_polynomial(text: str, variables: Sequence[sp.Symbol]) -> sp.Expr:
     except (RecursionError, MemoryError, ValueError):
         raise ExpressionError("expression nested too deeply") from None
     builder = _PolynomialBuilder(source.strip(), {str(v): v for v in variables})
-    expression = builder.build(tree.body, depth=0)
-    return sp.expand(expression)
+    expression = sp.expand(builder.build(tree.body, depth=0))
+    _check_coefficients(expression)
+    return expression
+
+
+def check_ascii(
+    text: str, what: str, *, hint: str = "ASCII letters, digits and + - * / ^ ( ) ."
+) -> None:
+    """Refuse anything but printable ASCII (and blanks) in ``text``, naming the character.
+
+    Python's parser reads identifiers after NFKC normalisation, so a fullwidth ``ｘ``
+    or a mathematical ``𝑥`` would silently become ``x``: such text is refused instead.
+    """
+    for position, char in enumerate(text, start=1):
+        if char.isascii() and (char.isprintable() or char in " \t\n\r"):
+            continue
+        name = unicodedata.name(char, "control character")
+        raise ExpressionError(
+            f"{what}: character {char!r} (U+{ord(char):04X} {name}) at position {position} "
+            f"is not allowed: use {hint}"
+        )
+
+
+def _log10(value: sp.Rational) -> float:
+    return math.log10(abs(int(value.p))) - math.log10(int(value.q))
+
+
+def _check_coefficients(expression: sp.Expr) -> None:
+    """Refuse coefficients outside ``10**(+-MAX_MAGNITUDE_EXPONENT)`` (they overflow floats)."""
+    for coefficient in expression.as_coefficients_dict().values():
+        if not coefficient.is_Rational or coefficient == 0:
+            continue
+        magnitude = _log10(coefficient)
+        if abs(magnitude) > MAX_MAGNITUDE_EXPONENT:
+            raise ExpressionError(
+                f"a coefficient of about 1e{magnitude:+.0f} is out of range: the "
+                f"coefficients must lie within 1e-{MAX_MAGNITUDE_EXPONENT} .. "
+                f"1e{MAX_MAGNITUDE_EXPONENT} in magnitude"
+            )
 
 
 def _parenthesis_depth(text: str) -> int:
@@ -221,6 +274,12 @@ class _PolynomialBuilder:
             return sp.Integer(value)
         if isinstance(value, float):
             literal = ast.get_source_segment(self._source, node) or repr(value)
+            exponent = _EXPONENT_PART.search(literal)
+            if exponent and abs(int(exponent.group(1).replace("_", ""))) > MAX_LITERAL_EXPONENT:
+                raise ExpressionError(
+                    f"number {_clip(literal, 30)!r} is out of range "
+                    f"(exponent beyond +-{MAX_LITERAL_EXPONENT})"
+                )
             try:
                 exact = Fraction(literal.replace("_", ""))
             except (ValueError, ZeroDivisionError):
@@ -237,6 +296,13 @@ class _PolynomialBuilder:
         if isinstance(op, ast.Pow):
             base, base_degree = self._visit(node.left, depth + 1)
             exponent = self._exponent(node.right)
+            if base.is_Rational and base != 0:
+                bits = max(abs(int(base.p)).bit_length(), int(base.q).bit_length())
+                if bits * exponent > MAX_NUMBER_BITS:
+                    raise ExpressionError(
+                        f"number too large: a constant to the power {exponent} "
+                        f"(more than {MAX_NUMBER_BITS} bits)"
+                    )
             degree = base_degree * exponent
             self._check_degree(degree)
             return base**exponent, degree

@@ -60,9 +60,13 @@ import difflib
 import importlib.resources
 import json
 import math
+import os
+import re
+import stat
 import tomllib
 import types
 import typing
+import unicodedata
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +83,15 @@ from controllers.scenario import (
 
 MAX_FILE_BYTES = 1_000_000
 MAX_OBSTACLES = 64
+
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+"""What a scenario ``name`` may be: it names output files (``render``, ``figures``)."""
+
+_LINE_BREAKS = {"\t", "\n", "\r"}
+"""The only control characters a string value may hold (multi-line expressions)."""
+
+_NAME_KEYS = re.compile(r"(name|description|obstacles\[\d+\]\.name)")
+"""Keys printed on one line: no control character at all."""
 
 _SECTIONS: dict[str, type] = {
     "path": PathConfig,
@@ -125,23 +138,79 @@ def load_scenario(name_or_path: str) -> Scenario:
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
         return load_builtin(name_or_path)  # raises with the list of names
+    data = read_bounded(path, MAX_FILE_BYTES)
     try:
-        size = path.stat().st_size
-    except OSError as error:
-        raise ScenarioFileError(f"{path}: cannot read: {error.strerror}") from None
-    if size > MAX_FILE_BYTES:
-        raise ScenarioFileError(f"{path}: file too large ({size} bytes > {MAX_FILE_BYTES})")
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ScenarioFileError(f"{_shown(path)}: not UTF-8 text (byte {error.start})") from None
+    return parse_scenario(text, source=_shown(path))
+
+
+def read_bounded(path: Path, limit: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` (one-line errors otherwise).
+
+    The file is opened without blocking (a FIFO with no writer would wait forever) and
+    checked on the open descriptor: a FIFO, a device (``/dev/zero``), a socket or a
+    directory is refused; at most ``limit + 1`` bytes are read, whatever ``stat`` says.
+    The file is remembered as an input: no output of the run may replace it.
+    """
+    from patrolnav_mj.atomic import protect_input
+
+    shown = _shown(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ScenarioFileError(f"{path}: not UTF-8 text") from None
+        handle = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError as error:
-        raise ScenarioFileError(f"{path}: cannot read: {error.strerror}") from None
-    return parse_scenario(text, source=str(path))
+        raise ScenarioFileError(f"{shown}: cannot read: {error.strerror}") from None
+    try:
+        info = os.fstat(handle)
+        if not stat.S_ISREG(info.st_mode):
+            raise ScenarioFileError(f"{shown}: not a regular file ({_kind(info.st_mode)})")
+        if info.st_size > limit:
+            raise ScenarioFileError(f"{shown}: file too large ({info.st_size} bytes > {limit})")
+        os.set_blocking(handle, True)
+        chunks: list[bytes] = []
+        remaining = limit + 1
+        while remaining > 0:
+            chunk = os.read(handle, min(remaining, 1 << 16))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            remaining -= len(chunk)
+    except OSError as error:
+        raise ScenarioFileError(f"{shown}: cannot read: {error.strerror}") from None
+    finally:
+        os.close(handle)
+    data = b"".join(chunks)
+    if len(data) > limit:
+        raise ScenarioFileError(f"{shown}: file too large (more than {limit} bytes)")
+    protect_input(info)
+    return data
+
+
+def _kind(mode: int) -> str:
+    for test, kind in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "not a plain file"
+
+
+def _shown(path: object) -> str:
+    text = str(path)
+    return text if text.isprintable() else repr(text)[1:-1]
 
 
 def parse_scenario(text: str, *, source: str = "<scenario>") -> Scenario:
-    """Parse and type-check scenario TOML text (semantic checks: :mod:`patrolnav_mj.validation`)."""
+    """Parse and type-check scenario TOML text (semantic checks: :mod:`patrolnav_mj.validation`).
+
+    A UTF-8 byte order mark at the start of the text is ignored.
+    """
+    text = text.removeprefix("\ufeff")
     try:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -158,6 +227,7 @@ def parse_scenario(text: str, *, source: str = "<scenario>") -> Scenario:
     }
     if not values["name"].strip() or len(values["name"]) > 80:
         raise ScenarioFileError(f"{source}: name: must be 1 to 80 characters")
+    check_safe_name(values["name"], f"{source}: name")
     if "description" in document:
         values["description"] = context.value(document, "description", str, "")
     if "duration_s" in document:
@@ -184,6 +254,33 @@ def parse_scenario(text: str, *, source: str = "<scenario>") -> Scenario:
             obstacles.append(context.dataclass(ObstacleConfig, item, where))
         values["obstacles"] = tuple(obstacles)
     return Scenario(**values)
+
+
+def check_safe_name(name: str, where: str = "name") -> None:
+    """Refuse a scenario name that is not safe in a file name (``SAFE_NAME``, no ``..``)."""
+    if not SAFE_NAME.fullmatch(name) or ".." in name:
+        raise ScenarioFileError(
+            f"{where}: {_show(name)} is not allowed: a name is used in output file names, so "
+            "it may only use ASCII letters, digits, '.', '_' and '-', must start with a "
+            "letter or digit and may not contain '..'"
+        )
+
+
+def check_text(raw: str, key: str, *, one_line: bool) -> None:
+    """Refuse control characters (ANSI escapes, bidi overrides, line separators) in ``raw``.
+
+    ``one_line``: tabs and line breaks are refused too (names and descriptions).
+    """
+    for position, char in enumerate(raw, start=1):
+        category = unicodedata.category(char)
+        if category in ("Cc", "Cf", "Cs", "Co", "Zl", "Zp") and (
+            one_line or char not in _LINE_BREAKS
+        ):
+            label = unicodedata.name(char, "control character")
+            raise ScenarioFileError(
+                f"{key}: character U+{ord(char):04X} ({label}) at position {position} "
+                "is not allowed"
+            )
 
 
 class _Context:
@@ -275,6 +372,7 @@ class _Context:
                 self.fail(key, f"expected a string, got {_show(raw)}")
             if len(raw) > 4000:
                 self.fail(key, "string too long")
+            check_text(raw, f"{self.source}: {key}", one_line=bool(_NAME_KEYS.fullmatch(key)))
             return raw
         self.fail(key, f"unsupported type {expected}")
 
