@@ -7,8 +7,9 @@ speed cap, point-offset feedback linearization, wheel kinematics and
 saturation) is written once in C below, line for line the Python one. The
 source contains only numbers, arithmetic and ``libm`` calls: nothing a user
 typed. It is compiled with ``cc -O2 -ffp-contract=off`` into a shared library
-cached under ``~/.cache/patrolnav`` (keyed by the source's SHA-256) and loaded
-with ``ctypes``.
+kept in a private cache (:mod:`controllers.native_cache`: a 0700 folder of the
+user, keyed by the source's SHA-256, each library checked against the hash
+recorded when it was built) and loaded with ``ctypes``.
 
 Two entry points:
 
@@ -28,11 +29,7 @@ returns ``None`` and callers use the Python controller: same results to
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
 import weakref
 from pathlib import Path
 
@@ -41,6 +38,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from controllers.drive import PatrolController
+from controllers.native_cache import compile_library
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
@@ -161,51 +159,6 @@ def field_source(controller: PatrolController) -> str:
 def controller_source(controller: PatrolController) -> str:
     """The whole C translation unit."""
     return "#include <math.h>\n\n" + field_source(controller) + "\n" + _CHAIN
-
-
-def _compiler() -> str | None:
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return shutil.which(candidate)
-    return None
-
-
-def _cache_folder() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    folder = Path(base) / "patrolnav" / "native"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / ".writable"
-        probe.touch()
-        return folder
-    except OSError:
-        fallback = Path(tempfile.gettempdir()) / f"patrolnav-native-{os.getuid()}"
-        fallback.mkdir(parents=True, exist_ok=True)
-        return fallback
-
-
-def compile_library(source: str) -> Path | None:
-    """Compile ``source`` to a shared library (cached); ``None`` when no compiler works."""
-    compiler = _compiler()
-    if compiler is None:
-        return None
-    digest = hashlib.sha256(source.encode()).hexdigest()[:24]
-    folder = _cache_folder()
-    library = folder / f"patrol_{digest}.so"
-    if library.exists():
-        return library
-    with tempfile.TemporaryDirectory(dir=folder) as work:
-        c_file = Path(work) / "patrol.c"
-        c_file.write_text(source)
-        built = Path(work) / "patrol.so"
-        command = [compiler, "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-o", str(built),
-                   str(c_file), "-lm"]  # fmt: skip
-        try:
-            subprocess.run(command, check=True, capture_output=True, timeout=120)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        os.replace(built, library)  # atomic: concurrent builders agree
-    return library
 
 
 class NativeController:
