@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 from controllers.errors import InputError
-from patrolnav_mj import commands
+from patrolnav_mj import commands, signals
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -37,6 +37,32 @@ def _positive_float(text: str) -> float:
 
 
 SCENARIO_HELP = "a built-in name (see 'patrolnav scenarios') or a scenario TOML file"
+
+
+RULE_CHOICES = ("robust", "paper")
+
+EXIT_EPILOG = (
+    "exit status: 0 safe and successful; 2 bad input; 3 collision (MuJoCo contact); "
+    "4 the controlled point entered a W_i; 5 stuck; 6 unstable; 7 path not reached; "
+    "8 not patrolling (far slower than the law asks); 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP. "
+    "A failure prints one line on stderr; --exit-zero gives 0 for any completed run."
+)
+
+
+def _add_outcome_options(command: argparse.ArgumentParser) -> None:
+    """``--rule`` and ``--exit-zero``, and the exit-status table as the epilog."""
+    command.add_argument(
+        "--rule",
+        choices=RULE_CHOICES,
+        help="switching rule: robust (rule (14) with the barrier filter; default) or paper "
+        "(rule (14) alone); default: the scenario's [control] rule",
+    )
+    command.add_argument(
+        "--exit-zero",
+        action="store_true",
+        help="exit 0 for any completed run (the failure is still printed and in the metrics)",
+    )
+    command.epilog = EXIT_EPILOG
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,6 +133,15 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     validate.add_argument("scenario", metavar="FILE", help=SCENARIO_HELP)
+    validate.add_argument(
+        "--predict",
+        action="store_true",
+        help="also run the kinematic model (about 0.1-1 s) and say whether the scenario "
+        "reaches the path safely under its switching rule; exit status as for 'run'",
+    )
+    validate.add_argument(
+        "--rule", choices=RULE_CHOICES, help="switching rule (default: the scenario's, robust)"
+    )
     validate.set_defaults(handler=commands.validate)
 
     run = sub.add_parser(
@@ -136,6 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="negative control: beta = 0 (the controller ignores the obstacles)",
     )
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_outcome_options(run)
     run.set_defaults(handler=commands.run)
 
     render = sub.add_parser(
@@ -169,6 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
         "Worth it with many cores: on 2 cores llvmpipe already uses both",
     )
     render.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_outcome_options(render)
     render.set_defaults(handler=commands.render)
 
     figures = sub.add_parser(
@@ -196,16 +233,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-        handler: Callable[[argparse.Namespace], int] = args.handler
-        return handler(args)
-    except InputError as error:
-        print(f"patrolnav: error: {_one_line(str(error))}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("patrolnav: interrupted; no partial output was kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    with signals.handled():  # SIGTERM and SIGHUP stop a command as Ctrl-C does
+        try:
+            args = parser.parse_args(argv)
+            handler: Callable[[argparse.Namespace], int] = args.handler
+            return handler(args)
+        except InputError as error:
+            print(f"patrolnav: error: {_one_line(str(error))}", file=sys.stderr)
+            return EXIT_USAGE
+        except KeyboardInterrupt as error:  # 130 (SIGINT), 143 (SIGTERM), 129 (SIGHUP)
+            print(signals.message(error), file=sys.stderr)
+            return signals.exit_status(error)
 
 
 def _one_line(message: str) -> str:

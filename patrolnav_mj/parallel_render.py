@@ -26,6 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from patrolnav_mj import signals
+from patrolnav_mj.gl import RenderError
+
 MIN_FRAMES_PER_WORKER = 60
 """Below this many frames per worker, the start-up of a process is not worth it."""
 
@@ -84,7 +87,14 @@ def concatenate(segments: list[Path], output: Path) -> None:
         imageio_ffmpeg.get_ffmpeg_exe(), "-loglevel", "error", "-y", "-f", "concat",
         "-safe", "0", "-i", str(listing), "-c", "copy", "-f", "mp4", str(output),
     ]  # fmt: skip
-    subprocess.run(command, check=True, capture_output=True)
+    try:
+        subprocess.run(command, check=True, capture_output=True, start_new_session=True)
+    except subprocess.CalledProcessError as error:
+        last = (error.stderr or b"").decode("utf-8", "replace").strip().splitlines()[-1:]
+        failure = RenderError(
+            f"{output}: joining the video segments failed: {last[0] if last else 'no message'}"
+        )
+        raise signals.translate(failure) from None
 
 
 def render_parallel(
@@ -115,7 +125,7 @@ def render_parallel(
                 job_file = Path(folder) / f"job{index:03d}.pickle"
                 job_file.write_bytes(pickle.dumps(job))
                 processes.append(
-                    subprocess.Popen(
+                    signals.start_child(  # own session: a terminal's Ctrl-C reaches us only
                         [sys.executable, "-m", "patrolnav_mj.parallel_render", str(job_file)],
                         stdout=subprocess.PIPE,
                         stderr=subprocess.PIPE,
@@ -126,9 +136,11 @@ def render_parallel(
             render_segment(jobs[0], report=(bar.update if bar is not None else (lambda n: None)))
             _follow(processes, bar)
         except BaseException:
-            for process in processes:
+            for process in processes:  # SIGTERM: a worker ends its own encoder, then exits
                 with contextlib.suppress(ProcessLookupError):
-                    process.kill()
+                    process.terminate()
+            for process in processes:
+                signals.stop_child(process)
             raise
         finally:
             if bar is not None:
@@ -154,7 +166,8 @@ def _follow(processes: list, bar: object) -> None:
         _, error = process.communicate()
         if process.returncode != 0:
             last = (error or "").strip().splitlines()[-1:] or ["no message"]
-            raise RuntimeError(f"a render worker failed (exit {process.returncode}): {last[0]}")
+            failure = RenderError(f"a render worker failed (exit {process.returncode}): {last[0]}")
+            raise signals.translate(failure)
 
 
 def _bar(total: int, enabled: bool):  # noqa: ANN202
@@ -177,7 +190,11 @@ def main(argv: list[str]) -> int:
     The job file is written by :func:`render_parallel` in its private temporary folder.
     """
     job = pickle.loads(Path(argv[0]).read_bytes())
-    render_segment(job)
+    with signals.handled():
+        try:
+            render_segment(job)
+        except KeyboardInterrupt as error:  # SIGTERM from the parent: encoder ended, quiet
+            return signals.exit_status(error)
     return 0
 
 
