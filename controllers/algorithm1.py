@@ -49,6 +49,7 @@ from sympy.polys.distributedmodules import (
     sdm_zero,
 )
 
+from controllers.budget import ALGORITHM1_SECONDS, run_with_time_limit
 from controllers.compiled import CompiledArray
 from controllers.expressions import ExpressionError
 from controllers.singular import DomainCertificate, SingularSet, certify_domain, singular_set
@@ -131,10 +132,28 @@ def synthesize(polynomials: Sequence[sp.Expr], variables: Sequence[sp.Symbol]) -
     Raises:
       ExpressionError: a polynomial is zero, constant, not polynomial in
         ``variables``, has non-rational coefficients, or ``s > n``.
+      TooHardError: the computation did not finish within
+        :data:`~controllers.budget.ALGORITHM1_SECONDS` (it runs in a forked
+        child process that is killed then, see :mod:`controllers.budget`).
     """
     variables = tuple(variables)
     p = tuple(sp.expand(q) for q in polynomials)
     _check_input(p, variables)
+    return run_with_time_limit(
+        _synthesize,
+        (p, variables),
+        ALGORITHM1_SECONDS,
+        "Algorithm 1 (sympy's module Groebner bases and the singular set) did not finish for "
+        + _clip(", ".join(str(q) for q in p)),
+    )
+
+
+def _clip(text: str, length: int = 60) -> str:
+    return text if len(text) <= length else text[: length - 3] + "..."
+
+
+def _synthesize(p: tuple[sp.Expr, ...], variables: tuple[sp.Symbol, ...]) -> Synthesis:
+    """Algorithm 1 proper (checked input); run under the time limit by :func:`synthesize`."""
     s, n = len(p), len(variables)
     jacobian = sp.Matrix(p).jacobian(variables)
 

@@ -14,7 +14,11 @@ The chain, evaluated at every control step from the measured pose
    at a sampling rate would make the command flip between ``F0 + K`` and
    ``F0 - K``, nearly opposite directions, at every step: chattering.)
    Elsewhere the branch has a hysteresis of ``hysteresis`` metres across the
-   curve (the controller keeps one piece of state: the branch in force).
+   curve (the controller keeps the branch in force). Under the robust rule
+   (:mod:`controllers.switching_law`) the command passes the barrier filter,
+   and where sampled sliding would break the barrier constraint the controller
+   commits to the branch ``sign(u_p)`` until rule (14) agrees with it again
+   past the hysteresis (a second piece of state: committed or not).
 2. the command is scaled as a whole to ``|u| <= speed_cap``;
 3. point-offset feedback linearization: ``(v, omega)`` with ``Pdot = u``;
 4. differential-drive inverse kinematics ``w_R,L = (v +- omega b / 2) / r``;
@@ -27,11 +31,21 @@ Units: m, s, rad; wheel speeds in rad/s.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from controllers.closed_loop import SupervisoryField
 from controllers.lifts import point_offset_linearization
+from controllers.switching_law import (
+    Out,
+    capped,
+    equivalent_sigma,
+    filtered,
+    rule_sigma,
+    safety_excess,
+)
+
+NO_BRANCH = 0.0
+"""The controller's branch before its first command and while sliding."""
 
 
 @dataclass(frozen=True)
@@ -62,13 +76,6 @@ class DifferentialDrive:
         return left * scale, right * scale
 
 
-def _capped(ux: float, uy: float, cap: float) -> tuple[float, float]:
-    speed = math.hypot(ux, uy)
-    if speed > cap:
-        return ux * cap / speed, uy * cap / speed
-    return ux, uy
-
-
 @dataclass
 class PatrolController:
     """The paper's controller for a differential-drive robot (the chain of the module docstring).
@@ -96,11 +103,15 @@ class PatrolController:
     def __post_init__(self) -> None:
         self._evaluate = self.field.evaluate
         self._switching = self.field.has_switching
-        self._sigma = 0.0  # 0: no branch chosen yet
+        self._safety = self.field.safety
+        self._commit = self.field.commit_sign
+        self._sigma = NO_BRANCH
+        self._committed = False
 
     def reset(self) -> None:
         """Forget the branch in force (call at the start of every episode)."""
-        self._sigma = 0.0
+        self._sigma = NO_BRANCH
+        self._committed = False
 
     def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
         """``(ux, uy, sigma)``: the capped command of (17) at the controlled point (m/s)."""
@@ -108,28 +119,47 @@ class PatrolController:
         F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
         cap = self.speed_cap
         if not self._switching:
-            return (*_capped(F0x + Kx, F0y + Ky, cap), 1.0)
+            return (*capped(F0x + Kx, F0y + Ky, cap), 1.0)
+        safety = self._safety
+        allowed = dbx = dby = 0.0
+        if safety is not None:
+            allowed = safety.bound(values[Out.BETA])
+            dbx, dby = values[Out.DBETA_X], values[Out.DBETA_Y]
         normal_F0 = dpx * F0x + dpy * F0y
         normal_K = dpx * Kx + dpy * Ky
         gradient2 = dpx * dpx + dpy * dpy
         if (
-            normal_K > 0
+            not self._committed
+            and normal_K > 0
             and normal_F0 + normal_K > 0 > normal_F0 - normal_K
             and phi * phi < self.band * self.band * gradient2
         ):
-            sigma = -normal_F0 / normal_K
-            ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
-            speed = math.hypot(ux, uy)
-            if speed > cap:
-                ux, uy = ux * cap / speed, uy * cap / speed
-            pull = self.sliding_gain * phi / gradient2
-            self._sigma = 0.0
-            return (*_capped(ux - pull * dpx, uy - pull * dpy, cap), sigma)
-        rule = 1.0 if phi <= 0 else -1.0
-        if self._sigma == 0.0 or phi * phi > self.hysteresis * self.hysteresis * gradient2:
+            if safety is None or (
+                safety_excess(F0x + Kx, F0y + Ky, dbx, dby, allowed) < 0
+                and safety_excess(F0x - Kx, F0y - Ky, dbx, dby, allowed) < 0
+            ):
+                sigma = equivalent_sigma(normal_F0, normal_K)
+                ux, uy = capped(F0x + sigma * Kx, F0y + sigma * Ky, cap)
+                pull = self.sliding_gain * phi / gradient2
+                ux, uy = ux - pull * dpx, uy - pull * dpy
+                if safety is not None:
+                    ux, uy = filtered(ux, uy, dbx, dby, allowed, self._commit)
+                self._sigma = NO_BRANCH
+                return (*capped(ux, uy, cap), sigma)
+            # robust rule: the sliding motion meets the barrier constraint
+            self._sigma, self._committed = self._commit, True
+        rule = rule_sigma(phi)
+        clear = phi * phi > self.hysteresis * self.hysteresis * gradient2
+        if self._committed:
+            if rule == self._sigma and clear:
+                self._committed = False  # rule (14) agrees again, past the hysteresis
+        elif self._sigma == NO_BRANCH or clear:
             self._sigma = rule  # first step, after sliding, or clearly on one side
         sigma = self._sigma
-        return (*_capped(F0x + sigma * Kx, F0y + sigma * Ky, cap), sigma)
+        ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
+        if safety is not None:
+            ux, uy = filtered(ux, uy, dbx, dby, allowed, self._commit)
+        return (*capped(ux, uy, cap), sigma)
 
     def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
         """``(w_left, w_right, sigma)`` (rad/s) for ``P = (x, y)`` and heading ``theta``."""

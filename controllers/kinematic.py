@@ -6,6 +6,7 @@ Collisions here are the controlled point entering a C-space obstacle ``W_i``
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +14,14 @@ import numpy as np
 from controllers.errors import InputError
 from controllers.filippov import HybridTrajectory, IntegratorOptions, simulate
 from controllers.lifts import PointLift, UnicycleLift
-from controllers.metrics import Metrics, clearance, path_progress
+from controllers.metrics import (
+    SETTLE_TIME,
+    Metrics,
+    clearance,
+    expected_patrol_speed,
+    obstacle_entry,
+    path_progress,
+)
 from controllers.obstacles import min_w
 from controllers.scenario import Problem
 
@@ -96,12 +104,25 @@ def kinematic_metrics(problem: Problem, trajectory: HybridTrajectory, *, model: 
     """The SPEC's metrics of a kinematic trajectory."""
     positions = trajectory.positions
     entries = [e.t for e in trajectory.events if e.kind == "enter_obstacle"]
+    trajectory_entries = [e.obstacle for e in trajectory.events if e.kind == "enter_obstacle"]
     inside = min_w(problem.obstacles, positions) < 0
     first_inside = float(trajectory.t[np.argmax(inside)]) if np.any(inside) else None
     candidates = [t for t in [*entries[:1], first_inside] if t is not None]
     first_contact = min(candidates) if candidates else None
     distance, smallest_w = clearance(problem.obstacles, positions)
-    progress = path_progress(trajectory.t, positions, trajectory.velocities, problem.geometry)
+    progress = path_progress(
+        trajectory.t, positions, trajectory.velocities, problem.geometry, settle=SETTLE_TIME
+    )
+    asked = None
+    if progress.patrol_from is not None:
+        window = positions[progress.patrol_from :: 10]
+        asked = expected_patrol_speed(
+            problem.field.batch(window), problem.scenario.control.speed_limit
+        )
+    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, trajectory.t, positions)
+    if entries:
+        entered, entry_time = True, min(entries[0], entry_time or math.inf)
+        entry_name = entry_name or problem.obstacles[trajectory_entries[0]].name
     final = positions[-1]
     return Metrics(
         scenario=problem.scenario.name,
@@ -122,4 +143,9 @@ def kinematic_metrics(problem: Problem, trajectory: HybridTrajectory, *, model: 
         sliding_entries=trajectory.count("slide_in"),
         sliding_exits=trajectory.count("slide_out"),
         sliding_time_s=trajectory.sliding_time,
+        entered_obstacle=entered,
+        first_entry_s=entry_time,
+        first_entry_obstacle=entry_name,
+        patrol_speed_expected=asked,
+        rule=problem.field.rule,
     )

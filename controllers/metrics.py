@@ -21,9 +21,14 @@ REACH_TOLERANCE = 0.01
 
 @dataclass(frozen=True)
 class Metrics:
-    """The metrics record; ``to_json()`` gives the SPEC's keys plus a few extras.
+    """The metrics record; ``to_json()`` gives the documented keys (README, "Metrics").
 
     ``None`` marks what a mode cannot know (e.g. ``contact_steps`` kinematically).
+    ``entered_obstacle`` / ``first_entry_s`` / ``first_entry_obstacle``: whether, when
+    and into which C-space ellipse ``W_i`` the controlled point first entered
+    (``min_i w_i < 0``); ``patrol_speed_expected``: the mean speed the law asks for
+    over the same window as ``patrol_speed_mean`` (``|u|`` capped as the controller
+    caps it); :func:`controllers.outcome.outcome` turns the record into a verdict.
     """
 
     scenario: str
@@ -46,6 +51,12 @@ class Metrics:
     sliding_time_s: float | None = None
     status: str = "ok"
     message: str = ""
+    entered_obstacle: bool | None = None
+    first_entry_s: float | None = None
+    first_entry_obstacle: str | None = None
+    first_contact_geoms: tuple[str, str] | None = None
+    patrol_speed_expected: float | None = None
+    rule: str | None = None
 
     def to_json(self) -> dict[str, object]:
         """JSON-ready dict (floats rounded to 12 significant digits, NaN/inf -> null)."""
@@ -60,6 +71,11 @@ class Metrics:
         if self.collided and self.first_contact_s is not None:
             collision += f" (first at t = {self.first_contact_s:.4g})"
         lines.append(f"  collision:        {collision}")
+        if self.entered_obstacle is not None and self.mode == "mujoco":
+            entry = "no"
+            if self.entered_obstacle:
+                entry = f"YES ({self.first_entry_obstacle} at t = {self.first_entry_s:.4g})"
+            lines.append(f"  entered a W_i:    {entry}")
         if self.contact_steps is not None:
             lines.append(f"  contact steps:    {self.contact_steps}")
         if self.min_clearance_m is not None:
@@ -70,7 +86,12 @@ class Metrics:
             if self.path_error_rms_m is not None:
                 lines.append(f"  path error (rms): {self.path_error_rms_m:.3g} m")
             if self.patrol_speed_mean is not None:
-                lines.append(f"  patrol speed:     {self.patrol_speed_mean:.4g} (mean, along g)")
+                asked = ""
+                if self.patrol_speed_expected is not None:
+                    asked = f", law asks {self.patrol_speed_expected:.4g}"
+                lines.append(
+                    f"  patrol speed:     {self.patrol_speed_mean:.4g} (mean, along g{asked})"
+                )
         else:
             lines.append("  reached path:     no")
         if self.switches is not None:
@@ -106,6 +127,8 @@ class PathProgress:
     time_to_path: float | None
     error_rms: float | None
     patrol_speed: float | None
+    patrol_from: int | None = None
+    """Index of the first sample of the patrol window (after reaching and settling)."""
 
 
 def path_progress(
@@ -115,6 +138,7 @@ def path_progress(
     geometry: PathGeometry,
     *,
     tolerance: float = REACH_TOLERANCE,
+    settle: float = 0.0,
 ) -> PathProgress:
     """Time to path, RMS distance after reaching, mean patrol speed after reaching.
 
@@ -124,9 +148,11 @@ def path_progress(
       velocities: its velocity ``(K, 2)``.
       geometry: the path.
       tolerance: reaching distance.
+      settle: time after reaching that the patrol speed leaves out (the transient).
 
     The patrol speed is the time average of ``v . g/|g|`` (positive when moving
-    along ``g``, i.e. counterclockwise on the paper's circle).
+    along ``g``, i.e. counterclockwise on the paper's circle) from ``settle`` after
+    reaching (or from reaching, when the run ends before).
     """
     distance = geometry.distance(positions)
     reached = np.flatnonzero(distance < tolerance)
@@ -139,9 +165,13 @@ def path_progress(
         return PathProgress(True, time_to_path, None, None)
     span = float(t[-1] - t[first])
     error_rms = math.sqrt(float(np.trapezoid(distance[after] ** 2, t[after])) / span)
-    tangential = np.sum(velocities[after] * geometry.tangent(positions[after]), axis=1)
-    patrol_speed = float(np.trapezoid(tangential, t[after])) / span
-    return PathProgress(True, time_to_path, error_rms, patrol_speed)
+    start = int(np.searchsorted(t, time_to_path + settle))
+    if len(t) - start < 2 or t[-1] - t[min(start, len(t) - 1)] <= 0:
+        start = first
+    window = slice(start, None)
+    tangential = np.sum(velocities[window] * geometry.tangent(positions[window]), axis=1)
+    patrol_speed = float(np.trapezoid(tangential, t[window])) / float(t[-1] - t[start])
+    return PathProgress(True, time_to_path, error_rms, patrol_speed, start)
 
 
 def clearance(
@@ -152,3 +182,70 @@ def clearance(
         return None, None
     distances = np.min([o.distance(positions) for o in obstacles], axis=0)
     return float(distances.min()), float(min_w(obstacles, positions).min())
+
+
+SETTLE_TIME = 1.0
+"""Time after reaching the path that the patrol speed leaves out (s, or time units)."""
+
+
+def reach_tolerance(footprint_radius: float | None) -> float:
+    """The reaching distance: ``REACH_TOLERANCE``, or a quarter of the robot's footprint radius.
+
+    A physical robot settles onto the path within a few centimetres (its
+    acceleration limits round the approach), so for MuJoCo runs "reached" means
+    closer than ``max(REACH_TOLERANCE, R / 4)`` (3 cm for the default robot).
+    """
+    if footprint_radius is None:
+        return REACH_TOLERANCE
+    return max(REACH_TOLERANCE, 0.25 * footprint_radius)
+
+
+def obstacle_entry(
+    obstacles: Sequence[Ellipse], t: np.ndarray, positions: np.ndarray
+) -> tuple[bool, float | None, str | None]:
+    """``(entered, first time, obstacle name)``: the first sample with some ``w_i < 0``."""
+    if not obstacles:
+        return False, None, None
+    values = np.array([o.w(positions) for o in obstacles])  # (M, K)
+    inside = np.flatnonzero(values.min(axis=0) < 0)
+    if len(inside) == 0:
+        return False, None, None
+    first = int(inside[0])
+    which = int(np.argmin(values[:, first]))
+    return True, float(t[first]), obstacles[which].name
+
+
+def expected_patrol_speed(field_values: np.ndarray, cap: float | None) -> float | None:
+    """Mean ``|F0 + K|`` (capped at ``cap``) of field values ``(N, >= 4)``: the speed asked."""
+    if len(field_values) == 0:
+        return None
+    speed = np.hypot(
+        field_values[:, 0] + field_values[:, 2], field_values[:, 1] + field_values[:, 3]
+    )
+    if cap is not None:
+        speed = np.minimum(speed, cap)
+    finite = speed[np.isfinite(speed)]
+    return float(finite.mean()) if len(finite) else None
+
+
+def failed_run_metrics(problem: object, status: str, message: str) -> Metrics:
+    """The record of a kinematic run the integrator could not finish (start pose only)."""
+    scenario = problem.scenario  # type: ignore[attr-defined]
+    return Metrics(
+        scenario=scenario.name,
+        mode="kinematic",
+        duration_s=0.0,
+        collided=False,
+        first_contact_s=None,
+        contact_steps=None,
+        min_clearance_m=None,
+        reached_path=False,
+        time_to_path_s=None,
+        path_error_rms_m=None,
+        patrol_speed_mean=None,
+        switches=None,
+        final_state=(scenario.start.x, scenario.start.y, 0.0),
+        status=status,
+        message=message,
+        rule=problem.field.rule,  # type: ignore[attr-defined]
+    )

@@ -37,6 +37,7 @@ import numpy as np
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
+from controllers.closed_loop import FIELD_OUTPUTS
 from controllers.drive import PatrolController
 from controllers.native_cache import compile_library
 
@@ -44,40 +45,88 @@ _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
 _CHAIN = r"""
 /* the chain of controllers.drive, in the same order of operations */
-enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING, NPARAM };
+enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING,
+       SAFETY, BETA_MAX, KAPPA, COMMIT, NPARAM };
+enum { F0X, F0Y, KX, KY, PHI, DPHI_X, DPHI_Y, BETA, P, DELTA, DBETA_X, DBETA_Y, NFIELD };
 
 static void capped(double *ux, double *uy, double cap) {
   double speed = hypot(*ux, *uy);
   if (speed > cap) { *ux = *ux * cap / speed; *uy = *uy * cap / speed; }
 }
 
+/* controllers.switching_law.safety_excess */
+static double safety_excess(double ux, double uy, double dbx, double dby, double allowed) {
+  return dbx * ux + dby * uy - allowed * hypot(ux, uy);
+}
+
+/* controllers.switching_law.filtered */
+static void filtered(double *ux, double *uy, double dbx, double dby, double allowed,
+                     double turn) {
+  double speed = hypot(*ux, *uy), norm = hypot(dbx, dby);
+  if (speed == 0 || norm == 0) return;
+  double nx = dbx / norm, ny = dby / norm;
+  double along = (nx * *ux + ny * *uy) / speed;
+  double cosine = allowed / norm;
+  if (along <= cosine) return;
+  cosine = fmax(-1.0, fmin(1.0, cosine));
+  double sine = sqrt(1.0 - cosine * cosine);
+  double tx = *ux / speed - along * nx, ty = *uy / speed - along * ny;
+  double tangent = hypot(tx, ty);
+  if (tangent > 1e-12) { tx = tx / tangent; ty = ty / tangent; }
+  else { tx = -turn * ny; ty = turn * nx; }
+  *ux = speed * (cosine * nx + sine * tx);
+  *uy = speed * (cosine * ny + sine * ty);
+}
+
+/* state[0]: the branch in force (0: none yet / sliding); state[1]: committed (robust rule) */
 void patrol_command(const double *prm, double x, double y, double theta,
                     double *state, double *out) {
-  double v[7];
+  double v[NFIELD];
   field(x, y, v);
-  double F0x = v[0], F0y = v[1], Kx = v[2], Ky = v[3], phi = v[4], dpx = v[5], dpy = v[6];
+  double F0x = v[F0X], F0y = v[F0Y], Kx = v[KX], Ky = v[KY], phi = v[PHI];
+  double dpx = v[DPHI_X], dpy = v[DPHI_Y];
   double cap = prm[CAP], ux, uy, sigma;
   if (prm[SWITCHING] == 0.0) {
     ux = F0x + Kx; uy = F0y + Ky; capped(&ux, &uy, cap); sigma = 1.0;
   } else {
+    int safety = prm[SAFETY] != 0.0;
+    double allowed = 0.0, dbx = 0.0, dby = 0.0;
+    if (safety) {
+      allowed = prm[KAPPA] * (prm[BETA_MAX] - v[BETA]);
+      dbx = v[DBETA_X]; dby = v[DBETA_Y];
+    }
     double nF0 = dpx * F0x + dpy * F0y;
     double nK = dpx * Kx + dpy * Ky;
     double g2 = dpx * dpx + dpy * dpy;
-    if (nK > 0 && nF0 + nK > 0 && 0 > nF0 - nK
+    int slid = 0;
+    if (state[1] == 0.0 && nK > 0 && nF0 + nK > 0 && 0 > nF0 - nK
         && phi * phi < prm[BAND] * prm[BAND] * g2) {
-      sigma = -nF0 / nK;
-      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
-      double speed = hypot(ux, uy);
-      if (speed > cap) { ux = ux * cap / speed; uy = uy * cap / speed; }
-      double pull = prm[GAIN] * phi / g2;
-      ux = ux - pull * dpx; uy = uy - pull * dpy;
-      capped(&ux, &uy, cap);
-      *state = 0.0;
-    } else {
+      if (!safety || (safety_excess(F0x + Kx, F0y + Ky, dbx, dby, allowed) < 0
+                      && safety_excess(F0x - Kx, F0y - Ky, dbx, dby, allowed) < 0)) {
+        sigma = -nF0 / nK;
+        ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+        capped(&ux, &uy, cap);
+        double pull = prm[GAIN] * phi / g2;
+        ux = ux - pull * dpx; uy = uy - pull * dpy;
+        if (safety) filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
+        capped(&ux, &uy, cap);
+        state[0] = 0.0;
+        slid = 1;
+      } else {
+        state[0] = prm[COMMIT]; state[1] = 1.0;
+      }
+    }
+    if (!slid) {
       double rule = phi <= 0 ? 1.0 : -1.0;
-      if (*state == 0.0 || phi * phi > prm[HYST] * prm[HYST] * g2) *state = rule;
-      sigma = *state;
+      int clear = phi * phi > prm[HYST] * prm[HYST] * g2;
+      if (state[1] != 0.0) {
+        if (rule == state[0] && clear) state[1] = 0.0;
+      } else if (state[0] == 0.0 || clear) {
+        state[0] = rule;
+      }
+      sigma = state[0];
       ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      if (safety) filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
       capped(&ux, &uy, cap);
     }
   }
@@ -113,7 +162,7 @@ void patrol_bind(const double *prm, const double *site, const double *xmat, doub
 
 long patrol_calls(void) { return ctx.calls; }
 
-/* the field alone: F0x, F0y, Kx, Ky, phi, dphi/dx, dphi/dy (for the tests) */
+/* the field alone: the outputs of controllers.closed_loop.FIELD_OUTPUTS (for the tests) */
 void patrol_field(double x, double y, double *out) { field(x, y, out); }
 
 void patrol_callback(const void *m, void *d) {
@@ -139,9 +188,9 @@ LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
 
 
 def field_source(controller: PatrolController) -> str:
-    """C source of ``static void field(double x, double y, double *out)`` (7 outputs)."""
+    """C source of ``static void field(double x, double y, double *out)`` (``FIELD_OUTPUTS``)."""
     field = controller.field
-    expressions = list(field._compiled.expressions[:7])
+    expressions = list(field._compiled.expressions)
     x_symbol, y_symbol = field.synthesis.variables
     mapping = {x_symbol: sp.Symbol("x_in", real=True), y_symbol: sp.Symbol("y_in", real=True)}
     expressions = [e.xreplace(mapping) for e in expressions]
@@ -173,6 +222,7 @@ class NativeController:
         self.python = controller
         self.library = ctypes.CDLL(str(library_path))
         drive = controller.drive
+        safety = controller.field.safety
         self.params = np.array(
             [
                 controller.speed_cap,
@@ -184,9 +234,13 @@ class NativeController:
                 0.5 * drive.track_width,
                 drive.max_wheel_speed,
                 1.0 if controller.field.has_switching else 0.0,
+                0.0 if safety is None else 1.0,
+                0.0 if safety is None else safety.beta_max,
+                0.0 if safety is None else safety.rate,
+                controller.field.commit_sign,
             ]
         )
-        self._state = np.zeros(1)
+        self._state = np.zeros(2)
         self._out = np.zeros(3)
         command = self.library.patrol_command
         command.argtypes = [_DOUBLE_P, ctypes.c_double, ctypes.c_double, ctypes.c_double,
@@ -207,8 +261,8 @@ class NativeController:
         self._bound: tuple = ()
 
     def reset(self) -> None:
-        """Forget the branch in force."""
-        self._state[0] = 0.0
+        """Forget the branch in force (and the commitment)."""
+        self._state[:] = 0.0
 
     def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
         """``(w_left, w_right, sigma)``, as :meth:`PatrolController.wheel_command`."""
@@ -250,8 +304,8 @@ class NativeController:
         )
 
     def field_values(self, x: float, y: float) -> np.ndarray:
-        """The compiled field ``(F0x, F0y, Kx, Ky, phi, dphi_x, dphi_y)`` at one point."""
-        out = np.zeros(7)
+        """The compiled field (the entries of ``FIELD_OUTPUTS``) at one point."""
+        out = np.zeros(len(FIELD_OUTPUTS))
         function = self.library.patrol_field
         function.argtypes = [ctypes.c_double, ctypes.c_double, _DOUBLE_P]
         function.restype = None

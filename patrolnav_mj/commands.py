@@ -3,10 +3,32 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from controllers.errors import InputError
+
+if TYPE_CHECKING:
+    from controllers.metrics import Metrics
+    from controllers.outcome import Outcome
+    from controllers.scenario import Scenario
+
+
+def outcome(metrics: Metrics) -> Outcome:
+    """:func:`controllers.outcome.outcome` (imported when first needed)."""
+    from controllers.outcome import outcome as verdict
+
+    return verdict(metrics)
+
+
+def failed_run_metrics(problem: object, status: str, message: str) -> Metrics:
+    """:func:`controllers.metrics.failed_run_metrics` (imported when first needed)."""
+    from controllers.metrics import failed_run_metrics as record
+
+    return record(problem, status, message)
 
 
 def synth(args: argparse.Namespace) -> int:
@@ -54,9 +76,48 @@ def validate(args: argparse.Namespace) -> int:
     from patrolnav_mj.scenario_files import load_scenario
     from patrolnav_mj.validation import describe, validated_problem
 
-    problem = validated_problem(load_scenario(args.scenario), source=args.scenario)
+    scenario = _with_rule(load_scenario(args.scenario), args.rule)
+    problem = validated_problem(scenario, source=args.scenario)
     print(describe(problem, args.scenario))
-    return 0
+    if not args.predict:
+        return 0
+    from controllers.kinematic import run_kinematic
+
+    metrics = _kinematic_metrics(run_kinematic, problem, None, "integrator")
+    verdict = outcome(metrics)
+    verb = "reaches the path safely" if verdict.ok else f"FAILS ({verdict.name})"
+    print(
+        f"prediction (kinematic, rule {problem.field.rule}): {verb}"
+        + (f": {verdict.message}" if verdict.message else "")
+        + (f"; path reached at t = {metrics.time_to_path_s:.3g}" if metrics.reached_path else "")
+    )
+    return _exit_status(verdict, exit_zero=False, stream_message=False)
+
+
+def _with_rule(scenario: Scenario, rule: str | None) -> Scenario:
+    """The scenario with ``[control] rule`` replaced by a command-line ``--rule``."""
+    if rule is None:
+        return scenario
+    return dataclasses.replace(scenario, control=dataclasses.replace(scenario.control, rule=rule))
+
+
+def _kinematic_metrics(run_kinematic, problem, duration, model) -> Metrics:  # noqa: ANN001
+    """The kinematic run's metrics; a run the integrator cannot finish is ``unstable``."""
+    from controllers.filippov import SimulationError
+
+    try:
+        return run_kinematic(problem, duration=duration, model=model).metrics
+    except SimulationError as error:
+        return failed_run_metrics(problem, "unstable", str(error))
+
+
+def _exit_status(verdict: Outcome, *, exit_zero: bool, stream_message: bool = True) -> int:
+    """The exit status of a completed run, with its one line on stderr when it failed."""
+    if verdict.ok:
+        return 0
+    if stream_message:
+        print(f"patrolnav: run failed ({verdict.name}): {verdict.message}", file=sys.stderr)
+    return 0 if exit_zero else verdict.exit_status
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,14 +129,22 @@ def run(args: argparse.Namespace) -> int:
     check_output_targets({"--json": args.json, "--csv": args.csv}, inputs=[args.scenario])
     if args.duration is not None and not (0 < args.duration <= 3600):
         raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
-    scenario = load_scenario(args.scenario)
+    scenario = _with_rule(load_scenario(args.scenario), args.rule)
     problem = validated_problem(
         scenario, avoidance=False if args.no_avoidance else None, source=args.scenario
     )
     if args.kinematic:
+        from controllers.filippov import SimulationError
         from controllers.kinematic import run_kinematic
 
-        result = run_kinematic(problem, duration=args.duration, model=args.model)
+        try:
+            result = run_kinematic(problem, duration=args.duration, model=args.model)
+        except SimulationError as error:
+            metrics = failed_run_metrics(problem, "unstable", str(error))
+            print(metrics.summary())
+            if args.json:
+                write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
+            return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
         metrics = result.metrics
         columns = [
             result.trajectory.t,
@@ -94,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
         write_csv_atomic(args.csv, ["t", "x", "y", "theta"], columns)
     if args.json:
         write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
-    return 0 if metrics.status == "ok" else 1
+    return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
 
 
 def figures(args: argparse.Namespace) -> int:
@@ -154,7 +223,7 @@ def render(args: argparse.Namespace) -> int:
 
     if not 0 <= args.workers <= 256:
         raise InputError(f"--workers must be in [0, 256], got {args.workers}")
-    scenario = load_scenario(args.scenario)
+    scenario = _with_rule(load_scenario(args.scenario), args.rule)
     output = Path(args.output) if args.output is not None else Path(f"{scenario.name}.mp4")
     _check_video_target(output)
     if args.duration is not None and not (0 < args.duration <= 3600):
@@ -166,7 +235,9 @@ def render(args: argparse.Namespace) -> int:
         problem, width=args.width, height=args.height, fps=args.fps, camera=args.camera
     )
     from patrolnav_mj.render import render_video
+    from patrolnav_mj.rollout import rollout
 
+    result = rollout(problem, duration=args.duration, progress=not args.quiet, record_states=True)
     report = render_video(
         problem,
         output,
@@ -174,12 +245,13 @@ def render(args: argparse.Namespace) -> int:
         duration=args.duration,
         progress=not args.quiet,
         workers=args.workers or None,
+        rollout_result=result,
     )
     print(
         f"wrote {report.path} ({report.frames} frames, {report.width}x{report.height}, "
         f"{report.fps} fps, {report.duration_s:g} s)"
     )
-    return 0
+    return _exit_status(outcome(result.metrics), exit_zero=args.exit_zero)
 
 
 def _check_video_target(output: Path) -> None:
@@ -210,4 +282,4 @@ def demo(args: argparse.Namespace) -> int:
     )
     print(result.metrics.summary())
     print(f"video: {report.path} ({report.frames} frames, {report.duration_s:g} s)")
-    return 0 if result.metrics.status == "ok" else 1
+    return _exit_status(outcome(result.metrics), exit_zero=False)

@@ -28,7 +28,14 @@ import numpy as np
 
 from controllers.drive import DifferentialDrive, PatrolController
 from controllers.kinematic import start_problems
-from controllers.metrics import Metrics, path_progress
+from controllers.metrics import (
+    SETTLE_TIME,
+    Metrics,
+    expected_patrol_speed,
+    obstacle_entry,
+    path_progress,
+    reach_tolerance,
+)
 from controllers.native import LOG_COLUMNS, native_controller
 from controllers.obstacles import min_w
 from controllers.scenario import Problem
@@ -402,7 +409,20 @@ def _metrics(
     message: str,
 ) -> Metrics:
     velocities = np.gradient(positions, t, axis=0) if len(t) > 1 else np.zeros_like(positions)
-    progress = path_progress(t, positions, velocities, problem.geometry)
+    progress = path_progress(
+        t,
+        positions,
+        velocities,
+        problem.geometry,
+        tolerance=reach_tolerance(problem.scenario.robot.footprint_radius),
+        settle=SETTLE_TIME,
+    )
+    asked = None
+    if progress.patrol_from is not None:
+        window = positions[progress.patrol_from :: 10]
+        cap = make_controller(problem, None).speed_cap
+        asked = expected_patrol_speed(problem.field.batch(window), cap)
+    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, t, positions)
     sliding = np.abs(sigma) < 1.0 - 1e-12
     sign = np.sign(sigma)
     crossings = int(np.sum((sign[1:] != sign[:-1]) & ~sliding[1:] & ~sliding[:-1]))
@@ -431,4 +451,10 @@ def _metrics(
         sliding_time_s=sliding_time,
         status=status,
         message=message,
+        entered_obstacle=entered,
+        first_entry_s=entry_time,
+        first_entry_obstacle=entry_name,
+        first_contact_geoms=(contacts[0][1], contacts[0][2]) if contacts else None,
+        patrol_speed_expected=asked,
+        rule=problem.field.rule,
     )

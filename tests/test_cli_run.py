@@ -56,8 +56,11 @@ def test_run_kinematic_writes_json_and_csv(tmp_path, capsys):
 
 
 def test_negative_control_reports_the_collision(capsys):
-    assert main(["run", "paper-fig2", "--kinematic", "--no-avoidance", "--duration", "2"]) == 0
-    assert "collision:        YES" in capsys.readouterr().out
+    # the point model's collision is an entry into a W_i: exit status 4, one line on stderr
+    assert main(["run", "paper-fig2", "--kinematic", "--no-avoidance", "--duration", "2"]) == 4
+    captured = capsys.readouterr()
+    assert "collision:        YES" in captured.out
+    assert captured.err.count("\n") == 1 and "entered the C-space obstacle W1" in captured.err
 
 
 def test_unknown_scenario_is_one_line_status_2(tmp_path, capsys):
@@ -103,7 +106,10 @@ def test_run_mujoco_default_mode(tmp_path, capsys):
         "--csv",
         str(csv_file),
     ]
-    assert main([*argv, "-q"]) == 0
+    # 3 s is too short to reach the path: a completed run, but exit status 7
+    assert main([*argv, "-q"]) == 7
+    assert "path not reached" in capsys.readouterr().err
+    assert main([*argv, "-q", "--exit-zero"]) == 0  # the metrics anyway
     data = np.loadtxt(csv_file, delimiter=",", skiprows=1)
     assert csv_file.read_text().startswith("t,x,y,theta\n")
     assert data.shape == (1501, 4) and data[-1, 0] == pytest.approx(3.0)

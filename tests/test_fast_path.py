@@ -13,11 +13,11 @@ from patrolnav_mj.scenario_files import builtin_names
 
 
 def _reference_field(problem, point):
-    """F0, K, phi, grad phi at ``point`` from the exact expressions, in 40-digit arithmetic."""
+    """Every field output at ``point`` from the exact expressions, in 40-digit arithmetic."""
     field = problem.field
     x, y = field.synthesis.variables
     values = {x: sp.Float(point[0], 40), y: sp.Float(point[1], 40)}
-    return np.array([float(sp.N(e.subs(values), 40)) for e in field._compiled.expressions[:7]])
+    return np.array([float(sp.N(e.subs(values), 40)) for e in field._compiled.expressions])
 
 
 def _points(problem, count, seed):
@@ -37,7 +37,7 @@ def test_compiled_and_python_fields_equal_sympy(paper_problems, name):
         pytest.skip("no C compiler: the Python controller is used")
     for point in _points(problem, 25, seed=3):
         reference = _reference_field(problem, point)
-        python = np.array(problem.field.evaluate(*point)[:7])
+        python = np.array(problem.field.evaluate(*point))
         native = compiled.field_values(*point)
         scale = np.abs(reference) + 1e-300
         assert np.all(np.abs(python - reference) <= 1e-12 * scale + 1e-300)
