@@ -134,12 +134,10 @@ class PatrolController:
             and normal_F0 + normal_K > 0 > normal_F0 - normal_K
             and phi * phi < self.band * self.band * gradient2
         ):
-            if safety is None or (
-                safety_excess(F0x + Kx, F0y + Ky, dbx, dby, allowed) < 0
-                and safety_excess(F0x - Kx, F0y - Ky, dbx, dby, allowed) < 0
-            ):
-                sigma = equivalent_sigma(normal_F0, normal_K)
-                ux, uy = capped(F0x + sigma * Kx, F0y + sigma * Ky, cap)
+            sigma = equivalent_sigma(normal_F0, normal_K)
+            ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
+            if safety is None or safety_excess(ux, uy, dbx, dby, allowed) < 0:
+                ux, uy = capped(ux, uy, cap)
                 pull = self.sliding_gain * phi / gradient2
                 ux, uy = ux - pull * dpx, uy - pull * dpy
                 if safety is not None:

@@ -30,7 +30,7 @@ those of the filtered fields, and two more modes exist: *committed* ``+1`` and
 motion meets the barrier constraint (an event along the sliding segment, or at
 its start), and left where ``phi`` returns through 0 to the side on which rule
 (14) agrees with the committed branch. A sliding segment is only kept while
-both one-sided fields satisfy the constraint, so its field is the paper's.
+its own (equivalent) field satisfies the constraint, so its field is the paper's.
 
 An optional speed limit scales the whole command ``u`` to at most ``v_max``
 (keeping its direction): a time reparametrisation that keeps the orbit and
@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.integrate import OdeSolution, solve_ivp
@@ -230,15 +231,13 @@ class _Dynamics:
         )
 
     def safety_excess(self, state: np.ndarray) -> float:
-        """Robust rule: how far the worse one-sided field breaks the barrier constraint."""
+        """Robust rule: how far the sliding (equivalent) field breaks the barrier constraint."""
         values = self._values(state)
-        F0x, F0y, Kx, Ky = values[:4]
-        dbx, dby = values[Out.DBETA_X], values[Out.DBETA_Y]
+        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
+        sigma = self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
         allowed = self.safety.bound(values[Out.BETA]) if self.safety else math.inf
-        return max(
-            safety_excess(F0x + Kx, F0y + Ky, dbx, dby, allowed),
-            safety_excess(F0x - Kx, F0y - Ky, dbx, dby, allowed),
-        )
+        ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
+        return safety_excess(ux, uy, values[Out.DBETA_X], values[Out.DBETA_Y], allowed)
 
     def sliding_sigma_from(self, F0x, F0y, Kx, Ky, phi, dpx, dpy) -> float:  # noqa: ANN001
         """``sigma_eq`` of the equivalent field (with the drift correction)."""
@@ -334,16 +333,8 @@ def simulate(
                 "Zeno behaviour (the switching does not settle)"
             )
         switch_events = _switch_events(dynamics, mode) if field.has_switching else []
-        solution = solve_ivp(
-            dynamics.rates,
-            (t, duration),
-            state,
-            method="DOP853",
-            rtol=options.rtol,
-            atol=options.atol,
-            events=switch_events + obstacle_events,
-            dense_output=True,
-            args=(mode,),
+        solution = _integrate_mode(
+            dynamics, mode, t, duration, state, switch_events, obstacle_events, options
         )
         if solution.status == -1:
             raise SimulationError(
@@ -376,17 +367,20 @@ def simulate(
             else:
                 mode = BRANCH_PLUS if fired[0] == 0 else BRANCH_MINUS
             continue
+        if abs(mode) == 2:
+            # phi has come back, under the committed field, to the side where rule (14)
+            # agrees with the committed branch: go on in that branch, now the rule's own
+            events.append(Event(t, "release", position))
+            mode = branch_sign(mode)
+            continue
         a_plus, a_minus = dynamics.one_sided(state)
         next_mode = _mode_at_curve(a_plus, a_minus)
-        if abs(mode) == 2:
-            events.append(Event(t, "release", position))
-        elif next_mode == mode:  # tangential touch: continue, the other branch is not entered
+        if next_mode == mode:  # tangential touch: continue, the other branch is not entered
             next_mode = -mode
         if next_mode == SLIDING:
             mode = _slide_or_commit(dynamics, state, t, position, events)
         else:
-            if abs(mode) == 1:
-                events.append(Event(t, "cross", position))
+            events.append(Event(t, "cross", position))
             mode = next_mode
 
     trajectory = HybridTrajectory(segments=segments, events=sorted(events, key=lambda e: e.t))
@@ -410,7 +404,11 @@ def _switch_events(dynamics: _Dynamics, mode: int) -> list:
             return [leave_plus, leave_minus]
 
         def meet_constraint(t: float, state: np.ndarray, mode: int) -> float:
-            return dynamics.safety_excess(state)
+            # divided by beta^2 > 0: the same sign outside the obstacles, and smooth
+            # through their boundaries (beta jumps from +inf to -inf there, 1/beta does
+            # not), so a solver step cannot skip the crossing by landing inside
+            beta = dynamics.field.evaluate(*dynamics.lift.position(state))[Out.BETA]
+            return dynamics.safety_excess(state) / (beta * beta)
 
         meet_constraint.terminal, meet_constraint.direction = True, 1
         return [leave_plus, leave_minus, meet_constraint]
@@ -428,6 +426,57 @@ def _switch_events(dynamics: _Dynamics, mode: int) -> list:
         COMMITTED_MINUS: 1,
     }[mode]
     return [reach_curve]
+
+
+def _integrate_mode(
+    dynamics: _Dynamics,
+    mode: int,
+    t: float,
+    duration: float,
+    state: np.ndarray,
+    switch_events: list,
+    obstacle_events: list,
+    options: IntegratorOptions,
+) -> Any:
+    """One mode from ``t`` until a terminal event or ``duration`` (``solve_ivp``'s result).
+
+    Under the robust rule no trajectory may enter an obstacle, but the sliding field
+    of the paper is smooth *through* an obstacle (``sigma_eq K`` does not depend on
+    ``beta``), so an adaptive step can jump over the short stretch where the barrier
+    constraint is broken and land inside. Where an entry shows up before the mode's
+    own events, the mode is integrated again with steps of at most an eighth of the
+    time to that entry (and so on, up to ``REFINEMENTS`` times), so that the constraint
+    event that precedes any entry is found.
+    """
+    max_step = math.inf
+    for _ in range(REFINEMENTS):
+        solution = solve_ivp(
+            dynamics.rates,
+            (t, duration),
+            state,
+            method="DOP853",
+            rtol=options.rtol,
+            atol=options.atol,
+            events=switch_events + obstacle_events,
+            dense_output=True,
+            args=(mode,),
+            max_step=max_step,
+        )
+        if dynamics.safety is None or solution.status == -1:
+            return solution
+        entries = [
+            float(times[0]) for times in solution.t_events[len(switch_events) :] if len(times)
+        ]
+        if not entries:
+            return solution
+        max_step = (min(entries) - t) / 8.0
+        if not max_step > 0:
+            return solution
+    return solution
+
+
+REFINEMENTS = 40
+"""Robust rule: how many times a mode is re-integrated with smaller steps (see above)."""
 
 
 def _slide_or_commit(

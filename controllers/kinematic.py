@@ -149,3 +149,20 @@ def kinematic_metrics(problem: Problem, trajectory: HybridTrajectory, *, model: 
         patrol_speed_expected=asked,
         rule=problem.field.rule,
     )
+
+
+def kinematic_outcome_metrics(
+    problem: Problem, *, duration: float | None = None, model: str = "integrator"
+) -> Metrics:
+    """:func:`run_kinematic`'s metrics; a run the integrator cannot finish is ``unstable``.
+
+    (Zeno switching, a solver failure, a non-finite state: the record holds the
+    start and the reason, and :func:`controllers.outcome.outcome` gives exit status 6.)
+    """
+    from controllers.filippov import SimulationError
+    from controllers.metrics import failed_run_metrics
+
+    try:
+        return run_kinematic(problem, duration=duration, model=model).metrics
+    except SimulationError as error:
+        return failed_run_metrics(problem, "unstable", str(error))

@@ -101,10 +101,9 @@ void patrol_command(const double *prm, double x, double y, double theta,
     int slid = 0;
     if (state[1] == 0.0 && nK > 0 && nF0 + nK > 0 && 0 > nF0 - nK
         && phi * phi < prm[BAND] * prm[BAND] * g2) {
-      if (!safety || (safety_excess(F0x + Kx, F0y + Ky, dbx, dby, allowed) < 0
-                      && safety_excess(F0x - Kx, F0y - Ky, dbx, dby, allowed) < 0)) {
-        sigma = -nF0 / nK;
-        ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      sigma = -nF0 / nK;
+      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      if (!safety || safety_excess(ux, uy, dbx, dby, allowed) < 0) {
         capped(&ux, &uy, cap);
         double pull = prm[GAIN] * phi / g2;
         ux = ux - pull * dpx; uy = uy - pull * dpy;

@@ -178,6 +178,8 @@ def _sampled_certificate(
 ) -> DomainCertificate:
     from scipy.optimize import minimize  # local import: only this fallback needs it
 
+    from controllers.planar import NumericPolynomial
+
     n = len(variables)
     if n not in SAMPLE_POINTS_PER_AXIS:
         return DomainCertificate(
@@ -187,19 +189,23 @@ def _sampled_certificate(
     axis = np.linspace(-SAMPLE_BOX, SAMPLE_BOX, count)
     grid = np.stack(np.meshgrid(*([axis] * n), indexing="ij"), axis=-1).reshape(-1, n)
     symmetric = (Lambda + Lambda.T) / 2
-    p_function = sp.lambdify(variables, list(p), modules="numpy")
-    L_function = sp.lambdify(variables, symmetric.tolist(), modules="numpy")
+    # term-by-term evaluators (numpy power tables): several times faster than lambdify
+    # for high degrees, e.g. (x^2 + y^2)^30 - 1
+    p_numeric = [NumericPolynomial.from_expression(sp.expand(q), variables) for q in p]
+    L_numeric = [
+        [
+            NumericPolynomial.from_expression(sp.expand(symmetric[i, j]), variables)
+            for j in range(len(p))
+        ]
+        for i in range(len(p))
+    ]
 
     def evaluate(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        cols = points.T
-        pv = np.stack(
-            [np.broadcast_to(np.asarray(v, float), cols[0].shape) for v in p_function(*cols)], -1
-        )
-        Lv = np.array(L_function(*cols), dtype=object)
+        pv = np.stack([q(points) for q in p_numeric], -1)
         L = np.empty((points.shape[0], len(p), len(p)))
         for i in range(len(p)):
             for j in range(len(p)):
-                L[:, i, j] = np.broadcast_to(np.asarray(Lv[i][j], float), cols[0].shape)
+                L[:, i, j] = L_numeric[i][j](points)
         norm2 = np.sum(pv**2, axis=-1)
         quad = np.einsum("ni,nij,nj->n", pv, L, pv)
         eig = np.linalg.eigvalsh(L)[:, 0]

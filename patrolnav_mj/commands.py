@@ -81,9 +81,9 @@ def validate(args: argparse.Namespace) -> int:
     print(describe(problem, args.scenario))
     if not args.predict:
         return 0
-    from controllers.kinematic import run_kinematic
+    from controllers.kinematic import kinematic_outcome_metrics
 
-    metrics = _kinematic_metrics(run_kinematic, problem, None, "integrator")
+    metrics = kinematic_outcome_metrics(problem)
     verdict = outcome(metrics)
     verb = "reaches the path safely" if verdict.ok else f"FAILS ({verdict.name})"
     print(
@@ -99,16 +99,6 @@ def _with_rule(scenario: Scenario, rule: str | None) -> Scenario:
     if rule is None:
         return scenario
     return dataclasses.replace(scenario, control=dataclasses.replace(scenario.control, rule=rule))
-
-
-def _kinematic_metrics(run_kinematic, problem, duration, model) -> Metrics:  # noqa: ANN001
-    """The kinematic run's metrics; a run the integrator cannot finish is ``unstable``."""
-    from controllers.filippov import SimulationError
-
-    try:
-        return run_kinematic(problem, duration=duration, model=model).metrics
-    except SimulationError as error:
-        return failed_run_metrics(problem, "unstable", str(error))
 
 
 def _exit_status(verdict: Outcome, *, exit_zero: bool, stream_message: bool = True) -> int:
