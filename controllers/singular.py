@@ -23,6 +23,7 @@ such ``c`` is the smallest value of ``sum p_i^2`` on the *bad set*.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -217,11 +218,18 @@ def _sampled_certificate(
     bad = off_path & ((ratio < BAD_RATIO) | (eig < -BAD_RATIO))
     candidates = list(norm2[bad])
     # refine: the grid points of smallest ratio, polished by local minimisation
+    column = sp.Matrix(list(p))
+    scalar = sp.lambdify(
+        variables, [sum(q**2 for q in p), (column.T * symmetric * column)[0, 0]], modules="math"
+    )
     for start in grid[np.argsort(ratio)[:20]]:
 
         def objective(x: np.ndarray) -> float:
-            n2, q, _ = evaluate(x[None, :])
-            return float(q[0] / max(n2[0], 1e-300))
+            try:
+                n2, q = scalar(*x)
+            except OverflowError:
+                return math.inf
+            return float(q / max(n2, 1e-300))
 
         result = minimize(
             objective, start, method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-14}

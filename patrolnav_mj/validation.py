@@ -7,10 +7,9 @@ the robot, Assumption 1 holds (no obstacle meets the path; the start is
 outside every obstacle), the start is away from the singular set, and the
 gains, robot and render settings are in range.
 
-Assumption 1 is checked on a dense sample of the real path: grid points of a
-box around the scene (``ASSUMPTION_GRID`` per axis) are projected onto ``V``
-by Newton's method; a sample with ``w_i <= 0`` names the obstacle and the
-point.
+The path must be what the law can patrol (smooth, bounded, one component) and
+Assumption 1 is certified, not sampled: see :mod:`patrolnav_mj.path_checks`
+and ``docs/validation.md``; both run under one time budget.
 """
 
 from __future__ import annotations
@@ -19,18 +18,41 @@ import math
 
 import numpy as np
 
+from controllers.budget import CERTIFY_SECONDS, Deadline
 from controllers.errors import InputError
 from controllers.expressions import parse_polynomial, parse_variables
 from controllers.footprint import physical_obstacle, robot_fits_footprint
 from controllers.kinematic import start_problems
 from controllers.scenario import Problem, Scenario, obstacle_ellipse, resolve
 from patrolnav_mj.names import CAMERA_CHOICES
-
-ASSUMPTION_GRID = 161
-"""Grid points per axis used to sample the path for Assumption 1."""
+from patrolnav_mj.path_checks import analyse_path, check_obstacles, check_path
 
 MAX_GAIN = 1e3
 """Largest accepted |u_p| and delta."""
+
+MIN_CONTROL_RATE_HZ = 50.0
+"""Slowest accepted ``[control] control_rate_hz`` (every 10th 2 ms physics step).
+
+paper-fig4 in MuJoCo reaches and patrols the circle at 50 Hz (0.997 m/s); at 30 Hz
+it does not reach the path within its 20 s, at 5-10 Hz it ends stuck.
+"""
+
+ROBOT_RANGES = {
+    "wheel_radius": (0.01, 0.5, "m"),
+    "track_width": (0.05, 2.0, "m"),
+    "footprint_radius": (0.05, 2.5, "m"),
+    "offset": (0.01, 1.0, "m"),
+    "max_wheel_speed": (1.0, 1000.0, "rad/s"),
+}
+"""``[robot]`` sizes the MJCF model of ``models/`` simulates (``patrolnav_mj.model``).
+
+Each end was run in MuJoCo (alone and all together) without warnings or
+non-finite states: below 0.01 m the wheel's inertia heads for MuJoCo's minimum
+(``wheel_radius = 1e-9`` stops model compilation), the tyres (0.0125 m half
+width) need a track of at least 0.05 m, the casters (at 0.7 R, radius 0.015 m) a
+footprint of at least 0.05 m; ``offset`` below 0.01 m makes the point-offset
+linearization's turn rate ``v / l`` unbounded in practice.
+"""
 
 
 def validated_problem(
@@ -55,28 +77,11 @@ def validated_problem(
         problem = resolve(scenario, avoidance=avoidance)
     except InputError as error:
         raise InputError(f"{source}: {error}") from None
-    samples = path_samples(problem)
-    expression = scenario.path.expressions[0]
-    if len(samples) == 0:
-        raise InputError(
-            f"{source}: path.expressions[0]: {expression!r} has no real point near the scene "
-            "(empty or non-real path)"
-        )
-    gradient = np.linalg.norm(problem.geometry.gradient(samples), axis=1)
-    if np.all(gradient < 1e-6):
-        raise InputError(
-            f"{source}: path.expressions[0]: the real part of {expression!r} is not a curve "
-            "(dp/dx vanishes on it)"
-        )
+    # the path (smooth, bounded, one component) and Assumption 1, certified, in one budget
+    deadline = Deadline(CERTIFY_SECONDS, "the path and Assumption 1 checks")
+    samples = check_path(problem, source, deadline).samples
+    check_obstacles(problem, samples, source, deadline)
     for index, obstacle in enumerate(problem.obstacles):
-        values = obstacle.w(samples)
-        worst = int(np.argmin(values))
-        if values[worst] <= 0:
-            x, y = samples[worst]
-            raise InputError(
-                f"{source}: obstacles[{index}] ({obstacle.name}): Assumption 1 violated: the "
-                f"obstacle meets the path near ({x:.4g}, {y:.4g})"
-            )
         physical_reach = scenario.robot.reach + scenario.robot.margin
         try:
             physical_obstacle(obstacle, physical_reach)
@@ -108,11 +113,21 @@ def _check_numbers(scenario: Scenario, source: str) -> None:
             f"{source}: control.control_rate_hz: must be in (0, 10000], "
             f"got {control.control_rate_hz}"
         )
+    if control.control_rate_hz is not None and control.control_rate_hz < MIN_CONTROL_RATE_HZ:
+        raise InputError(
+            f"{source}: control.control_rate_hz: {control.control_rate_hz:g} Hz is too slow for "
+            f"the robot: must be >= {MIN_CONTROL_RATE_HZ:g} Hz (at the 1.5 m/s command cap the "
+            "controlled point moves at most 3 cm between commands, within the 5 cm band of the "
+            "switching curve) and <= 10000 Hz"
+        )
     robot = scenario.robot
-    for key in ("wheel_radius", "track_width", "footprint_radius", "offset", "max_wheel_speed"):
+    for key, (low, high, unit) in ROBOT_RANGES.items():
         value = getattr(robot, key)
-        if not 0 < value <= (1000 if key == "max_wheel_speed" else 10):
-            raise InputError(f"{source}: robot.{key}: out of range, got {value}")
+        if not low <= value <= high:
+            raise InputError(
+                f"{source}: robot.{key}: out of range, got {value} (the MuJoCo model is "
+                f"simulated for {low:g} to {high:g} {unit})"
+            )
     if not 0 <= robot.margin <= 1:
         raise InputError(f"{source}: robot.margin: must be in [0, 1], got {robot.margin}")
     render = scenario.render
@@ -210,20 +225,12 @@ def scene_box(problem: Problem) -> tuple[float, float]:
 
 
 def path_samples(problem: Problem) -> np.ndarray:
-    """Points of the real path ``V`` in the scene box, ``(M, 2)`` (Newton-projected grid)."""
-    half, _ = scene_box(problem)
-    axis = np.linspace(-half, half, ASSUMPTION_GRID)
-    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
-    with np.errstate(all="ignore"):
-        feet = problem.geometry.project(grid)
-        values = np.abs(problem.geometry.p(feet))
-    scale = 1.0 + np.max(np.abs(problem.geometry.p(grid)))
-    ok = np.all(np.isfinite(feet), axis=1) & (values < 1e-9 * scale)
-    ok &= np.all(np.abs(feet) <= half, axis=1)
-    feet = feet[ok]
-    if len(feet) == 0:
-        return feet
-    return np.unique(np.round(feet, 9), axis=0)
+    """Points of the real path ``V``, ``(M, 2)``: its crossings with a grid of lines.
+
+    See :func:`patrolnav_mj.path_checks.analyse_path` (roots of ``p`` on each line,
+    so the accuracy does not depend on the degree).
+    """
+    return analyse_path(problem).samples
 
 
 def _check_delta(problem: Problem, samples: np.ndarray, source: str) -> None:
