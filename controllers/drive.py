@@ -18,7 +18,8 @@ The chain, evaluated at every control step from the measured pose
    (:mod:`controllers.switching_law`) the command passes the barrier filter,
    and where sampled sliding would break the barrier constraint the controller
    commits to the branch ``sign(u_p)`` until rule (14) agrees with it again
-   past the hysteresis (a second piece of state: committed or not).
+   past the hysteresis (a second piece of state: committed or not); the speed
+   cap falls near the buffer (:func:`controllers.switching_law.braking_cap`).
 2. the command is scaled as a whole to ``|u| <= speed_cap``;
 3. point-offset feedback linearization: ``(v, omega)`` with ``Pdot = u``;
 4. differential-drive inverse kinematics ``w_R,L = (v +- omega b / 2) / r``;
@@ -37,6 +38,7 @@ from controllers.closed_loop import SupervisoryField
 from controllers.lifts import point_offset_linearization
 from controllers.switching_law import (
     Out,
+    braking_cap,
     capped,
     equivalent_sigma,
     filtered,
@@ -125,6 +127,7 @@ class PatrolController:
         if safety is not None:
             allowed = safety.bound(values[Out.BETA])
             dbx, dby = values[Out.DBETA_X], values[Out.DBETA_Y]
+            cap = braking_cap(cap, values[Out.BETA], dbx, dby, safety.beta_max)
         normal_F0 = dpx * F0x + dpy * F0y
         normal_K = dpx * Kx + dpy * Ky
         gradient2 = dpx * dpx + dpy * dpy

@@ -40,6 +40,7 @@ from sympy.printing.c import C99CodePrinter
 from controllers.closed_loop import FIELD_OUTPUTS
 from controllers.drive import PatrolController
 from controllers.native_cache import compile_library
+from controllers.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
@@ -78,6 +79,15 @@ static void filtered(double *ux, double *uy, double dbx, double dby, double allo
   *uy = speed * (cosine * ny + sine * ty);
 }
 
+/* controllers.switching_law.braking_cap */
+static double braking_cap(double cap, double beta, double dbx, double dby, double beta_max) {
+  double norm = hypot(dbx, dby);
+  if (norm == 0 || !isfinite(beta_max)) return cap;
+  double distance = beta > 0 ? beta * (1.0 - beta / beta_max) / norm : 0.0;
+  double fraction = fmin(1.0, fmax(0.0, distance / BRAKE_DISTANCE_M));
+  return cap * (MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * fraction);
+}
+
 /* state[0]: the branch in force (0: none yet / sliding); state[1]: committed (robust rule) */
 void patrol_command(const double *prm, double x, double y, double theta,
                     double *state, double *out) {
@@ -94,6 +104,7 @@ void patrol_command(const double *prm, double x, double y, double theta,
     if (safety) {
       allowed = prm[KAPPA] * (prm[BETA_MAX] - v[BETA]);
       dbx = v[DBETA_X]; dby = v[DBETA_Y];
+      cap = braking_cap(cap, v[BETA], dbx, dby, prm[BETA_MAX]);
     }
     double nF0 = dpx * F0x + dpy * F0y;
     double nK = dpx * Kx + dpy * Ky;
@@ -206,7 +217,11 @@ def field_source(controller: PatrolController) -> str:
 
 def controller_source(controller: PatrolController) -> str:
     """The whole C translation unit."""
-    return "#include <math.h>\n\n" + field_source(controller) + "\n" + _CHAIN
+    constants = (
+        f"#define BRAKE_DISTANCE_M {BRAKE_DISTANCE_M!r}\n"
+        f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}\n"
+    )
+    return "#include <math.h>\n" + constants + "\n" + field_source(controller) + "\n" + _CHAIN
 
 
 class NativeController:

@@ -175,3 +175,29 @@ def filtered(
     else:
         tx, ty = -turn * ny, turn * nx
     return speed * (cosine * nx + sine * tx), speed * (cosine * ny + sine * ty)
+
+
+BRAKE_DISTANCE_M = 0.3
+"""Sampled robust controller: the speed cap falls linearly over this distance to the buffer."""
+
+MIN_SPEED_FRACTION = 0.15
+"""... down to this fraction of the cap at the buffer's edge (so the robot can still turn)."""
+
+
+def braking_cap(cap: float, beta: float, dbeta_x: float, dbeta_y: float, beta_max: float) -> float:
+    """The sampled robust controller's speed cap near the buffer (an orbit-preserving slow-down).
+
+    ``d = beta (1 - beta / beta_max) / |grad beta|`` is the first-order distance from the
+    point to the buffer's edge ``{beta = beta_max}`` (the level ``1/beta = 1/beta_max`` of
+    the smooth function ``1/beta``, divided by its gradient). The cap is ``cap`` beyond
+    ``BRAKE_DISTANCE_M`` and falls linearly to ``MIN_SPEED_FRACTION * cap`` at the edge:
+    a robot with limited wheel speed then turns in a shorter distance where the filter
+    bends the command (``docs/safety.md``). Scaling the command does not change the
+    constraint (it is homogeneous in ``u``), nor the orbit.
+    """
+    norm = math.hypot(dbeta_x, dbeta_y)
+    if norm == 0 or not math.isfinite(beta_max):
+        return cap
+    distance = beta * (1.0 - beta / beta_max) / norm if beta > 0 else 0.0
+    fraction = min(1.0, max(0.0, distance / BRAKE_DISTANCE_M))
+    return cap * (MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * fraction)

@@ -1,0 +1,231 @@
+"""The robust switching rule keeps the controlled point out of every W_i (docs/safety.md).
+
+Checked against independent computations: the obstacles' own ``w`` and exact
+Euclidean distances (``Ellipse.distance``) on the dense output of the kinematic
+runs, MuJoCo's contact data for the robot, brute force over directions for the
+filter; each with a negative control (the paper's rule, a smaller buffer).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controllers.kinematic import kinematic_outcome_metrics, run_kinematic
+from controllers.obstacles import Ellipse
+from controllers.outcome import outcome
+from controllers.switching_law import SafetyFilter, filtered, safety_excess
+from patrolnav_mj.cli import main
+from patrolnav_mj.scenario_files import load_builtin, parse_scenario
+from patrolnav_mj.scene_families import sliding_trap_family
+from patrolnav_mj.validation import validated_problem
+
+FAMILY = sliding_trap_family()
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def readme_scenario_text() -> str:
+    """The README's own scenario example (the first toml block of "Scenario files")."""
+    text = README.read_text()
+    start = text.index("```toml", text.index("## Scenario files")) + len("```toml")
+    return text[start : text.index("```", start)]
+
+
+def _with_rule(scenario, rule):
+    return dataclasses.replace(scenario, control=dataclasses.replace(scenario.control, rule=rule))
+
+
+def _dense_clearance(problem, trajectory, count=20000):
+    """``(min_i w_i, min distance to the W_i)`` on a fine grid of the dense output."""
+    times = np.linspace(0.0, trajectory.t[-1], count)
+    times = np.union1d(times, trajectory.t)
+    points = trajectory.state_at(times)[:, :2]
+    w = np.min([o.w(points) for o in problem.obstacles], axis=0)
+    distance = np.min([o.distance(points) for o in problem.obstacles], axis=0)
+    return float(w.min()), float(distance.min())
+
+
+# -- the filter and the buffer, against brute force -------------------------------------
+
+
+def test_filter_meets_the_constraint_keeps_the_speed_and_turns_least():
+    rng = np.random.default_rng(1)
+    angles = np.linspace(-math.pi, math.pi, 200001)
+    directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    for _ in range(200):
+        u = rng.normal(size=2) * rng.uniform(0.1, 10)
+        gradient = rng.normal(size=2) * rng.uniform(0.1, 10)
+        allowed = rng.uniform(-0.9, 0.9) * np.linalg.norm(gradient)
+        out = np.array(filtered(*u, *gradient, allowed))
+        assert np.linalg.norm(out) == pytest.approx(np.linalg.norm(u), rel=1e-12)
+        assert safety_excess(*out, *gradient, allowed) <= 1e-9 * np.linalg.norm(u)
+        if safety_excess(*u, *gradient, allowed) <= 0:
+            assert np.array_equal(out, u)  # a safe command is not touched, bit for bit
+            continue
+        feasible = directions @ gradient <= allowed
+        best = directions[feasible][np.argmax(directions[feasible] @ u)]
+        chosen = out / np.linalg.norm(out)
+        assert chosen @ u >= best @ u - 1e-6 * np.linalg.norm(u)  # no feasible one is closer
+
+
+def test_beta_max_keeps_the_buffer_from_every_ellipse():
+    obstacles = [
+        Ellipse.from_axes("A", (0.0, 0.0), (1.0, 0.3), 0.4),
+        Ellipse.from_axes("B", (2.5, 0.5), (0.5, 0.5)),
+        Ellipse.from_axes("C", (-1.0, 2.0), (2.0, 0.7), -1.0),
+    ]
+    buffer = 0.05
+    safety = SafetyFilter.for_obstacles(obstacles, buffer, 4.0)
+    rng = np.random.default_rng(2)
+    points = rng.uniform(-4, 5, size=(200000, 2))
+    w = np.array([o.w(points) for o in obstacles])
+    outside = np.all(w > 0, axis=0)
+    beta = np.sum(1.0 / w[:, outside], axis=0)
+    distance = np.min([o.distance(points[outside]) for o in obstacles], axis=0)
+    kept = beta <= safety.beta_max
+    assert kept.sum() > 1000 and distance[kept].min() >= buffer - 1e-9
+    # negative control: the level of a buffer ten times smaller lets points closer than 5 cm in
+    smaller = SafetyFilter.for_obstacles(obstacles, buffer / 10, 4.0)
+    assert distance[beta <= smaller.beta_max].min() < buffer
+
+
+# -- the README's own example ---------------------------------------------------------
+
+
+def test_readme_example_robust_kinematic_never_enters_and_reaches():
+    scenario = parse_scenario(readme_scenario_text(), source="README")
+    problem = validated_problem(scenario, source="README")
+    assert problem.field.rule == "robust"
+    run = run_kinematic(problem)
+    smallest_w, distance = _dense_clearance(problem, run.trajectory)
+    assert smallest_w > 0 and distance >= problem.field.safety.buffer - 1e-6
+    assert run.metrics.reached_path and outcome(run.metrics).ok
+    assert run.trajectory.count("commit") >= 1  # the sliding trap was met and left
+
+
+def test_readme_example_in_mujoco_exit_statuses(tmp_path, capsys):
+    path = tmp_path / "readme.toml"
+    path.write_text(readme_scenario_text())
+    metrics = tmp_path / "m.json"
+    assert main(["run", str(path), "-q", "--json", str(metrics)]) == 0
+    data = json.loads(metrics.read_text())
+    assert data["contact_steps"] == 0 and data["min_w"] >= 0 and data["reached_path"]
+    assert data["entered_obstacle"] is False and data["rule"] == "robust"
+    # the paper's rule: the failure is detected and reported (regression test of detection)
+    capsys.readouterr()
+    assert main(["run", str(path), "-q", "--rule", "paper"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "collision at t = " in err and "obstacle_W1" in err
+    assert main(["run", str(path), "-q", "--rule", "paper", "--kinematic"]) == 4
+    assert "entered the C-space obstacle W1" in capsys.readouterr().err
+    assert main(["validate", str(path), "--predict", "--rule", "paper"]) == 4
+    assert "FAILS (entered W_i)" in capsys.readouterr().out
+    assert main(["validate", str(path), "--predict"]) == 0
+    assert "reaches the path safely" in capsys.readouterr().out
+
+
+# -- the generated family ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("scene", FAMILY, ids=[s.name for s in FAMILY])
+def test_family_kinematic_robust_never_enters_a_w_i(scene):
+    problem = validated_problem(scene, source=scene.name)
+    run = run_kinematic(problem)
+    smallest_w, distance = _dense_clearance(problem, run.trajectory, count=4000)
+    assert smallest_w > 0 and distance >= problem.field.safety.buffer - 1e-6
+    assert outcome(run.metrics).name in ("ok", "stuck")
+
+
+def test_family_breaks_the_paper_rule():
+    """Negative control: the family does what it was built for under rule (14) alone."""
+    verdicts = [
+        outcome(kinematic_outcome_metrics(validated_problem(_with_rule(s, "paper")))).name
+        for s in FAMILY[::4]
+    ]
+    assert verdicts.count("entered W_i") >= 3
+
+
+def _check_mujoco(scene):
+    from patrolnav_mj.rollout import rollout
+
+    result = rollout(validated_problem(scene, source=scene.name))
+    metrics = result.metrics
+    assert metrics.contact_steps == 0 and not result.contacts
+    assert metrics.min_w >= 0 and metrics.entered_obstacle is False
+    assert outcome(metrics).name in ("ok", "stuck"), outcome(metrics).message
+
+
+@pytest.mark.parametrize("scene", FAMILY[::3], ids=[s.name for s in FAMILY[::3]])
+def test_family_mujoco_robust_no_contact_and_min_w_nonnegative(scene):
+    _check_mujoco(scene)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", FAMILY, ids=[s.name for s in FAMILY])
+def test_family_mujoco_robust_all(scene):
+    _check_mujoco(scene)
+
+
+# -- the paper's scenarios --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["paper-fig1", "paper-fig2", "paper-fig3", "paper-fig4"])
+def test_paper_scenarios_kinematic_identical_under_both_rules(name):
+    rules = ("paper", "robust")
+    runs = [run_kinematic(validated_problem(_with_rule(load_builtin(name), r))) for r in rules]
+    assert np.array_equal(runs[0].trajectory.positions, runs[1].trajectory.positions)
+
+
+# -- exit statuses from real runs -------------------------------------------------------
+
+CRAWL = """
+name = "crawl"
+duration_s = 8.0
+[path]
+expressions = ["x^2 + y^2 - 1"]
+[start]
+x = 3.0
+y = 0.0
+[control]
+u_p = 0.0
+delta = 0.0001
+"""
+
+QUARTIC = """
+name = "quartic"
+duration_s = 6.0
+[path]
+expressions = ["x^4 + y^4 - 400"]
+[start]
+x = 0.0
+y = 6.0
+"""
+
+
+@pytest.mark.parametrize(
+    ("text", "argv", "status", "fragment"),
+    [
+        (CRAWL, [], 5, "stuck: t = "),
+        (QUARTIC, [], 8, "not patrolling"),
+    ],
+)
+def test_exit_status_of_real_runs(tmp_path, capsys, text, argv, status, fragment):
+    path = tmp_path / "scene.toml"
+    path.write_text(text)
+    assert main(["run", str(path), "-q", *argv]) == status
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err
+    assert main(["run", str(path), "-q", "--exit-zero", *argv]) == 0
+
+
+def test_exit_status_unstable_from_a_real_kinematic_run(capsys):
+    """A paper-rule trap scene whose Filippov solution the integrator cannot continue."""
+    scene = next(s for s in FAMILY if s.name == "trap-ellipse-x-r0.5-off0cm-ccw")
+    metrics = kinematic_outcome_metrics(validated_problem(_with_rule(scene, "paper")))
+    verdict = outcome(metrics)
+    assert verdict.exit_status == 6 and "integration failed" in verdict.message
