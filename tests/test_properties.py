@@ -8,6 +8,7 @@ from __future__ import annotations
 import builtins
 import contextlib
 
+import numpy as np
 import pytest
 import sympy
 from hypothesis import HealthCheck, given, settings
@@ -29,18 +30,26 @@ def _check_kinematic(seed):
     scenario = random_scenario(seed)
     assert parse_scenario(dump_scenario(scenario)) == scenario
     problem = validated_problem(scenario)
-    metrics = run_kinematic(problem, duration=3.0).metrics
+    assert problem.field.rule == "robust"  # the default
+    run = run_kinematic(problem, duration=3.0)
+    metrics = run.metrics
     assert not metrics.collided  # the closed loop keeps the controlled point out of every W_i
+    assert metrics.entered_obstacle is False
+    if problem.obstacles:  # and so does the dense output between the samples
+        times = np.linspace(0.0, run.trajectory.t[-1], 3000)
+        points = run.trajectory.state_at(times)[:, :2]
+        assert min(float(o.w(points).min()) for o in problem.obstacles) > 0
     assert metrics.final_state is not None
 
 
-def _check_mujoco(seed):
+def _check_mujoco(seed, duration=1.5):
     from patrolnav_mj.rollout import rollout
 
     problem = validated_problem(random_scenario(seed))
-    metrics = rollout(problem, duration=1.5).metrics
+    metrics = rollout(problem, duration=duration).metrics
     assert metrics.status in ("ok", "stuck")
     assert metrics.contact_steps == 0
+    assert metrics.min_w is None or metrics.min_w >= 0  # the controlled point stays out too
 
 
 @FAST
@@ -66,7 +75,7 @@ def test_many_random_scenarios_kinematic(seed):
 @THOROUGH
 @given(SEEDS)
 def test_many_random_scenarios_mujoco(seed):
-    _check_mujoco(seed)
+    _check_mujoco(seed, duration=10.0)
 
 
 @contextlib.contextmanager

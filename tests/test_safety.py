@@ -229,3 +229,41 @@ def test_exit_status_unstable_from_a_real_kinematic_run(capsys):
     metrics = kinematic_outcome_metrics(validated_problem(_with_rule(scene, "paper")))
     verdict = outcome(metrics)
     assert verdict.exit_status == 6 and "integration failed" in verdict.message
+
+
+def test_compiled_robust_law_equals_the_python_law_on_random_state_sequences():
+    """The C chain is the Python law (switching_law + drive): same commands and branch state."""
+    from controllers.native import native_controller
+    from patrolnav_mj.rollout import make_controller
+
+    scene = next(s for s in FAMILY if s.name == "trap-ellipse-x-r0.8-off0cm-ccw")
+    problem = validated_problem(scene, source=scene.name)
+    python = make_controller(problem, None)
+    compiled = native_controller(make_controller(problem, None))
+    if compiled is None:
+        pytest.skip("no C compiler: the Python controller is used")
+    rng = np.random.default_rng(4)
+    obstacle = problem.obstacles[0]
+    compared = filtered_steps = committed_steps = 0
+    for walk in range(20):
+        python.reset()
+        compiled.reset()
+        # a random walk that starts near the obstacle, across the switching curve
+        point = np.array(obstacle.center) + rng.uniform(-2.0, 2.0, size=2)
+        for _ in range(60):
+            point = point + rng.normal(scale=0.05, size=2)
+            if obstacle.w(point) <= 0.01:
+                continue
+            theta = rng.uniform(-np.pi, np.pi)
+            expected = np.array(python.wheel_command(*point, theta))
+            got = np.array(compiled.wheel_command(*point, theta))
+            assert np.all(np.abs(got - expected) <= 1e-12 * (1 + np.abs(expected))), (walk, point)
+            assert compiled._state[1] == float(python._committed)
+            committed_steps += python._committed
+            values = problem.field.values(point)
+            u = values.field(python._sigma or 1.0)
+            allowed = problem.field.safety.bound(values.beta)
+            filtered_steps += safety_excess(*u, *values.grad_beta, allowed) > 0
+            compared += 1
+    assert compared > 500, compared
+    assert filtered_steps > 5 and committed_steps > 0, (filtered_steps, committed_steps)
