@@ -10,10 +10,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bench import algorithm1, kinematic, render, rollout
+from bench import algorithm1, kinematic, predict, render, rollout
 
 SECTIONS = {
     "rollout": rollout.run,
+    "predict": predict.run,
     "render": render.run,
     "parallel-render": render.run_parallel,
     "kinematic": kinematic.run,

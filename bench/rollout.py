@@ -4,6 +4,8 @@
   paper-fig4 model, constant wheel commands;
 * closed loop: :func:`patrolnav_mj.rollout.rollout` -- the paper's controller at
   every physics step, contact monitoring, trajectory logging, periodic clearance;
+  with the robust rule (the default: barrier filter, commitment, braking) and with
+  the paper's rule (14) alone;
 * dm_control: the same controller as a policy through ``Environment.step``.
 
 Repetitions are interleaved (bare, closed loop, dm_control, bare, ...) and the
@@ -20,6 +22,8 @@ from bench.timing import table
 
 def run(quick: bool) -> str:
     """Steps per second of each loop and their ratios to the bare loop."""
+    import dataclasses
+
     import mujoco
 
     from patrolnav_mj.env import load, paper_policy
@@ -29,6 +33,10 @@ def run(quick: bool) -> str:
     from patrolnav_mj.validation import validated_problem
 
     problem = validated_problem(load_builtin("paper-fig4"))
+    paper = load_builtin("paper-fig4")
+    paper_problem = validated_problem(
+        dataclasses.replace(paper, control=dataclasses.replace(paper.control, rule="paper"))
+    )
     scene = build_scene(problem)
     model = scene.model
     duration = 1.0 if quick else 20.0
@@ -50,6 +58,11 @@ def run(quick: bool) -> str:
         rollout(problem, duration=duration, scene=scene)
         return (time.perf_counter() - begin) / steps
 
+    def closed_loop_paper_rule() -> float:
+        begin = time.perf_counter()
+        rollout(paper_problem, duration=duration, scene=scene)
+        return (time.perf_counter() - begin) / steps
+
     environment = load(problem)
 
     def through_dm_control() -> float:
@@ -60,12 +73,15 @@ def run(quick: bool) -> str:
             time_step = environment.step(policy(time_step))
         return (time.perf_counter() - begin) / env_steps
 
-    samples: dict[str, list[float]] = {"bare": [], "closed": [], "dm": []}
+    samples: dict[str, list[float]] = {"bare": [], "closed": [], "paper": [], "dm": []}
     for _ in range(repeats):
         samples["bare"].append(bare())
         samples["closed"].append(closed_loop())
+        samples["paper"].append(closed_loop_paper_rule())
         samples["dm"].append(through_dm_control())
-    bare_s, closed_s, dm_s = (statistics.median(samples[k]) for k in ("bare", "closed", "dm"))
+    bare_s, closed_s, paper_s, dm_s = (
+        statistics.median(samples[k]) for k in ("bare", "closed", "paper", "dm")
+    )
     rows = [
         (
             "bare mj_step loop (constant controls)",
@@ -74,10 +90,16 @@ def run(quick: bool) -> str:
             "1.00",
         ),
         (
-            "closed loop: controller every step + contacts + log",
+            "closed loop, robust rule: controller every step + contacts + log",
             f"{1 / closed_s:,.0f}",
             f"{closed_s * 1e6:.1f}",
             f"{bare_s / closed_s:.2f}",
+        ),
+        (
+            "closed loop, paper rule (14) alone",
+            f"{1 / paper_s:,.0f}",
+            f"{paper_s * 1e6:.1f}",
+            f"{bare_s / paper_s:.2f}",
         ),
         (
             "closed loop through dm_control Environment.step",
