@@ -1,21 +1,28 @@
 """Budgets for the symbolic and certified checks: stop with one line instead of running on.
 
-sympy's Groebner code cannot be interrupted from inside the process (a signal
-handler only runs between bytecodes of the main thread and sympy's inner loops
-may run for minutes in one call; a thread cannot be killed). So
-:func:`run_with_time_limit` runs the computation in a forked child process and
-kills it (``SIGKILL``) when its wall-clock limit is spent: the work really stops.
-The result comes back pickled through a pipe; the fork costs a few
-milliseconds. Where ``os.fork`` does not exist the computation runs in process,
-without a limit.
+The budgets are CPU seconds, so that a loaded machine does not turn a valid
+input into a refusal (the wall-clock time then grows, the work does not).
 
-``PATROLNAV_CHECK_BUDGET_S`` scales every time limit of this module (a number of
+sympy's Groebner code cannot be interrupted reliably from inside the process
+(signal handlers only run in the main thread, which may not be the one
+computing; a thread cannot be killed). So :func:`run_with_time_limit` runs the
+computation in a forked child process with ``RLIMIT_CPU`` set: the kernel ends
+it when its CPU budget is spent (``SIGXCPU``, then ``SIGKILL``), and the parent
+kills it too after ``WALL_FACTOR`` times the budget of wall-clock time (a
+starved machine). The work really stops. The result comes back pickled through
+a pipe; the fork costs a few milliseconds. Where ``os.fork`` does not exist the
+computation runs in process, without a limit.
+
+Loops we control check a :class:`Deadline` (process CPU time) between steps.
+
+``PATROLNAV_CHECK_BUDGET_S`` scales every budget of this module (a number of
 seconds for Algorithm 1; the others follow in proportion), for slow machines.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import pickle
 import select
@@ -27,11 +34,18 @@ from typing import Any
 
 from controllers.errors import InputError
 
-ALGORITHM1_SECONDS = 5.0
-"""Wall-clock limit of Algorithm 1 (Groebner bases, syzygies, singular set, D_V)."""
+ALGORITHM1_SECONDS = 4.0
+"""CPU seconds for Algorithm 1 (Groebner bases, syzygies, singular set, D_V).
 
-CERTIFY_SECONDS = 5.0
-"""Wall-clock limit of the numeric certificates of a path (sampling, Assumption 1)."""
+The largest accepted inputs of the tests, ``(x^2 + y^2)^30 - 1`` and the 3-D
+circle, take about 1.8 s and 1 s of CPU time here.
+"""
+
+CERTIFY_SECONDS = 4.0
+"""CPU seconds for the path checks and the Assumption 1 certificates of one scenario."""
+
+WALL_FACTOR = 3.0
+"""The child is killed after this many times its CPU budget of wall-clock time."""
 
 _ENVIRONMENT = "PATROLNAV_CHECK_BUDGET_S"
 
@@ -41,7 +55,7 @@ class TooHardError(InputError):
 
 
 def scaled(seconds: float) -> float:
-    """``seconds`` scaled by ``PATROLNAV_CHECK_BUDGET_S`` (relative to Algorithm 1's limit)."""
+    """``seconds`` scaled by ``PATROLNAV_CHECK_BUDGET_S`` (relative to Algorithm 1's budget)."""
     text = os.environ.get(_ENVIRONMENT)
     if not text:
         return seconds
@@ -55,21 +69,21 @@ def scaled(seconds: float) -> float:
 
 
 class Deadline:
-    """A wall-clock deadline, checked between the steps of loops we control."""
+    """A budget of process CPU time, checked between the steps of loops we control."""
 
     def __init__(self, seconds: float, what: str) -> None:
         self.seconds = scaled(seconds)
         self.what = what
-        self._end = time.monotonic() + self.seconds
+        self._end = time.process_time() + self.seconds
 
     def check(self, detail: str = "") -> None:
-        """Raise :class:`TooHardError` when the deadline has passed."""
-        if time.monotonic() > self._end:
+        """Raise :class:`TooHardError` when the budget is spent."""
+        if time.process_time() > self._end:
             raise TooHardError(too_hard_message(self.seconds, self.what, detail))
 
 
 def too_hard_message(seconds: float, what: str, detail: str = "") -> str:
-    """``"... too hard to check within N s: what (detail)"``."""
+    """``"too hard to check within N s: what (detail)"`` (N: CPU seconds)."""
     tail = f" ({detail})" if detail else ""
     return f"too hard to check within {seconds:g} s: {what}{tail}"
 
@@ -77,13 +91,13 @@ def too_hard_message(seconds: float, what: str, detail: str = "") -> str:
 def run_with_time_limit(
     function: Callable[..., Any], args: tuple, seconds: float, what: str
 ) -> Any:
-    """``function(*args)`` in a forked child, killed after ``seconds`` (scaled).
+    """``function(*args)`` in a forked child limited to ``seconds`` (scaled) of CPU time.
 
     Exceptions raised by ``function`` are re-raised here (when they pickle; else
     a ``RuntimeError`` with their text).
 
     Raises:
-      TooHardError: the limit was spent; the message names ``what``.
+      TooHardError: the budget was spent; the message names ``what``.
     """
     limit = scaled(seconds)
     if not hasattr(os, "fork"):
@@ -93,31 +107,10 @@ def run_with_time_limit(
         warnings.simplefilter("ignore", DeprecationWarning)
         pid = os.fork()
     if pid == 0:  # the child: compute, send, leave without running any cleanup
-        status = 0
-        try:
-            os.close(read_end)
-            signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-            try:
-                outcome = ("ok", function(*args))
-            except BaseException as error:
-                outcome = ("error", error)
-            try:
-                data = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
-            except Exception as error:
-                data = pickle.dumps(("unpicklable", f"{type(error).__name__}: {error}"))
-            view = memoryview(data)
-            while view:
-                written = os.write(write_end, view)
-                view = view[written:]
-            os.close(write_end)
-        except BaseException:
-            status = 1
-        finally:
-            os._exit(status)
+        _child(function, args, limit, read_end, write_end)
     os.close(write_end)
     chunks = []
-    end = time.monotonic() + limit
+    end = time.monotonic() + WALL_FACTOR * limit + 1.0
     finished = False
     try:
         while True:
@@ -134,14 +127,12 @@ def run_with_time_limit(
             chunks.append(chunk)
     finally:
         os.close(read_end)
-        if not finished:
-            _kill(pid)
-        else:
-            os.waitpid(pid, 0)
-    if not finished:
+        status = _reap(pid, kill=not finished)
+    killed = os.WIFSIGNALED(status) and os.WTERMSIG(status) in (signal.SIGXCPU, signal.SIGKILL)
+    if not finished or killed:  # a killed child's data may be cut short
         raise TooHardError(too_hard_message(limit, what))
     if not chunks:
-        raise RuntimeError(f"{what}: the worker process ended without a result")
+        raise RuntimeError(f"{what}: the worker process ended without a result ({status})")
     kind, value = pickle.loads(b"".join(chunks))
     if kind == "ok":
         return value
@@ -150,8 +141,44 @@ def run_with_time_limit(
     raise RuntimeError(f"{what}: {value}")
 
 
-def _kill(pid: int) -> None:
-    with contextlib.suppress(ProcessLookupError):
-        os.kill(pid, signal.SIGKILL)
-    with contextlib.suppress(ChildProcessError):
-        os.waitpid(pid, 0)
+def _child(function: Callable[..., Any], args: tuple, limit: float, read_end: int, write_end: int):  # noqa: ANN202
+    status = 0
+    try:
+        os.close(read_end)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+        for number in (signal.SIGTERM, signal.SIGHUP, signal.SIGXCPU):
+            signal.signal(number, signal.SIG_DFL)
+        with contextlib.suppress(ImportError, ValueError, OSError):
+            import resource
+
+            resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # SIGXCPU would dump core
+            soft = max(1, math.ceil(limit))
+            resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1))
+        try:
+            outcome = ("ok", function(*args))
+        except BaseException as error:
+            outcome = ("error", error)
+        try:
+            data = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as error:
+            data = pickle.dumps(("unpicklable", f"{type(error).__name__}: {error}"))
+        view = memoryview(data)
+        while view:
+            written = os.write(write_end, view)
+            view = view[written:]
+        os.close(write_end)
+    except BaseException:
+        status = 1
+    finally:
+        os._exit(status)
+
+
+def _reap(pid: int, *, kill: bool) -> int:
+    """Wait for the child (killing it first when asked); its wait status."""
+    if kill:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    try:
+        return os.waitpid(pid, 0)[1]
+    except ChildProcessError:
+        return 0

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import sympy as sp
 
 from controllers.algorithm1 import Synthesis
+from controllers.budget import TooHardError, run_with_time_limit, scaled
 
 
 def _text(expression: sp.Expr) -> str:
@@ -70,15 +72,25 @@ def synthesis_to_text(result: Synthesis) -> str:
     lines += [
         f"  c{j} = ({', '.join(_text(e) for e in c)})" for j, c in enumerate(result.basis, start=1)
     ]
+    shown = _factored_all(
+        [
+            *result.Lambda,
+            *result.f,
+            *[result.g[i, k] for k in range(result.g.cols) for i in range(result.n)],
+        ]
+    )
+    factored = iter(shown.texts)
     lines += [f"Step 2: nu = {tuple(result.nu)}", "Steps 3-4: Lambda (s x s) ="]
-    lines += [f"  [{', '.join(_factored(e) for e in row)}]" for row in result.Lambda.tolist()]
+    lines += [f"  [{', '.join(next(factored) for _ in range(result.s))}]" for _ in range(result.s)]
     lines += ["", "Step 5: Syz(dp/dx, Lambda p) gives h = g u_a + f, eq. (1):"]
-    lines += [f"  f{i} = {_factored(e)}" for i, e in enumerate(result.f, start=1)]
+    lines += [f"  f{i} = {next(factored)}" for i in range(1, result.n + 1)]
     if result.g.cols == 0:
         lines.append("  g: none (Syz(dp/dx) = 0, no tangent direction)")
     for k in range(result.g.cols):
-        column = ", ".join(_factored(e) for e in result.g[:, k])
+        column = ", ".join(next(factored) for _ in range(result.n))
         lines.append(f"  g[:, {k + 1}] = ({column})")
+    if shown.note:
+        lines.append(f"  ({shown.note})")
     lines += [
         "  (f is one representative: any f + g a works; see controllers.algorithm1)",
         "",
@@ -93,6 +105,32 @@ def synthesis_to_text(result: Synthesis) -> str:
     return "\n".join(lines)
 
 
-def _factored(expression: sp.Expr) -> str:
-    """Factored display form (for people; JSON keeps the expanded exact form)."""
-    return sp.sstr(sp.factor(expression))
+FACTOR_SECONDS = 1.0
+"""CPU seconds for factoring the displayed expressions (else they are shown expanded).
+
+sympy's ``factor`` took 97 s on the fields of ``(x^2 + y^2)^30 - 1``.
+"""
+
+
+@dataclass(frozen=True)
+class _Shown:
+    texts: list[str]
+    note: str
+
+
+def _factored_all(expressions: list[sp.Expr]) -> _Shown:
+    """Factored display forms (for people; JSON keeps the expanded exact form), within budget."""
+    try:
+        texts = run_with_time_limit(
+            _factor_texts, (tuple(expressions),), FACTOR_SECONDS, "factoring the report"
+        )
+        return _Shown(texts, "")
+    except TooHardError:
+        return _Shown(
+            [_text(e) for e in expressions],
+            f"shown expanded: factoring them takes more than {scaled(FACTOR_SECONDS):g} s",
+        )
+
+
+def _factor_texts(expressions: tuple[sp.Expr, ...]) -> list[str]:
+    return [sp.sstr(sp.factor(e)) for e in expressions]
