@@ -40,6 +40,7 @@ the signs of ``a+-``, hence the switching and sliding logic.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -158,6 +159,11 @@ class IntegratorOptions:
       sliding_gain: ``k`` of the drift correction while sliding (1 / time unit).
       sample_dt: spacing of the uniform output grid (time units).
       max_events: guard against Zeno behaviour.
+      max_seconds: wall-clock budget of one simulation (s): a run that needs more
+        (a cusp, an obstacle a hair from the path: the steps collapse) stops with a
+        :class:`SimulationError` saying so, which the command line reports as
+        ``unstable`` (exit status 6), instead of running for minutes.
+      max_evaluations: budget of right-hand-side evaluations, for the same reason.
     """
 
     rtol: float = 1e-10
@@ -166,6 +172,8 @@ class IntegratorOptions:
     sliding_gain: float = 20.0
     sample_dt: float = 0.01
     max_events: int = 20000
+    max_seconds: float = 60.0
+    max_evaluations: int = 20_000_000
 
     def __post_init__(self) -> None:
         if not (0 < self.rtol < 1 and self.atol > 0):
@@ -189,6 +197,17 @@ class _Dynamics:
         self.limit = options.speed_limit
         self.gain = options.sliding_gain
         self.safety = field.safety
+        self.evaluations = 0
+        self.deadline = time.monotonic() + options.max_seconds
+
+    def _check_budget(self, t: float) -> None:
+        options = self.options
+        if self.evaluations > options.max_evaluations or time.monotonic() > self.deadline:
+            raise SimulationError(
+                f"budget exhausted at t = {t:.6g}: {self.evaluations} field evaluations in "
+                f"more than {options.max_seconds:g} s or {options.max_evaluations} evaluations "
+                "(the integrator's steps collapsed: a cusp or a near-contact?)"
+            )
 
     def _values(self, state: np.ndarray) -> tuple[float, ...]:
         x, y = self.lift.position(state)
@@ -247,7 +266,10 @@ class _Dynamics:
         return -(dpx * F0x + dpy * F0y + self.gain * phi) / normal_K
 
     def rates(self, t: float, state: np.ndarray, mode: int) -> np.ndarray:
-        """``d state / dt`` in ``mode``."""
+        """``d state / dt`` in ``mode`` (and the budget check, every 256 evaluations)."""
+        self.evaluations += 1
+        if self.evaluations & 255 == 0:
+            self._check_budget(t)
         ux, uy = self.command(state, mode)
         return self.lift.rates(state, ux, uy)
 

@@ -72,14 +72,32 @@ def test_feedback_linearization_moves_the_offset_point_with_u():
 
 
 def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
-    from patrolnav_mj.rollout import make_controller
+    import dataclasses
 
-    problem = paper_problems["paper-fig2"]
-    controller = make_controller(problem, None)
+    from controllers.switching_law import braking_cap
+    from patrolnav_mj.rollout import make_controller
+    from patrolnav_mj.validation import validated_problem
+
+    robust = paper_problems["paper-fig2"]
+    scenario = robust.scenario
+    paper = validated_problem(
+        dataclasses.replace(scenario, control=dataclasses.replace(scenario.control, rule="paper"))
+    )
+    raw = paper.field.rule_field((5.0, 0.0))
+    controller = make_controller(paper, None)
     ux, uy, sigma = controller.virtual_command(5.0, 0.0)
-    raw = problem.field.rule_field((5.0, 0.0))
     assert math.hypot(ux, uy) == pytest.approx(controller.speed_cap)
     np.testing.assert_allclose(
         np.array([ux, uy]) / controller.speed_cap, raw / np.linalg.norm(raw), atol=1e-12
     )
     assert sigma == 1.0
+    # the robust controller brakes 9 cm from W1 (inside the braking distance), same direction
+    controller = make_controller(robust, None)
+    ux, uy, sigma = controller.virtual_command(5.0, 0.0)
+    values = robust.field.values((5.0, 0.0))
+    expected = braking_cap(
+        controller.speed_cap, values.beta, *values.grad_beta, robust.field.safety.beta_max
+    )
+    assert expected < 0.5 * controller.speed_cap
+    assert math.hypot(ux, uy) == pytest.approx(expected, rel=1e-12)
+    np.testing.assert_allclose(np.array([ux, uy]) / expected, raw / np.linalg.norm(raw), atol=1e-12)
