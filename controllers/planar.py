@@ -194,7 +194,6 @@ class CurveSample:
       line_axis: ``(M,)`` 0 for a vertical line ``x = const``, 1 for a horizontal one.
       line_index: ``(M,)`` index of the line.
       xs, ys: the line coordinates (``lines + 1`` each, the box edges included).
-      contained_line: a point of a grid line on which ``p`` vanishes identically, or ``None``.
     """
 
     points: np.ndarray
@@ -202,7 +201,6 @@ class CurveSample:
     line_index: np.ndarray
     xs: np.ndarray
     ys: np.ndarray
-    contained_line: tuple[float, float] | None
 
     def components(self) -> list[np.ndarray]:
         """Index arrays of the crossing points, one per connected component.
@@ -256,13 +254,9 @@ def sample_curve(
     xs = np.linspace(x0, x1, lines + 1)
     ys = np.linspace(y0, y1, lines + 1)
     found, axes, indices = [], [], []
-    contained = None
     for axis, levels, (lo, hi) in ((0, xs, (y0, y1)), (1, ys, (x0, x1))):
         deadline.check("sampling the path")
-        roots, which, zero_line = _line_roots(p, axis, levels, lo, hi)
-        if zero_line is not None and contained is None:
-            level = float(levels[zero_line])
-            contained = (level, 0.0) if axis == 0 else (0.0, level)
+        roots, which = _line_roots(p, axis, levels, lo, hi)
         if len(roots):
             points = np.empty((len(roots), 2))
             points[:, axis] = levels[which]
@@ -272,19 +266,18 @@ def sample_curve(
             indices.append(which)
     if not found:
         empty = np.empty((0, 2))
-        return CurveSample(empty, np.empty(0, int), np.empty(0, int), xs, ys, contained)
-    return CurveSample(
-        np.concatenate(found), np.concatenate(axes), np.concatenate(indices), xs, ys, contained
-    )
+        return CurveSample(empty, np.empty(0, int), np.empty(0, int), xs, ys)
+    return CurveSample(np.concatenate(found), np.concatenate(axes), np.concatenate(indices), xs, ys)
 
 
 def _line_roots(
     p: NumericPolynomial, axis: int, levels: np.ndarray, lo: float, hi: float
-) -> tuple[np.ndarray, np.ndarray, int | None]:
+) -> tuple[np.ndarray, np.ndarray]:
     """Real roots in ``[lo, hi]`` of ``p`` restricted to the lines ``x_axis = level``.
 
-    Returns the roots (the free coordinate), the index of each root's line, and
-    the index of a line on which ``p`` vanishes identically (or ``None``).
+    Returns the roots (the free coordinate) and the index of each root's line. A
+    line on which ``p`` vanishes identically gives no root (``V`` then contains a
+    whole line and is unbounded, which the edge check reports).
     """
     free = 1 - axis
     degree = int(p.exponents[:, free].max()) if p.terms else 0
@@ -297,15 +290,11 @@ def _line_roots(
         mask = p.exponents[:, free] == power
         coefficients[:, power] = terms[:, mask].sum(axis=1)
         magnitudes[:, power] = np.abs(terms[:, mask]).sum(axis=1)
-    scale = magnitudes.sum(axis=1)
     tiny = np.abs(coefficients) <= p.rounding(magnitudes) + 1e-300
     coefficients[tiny] = 0.0
     all_roots, all_lines = [], []
-    zero_line = None
     nonzero = coefficients != 0
     tops = np.where(nonzero.any(axis=1), degree - np.argmax(nonzero[:, ::-1], axis=1), -1)
-    for index in np.nonzero((tops < 0) & (scale > 0))[:1][0]:
-        zero_line = int(index)
     for top in np.unique(tops[tops > 0]):
         rows = np.nonzero(tops == top)[0]
         candidates = _batched_roots(coefficients[rows, : top + 1])
@@ -319,8 +308,8 @@ def _line_roots(
             all_roots.append(real)
             all_lines.append(np.full(len(real), row))
     if not all_roots:
-        return np.empty(0), np.empty(0, int), zero_line
-    return np.concatenate(all_roots), np.concatenate(all_lines), zero_line
+        return np.empty(0), np.empty(0, int)
+    return np.concatenate(all_roots), np.concatenate(all_lines)
 
 
 def _batched_roots(c: np.ndarray) -> np.ndarray:

@@ -76,9 +76,9 @@ class PathAnalysis:
       sample: the fine pass (lines, crossings, components).
       half: half-width of the square searched.
       radius: certified radius of ``V`` (``p != 0`` beyond it) or ``None``.
-      unbounded_at: a point where ``V`` reaches the edge of the largest square, or
-        a point of a line contained in ``V``; ``None`` when bounded.
-      edge_half: half-width of the square whose edge ``unbounded_at`` is on.
+      unbounded_at: a point where ``V`` reaches the edge of the largest square searched,
+        ``None`` when bounded.
+      edge_half: the half-width of that square.
     """
 
     samples: np.ndarray
@@ -145,8 +145,6 @@ def _compute(
             search *= 4
     L = float(half)
     coarse = sample_curve(p, (-L, L, -L, L), COARSE_LINES, deadline)
-    if coarse.contained_line is not None and unbounded_at is None:
-        unbounded_at, edge_half = coarse.contained_line, None
     if len(coarse.points) == 0:
         return PathAnalysis(np.empty((0, 2)), coarse, L, radius, unbounded_at, edge_half)
     cell = 2 * L / COARSE_LINES
@@ -196,13 +194,10 @@ def check_path(problem: Problem, source: str, deadline: Deadline) -> PathAnalysi
         )
     if analysis.unbounded_at is not None:
         x, y = analysis.unbounded_at
-        if analysis.edge_half is None:
-            found = f"it contains a whole line, through ({x:.4g}, {y:.4g})"
-        else:
-            h = analysis.edge_half
-            found = f"it reaches ({x:.4g}, {y:.4g}) on the edge of [-{h:g}, {h:g}]^2"
+        h = analysis.edge_half
         raise InputError(
-            f"{where}: the path is unbounded: {found}; the law patrols a bounded closed curve"
+            f"{where}: the path is unbounded: it reaches ({x:.4g}, {y:.4g}) on the edge of "
+            f"[-{h:g}, {h:g}]^2; the law patrols a bounded closed curve"
         )
     components = analysis.sample.components()
     if len(components) > 1:

@@ -1,0 +1,276 @@
+"""Validation that matches what the law needs (issue 11, point 3).
+
+Table-driven: every case is a scenario file given to the real ``patrolnav
+validate`` (subprocess). A refused case asserts exit status 2, exactly one line
+on stderr (no traceback) naming the file, what was found and, for the path and
+Assumption 1 checks, a point that is really there (it is parsed back from the
+message and checked against the path or the expected place); nothing is written
+to the folder; and a time bound (CPU seconds of the process and its forked
+children, from ``os.wait4``, plus a generous wall-clock bound).
+
+Negative controls: each refused class has close valid neighbours that pass (the
+circle beside its square, the smooth Cassini oval beside the figure eight and
+the two ovals, one circle beside two, a bounded quartic whose top form vanishes
+beside the parabola, the degree-16 and degree-60 circles with a far obstacle
+beside the same circles with a crossing one, a 1e-3 gap beside a 1e-9 one, both
+ends of every robot and rate range beside values just outside them).
+Before this work ``(x^2+y^2)^8 - 1`` with an obstacle 1 m away was refused
+("meets the path at (2.499, 0)") and ``(x^2+y^2)^30 - 1`` was refused; the
+singular, multi-component and unbounded paths, ``control_rate_hz = 1e-9`` and
+``wheel_radius = 1e-9`` were accepted.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import subprocess
+import sys
+import textwrap
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from tests.hardening_helpers import snapshot
+
+PATROLNAV = str(Path(sys.executable).with_name("patrolnav"))
+
+CPU_BOUND = 5.0
+"""CPU seconds for one ``validate`` (start-up about 1 s; the largest accepted case about 3 s)."""
+
+WALL_BOUND = 40.0
+"""Wall-clock seconds (two cases run at once on a shared machine)."""
+
+
+def scene(path: str, extra: str = "") -> str:
+    return f'name = "v"\n[path]\nexpressions = ["{path}"]\n' + textwrap.dedent(extra)
+
+
+def obstacle(center: tuple[float, float], radius: float) -> str:
+    return (
+        f'\n[[obstacles]]\nname = "W1"\ncenter = [{center[0]}, {center[1]}]\n'
+        f"semi_axes = [{radius}, {radius}]\n"
+    )
+
+
+def at(x: float, y: float, tolerance: float = 2e-3):
+    """The message names a point within ``tolerance`` of ``(x, y)``."""
+    return lambda px, py: math.hypot(px - x, py - y) <= tolerance
+
+
+def on(p, tolerance: float = 1e-3):
+    """The message names a point where ``|p| <= tolerance`` (4 significant digits)."""
+    return lambda px, py: abs(p(px, py)) <= tolerance
+
+
+def circle(x, y):
+    return x * x + y * y - 1
+
+
+SINGULAR = "singular point on the path at"
+COMPONENTS = "separate components"
+UNBOUNDED = "the path is unbounded"
+MEETS = "Assumption 1 violated: the obstacle meets the path near"
+
+# (id, file text, fragments of the one line, where the named point must be, or None)
+REFUSED = [
+    # singular points on the path
+    (
+        "square-of-circle",
+        scene("(x^2+y^2-1)^2"),
+        ["is not a curve the law can follow", "dp/dx vanishes at every point of it"],
+        on(circle),
+    ),
+    ("cusp", scene("y^2 - x^3"), [SINGULAR, "cusp"], at(0, 0)),
+    ("crossing-lines", scene("x*y"), [SINGULAR], at(0, 0)),
+    ("lemniscate", scene("(x^2+y^2)^2 - 2*(x^2-y^2)"), [SINGULAR], at(0, 0)),
+    ("tangent-circles", scene("((x-1)^2+y^2-1)*((x+1)^2+y^2-1)"), [SINGULAR], at(0, 0)),
+    ("figure-eight-cassini", scene("((x-1)^2+y^2)*((x+1)^2+y^2) - 1"), [SINGULAR], at(0, 0)),
+    ("isolated-point", scene("(x^2+y^2)*(x^2+y^2-4)"), [SINGULAR, "isolated"], at(0, 0)),
+    # several components
+    (
+        "two-disjoint-circles",
+        scene("((x-3)^2+y^2-1)*((x+3)^2+y^2-1)"),
+        ["the path has 2 " + COMPONENTS],
+        lambda x, y: abs(math.hypot(abs(x) - 3, y) - 1) < 1e-3,
+    ),
+    (
+        "two-cassini-ovals",
+        scene("((x-1)^2+y^2)*((x+1)^2+y^2) - 0.5"),
+        ["the path has 2 " + COMPONENTS],
+        on(lambda x, y: ((x - 1) ** 2 + y**2) * ((x + 1) ** 2 + y**2) - 0.5),
+    ),
+    # unbounded
+    ("hyperbola", scene("x*y - 1"), [UNBOUNDED, "on the edge of [-"], on(lambda x, y: x * y - 1)),
+    ("parabola", scene("y - x^2"), [UNBOUNDED, "on the edge of [-"], None),
+    ("two-lines", scene("y^2 - 4"), [UNBOUNDED, "on the edge of [-"], on(lambda x, y: y * y - 4)),
+    # Assumption 1 (certified)
+    (
+        "degree-16-obstacle-crossing",
+        scene("(x^2+y^2)^8 - 1", obstacle((1.2, 0.0), 0.5)),
+        ["obstacles[0] (W1): " + MEETS],
+        at(1, 0),
+    ),
+    (
+        # smaller than the spacing of the samples of the path: found by the certificate
+        "tiny-obstacle-on-the-path",
+        scene("x^2 + y^2 - 1", obstacle((0.6, 0.8), 1e-4)),
+        ["obstacles[0] (W1): " + MEETS],
+        at(0.6, 0.8, 2e-4),
+    ),
+    (
+        "obstacle-1e-9-from-the-path",
+        scene("x^2 + y^2 - 1", obstacle((2.5, 0.0), 1.499999999)),
+        ["Assumption 1 not certified: the obstacle touches the path or comes within 1e-06"],
+        at(1, 0),
+    ),
+    # control rate and robot sizes
+    (
+        "control-rate-1e-9",
+        scene("x^2 + y^2 - 1", "[control]\ncontrol_rate_hz = 1e-9\n"),
+        ["control.control_rate_hz: 1e-09 Hz is too slow for the robot: must be >= 50 Hz"],
+        None,
+    ),
+    (
+        "wheel-radius-1e-9",
+        scene("x^2 + y^2 - 1", "[robot]\nwheel_radius = 1e-9\n"),
+        ["robot.wheel_radius: out of range, got 1e-09 (the MuJoCo model is simulated for 0.01"],
+        None,
+    ),
+    (
+        "track-width-0.01",
+        scene("x^2 + y^2 - 1", "[robot]\ntrack_width = 0.01\n"),
+        ["robot.track_width: out of range, got 0.01", "0.05 to 2 m"],
+        None,
+    ),
+    (
+        "offset-1e-9",
+        scene("x^2 + y^2 - 1", "[robot]\noffset = 1e-9\n"),
+        ["robot.offset: out of range, got 1e-09", "0.01 to 1 m"],
+        None,
+    ),
+]
+
+LOW_ENDS = """
+[control]
+control_rate_hz = 50.0
+[robot]
+wheel_radius = 0.01
+track_width = 0.05
+footprint_radius = 0.05
+offset = 0.01
+max_wheel_speed = 1.0
+"""
+
+HIGH_ENDS = """
+[control]
+control_rate_hz = 10000.0
+[robot]
+wheel_radius = 0.5
+track_width = 2.0
+footprint_radius = 2.5
+offset = 1.0
+max_wheel_speed = 1000.0
+"""
+
+# (id, file text): each passes; its refused neighbours are named in the module docstring
+ACCEPTED = [
+    ("circle", scene("x^2 + y^2 - 1")),
+    ("smooth-cassini", scene("((x-1)^2+y^2)*((x+1)^2+y^2) - 2")),
+    ("one-circle", scene("(x-3)^2+y^2-1")),
+    ("bounded-quartic-with-vanishing-top-form", scene("x^2 + y^4 - 1")),
+    ("degree-16-obstacle-1m-away", scene("(x^2+y^2)^8 - 1", obstacle((2.5, 0.0), 0.5))),
+    ("degree-60-obstacle-1m-away", scene("(x^2+y^2)^30 - 1", obstacle((2.5, 0.0), 0.5))),
+    ("obstacle-1e-3-from-the-path", scene("x^2 + y^2 - 1", obstacle((2.5, 0.0), 1.499))),
+    ("low-ends-of-the-ranges", scene("x^2 + y^2 - 1", LOW_ENDS)),
+    ("high-ends-of-the-ranges", scene("x^2/100 + y^2/100 - 1", HIGH_ENDS)),
+]
+
+POINT = re.compile(r"\((-?[0-9.e+-]+), (-?[0-9.e+-]+)\)")
+
+
+def validate(folder: Path, text: str | None, target: str = "s.toml") -> dict:
+    """``patrolnav validate`` in ``folder``: status, output, CPU and wall seconds."""
+    if text is not None:
+        (folder / target).write_text(text)
+    before = snapshot(folder)
+    start = time.monotonic()
+    process = subprocess.Popen(
+        [PATROLNAV, "validate", target],
+        cwd=folder,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PATROLNAV_CHECK_BUDGET_S": ""},
+    )
+    stdout, stderr = process.stdout.read(), process.stderr.read()
+    _, status, usage = os.wait4(process.pid, 0)
+    process.returncode = os.waitstatus_to_exitcode(status)
+    process.stdout.close()
+    process.stderr.close()
+    return {
+        "status": process.returncode,
+        "stdout": stdout,
+        "stderr": stderr,
+        "cpu": usage.ru_utime + usage.ru_stime,
+        "wall": time.monotonic() - start,
+        "unchanged": snapshot(folder) == before,
+    }
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """Every case, two at a time."""
+    cases = [(c[0], c[1]) for c in REFUSED] + list(ACCEPTED)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = {
+            name: pool.submit(validate, tmp_path_factory.mktemp(name), text) for name, text in cases
+        }
+        futures["paper-fig4"] = pool.submit(
+            validate, tmp_path_factory.mktemp("paper"), None, "paper-fig4"
+        )
+        return {name: future.result() for name, future in futures.items()}
+
+
+@pytest.mark.parametrize(
+    ("name", "fragments", "where"),
+    [(c[0], c[2], c[3]) for c in REFUSED],
+    ids=[c[0] for c in REFUSED],
+)
+def test_what_the_law_cannot_use_is_refused_with_what_and_where(results, name, fragments, where):
+    result = results[name]
+    err = result["stderr"]
+    assert result["status"] == 2, (name, err, result["stdout"])
+    assert err.count("\n") == 1 and err.startswith("patrolnav: error: s.toml: "), err
+    assert "Traceback" not in err
+    for fragment in fragments:
+        assert fragment in err, (fragment, err)
+    if where is not None:
+        points = [(float(a), float(b)) for a, b in POINT.findall(err)]
+        assert any(where(x, y) for x, y in points), (points, err)
+    assert result["stdout"] == ""
+    assert result["unchanged"]
+    assert result["cpu"] < CPU_BOUND, result
+    assert result["wall"] < WALL_BOUND, result
+
+
+@pytest.mark.parametrize("name", [c[0] for c in ACCEPTED] + ["paper-fig4"])
+def test_close_valid_neighbours_pass(results, name):
+    result = results[name]
+    assert result["status"] == 0, (name, result["stderr"])
+    assert result["stderr"] == ""
+    assert ": OK" in result["stdout"].splitlines()[0]
+    assert result["cpu"] < CPU_BOUND, result
+    assert result["wall"] < WALL_BOUND, result
+
+
+def test_the_tables_cover_every_class_with_distinct_messages():
+    kinds = {SINGULAR: 0, COMPONENTS: 0, UNBOUNDED: 0, "Assumption 1": 0, "robot.": 0}
+    for _, _, fragments, _ in REFUSED:
+        for kind in kinds:
+            kinds[kind] += any(kind in f for f in fragments)
+    assert all(count >= 2 for count in kinds.values()), kinds
+    assert len({c[0] for c in REFUSED}) == len(REFUSED)
