@@ -65,6 +65,8 @@ FIELD_OUTPUTS = (
     "delta",
     "dbeta_x",
     "dbeta_y",
+    "dp_x",
+    "dp_y",
 )
 """Names of the entries returned by :attr:`SupervisoryField.evaluate`, in order
 (:class:`controllers.switching_law.Out` names the indices)."""
@@ -163,6 +165,8 @@ class SupervisoryField:
             self.delta_expression,
             grad_beta[0],
             grad_beta[1],
+            sp.diff(p, x),
+            sp.diff(p, y),
         ]
         self._compiled = CompiledArray(outputs, synthesis.variables)
         self.evaluate: Callable[[float, float], tuple[float, ...]] = self._compiled.scalar

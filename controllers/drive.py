@@ -3,6 +3,10 @@
 The chain, evaluated at every control step from the measured pose
 ``(x, y, theta)`` of the controlled point ``P`` (``l`` ahead of the axle):
 
+0. ``F0``'s approach to the path is limited to ``NORMAL_RATE`` (60/s) times the
+   distance (:func:`controllers.switching_law.normal_limited`: a steep path's
+   normal gain is beyond what the sampled robot can follow; inactive on the
+   paper's circle);
 1. the supervisory closed loop (17): ``u = F0 + sigma K`` with ``sigma`` from
    rule (14), scaled as a whole to ``|u| <= speed_cap`` (a time
    reparametrisation: the orbit is kept);
@@ -42,6 +46,7 @@ from controllers.switching_law import (
     capped,
     equivalent_sigma,
     filtered,
+    normal_limited,
     rule_sigma,
     safety_excess,
 )
@@ -119,6 +124,7 @@ class PatrolController:
         """``(ux, uy, sigma)``: the capped command of (17) at the controlled point (m/s)."""
         values = self._evaluate(x, y)
         F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
+        F0x, F0y = normal_limited(F0x, F0y, values[Out.P], values[Out.DP_X], values[Out.DP_Y])
         cap = self.speed_cap
         if not self._switching:
             return (*capped(F0x + Kx, F0y + Ky, cap), 1.0)

@@ -40,7 +40,7 @@ from sympy.printing.c import C99CodePrinter
 from controllers.closed_loop import FIELD_OUTPUTS
 from controllers.drive import PatrolController
 from controllers.native_cache import compile_library
-from controllers.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION
+from controllers.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION, NORMAL_RATE
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
@@ -48,7 +48,8 @@ _CHAIN = r"""
 /* the chain of controllers.drive, in the same order of operations */
 enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING,
        SAFETY, BETA_MAX, KAPPA, COMMIT, NPARAM };
-enum { F0X, F0Y, KX, KY, PHI, DPHI_X, DPHI_Y, BETA, P, DELTA, DBETA_X, DBETA_Y, NFIELD };
+enum { F0X, F0Y, KX, KY, PHI, DPHI_X, DPHI_Y, BETA, P, DELTA, DBETA_X, DBETA_Y, DP_X, DP_Y,
+       NFIELD };
 
 static void capped(double *ux, double *uy, double cap) {
   double speed = hypot(*ux, *uy);
@@ -79,6 +80,18 @@ static void filtered(double *ux, double *uy, double dbx, double dby, double allo
   *uy = speed * (cosine * ny + sine * ty);
 }
 
+/* controllers.switching_law.normal_limited */
+static void normal_limited(double *ux, double *uy, double p, double dpx, double dpy) {
+  double norm2 = dpx * dpx + dpy * dpy;
+  if (norm2 == 0) return;
+  double norm = sqrt(norm2);
+  double normal = (*ux * dpx + *uy * dpy) / norm;
+  double limit = NORMAL_RATE * fabs(p) / norm;
+  if (fabs(normal) <= limit) return;
+  double excess = (normal - copysign(limit, normal)) / norm;
+  *ux = *ux - excess * dpx; *uy = *uy - excess * dpy;
+}
+
 /* controllers.switching_law.braking_cap */
 static double braking_cap(double cap, double beta, double dbx, double dby, double beta_max) {
   double norm = hypot(dbx, dby);
@@ -94,6 +107,7 @@ void patrol_command(const double *prm, double x, double y, double theta,
   double v[NFIELD];
   field(x, y, v);
   double F0x = v[F0X], F0y = v[F0Y], Kx = v[KX], Ky = v[KY], phi = v[PHI];
+  normal_limited(&F0x, &F0y, v[P], v[DP_X], v[DP_Y]);
   double dpx = v[DPHI_X], dpy = v[DPHI_Y];
   double cap = prm[CAP], ux, uy, sigma;
   if (prm[SWITCHING] == 0.0) {
@@ -220,6 +234,7 @@ def controller_source(controller: PatrolController) -> str:
     constants = (
         f"#define BRAKE_DISTANCE_M {BRAKE_DISTANCE_M!r}\n"
         f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}\n"
+        f"#define NORMAL_RATE {NORMAL_RATE!r}\n"
     )
     return "#include <math.h>\n" + constants + "\n" + field_source(controller) + "\n" + _CHAIN
 

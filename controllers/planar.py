@@ -376,7 +376,8 @@ def bounding_radius(
         return 0.0
 
     def excess(r: float) -> float:
-        return m * r**d - sum(s * r**k for k, s in enumerate(sums))
+        # (m r^d - sum_k S_k r^k) / r^d: increasing in r, and no overflow for large r
+        return m - sum(s * r ** (k - d) for k, s in enumerate(sums) if s)
 
     high = 1.0
     while excess(high) <= 0:
@@ -386,6 +387,8 @@ def bounding_radius(
     low = 0.0
     for _ in range(80):
         middle = (low + high) / 2
+        if middle == 0:
+            break
         low, high = (middle, high) if excess(middle) <= 0 else (low, middle)
     return high * (1 + 1e-9)
 

@@ -66,6 +66,8 @@ class Out(IntEnum):
     DELTA = 9
     DBETA_X = 10
     DBETA_Y = 11
+    DP_X = 12
+    DP_Y = 13
 
 
 @dataclass(frozen=True)
@@ -201,3 +203,33 @@ def braking_cap(cap: float, beta: float, dbeta_x: float, dbeta_y: float, beta_ma
     distance = beta * (1.0 - beta / beta_max) / norm if beta > 0 else 0.0
     fraction = min(1.0, max(0.0, distance / BRAKE_DISTANCE_M))
     return cap * (MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * fraction)
+
+
+NORMAL_RATE = 60.0
+"""Sampled controller: the approach to the path is at most this rate (1/s) times the distance."""
+
+
+def normal_limited(
+    ux: float, uy: float, p: float, dp_x: float, dp_y: float, rate: float = NORMAL_RATE
+) -> tuple[float, float]:
+    """``u`` with its component along ``grad p`` limited to ``rate * |p| / |grad p|``.
+
+    ``|p| / |grad p|`` is the first-order distance to the path. Along the closed loop
+    ``dp/dt = -2 delta Lambda p``: the normal convergence rate is ``2 delta Lambda``,
+    which for a steep path (``x^4 + y^4 - 400``: ``|grad p|`` ~ 360 on it) is far above
+    what a robot sampled at 500 Hz with saturating wheels can follow; it then
+    oscillates across the path with its wheels saturated in opposite directions and
+    barely patrols. Limiting that rate keeps the tangential part of the command (the
+    patrol) whole. For the paper's circle the rate is ``2 r^2`` (50/s at the start
+    ``r = 5``), below the limit: nothing changes there.
+    """
+    norm2 = dp_x * dp_x + dp_y * dp_y
+    if norm2 == 0:
+        return ux, uy
+    norm = math.sqrt(norm2)
+    normal = (ux * dp_x + uy * dp_y) / norm
+    limit = rate * abs(p) / norm
+    if abs(normal) <= limit:
+        return ux, uy
+    excess = (normal - math.copysign(limit, normal)) / norm
+    return ux - excess * dp_x, uy - excess * dp_y

@@ -198,7 +198,7 @@ delta = 0.0001
 
 QUARTIC = """
 name = "quartic"
-duration_s = 6.0
+duration_s = 10.0
 [path]
 expressions = ["x^4 + y^4 - 400"]
 [start]
@@ -207,20 +207,37 @@ y = 6.0
 """
 
 
-@pytest.mark.parametrize(
-    ("text", "argv", "status", "fragment"),
-    [
-        (CRAWL, [], 5, "stuck: t = "),
-        (QUARTIC, [], 8, "not patrolling"),
-    ],
-)
-def test_exit_status_of_real_runs(tmp_path, capsys, text, argv, status, fragment):
+def test_exit_status_stuck_from_a_real_run(tmp_path, capsys):
     path = tmp_path / "scene.toml"
-    path.write_text(text)
-    assert main(["run", str(path), "-q", *argv]) == status
+    path.write_text(CRAWL)
+    assert main(["run", str(path), "-q"]) == 5
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and fragment in err
-    assert main(["run", str(path), "-q", "--exit-zero", *argv]) == 0
+    assert err.count("\n") == 1 and "stuck: t = " in err
+    assert main(["run", str(path), "-q", "--exit-zero"]) == 0
+
+
+def test_steep_path_patrols_at_the_speed_asked_and_exit_8_without_the_normal_limit(
+    tmp_path, capsys, monkeypatch
+):
+    """x^4 + y^4 - 400: the normal gain is far beyond the robot; limited, it patrols.
+
+    Negative control: with the limit switched off (the Python controller) the robot
+    oscillates across the path at a tenth of the speed and the run says so (exit 8).
+    """
+    import controllers.drive
+
+    path = tmp_path / "quartic.toml"
+    path.write_text(QUARTIC)
+    metrics_file = tmp_path / "m.json"
+    assert main(["run", str(path), "-q", "--json", str(metrics_file)]) == 0
+    data = json.loads(metrics_file.read_text())
+    assert data["patrol_speed_mean"] >= 0.95 * data["patrol_speed_expected"]
+    monkeypatch.setenv("PATROLNAV_NATIVE", "0")
+    monkeypatch.setattr(controllers.drive, "normal_limited", lambda ux, uy, *_: (ux, uy))
+    capsys.readouterr()
+    assert main(["run", str(path), "-q"]) == 8
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not patrolling" in err
 
 
 def test_exit_status_unstable_from_a_real_kinematic_run(capsys):
@@ -267,3 +284,20 @@ def test_compiled_robust_law_equals_the_python_law_on_random_state_sequences():
             compared += 1
     assert compared > 500, compared
     assert filtered_steps > 5 and committed_steps > 0, (filtered_steps, committed_steps)
+
+
+def test_normal_limit_keeps_the_tangential_part_and_caps_the_approach_rate():
+    from controllers.switching_law import NORMAL_RATE, normal_limited
+
+    rng = np.random.default_rng(9)
+    for _ in range(500):
+        u = rng.normal(size=2) * rng.uniform(0.01, 100)
+        gradient = rng.normal(size=2) * rng.uniform(0.1, 500)
+        p = rng.normal() * rng.uniform(1e-4, 10)
+        out = np.array(normal_limited(*u, p, *gradient))
+        n = gradient / np.linalg.norm(gradient)
+        t = np.array([-n[1], n[0]])
+        assert out @ t == pytest.approx(u @ t, rel=1e-12, abs=1e-12)  # the patrol part is whole
+        limit = NORMAL_RATE * abs(p) / np.linalg.norm(gradient)
+        expected = np.clip(u @ n, -limit, limit)
+        assert out @ n == pytest.approx(expected, rel=1e-9, abs=1e-12)
