@@ -193,7 +193,7 @@ class CurveSample:
       points: ``(M, 2)`` crossing points (Newton-polished roots on the lines).
       line_axis: ``(M,)`` 0 for a vertical line ``x = const``, 1 for a horizontal one.
       line_index: ``(M,)`` index of the line.
-      xs, ys: the line coordinates (``lines + 1`` each, the box edges included).
+      xs, ys: the line coordinates (sorted, the box edges included).
     """
 
     points: np.ndarray
@@ -222,7 +222,7 @@ class CurveSample:
         def cell(i: int, j: int) -> int:
             return min(max(i, 0), nx - 1) * ny + min(max(j, 0), ny - 1)
 
-        tolerance = 1e-9 * max(self.xs[1] - self.xs[0], self.ys[1] - self.ys[0])
+        tolerance = 1e-9 * max(self.xs[-1] - self.xs[0], self.ys[-1] - self.ys[0])
         first_cell = []
         for (x, y), axis, index in zip(self.points, self.line_axis, self.line_index, strict=True):
             # the cells on both sides of the line; a crossing at a grid node joins all four
@@ -247,12 +247,23 @@ class CurveSample:
 
 
 def sample_curve(
-    p: NumericPolynomial, box: tuple[float, float, float, float], lines: int, deadline: Deadline
+    p: NumericPolynomial,
+    box: tuple[float, float, float, float],
+    lines: int,
+    deadline: Deadline,
+    through: Sequence[Sequence[float]] = (),
 ) -> CurveSample:
-    """Crossings of ``V`` with ``lines + 1`` vertical and horizontal lines of ``box``."""
+    """Crossings of ``V`` with ``lines + 1`` vertical and horizontal lines of ``box``.
+
+    Lines through each point of ``through`` inside the box are added: through the
+    critical points of ``p`` they cross every bounded component of ``V`` (each one
+    encloses a critical point: ``p`` vanishes on it, so it has an extremum inside),
+    however small.
+    """
     x0, x1, y0, y1 = box
-    xs = np.linspace(x0, x1, lines + 1)
-    ys = np.linspace(y0, y1, lines + 1)
+    extra = np.asarray(through, dtype=float).reshape(-1, 2)
+    xs = _lines(x0, x1, lines, extra[:, 0])
+    ys = _lines(y0, y1, lines, extra[:, 1])
     found, axes, indices = [], [], []
     for axis, levels, (lo, hi) in ((0, xs, (y0, y1)), (1, ys, (x0, x1))):
         deadline.check("sampling the path")
@@ -268,6 +279,15 @@ def sample_curve(
         empty = np.empty((0, 2))
         return CurveSample(empty, np.empty(0, int), np.empty(0, int), xs, ys)
     return CurveSample(np.concatenate(found), np.concatenate(axes), np.concatenate(indices), xs, ys)
+
+
+def _lines(low: float, high: float, count: int, extra: np.ndarray) -> np.ndarray:
+    """``count + 1`` equally spaced values of ``[low, high]`` and the ``extra`` ones inside it."""
+    uniform = np.linspace(low, high, count + 1)
+    extra = extra[(extra > low) & (extra < high)]
+    spacing = (high - low) / count
+    extra = extra[np.min(np.abs(extra[:, None] - uniform[None, :]), axis=1) > 1e-6 * spacing]
+    return np.unique(np.concatenate([uniform, extra]))
 
 
 def _line_roots(

@@ -155,6 +155,8 @@ def certify_domain(
         values = []
         for point in singular.exact_points:
             value = sp.nsimplify(sp.simplify(p[0].subs(dict(zip(variables, point, strict=True)))))
+            if value.is_real is not True:  # radicals of a real root may show an I that cancels
+                value = sp.re(value)
             if abs(float(value)) > ON_PATH_TOLERANCE:
                 values.append(value**2)
         if not values:

@@ -49,7 +49,10 @@ from controllers.planar import (
 from controllers.scenario import Problem
 
 COARSE_LINES = 128
-"""Lines per direction of the first sampling pass (over the whole search box)."""
+"""Lines per direction of the first sampling pass (over the whole search box) and the zoom."""
+
+ZOOM_STEPS = 8
+"""Sampling passes that may grow the box around the path before falling back to the whole box."""
 
 PATH_LINES = 400
 """Lines per direction of the second pass (over the bounding box of the path)."""
@@ -101,7 +104,10 @@ def scene_half(problem: Problem) -> float:
 def analyse_path(problem: Problem, deadline: Deadline | None = None) -> PathAnalysis:
     """Sample and bound the planar path of ``problem`` (cached per path and scene size)."""
     synthesis = problem.synthesis
-    key = (synthesis.p[0], tuple(synthesis.variables), _nice(scene_half(problem)))
+    singular = synthesis.singular
+    # the critical points of p (its singular set, for one polynomial in the plane)
+    critical = tuple(singular.real_points or ()) if singular.zero_dimensional else ()
+    key = (synthesis.p[0], tuple(synthesis.variables), _nice(scene_half(problem)), critical)
     if key not in _CACHE:
         if len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
@@ -123,7 +129,7 @@ def _nice(value: float) -> Fraction:
 
 
 def _compute(
-    expression: sp.Expr, variables: tuple, half: Fraction, deadline: Deadline
+    expression: sp.Expr, variables: tuple, half: Fraction, critical: tuple, deadline: Deadline
 ) -> PathAnalysis:
     p = NumericPolynomial.from_expression(expression, variables)
     radius = bounding_radius(expression, variables, deadline)
@@ -144,16 +150,38 @@ def _compute(
                 break
             search *= 4
     L = float(half)
-    coarse = sample_curve(p, (-L, L, -L, L), COARSE_LINES, deadline)
+    coarse = sample_curve(p, (-L, L, -L, L), COARSE_LINES, deadline, critical)
     if len(coarse.points) == 0:
         return PathAnalysis(np.empty((0, 2)), coarse, L, radius, unbounded_at, edge_half)
-    cell = 2 * L / COARSE_LINES
-    low = np.maximum(coarse.points.min(axis=0) - 2 * cell, -L)
-    high = np.minimum(coarse.points.max(axis=0) + 2 * cell, L)
-    fine = sample_curve(p, (low[0], high[0], low[1], high[1]), PATH_LINES, deadline)
-    points = np.concatenate([fine.points, coarse.points])
-    samples = np.unique(np.round(points, 12), axis=0)
+    box, points = _zoom(p, coarse.points, L, critical, deadline)
+    fine = sample_curve(p, box, PATH_LINES, deadline, critical)
+    samples = np.unique(np.round(np.concatenate([fine.points, points]), 12), axis=0)
     return PathAnalysis(samples, fine, L, radius, unbounded_at, edge_half)
+
+
+def _zoom(
+    p: NumericPolynomial, points: np.ndarray, L: float, critical: tuple, deadline: Deadline
+) -> tuple[tuple[float, float, float, float], np.ndarray]:
+    """A box around the samples that the curve stays clear of, and the samples found on the way.
+
+    The bounding box of the samples, doubled, is sampled again until every
+    crossing lies at least one cell inside it (the curve between two crossings
+    stays in one cell, so it does not leave the box); ``[-L, L]^2`` when that does
+    not settle in ``ZOOM_STEPS``.
+    """
+    for _ in range(ZOOM_STEPS):
+        low, high = points.min(axis=0), points.max(axis=0)
+        size = np.maximum(high - low, 1e-6 * L)
+        low, high = np.maximum(low - size / 2, -L), np.minimum(high + size / 2, L)
+        box = (float(low[0]), float(high[0]), float(low[1]), float(high[1]))
+        probe = sample_curve(p, box, COARSE_LINES, deadline, critical)
+        points = np.concatenate([points, probe.points])
+        cell = (high - low) / COARSE_LINES
+        inside_low = (points.min(axis=0) >= low + cell) | (low <= -L)
+        inside_high = (points.max(axis=0) <= high - cell) | (high >= L)
+        if np.all(inside_low) and np.all(inside_high):
+            return box, points
+    return (-L, L, -L, L), points
 
 
 def check_path(problem: Problem, source: str, deadline: Deadline) -> PathAnalysis:

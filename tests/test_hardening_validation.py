@@ -10,10 +10,11 @@ children, from ``os.wait4``, plus a generous wall-clock bound).
 
 Negative controls: each refused class has close valid neighbours that pass (the
 circle beside its square, the smooth Cassini oval beside the figure eight and
-the two ovals, one circle beside two, a bounded quartic whose top form vanishes
-beside the parabola, the degree-16 and degree-60 circles with a far obstacle
-beside the same circles with a crossing one, a 1e-3 gap beside a 1e-9 one, both
-ends of every robot and rate range beside values just outside them).
+the two ovals, one circle beside two and beside a circle with a tiny second one,
+a bounded quartic whose top form vanishes beside the parabola, a thin tilted
+ellipse far from the origin, the degree-16 and degree-60 circles with a far
+obstacle beside the same circles with a crossing one, a 1e-3 gap beside a 1e-9
+one, both ends of every robot and rate range beside values just outside them).
 Before this work ``(x^2+y^2)^8 - 1`` with an obstacle 1 m away was refused
 ("meets the path at (2.499, 0)") and ``(x^2+y^2)^30 - 1`` was refused; the
 singular, multi-component and unbounded paths, ``control_rate_hz = 1e-9`` and
@@ -103,6 +104,13 @@ REFUSED = [
         ["the path has 2 " + COMPONENTS],
         on(lambda x, y: ((x - 1) ** 2 + y**2) * ((x + 1) ** 2 + y**2) - 0.5),
     ),
+    (
+        # smaller than the sampling grid: found by the lines through the critical points
+        "tiny-second-component",
+        scene("((x-3)^2+y^2-0.0001)*(x^2+y^2-1)"),
+        ["the path has 2 " + COMPONENTS],
+        lambda x, y: abs(math.hypot(x - 3, y) - 0.01) < 1e-4,
+    ),
     # unbounded
     ("hyperbola", scene("x*y - 1"), [UNBOUNDED, "on the edge of [-"], on(lambda x, y: x * y - 1)),
     ("parabola", scene("y - x^2"), [UNBOUNDED, "on the edge of [-"], None),
@@ -182,6 +190,14 @@ ACCEPTED = [
     ("smooth-cassini", scene("((x-1)^2+y^2)*((x+1)^2+y^2) - 2")),
     ("one-circle", scene("(x-3)^2+y^2-1")),
     ("bounded-quartic-with-vanishing-top-form", scene("x^2 + y^4 - 1")),
+    (
+        # 1 x 0.1 m, tilted 45 degrees, 1100 m from the origin: found and zoomed onto
+        "thin-tilted-ellipse-far-away",
+        scene(
+            "2*(x-1000+y+500)^2 + 0.02*(x-1000-y-500)^2 - 1",
+            "[start]\nx = 1005.0\ny = -500.0\n",
+        ),
+    ),
     ("degree-16-obstacle-1m-away", scene("(x^2+y^2)^8 - 1", obstacle((2.5, 0.0), 0.5))),
     ("degree-60-obstacle-1m-away", scene("(x^2+y^2)^30 - 1", obstacle((2.5, 0.0), 0.5))),
     ("obstacle-1e-3-from-the-path", scene("x^2 + y^2 - 1", obstacle((2.5, 0.0), 1.499))),
