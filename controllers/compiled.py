@@ -1,22 +1,83 @@
 """Compiled numeric evaluation of sympy expression arrays.
 
 sympy builds the expressions once (exact, rational); these classes turn them
-into plain numpy / ``math`` code through :func:`sympy.lambdify` with common
+into plain numpy code through :func:`sympy.lambdify`, and into a scalar
+``math`` function through :func:`scalar_program`, both with common
 sub-expression elimination. The input expressions are always trees that this
 package built itself (from :mod:`controllers.expressions` or from sympy's own
-algebra), never user text, so the code that lambdify generates only contains
-numbers, the declared variable names and arithmetic.
+algebra), never user text, so the generated code only contains numbers, the
+declared variable names and arithmetic.
+
+The scalar function is printed from the same sub-expression program as the C
+of :mod:`controllers.native` (:func:`cse_program`), with floats printed
+exactly (``repr``: 17 digits; sympy's Python printer keeps 15, which moves
+constants by an ulp) and squares as products (``pow(x, 2)`` is not always the
+correctly rounded ``x * x`` in libm; the C compiler emits the product): the
+Python and the compiled controllers then evaluate the field bit for bit alike.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
 
 FloatArray = np.ndarray
+
+INPUT_NAMES = ("x_in", "y_in", "z_in")
+"""Names the variables take in generated code (C and Python alike)."""
+
+
+def cse_program(
+    expressions: Sequence[sp.Expr], variables: Sequence[sp.Symbol]
+) -> tuple[tuple[sp.Symbol, ...], list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
+    """``(inputs, replacements, outputs)``: the common-sub-expression program of the list.
+
+    The variables are renamed to :data:`INPUT_NAMES` first, so that the program does
+    not depend on what the user called them; the C and Python printers both print it.
+    """
+    if len(variables) > len(INPUT_NAMES):
+        names = tuple(f"v{k}_in" for k in range(len(variables)))
+    else:
+        names = INPUT_NAMES[: len(variables)]
+    inputs = tuple(sp.Symbol(name, real=True) for name in names)
+    mapping = dict(zip(variables, inputs, strict=True))
+    renamed = [sp.sympify(e).xreplace(mapping) for e in expressions]
+    replacements, outputs = sp.cse(renamed, symbols=sp.numbered_symbols("t"))
+    return inputs, replacements, outputs
+
+
+class _ExactPythonPrinter(PythonCodePrinter):
+    """Python printer with exact floats and squares as products (see the module docstring)."""
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return repr(float(expr))
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+        if expr.exp == 2:
+            base = self.parenthesize(expr.base, 60)
+            return f"({base}*{base})"
+        return super()._print_Pow(expr, rational=rational)
+
+
+def scalar_program(
+    expressions: Sequence[sp.Expr], variables: Sequence[sp.Symbol]
+) -> Callable[..., tuple[float, ...]]:
+    """A ``math`` function ``f(*point) -> tuple`` of the expressions (same program as the C)."""
+    inputs, replacements, outputs = cse_program(expressions, variables)
+    printer = _ExactPythonPrinter({"fully_qualified_modules": False})
+    lines = [f"def scalar({', '.join(map(str, inputs))}):"]
+    for symbol, expression in replacements:
+        lines.append(f"    {symbol} = {printer.doprint(expression)}")
+    lines.append("    return (" + "".join(f"{printer.doprint(e)}, " for e in outputs) + ")")
+    namespace: dict[str, object] = {"math": math, "sqrt": math.sqrt}
+    code = compile("\n".join(lines), "<patrolnav scalar program>", "exec")
+    exec(code, namespace)  # our own printed expression trees (numbers and arithmetic only)
+    return namespace["scalar"]  # type: ignore[return-value]
 
 
 class CompiledArray:
@@ -42,7 +103,7 @@ class CompiledArray:
         self.variables = tuple(variables)
         self.expressions = tuple(flat)
         self._vector = sp.lambdify(self.variables, flat, modules="numpy", cse=True)
-        self._scalar = sp.lambdify(self.variables, tuple(flat), modules="math", cse=True)
+        self._scalar = scalar_program(flat, self.variables)
         self._jacobian: CompiledArray | None = None
 
     @property

@@ -51,7 +51,7 @@ from scipy.integrate import OdeSolution, solve_ivp
 from controllers.closed_loop import SupervisoryField
 from controllers.errors import InputError
 from controllers.lifts import Lift
-from controllers.switching_law import Out, filtered, safety_excess
+from controllers.switching_law import Out, capped, filtered, safety_excess
 
 BRANCH_PLUS = 1
 BRANCH_MINUS = -1
@@ -224,11 +224,7 @@ class _Dynamics:
     def _scaled(self, ux: float, uy: float) -> tuple[float, float]:
         if self.limit is None:
             return ux, uy
-        speed = math.hypot(ux, uy)
-        if speed > self.limit:
-            scale = self.limit / speed
-            return ux * scale, uy * scale
-        return ux, uy
+        return capped(ux, uy, self.limit)
 
     def command(self, state: np.ndarray, mode: int) -> tuple[float, float]:
         """The (filtered, speed-limited) virtual command in ``mode``."""

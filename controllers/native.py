@@ -34,10 +34,10 @@ import weakref
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from controllers.closed_loop import FIELD_OUTPUTS
+from controllers.compiled import cse_program
 from controllers.drive import PatrolController
 from controllers.native_cache import compile_library
 from controllers.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION, NORMAL_RATE
@@ -51,20 +51,23 @@ enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING,
 enum { F0X, F0Y, KX, KY, PHI, DPHI_X, DPHI_Y, BETA, P, DELTA, DBETA_X, DBETA_Y, DP_X, DP_Y,
        NFIELD };
 
+/* sqrt(x^2 + y^2): as controllers.switching_law.length (math.hypot is not libm's hypot) */
+static double norm2d(double x, double y) { return sqrt(x * x + y * y); }
+
 static void capped(double *ux, double *uy, double cap) {
-  double speed = hypot(*ux, *uy);
+  double speed = norm2d(*ux, *uy);
   if (speed > cap) { *ux = *ux * cap / speed; *uy = *uy * cap / speed; }
 }
 
 /* controllers.switching_law.safety_excess */
 static double safety_excess(double ux, double uy, double dbx, double dby, double allowed) {
-  return dbx * ux + dby * uy - allowed * hypot(ux, uy);
+  return dbx * ux + dby * uy - allowed * norm2d(ux, uy);
 }
 
 /* controllers.switching_law.filtered */
 static void filtered(double *ux, double *uy, double dbx, double dby, double allowed,
                      double turn) {
-  double speed = hypot(*ux, *uy), norm = hypot(dbx, dby);
+  double speed = norm2d(*ux, *uy), norm = norm2d(dbx, dby);
   if (speed == 0 || norm == 0) return;
   double nx = dbx / norm, ny = dby / norm;
   double along = (nx * *ux + ny * *uy) / speed;
@@ -73,7 +76,7 @@ static void filtered(double *ux, double *uy, double dbx, double dby, double allo
   cosine = fmax(-1.0, fmin(1.0, cosine));
   double sine = sqrt(1.0 - cosine * cosine);
   double tx = *ux / speed - along * nx, ty = *uy / speed - along * ny;
-  double tangent = hypot(tx, ty);
+  double tangent = norm2d(tx, ty);
   if (tangent > 1e-12) { tx = tx / tangent; ty = ty / tangent; }
   else { tx = -turn * ny; ty = turn * nx; }
   *ux = speed * (cosine * nx + sine * tx);
@@ -94,7 +97,7 @@ static void normal_limited(double *ux, double *uy, double p, double dpx, double 
 
 /* controllers.switching_law.braking_cap */
 static double braking_cap(double cap, double beta, double dbx, double dby, double beta_max) {
-  double norm = hypot(dbx, dby);
+  double norm = norm2d(dbx, dby);
   if (norm == 0 || !isfinite(beta_max)) return cap;
   double distance = beta > 0 ? beta * (1.0 - beta / beta_max) / norm : 0.0;
   double fraction = fmin(1.0, fmax(0.0, distance / BRAKE_DISTANCE_M));
@@ -212,15 +215,18 @@ LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
 
 
 def field_source(controller: PatrolController) -> str:
-    """C source of ``static void field(double x, double y, double *out)`` (``FIELD_OUTPUTS``)."""
+    """C source of ``static void field(double x, double y, double *out)`` (``FIELD_OUTPUTS``).
+
+    Printed from :func:`controllers.compiled.cse_program`, the program the Python
+    controller's scalar field is printed from too (bit-identical values).
+    """
     field = controller.field
-    expressions = list(field._compiled.expressions)
-    x_symbol, y_symbol = field.synthesis.variables
-    mapping = {x_symbol: sp.Symbol("x_in", real=True), y_symbol: sp.Symbol("y_in", real=True)}
-    expressions = [e.xreplace(mapping) for e in expressions]
-    replacements, reduced = sp.cse(expressions, symbols=sp.numbered_symbols("t"))
+    inputs, replacements, reduced = cse_program(
+        list(field._compiled.expressions), field.synthesis.variables
+    )
     printer = C99CodePrinter()
-    lines = ["static void field(double x_in, double y_in, double *out) {"]
+    arguments = ", ".join(f"double {symbol}" for symbol in inputs)
+    lines = [f"static void field({arguments}, double *out) {{"]
     for symbol, expression in replacements:
         lines.append(f"  const double {symbol} = {printer.doprint(expression)};")
     for index, expression in enumerate(reduced):

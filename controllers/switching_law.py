@@ -112,6 +112,14 @@ class SafetyFilter:
         return self.rate * (self.beta_max - beta)
 
 
+def length(x: float, y: float) -> float:
+    """``sqrt(x^2 + y^2)``, written so that the C controller computes it bit for bit alike.
+
+    (``math.hypot`` has CPython's own algorithm, not libm's ``hypot``.)
+    """
+    return math.sqrt(x * x + y * y)
+
+
 def rule_sigma(phi: float) -> float:
     """Rule (14): ``+1`` where ``phi <= 0``, else ``-1``."""
     return 1.0 if phi <= 0 else -1.0
@@ -129,7 +137,7 @@ def equivalent_sigma(normal_F0: float, normal_K: float, correction: float = 0.0)
 
 def capped(ux: float, uy: float, cap: float) -> tuple[float, float]:
     """Scale ``u`` to ``|u| <= cap`` keeping its direction (a time reparametrisation)."""
-    speed = math.hypot(ux, uy)
+    speed = length(ux, uy)
     if speed > cap:
         return ux * cap / speed, uy * cap / speed
     return ux, uy
@@ -140,7 +148,7 @@ def safety_excess(ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed:
 
     ``allowed = kappa (beta_max - beta)`` (:meth:`SafetyFilter.bound`), per unit of path length.
     """
-    return dbeta_x * ux + dbeta_y * uy - allowed * math.hypot(ux, uy)
+    return dbeta_x * ux + dbeta_y * uy - allowed * length(ux, uy)
 
 
 def filtered(
@@ -159,8 +167,8 @@ def filtered(
 
     Where ``grad beta = 0`` or ``u = 0`` the constraint does not bind and ``u`` is kept.
     """
-    speed = math.hypot(ux, uy)
-    norm = math.hypot(dbeta_x, dbeta_y)
+    speed = length(ux, uy)
+    norm = length(dbeta_x, dbeta_y)
     if speed == 0 or norm == 0:
         return ux, uy
     nx, ny = dbeta_x / norm, dbeta_y / norm
@@ -171,7 +179,7 @@ def filtered(
     cosine = max(-1.0, min(1.0, cosine))
     sine = math.sqrt(1.0 - cosine * cosine)
     tx, ty = ux / speed - along * nx, uy / speed - along * ny
-    tangent = math.hypot(tx, ty)
+    tangent = length(tx, ty)
     if tangent > 1e-12:
         tx, ty = tx / tangent, ty / tangent
     else:
@@ -197,7 +205,7 @@ def braking_cap(cap: float, beta: float, dbeta_x: float, dbeta_y: float, beta_ma
     bends the command (``docs/safety.md``). Scaling the command does not change the
     constraint (it is homogeneous in ``u``), nor the orbit.
     """
-    norm = math.hypot(dbeta_x, dbeta_y)
+    norm = length(dbeta_x, dbeta_y)
     if norm == 0 or not math.isfinite(beta_max):
         return cap
     distance = beta * (1.0 - beta / beta_max) / norm if beta > 0 else 0.0

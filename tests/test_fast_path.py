@@ -110,3 +110,37 @@ def test_parallel_render_gives_the_serial_frames(paper_problems, tmp_path):
         ]
         assert int(np.argmin(distances)) in (k - 1, k, k + 1)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["parallel.mp4", "serial.mp4"]
+
+
+@pytest.mark.parametrize("index", [0, 9, 20, 33, 46])
+def test_compiled_and_python_rollouts_are_bit_identical(index):
+    """Same field program, same arithmetic: sliding-heavy runs end alike, bit for bit.
+
+    (The C and the Python controllers were only equal to 1e-12 per command; the
+    rounding differences grew along sliding runs until one ended stuck and the other
+    not. Negative control: the 15-digit floats of sympy's own Python printer give a
+    field that differs from the C one.)
+    """
+    from patrolnav_mj.scene_families import sliding_trap_family
+    from patrolnav_mj.validation import validated_problem
+
+    scene = sliding_trap_family(duration_s=8.0)[index]
+    problem = validated_problem(scene, source=scene.name)
+    compiled = (
+        rollout(problem, native=True) if native_controller(make_controller(problem, None)) else None
+    )
+    if compiled is None:
+        pytest.skip("no C compiler: the Python controller is used")
+    python = rollout(problem, native=False)
+    assert np.array_equal(compiled.positions, python.positions)
+    assert np.array_equal(compiled.wheel_commands, python.wheel_commands)
+    native = native_controller(make_controller(problem, None))
+    field = problem.field
+    rng = np.random.default_rng(index)
+    points = rng.uniform(-3, 6, size=(300, 2))
+    exact = [np.array_equal(np.array(field.evaluate(*q)), native.field_values(*q)) for q in points]
+    assert all(exact)
+    lambdified = sp.lambdify(field.synthesis.variables, field._compiled.expressions, "math")
+    assert not all(
+        np.array_equal(np.array(lambdified(*q)), native.field_values(*q)) for q in points
+    )
