@@ -29,6 +29,7 @@ the fast path used at every control step.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -135,6 +136,10 @@ class SupervisoryField:
             raise InputError(f"u_p must be finite (got {u_p})")
         if rule not in RULES:
             raise InputError(f"rule must be one of {', '.join(RULES)} (got {rule!r})")
+        if not (math.isfinite(safety_buffer) and 0 < safety_buffer <= 10):
+            raise InputError(f"safety_buffer must be in (0, 10] m (got {safety_buffer})")
+        if not (math.isfinite(safety_rate) and 0 < safety_rate <= 1e6):
+            raise InputError(f"safety_rate must be in (0, 1e6] 1/m (got {safety_rate})")
         self.synthesis = synthesis
         self.obstacles = tuple(obstacles)
         self.u_p = float(u_p)

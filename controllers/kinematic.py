@@ -41,16 +41,44 @@ class KinematicRun:
     metrics: Metrics
 
 
+def start_room(problem: Problem) -> float:
+    """The least distance (m) from the start to every ``W_i``: the buffer, or the offset ``l``.
+
+    Under the robust rule the start must lie outside the safety buffer (its guarantee
+    of ``buffer`` metres holds from there); under the paper's rule it must be at least
+    the offset ``l`` away, the distance the controlled point swings when the robot
+    turns in place to its first heading.
+    """
+    if problem.field.safety is not None:
+        return problem.field.safety.buffer
+    return problem.scenario.robot.offset
+
+
 def start_problems(problem: Problem) -> list[str]:
     """Why the start cannot be simulated (empty when it can).
 
-    Inside an obstacle, or on or next to the singular set where the field vanishes.
+    Inside an obstacle, closer to one than :func:`start_room` (no room to stop and
+    turn), or on or next to the singular set where the field vanishes.
     """
     x, y = problem.start_point
     reasons = []
+    room = start_room(problem)
     for obstacle in problem.obstacles:
         if float(obstacle.w(np.array([x, y]))) <= 0:
             reasons.append(f"the start ({x:g}, {y:g}) is inside obstacle {obstacle.name!r}")
+            continue
+        gap = float(obstacle.distance(np.array([[x, y]]))[0])
+        if problem.field.has_switching and gap < room:
+            reasons.append(
+                f"the start ({x:g}, {y:g}) is {gap:.3g} m from obstacle {obstacle.name!r}, "
+                f"closer than {room:g} m: the robot has no room to stop and turn there "
+                + (
+                    "(the robust rule's safety buffer; lower [control] safety_buffer or move the "
+                    "start)"
+                    if problem.field.safety is not None
+                    else "(turning in place swings the controlled point by the offset l)"
+                )
+            )
     singular = problem.synthesis.singular
     distance = singular.distance((x, y))
     if distance is None:

@@ -301,3 +301,54 @@ def test_normal_limit_keeps_the_tangential_part_and_caps_the_approach_rate():
         limit = NORMAL_RATE * abs(p) / np.linalg.norm(gradient)
         expected = np.clip(u @ n, -limit, limit)
         assert out @ n == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+CLOSE_START = """
+name = "close"
+[path]
+expressions = ["x^2 + y^2 - 1"]
+[[obstacles]]
+name = "W1"
+center = [3.0, 0.0]
+semi_axes = [0.5, 0.5]
+[start]
+x = {x}
+y = 0.0
+[control]
+rule = "{rule}"
+"""
+
+
+@pytest.mark.parametrize(
+    ("x", "rule", "status", "fragment"),
+    [
+        (3.54, "robust", 2, "closer than 0.05 m: the robot has no room to stop and turn"),
+        (3.54, "paper", 2, "closer than 0.06 m: the robot has no room to stop and turn"),
+        (3.57, "robust", 0, ""),  # negative controls: 7 cm is room enough for both
+        (3.57, "paper", 0, ""),
+    ],
+)
+def test_a_start_without_room_to_turn_is_refused(tmp_path, capsys, x, rule, status, fragment):
+    path = tmp_path / "close.toml"
+    path.write_text(CLOSE_START.format(x=x, rule=rule))
+    assert main(["validate", str(path)]) == status
+    err = capsys.readouterr().err
+    assert (err.count("\n") == 1 and fragment in err) if status else err == ""
+
+
+@pytest.mark.parametrize(
+    ("line", "fragment"),
+    [
+        ('rule = "bogus"', "rule must be one of robust, paper (got 'bogus')"),
+        ("safety_buffer = -1.0", "safety_buffer must be in (0, 10] m"),
+        ("safety_buffer = 11.0", "safety_buffer must be in (0, 10] m"),
+        ("safety_rate = 0.0", "safety_rate must be in (0, 1e6] 1/m"),
+        ('safety_rate = "fast"', "control.safety_rate: expected a number"),
+    ],
+)
+def test_bad_safety_settings_are_one_line_exit_2(tmp_path, capsys, line, fragment):
+    path = tmp_path / "bad.toml"
+    path.write_text(f'name = "t"\n[path]\nexpressions = ["x^2 + y^2 - 1"]\n[control]\n{line}\n')
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err and "Traceback" not in err
