@@ -46,7 +46,7 @@ def cse_program(
         names = INPUT_NAMES[: len(variables)]
     inputs = tuple(sp.Symbol(name, real=True) for name in names)
     mapping = dict(zip(variables, inputs, strict=True))
-    renamed = [sp.sympify(e).xreplace(mapping) for e in expressions]
+    renamed = [e.xreplace(mapping) for e in expressions]
     replacements, outputs = sp.cse(renamed, symbols=sp.numbered_symbols("t"))
     return inputs, replacements, outputs
 

@@ -180,7 +180,11 @@ def kinematic_metrics(problem: Problem, trajectory: HybridTrajectory, *, model: 
 
 
 def kinematic_outcome_metrics(
-    problem: Problem, *, duration: float | None = None, model: str = "integrator"
+    problem: Problem,
+    *,
+    duration: float | None = None,
+    model: str = "integrator",
+    options: IntegratorOptions | None = None,
 ) -> Metrics:
     """:func:`run_kinematic`'s metrics; a run the integrator cannot finish is ``unstable``.
 
@@ -191,6 +195,6 @@ def kinematic_outcome_metrics(
     from controllers.metrics import failed_run_metrics
 
     try:
-        return run_kinematic(problem, duration=duration, model=model).metrics
+        return run_kinematic(problem, duration=duration, model=model, options=options).metrics
     except SimulationError as error:
         return failed_run_metrics(problem, "unstable", str(error))

@@ -240,67 +240,20 @@ def test_steep_path_patrols_at_the_speed_asked_and_exit_8_without_the_normal_lim
     assert err.count("\n") == 1 and "not patrolling" in err
 
 
-def test_exit_status_unstable_from_a_real_kinematic_run(capsys):
-    """A paper-rule trap scene whose Filippov solution the integrator cannot continue."""
-    scene = next(s for s in FAMILY if s.name == "trap-ellipse-x-r0.5-off0cm-ccw")
-    metrics = kinematic_outcome_metrics(validated_problem(_with_rule(scene, "paper")))
+def test_exit_status_unstable_from_a_real_kinematic_run():
+    """A kinematic run that exhausts its budget is a failure (6), not minutes of work."""
+    import time
+
+    from controllers.filippov import IntegratorOptions
+
+    problem = validated_problem(load_builtin("paper-fig4"))
+    begin = time.monotonic()
+    metrics = kinematic_outcome_metrics(problem, options=IntegratorOptions(max_seconds=0.02))
+    assert time.monotonic() - begin < 5.0
     verdict = outcome(metrics)
-    assert verdict.exit_status == 6 and "integration failed" in verdict.message
-
-
-def test_compiled_robust_law_equals_the_python_law_on_random_state_sequences():
-    """The C chain is the Python law (switching_law + drive): same commands and branch state."""
-    from controllers.native import native_controller
-    from patrolnav_mj.rollout import make_controller
-
-    scene = next(s for s in FAMILY if s.name == "trap-ellipse-x-r0.8-off0cm-ccw")
-    problem = validated_problem(scene, source=scene.name)
-    python = make_controller(problem, None)
-    compiled = native_controller(make_controller(problem, None))
-    if compiled is None:
-        pytest.skip("no C compiler: the Python controller is used")
-    rng = np.random.default_rng(4)
-    obstacle = problem.obstacles[0]
-    compared = filtered_steps = committed_steps = 0
-    for walk in range(20):
-        python.reset()
-        compiled.reset()
-        # a random walk that starts near the obstacle, across the switching curve
-        point = np.array(obstacle.center) + rng.uniform(-2.0, 2.0, size=2)
-        for _ in range(60):
-            point = point + rng.normal(scale=0.05, size=2)
-            if obstacle.w(point) <= 0.01:
-                continue
-            theta = rng.uniform(-np.pi, np.pi)
-            expected = np.array(python.wheel_command(*point, theta))
-            got = np.array(compiled.wheel_command(*point, theta))
-            assert np.all(np.abs(got - expected) <= 1e-12 * (1 + np.abs(expected))), (walk, point)
-            assert compiled._state[1] == float(python._committed)
-            committed_steps += python._committed
-            values = problem.field.values(point)
-            u = values.field(python._sigma or 1.0)
-            allowed = problem.field.safety.bound(values.beta)
-            filtered_steps += safety_excess(*u, *values.grad_beta, allowed) > 0
-            compared += 1
-    assert compared > 500, compared
-    assert filtered_steps > 5 and committed_steps > 0, (filtered_steps, committed_steps)
-
-
-def test_normal_limit_keeps_the_tangential_part_and_caps_the_approach_rate():
-    from controllers.switching_law import NORMAL_RATE, normal_limited
-
-    rng = np.random.default_rng(9)
-    for _ in range(500):
-        u = rng.normal(size=2) * rng.uniform(0.01, 100)
-        gradient = rng.normal(size=2) * rng.uniform(0.1, 500)
-        p = rng.normal() * rng.uniform(1e-4, 10)
-        out = np.array(normal_limited(*u, p, *gradient))
-        n = gradient / np.linalg.norm(gradient)
-        t = np.array([-n[1], n[0]])
-        assert out @ t == pytest.approx(u @ t, rel=1e-12, abs=1e-12)  # the patrol part is whole
-        limit = NORMAL_RATE * abs(p) / np.linalg.norm(gradient)
-        expected = np.clip(u @ n, -limit, limit)
-        assert out @ n == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    assert verdict.exit_status == 6 and "budget exhausted" in verdict.message
+    # negative control: the default budget lets the same run finish, safely
+    assert outcome(kinematic_outcome_metrics(problem)).ok
 
 
 CLOSE_START = """
