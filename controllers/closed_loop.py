@@ -193,7 +193,7 @@ class SupervisoryField:
         value = float(delta)
         if not (np.isfinite(value) and value > 0):
             raise InputError(f"delta must be a positive number or expression (got {delta!r})")
-        return sp.nsimplify(value, rational=True) if value == int(value) else sp.Float(value)
+        return sp.Integer(int(value)) if value == int(value) else sp.Float(value)
 
     def values(self, point: Sequence[float]) -> FieldValues:
         """All closed-loop quantities at one point."""
