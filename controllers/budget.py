@@ -93,13 +93,15 @@ def run_with_time_limit(
 ) -> Any:
     """``function(*args)`` in a forked child limited to ``seconds`` (scaled) of CPU time.
 
+    The limit is rounded up to whole seconds (``RLIMIT_CPU``'s unit), at least 1.
+
     Exceptions raised by ``function`` are re-raised here (when they pickle; else
     a ``RuntimeError`` with their text).
 
     Raises:
       TooHardError: the budget was spent; the message names ``what``.
     """
-    limit = scaled(seconds)
+    limit = float(max(1, math.ceil(scaled(seconds))))  # RLIMIT_CPU counts whole seconds
     if not hasattr(os, "fork"):
         return function(*args)
     read_end, write_end = os.pipe()
@@ -152,7 +154,7 @@ def _child(function: Callable[..., Any], args: tuple, limit: float, read_end: in
             import resource
 
             resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # SIGXCPU would dump core
-            soft = max(1, math.ceil(limit))
+            soft = int(limit)
             resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1))
         try:
             outcome = ("ok", function(*args))

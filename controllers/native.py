@@ -15,15 +15,18 @@ Two entry points:
 
 * ``patrol_command(params, x, y, theta, state, out)``: one command (the
   :class:`NativeController` method ``wheel_command``);
-* ``patrol_callback(m, d)``: a ``mjcb_control`` callback. Bound once per
-  rollout (:meth:`NativeController.bind`) to the ``MjData`` arrays it reads
-  (the controlled point's site, the base's rotation) and writes (``ctrl``) and to
-  the trajectory log; MuJoCo then runs the controller inside ``mj_step`` with
-  no Python in the loop.
+* ``patrol_step(context)``: one control step of one rollout. Each
+  :class:`NativeController` owns a context, bound (:meth:`NativeController.bind`)
+  to the ``MjData`` arrays it reads (the controlled point's site, the base's
+  rotation) and writes (``ctrl``) and to the trajectory log. MuJoCo's control
+  callback is :mod:`controllers.native_dispatch`'s dispatcher, which runs the
+  step of the context registered for the ``MjData`` being stepped: the
+  controller runs inside ``mj_step`` with no Python in the loop, and rollouts in
+  threads each run their own controller.
 
 Without a C compiler (or with ``PATROLNAV_NATIVE=0``) :func:`native_controller`
-returns ``None`` and callers use the Python controller: same results to
-1e-12 (tested), about five times slower. This module never imports mujoco.
+returns ``None`` and callers use the Python controller: the same results bit for
+bit (tested), about five times slower. This module never imports mujoco.
 """
 
 from __future__ import annotations
@@ -169,44 +172,50 @@ void patrol_command(const double *prm, double x, double y, double theta,
   out[0] = left; out[1] = right; out[2] = sigma;
 }
 
-/* mjcb_control: MuJoCo calls this inside mj_step, after the kinematics of the
-   current state; it logs the state and (every `decimation` calls) the command. */
-static struct {
+/* One rollout's context: which MjData arrays the step reads and writes, the branch
+   state, the trajectory log. Allocated by the caller (patrol_ctx_size bytes), one per
+   rollout, so any number of rollouts run at once (in threads) without sharing state. */
+struct patrol_ctx {
   const double *prm, *site, *xmat;
   double *ctrl, *state, *log;
   long left, right, decimation, capacity, calls;
   double last[3];
-} ctx;
+};
 
-void patrol_bind(const double *prm, const double *site, const double *xmat, double *ctrl,
-                 long left, long right, double *state, double *log, long capacity,
-                 long decimation) {
-  ctx.prm = prm; ctx.site = site; ctx.xmat = xmat; ctx.ctrl = ctrl;
-  ctx.left = left; ctx.right = right; ctx.state = state; ctx.log = log;
-  ctx.capacity = capacity; ctx.decimation = decimation; ctx.calls = 0;
-  ctx.last[0] = ctx.last[1] = 0.0; ctx.last[2] = 1.0;
+long patrol_ctx_size(void) { return (long)sizeof(struct patrol_ctx); }
+
+void patrol_bind(struct patrol_ctx *ctx, const double *prm, const double *site,
+                 const double *xmat, double *ctrl, long left, long right, double *state,
+                 double *log, long capacity, long decimation) {
+  ctx->prm = prm; ctx->site = site; ctx->xmat = xmat; ctx->ctrl = ctrl;
+  ctx->left = left; ctx->right = right; ctx->state = state; ctx->log = log;
+  ctx->capacity = capacity; ctx->decimation = decimation; ctx->calls = 0;
+  ctx->last[0] = ctx->last[1] = 0.0; ctx->last[2] = 1.0;
 }
 
-long patrol_calls(void) { return ctx.calls; }
+long patrol_calls(const struct patrol_ctx *ctx) { return ctx->calls; }
 
 /* the field alone: the outputs of controllers.closed_loop.FIELD_OUTPUTS (for the tests) */
 void patrol_field(double x, double y, double *out) { field(x, y, out); }
 
-void patrol_callback(const void *m, void *d) {
-  (void)m; (void)d;
-  double x = ctx.site[0], y = ctx.site[1];
-  double theta = atan2(ctx.xmat[3], ctx.xmat[0]);
-  if (ctx.calls % ctx.decimation == 0) {
-    patrol_command(ctx.prm, x, y, theta, ctx.state, ctx.last);
-    ctx.ctrl[ctx.left] = ctx.last[0];
-    ctx.ctrl[ctx.right] = ctx.last[1];
+/* One control step of one rollout: MuJoCo's control callback (through the dispatcher of
+   controllers.native_dispatch) calls it inside mj_step, after the kinematics of the
+   current state; it logs the state and (every `decimation` calls) the command. */
+void patrol_step(void *opaque) {
+  struct patrol_ctx *ctx = (struct patrol_ctx *)opaque;
+  double x = ctx->site[0], y = ctx->site[1];
+  double theta = atan2(ctx->xmat[3], ctx->xmat[0]);
+  if (ctx->calls % ctx->decimation == 0) {
+    patrol_command(ctx->prm, x, y, theta, ctx->state, ctx->last);
+    ctx->ctrl[ctx->left] = ctx->last[0];
+    ctx->ctrl[ctx->right] = ctx->last[1];
   }
-  if (ctx.calls < ctx.capacity) {
-    double *row = ctx.log + 6 * ctx.calls;
-    row[0] = x; row[1] = y; row[2] = theta; row[3] = ctx.last[2];
-    row[4] = ctx.ctrl[ctx.left]; row[5] = ctx.ctrl[ctx.right];
+  if (ctx->calls < ctx->capacity) {
+    double *row = ctx->log + 6 * ctx->calls;
+    row[0] = x; row[1] = y; row[2] = theta; row[3] = ctx->last[2];
+    row[4] = ctx->ctrl[ctx->left]; row[5] = ctx->ctrl[ctx->right];
   }
-  ctx.calls++;
+  ctx->calls++;
 }
 """
 
@@ -249,8 +258,10 @@ class NativeController:
     """The compiled controller, with :class:`~controllers.drive.PatrolController`'s interface.
 
     Attributes:
-      library: the loaded ``ctypes.CDLL``.
-      callback: ``patrol_callback`` as a C function pointer (for ``mujoco.set_mjcb_control``).
+      library: the loaded ``ctypes.CDLL`` (shared by every controller of the same field).
+      context_address, step_address: this controller's own context and ``patrol_step``
+        (see :meth:`bind`); no state is shared between controllers, so rollouts in
+        threads do not interfere.
     """
 
     def __init__(self, controller: PatrolController, library_path: Path) -> None:
@@ -287,12 +298,19 @@ class NativeController:
         self._out_p = self._out.ctypes.data_as(_DOUBLE_P)
         bind = self.library.patrol_bind
         long = ctypes.c_long
-        bind.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, long, long,
+        bind.argtypes = [ctypes.c_void_p, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, long, long,
                          _DOUBLE_P, _DOUBLE_P, long, long]  # fmt: skip
         bind.restype = None
         self._bind = bind
         self.library.patrol_calls.restype = ctypes.c_long
-        self.callback = self.library.patrol_callback
+        self.library.patrol_calls.argtypes = [ctypes.c_void_p]
+        self.library.patrol_ctx_size.restype = ctypes.c_long
+        size = int(self.library.patrol_ctx_size())
+        self._context = np.zeros(-(-size // 8))  # this rollout's own context (8-byte aligned)
+        self.context_address = int(self._context.ctypes.data)
+        """Address of this controller's context: the argument of ``patrol_step``."""
+        self.step_address = int(ctypes.cast(self.library.patrol_step, ctypes.c_void_p).value)
+        """Address of ``patrol_step(void *context)``, one control step (see :meth:`bind`)."""
         self._bound: tuple = ()
 
     def reset(self) -> None:
@@ -315,10 +333,13 @@ class NativeController:
         log: np.ndarray,
         decimation: int,
     ) -> None:
-        """Point the callback at ``MjData`` arrays and a log ``(capacity, 6)`` (float64, C order).
+        """Point this controller's context at ``MjData`` arrays and a log ``(capacity, 6)``.
 
         ``site``/``xmat`` are views of the controlled point's ``site_xpos`` row and the
-        base's ``xmat`` row; the arrays must outlive the rollout (references are kept).
+        base's ``xmat`` row (float64, C order); the arrays must outlive the rollout
+        (references are kept). ``patrol_step(context_address)`` then runs one control
+        step on them: :mod:`controllers.native_dispatch` calls it from MuJoCo's control
+        callback for the ``MjData`` it was registered with.
         """
         for array in (site, xmat, ctrl, log):
             if array.dtype != np.float64 or not array.flags.c_contiguous:
@@ -326,6 +347,7 @@ class NativeController:
         self.reset()
         self._bound = (site, xmat, ctrl, log)
         self._bind(
+            self.context_address,
             self._params_p,
             site.ctypes.data_as(_DOUBLE_P),
             xmat.ctypes.data_as(_DOUBLE_P),
@@ -349,8 +371,8 @@ class NativeController:
 
     @property
     def calls(self) -> int:
-        """How many times the callback ran since :meth:`bind`."""
-        return int(self.library.patrol_calls())
+        """How many control steps ran since :meth:`bind`."""
+        return int(self.library.patrol_calls(self.context_address))
 
 
 def native_enabled() -> bool:

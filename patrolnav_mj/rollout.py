@@ -19,8 +19,11 @@ no progress for ``STUCK_TIME_S`` (``status = "stuck"``).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
+import threading
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import mujoco
@@ -37,6 +40,7 @@ from controllers.metrics import (
     reach_tolerance,
 )
 from controllers.native import LOG_COLUMNS, native_controller
+from controllers.native_dispatch import dispatcher
 from controllers.obstacles import min_w
 from controllers.scenario import Problem
 from patrolnav_mj.model import SceneModel, build_scene
@@ -155,10 +159,13 @@ def rollout(
       native: force (``True``) or forbid (``False``) the compiled controller;
         default: compiled when a C compiler is available.
 
-    The controller runs as MuJoCo's control callback (``mjcb_control``): inside
-    ``mj_step``, after the kinematics of the current state, so it sees its
-    sensors without delay. The log row ``k`` is the state at ``t = k dt`` and
-    the command applied from it.
+    The compiled controller runs inside ``mj_step`` from MuJoCo's control callback
+    (the process-wide dispatcher of :mod:`controllers.native_dispatch`, which runs
+    the controller registered for this rollout's ``MjData``); the Python one runs
+    between ``mj_step1`` and ``mj_step2``, at the same point of the step. Either
+    sees its sensors without delay, and rollouts in threads do not interfere
+    (tested). The log row ``k`` is the state at ``t = k dt`` and the command
+    applied from it.
 
     A start inside an obstacle or on the singular set is not simulated: the
     result holds the start pose only and ``metrics.status = "invalid_start"``
@@ -183,15 +190,16 @@ def rollout(
     log = np.zeros((steps + 1, len(LOG_COLUMNS)))
     site = data.site_xpos[scene.control_site]
     xmat = data.xmat[scene.base_body]
+    dispatch = dispatcher() if compiled is not None else None
+    if compiled is not None and dispatch is None:
+        compiled = None  # the dispatcher did not build: the Python controller, same results
     if compiled is not None:
         compiled.bind(
             site, xmat, data.ctrl, scene.left_actuator, scene.right_actuator, log, decimation
         )
-        callback = compiled.callback
+        python_step = None
     else:
-        callback = _python_callback(
-            python_controller, scene, site, xmat, data.ctrl, log, decimation
-        )
+        python_step = _python_step(python_controller, scene, site, xmat, data.ctrl, log, decimation)
     contact_sensor = int(model.sensor_adr[scene.contact_sensor])
     sensordata = data.sensordata
     qpos_log = np.empty((steps + 1, model.nq)) if record_states else None
@@ -204,14 +212,19 @@ def rollout(
     stuck_window = max(1, round(STUCK_TIME_S / dt))
     bar = _progress_bar(steps, dt, enabled=progress)
     done = 0
-    previous_callback = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(callback)
+    installed = _dispatch_installed(dispatch, data, compiled)
+    installed.__enter__()
     try:
         for k in range(steps):
             if qpos_log is not None:
                 qpos_log[k] = data.qpos
                 qvel_log[k] = data.qvel
-            mujoco.mj_step(model, data)
+            if python_step is None:
+                mujoco.mj_step(model, data)  # the dispatcher runs this rollout's controller
+            else:
+                mujoco.mj_step1(model, data)
+                python_step()
+                mujoco.mj_step2(model, data)
             done = k + 1
             if sensordata[contact_sensor]:
                 contact_steps += 1
@@ -235,7 +248,7 @@ def rollout(
             if bar is not None and k % 500 == 0:
                 bar.update(min(500, steps - k))
     finally:
-        mujoco.set_mjcb_control(previous_callback)
+        installed.__exit__(None, None, None)
         if bar is not None:
             bar.close()
     # the state after the last step: kinematics without the callback
@@ -281,14 +294,19 @@ def rollout(
     )
 
 
-def _python_callback(controller, scene, site, xmat, ctrl, log, decimation):  # noqa: ANN001, ANN202
-    """The Python twin of the compiled ``patrol_callback`` (same log layout)."""
+def _python_step(controller, scene, site, xmat, ctrl, log, decimation):  # noqa: ANN001, ANN202
+    """The Python twin of the compiled ``patrol_step`` (same log layout).
+
+    Called between ``mj_step1`` and ``mj_step2``, where MuJoCo would call its control
+    callback: the same state, the same order, so the same trajectory bit for bit;
+    no process-global callback is involved.
+    """
     controller.reset()
     left_index, right_index = scene.left_actuator, scene.right_actuator
     capacity = log.shape[0]
     state = {"calls": 0, "sigma": 1.0}
 
-    def callback(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    def step() -> None:
         calls = state["calls"]
         x, y = site[0], site[1]
         theta = math.atan2(xmat[3], xmat[0])
@@ -300,7 +318,41 @@ def _python_callback(controller, scene, site, xmat, ctrl, log, decimation):  # n
             log[calls] = (x, y, theta, state["sigma"], ctrl[left_index], ctrl[right_index])
         state["calls"] = calls + 1
 
-    return callback
+    return step
+
+
+_INSTALL_LOCK = threading.Lock()
+_INSTALLED = {"count": 0, "previous": None}
+
+
+@contextlib.contextmanager
+def _dispatch_installed(dispatch, data: mujoco.MjData, compiled) -> Iterator[None]:  # noqa: ANN001
+    """Register this rollout's compiled controller with the process-wide dispatcher.
+
+    MuJoCo's control callback is global to the process; the dispatcher of
+    :mod:`controllers.native_dispatch` is installed while at least one compiled
+    rollout runs (the previous callback is put back after the last one) and runs,
+    for each ``MjData``, the controller registered for it: rollouts in threads do
+    not see each other's controllers.
+    """
+    if compiled is None:
+        yield
+        return
+    with _INSTALL_LOCK:
+        if _INSTALLED["count"] == 0:
+            _INSTALLED["previous"] = mujoco.get_mjcb_control()
+            mujoco.set_mjcb_control(dispatch.callback)
+        _INSTALLED["count"] += 1
+    dispatch.register(data._address, compiled.step_address, compiled.context_address)
+    try:
+        yield
+    finally:
+        dispatch.unregister(data._address)
+        with _INSTALL_LOCK:
+            _INSTALLED["count"] -= 1
+            if _INSTALLED["count"] == 0:
+                mujoco.set_mjcb_control(_INSTALLED["previous"])
+                _INSTALLED["previous"] = None
 
 
 def _robot_obstacle_contacts(
