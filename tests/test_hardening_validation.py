@@ -35,12 +35,13 @@ from pathlib import Path
 
 import pytest
 
+from controllers import budget
 from tests.hardening_helpers import snapshot
 
 PATROLNAV = str(Path(sys.executable).with_name("patrolnav"))
 
-CPU_BOUND = 5.0
-"""CPU seconds for one ``validate`` (start-up about 1 s; the largest accepted case about 3 s)."""
+CPU_BOUND = 1.0 + budget.ALGORITHM1_SECONDS + budget.CERTIFY_SECONDS
+"""CPU seconds for one ``validate``: start-up and the two budgets (the degree-60 case: 4.3 s)."""
 
 WALL_BOUND = 40.0
 """Wall-clock seconds (two cases run at once on a shared machine)."""
