@@ -200,6 +200,23 @@ def _add_mesh_geom(
 
 def build_scene(problem: Problem) -> SceneModel:
     """Compile the MuJoCo model of a resolved scenario."""
+    spec, physical = scene_spec_of(problem)
+    return _scene_model(spec.compile(), problem, physical)
+
+
+def scene_xml(problem: Problem) -> str:
+    """The scenario's complete MJCF: robot, obstacles, markers, cameras, self-contained.
+
+    ``mujoco.MjModel.from_xml_string`` of it gives the model that :func:`build_scene`
+    compiles (the same dynamics; tested over the first steps of a rollout).
+    """
+    spec, _ = scene_spec_of(problem)
+    spec.compile()
+    return spec.to_xml()
+
+
+def scene_spec_of(problem: Problem) -> tuple[mujoco.MjSpec, tuple]:
+    """The ``MjSpec`` of a resolved scenario (not compiled) and its physical obstacles."""
     robot = problem.scenario.robot
     spec = scene_spec()
     if not robot_fits_footprint(robot):
@@ -241,8 +258,10 @@ def build_scene(problem: Problem) -> SceneModel:
             collides=False,
         )
     _place_overview(spec, problem)
-    model = spec.compile()
+    return spec, physical
 
+
+def _scene_model(model: mujoco.MjModel, problem: Problem, physical: tuple) -> SceneModel:
     def index(kind: mujoco.mjtObj, name: str) -> int:
         return mujoco.mj_name2id(model, kind, name)
 

@@ -42,6 +42,7 @@ from controllers.metrics import (
 from controllers.native import LOG_COLUMNS, native_controller
 from controllers.native_dispatch import dispatcher
 from controllers.obstacles import min_w
+from controllers.outcome import Outcome, outcome
 from controllers.scenario import Problem
 from patrolnav_mj.model import SceneModel, build_scene
 
@@ -88,6 +89,33 @@ class RolloutResult:
     qpos: np.ndarray | None = None
     qvel: np.ndarray | None = field(default=None, repr=False)
     native: bool = False
+    problem: Problem | None = field(default=None, repr=False)
+
+    @property
+    def pose(self) -> np.ndarray:
+        """``(K, 3)``: the axle centre ``(x, y)`` (m) and the heading (rad).
+
+        The axle centre is ``offset`` behind the controlled point along the heading.
+        """
+        offset = self.problem.scenario.robot.offset if self.problem is not None else 0.0
+        return np.column_stack(
+            [
+                self.positions[:, 0] - offset * np.cos(self.headings),
+                self.positions[:, 1] - offset * np.sin(self.headings),
+                self.headings,
+            ]
+        )
+
+    @property
+    def min_w(self) -> np.ndarray:
+        """``(K,)``: ``min_i w_i`` at the controlled point (``+inf`` without obstacles)."""
+        obstacles = self.problem.obstacles if self.problem is not None else ()
+        return min_w(obstacles, self.positions)
+
+    @property
+    def outcome(self) -> Outcome:
+        """The verdict and exit status of the run (:func:`controllers.outcome.outcome`)."""
+        return outcome(self.metrics)
 
 
 def make_controller(problem: Problem, model: mujoco.MjModel) -> PatrolController:
@@ -291,6 +319,7 @@ def rollout(
         qpos=None if qpos_log is None else qpos_log[:count],
         qvel=None if qvel_log is None else qvel_log[:count],
         native=compiled is not None,
+        problem=problem,
     )
 
 
@@ -405,6 +434,7 @@ def _invalid_start(problem: Problem, scene: SceneModel, reason: str) -> RolloutR
         contacts=[],
         metrics=metrics,
         scene=scene,
+        problem=problem,
     )
 
 

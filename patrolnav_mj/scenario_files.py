@@ -215,6 +215,15 @@ def parse_scenario(text: str, *, source: str = "<scenario>") -> Scenario:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioFileError(f"{source}: invalid TOML: {error}") from None
+    return scenario_from_document(document, source=source)
+
+
+def scenario_from_document(document: dict[str, Any], *, source: str = "<scenario>") -> Scenario:
+    """Type-check a scenario given as the dict a TOML file reads as (same keys, same checks)."""
+    if not isinstance(document, dict):
+        raise ScenarioFileError(
+            f"{source}: a scenario is a table (dict), got {type(document).__name__}"
+        )
     context = _Context(source)
     allowed = {"name", "description", "duration_s", "obstacles", *_SECTIONS}
     context.reject_unknown(document, allowed, "")

@@ -51,10 +51,7 @@ def sliding_trap_family(duration_s: float = 20.0) -> list[Scenario]:
             center = (0.0, center_distance)
             semi_axes = (tangential, radial)
             start = (offset, start_distance)
-        name = (
-            f"trap-{label}-{axis}-r{radial:g}-off{offset * 100:g}cm-"
-            f"{'ccw' if u_p > 0 else 'cw'}"
-        )
+        name = f"trap-{label}-{axis}-r{radial:g}-off{offset * 100:g}cm-{'ccw' if u_p > 0 else 'cw'}"
         scenes.append(
             Scenario(
                 name=name,

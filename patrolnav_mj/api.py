@@ -1,0 +1,268 @@
+"""The Python API: what rollout, video and test authors reach for.
+
+Every function takes a scenario in any of these forms (:func:`scenario`): a
+built-in name (``"paper-fig4"``), the path of a TOML file (``str`` or
+``Path``), TOML text, a dict shaped like the TOML file, a
+:class:`~controllers.scenario.Scenario`, or a resolved
+:class:`~controllers.scenario.Problem`. Bad input raises
+:class:`controllers.errors.InputError` with the same one-line message the
+command line prints.
+
+Units: metres, seconds, radians; wheel speeds in rad/s.
+
+    >>> import patrolnav_mj as pn
+    >>> result = pn.rollout("paper-fig4", duration=2.0)
+    >>> result.positions.shape      # (K, 2): the controlled point at every 2 ms step
+    (1001, 2)
+    >>> pn.assert_safe(result, require_path=False)
+
+Rollouts are reentrant: any number of them may run in threads of one process
+and each gives exactly its serial result (:mod:`patrolnav_mj.rollout`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from controllers.errors import InputError
+from controllers.scenario import Problem, Scenario
+
+if TYPE_CHECKING:
+    import numpy as np
+    from dm_control.rl import control
+
+    from controllers.kinematic import KinematicRun
+    from patrolnav_mj.rollout import RolloutResult
+
+ScenarioLike = Scenario | Problem | str | os.PathLike[str] | Mapping[str, Any]
+"""Anything the API accepts as a scenario."""
+
+
+def scenario(source: ScenarioLike) -> Scenario:
+    """The :class:`Scenario` of any accepted form (parsed and type-checked, not validated).
+
+    A string is a built-in name, else TOML text when it holds a newline or ``=``,
+    else a file path.
+    """
+    from patrolnav_mj.scenario_files import load_scenario, parse_scenario, scenario_from_document
+
+    if isinstance(source, Problem):
+        return source.scenario
+    if isinstance(source, Scenario):
+        return source
+    if isinstance(source, Mapping):
+        return scenario_from_document(dict(source), source="<dict>")
+    if isinstance(source, os.PathLike):
+        return load_scenario(os.fspath(source))
+    if isinstance(source, str):
+        if "\n" in source or "=" in source:
+            return parse_scenario(source, source="<text>")
+        return load_scenario(source)
+    kind = type(source).__name__
+    raise InputError(f"a scenario is a name, a path, TOML text, a dict or a Scenario (got {kind})")
+
+
+def validate(
+    source: ScenarioLike, *, rule: str | None = None, avoidance: bool | None = None
+) -> Problem:
+    """Run every check of ``patrolnav validate`` and resolve the scenario.
+
+    Args:
+      source: the scenario.
+      rule: override ``[control] rule`` (``"robust"`` or ``"paper"``).
+      avoidance: override ``[control] avoidance`` (``False``: the negative control).
+
+    Returns:
+      The resolved problem (Algorithm 1's fields, the C-space obstacles, the closed loop).
+    """
+    from patrolnav_mj.validation import validated_problem
+
+    if isinstance(source, Problem) and rule is None and avoidance is None:
+        return source
+    config = scenario(source)
+    if rule is not None:
+        config = dataclasses.replace(config, control=dataclasses.replace(config.control, rule=rule))
+    return validated_problem(config, avoidance=avoidance, source=config.name)
+
+
+def rollout(
+    source: ScenarioLike,
+    *,
+    duration: float | None = None,
+    rule: str | None = None,
+    record_states: bool = False,
+    progress: bool = False,
+) -> RolloutResult:
+    """A MuJoCo rollout of the scenario (the robot, its contacts, the metrics).
+
+    Args:
+      source: the scenario.
+      duration: simulated seconds (default: the scenario's ``duration_s``).
+      rule: override the switching rule.
+      record_states: also keep ``qpos``/``qvel`` (``(K, nq)``, ``(K, nv)``) for rendering.
+      progress: a progress bar on stderr.
+
+    Returns:
+      :class:`patrolnav_mj.rollout.RolloutResult`: ``t (K,)`` s, ``positions (K, 2)``
+      (the controlled point, m), ``headings (K,)`` rad, ``pose (K, 3)`` (axle centre and
+      heading), ``sigma (K,)``, ``wheel_commands (K, 2)`` rad/s, ``min_w (K,)``,
+      ``contacts`` (time, robot geom, obstacle geom, distance), ``metrics`` and
+      ``outcome`` (the verdict and exit status of the command line).
+    """
+    from patrolnav_mj.rollout import rollout as simulate
+
+    return simulate(
+        validate(source, rule=rule),
+        duration=duration,
+        record_states=record_states,
+        progress=progress,
+    )
+
+
+def kinematic(
+    source: ScenarioLike,
+    *,
+    duration: float | None = None,
+    model: str = "integrator",
+    rule: str | None = None,
+) -> KinematicRun:
+    """The kinematic run (closed loop (17), Filippov-exact) of the scenario.
+
+    Args:
+      source: the scenario.
+      duration: simulated time (default: the scenario's ``duration_s``).
+      model: ``"integrator"`` (eq. (4)) or ``"unicycle"`` (eq. (2) with point-offset
+        feedback linearization).
+      rule: override the switching rule.
+
+    Returns:
+      :class:`controllers.kinematic.KinematicRun`; its ``trajectory`` has ``t (K,)``,
+      ``positions (K, 2)``, ``modes (K,)``, ``velocities (K, 2)`` and a dense output
+      ``state_at(times)``; ``metrics`` as for :func:`rollout`.
+    """
+    from controllers.kinematic import run_kinematic
+
+    return run_kinematic(validate(source, rule=rule), duration=duration, model=model)
+
+
+def render(
+    source: ScenarioLike | RolloutResult,
+    output: str | os.PathLike[str] | None = None,
+    *,
+    camera: str | None = None,
+    width: int | None = None,
+    height: int | None = None,
+    fps: int | None = None,
+    duration: float | None = None,
+) -> Path | np.ndarray:
+    """A video of a MuJoCo rollout: written to ``output`` (.mp4), or returned as frames.
+
+    Args:
+      source: the scenario, or a rollout made with ``record_states=True``.
+      output: the .mp4 to write (atomically); ``None`` returns the frames instead,
+        an array ``(N, height, width, 3)`` of ``uint8`` that ``mediapy.show_video(frames,
+        fps=fps)`` shows in a notebook.
+      camera: ``overview``, ``chase`` or ``follow`` (default: the scenario's).
+      width: pixels (default: the scenario's).
+      height: pixels (default: the scenario's).
+      fps: frames per simulated second (default: the scenario's).
+      duration: simulated seconds, when ``source`` is a scenario.
+
+    Returns:
+      The path written, or the frames.
+    """
+    import numpy as np
+
+    from patrolnav_mj.gl import select_backend
+
+    select_backend()
+    from patrolnav_mj.render import (
+        FrameRenderer,
+        RecordedRun,
+        frame_steps,
+        render_video,
+        settings_from_scenario,
+    )
+    from patrolnav_mj.rollout import RolloutResult
+    from patrolnav_mj.rollout import rollout as simulate
+
+    if isinstance(source, RolloutResult):
+        result = source
+        problem = result.problem
+    else:
+        problem = validate(source)
+        result = simulate(problem, duration=duration, record_states=True)
+    settings = settings_from_scenario(problem, width=width, height=height, fps=fps, camera=camera)
+    if output is not None:
+        return render_video(problem, Path(output), settings, rollout_result=result).path
+    run = RecordedRun.of(problem, result)
+    renderer = FrameRenderer(run, settings)
+    try:
+        frames = [renderer.render(int(step)) for step in frame_steps(result.t, settings.fps)]
+    finally:
+        renderer.close()
+    return np.stack(frames)
+
+
+def load(source: ScenarioLike, **kwargs: Any) -> control.Environment:
+    """The dm_control environment of the scenario (see :func:`patrolnav_mj.env.load`)."""
+    from patrolnav_mj.env import load as environment
+
+    return environment(validate(source), **kwargs)
+
+
+def export_mjcf(source: ScenarioLike, output: str | os.PathLike[str]) -> Path:
+    """Write the scenario's complete, self-contained MJCF (robot and obstacles).
+
+    The file opens in MuJoCo's viewer and in ``mujoco.MjModel.from_xml_path``, and
+    steps exactly like the rollout's model. Written atomically; the target is checked
+    like every output of the command line.
+    """
+    from patrolnav_mj.atomic import check_output_target, write_text_atomic
+    from patrolnav_mj.model import scene_xml
+
+    target = check_output_target(Path(output))
+    write_text_atomic(target, scene_xml(validate(source)))
+    return target
+
+
+def assert_safe(result: object, *, require_path: bool = True) -> None:
+    """Fail (``AssertionError``) with a readable message unless the run was safe.
+
+    Safe: no contact between the robot and an obstacle, the controlled point never
+    inside a ``W_i``, not stuck, not unstable; with ``require_path`` also the path
+    reached and patrolled. The message names the first contact's time, the geoms,
+    the clearance, the entry into a ``W_i`` (obstacle, time, ``min w``).
+
+    Args:
+      result: a :class:`~patrolnav_mj.rollout.RolloutResult`, a
+        :class:`~controllers.kinematic.KinematicRun` or their ``metrics``.
+      require_path: also fail a run that did not reach or patrol the path.
+    """
+    from controllers.outcome import outcome
+
+    metrics = getattr(result, "metrics", result)
+    verdict = outcome(metrics)
+    lenient = {"path not reached", "not patrolling"}
+    if verdict.ok or (not require_path and verdict.name in lenient):
+        return
+    lines = [f"scenario {metrics.scenario!r} ({metrics.mode}) is not safe: {verdict.message}"]
+    contacts = getattr(result, "contacts", None) or []
+    if contacts:
+        t, robot_geom, obstacle_geom, distance = contacts[0]
+        lines.append(
+            f"  first contact: t = {t:.4g} s, {robot_geom} - {obstacle_geom}, "
+            f"penetration {-distance * 1000:.3g} mm ({len(contacts)} contacts)"
+        )
+    if metrics.min_clearance_m is not None:
+        lines.append(f"  min clearance: {metrics.min_clearance_m:.4g} m")
+    if metrics.entered_obstacle:
+        lines.append(
+            f"  entered W_i: {metrics.first_entry_obstacle} at t = {metrics.first_entry_s:.4g}"
+            f" (min w = {metrics.min_w:.4g})"
+        )
+    raise AssertionError("\n".join(lines))
