@@ -253,6 +253,19 @@ def _check_delta(problem: Problem, samples: np.ndarray, source: str) -> None:
         raise InputError(f"{source}: control.delta: {delta!r} exceeds {MAX_GAIN:g} in the scene")
 
 
+def _path_checks_line(problem: Problem) -> str:
+    """What the path and Assumption 1 checks established (for ``describe``)."""
+    analysis = analyse_path(problem)
+    if analysis.radius is not None:
+        bound = f"bounded (certified: p != 0 beyond radius {analysis.radius:.4g})"
+    else:
+        bound = f"bounded in [-{analysis.half:g}, {analysis.half:g}]^2 (exact edge check)"
+    return (
+        f"path smooth, {bound}, one component ({len(analysis.samples)} samples); "
+        f"Assumption 1 certified for {len(problem.obstacles)} obstacle(s)"
+    )
+
+
 def describe(problem: Problem, source: str) -> str:
     """What a validated scenario contains, for ``patrolnav validate``."""
     scenario = problem.scenario
@@ -276,6 +289,7 @@ def describe(problem: Problem, source: str) -> str:
         f"  robot:       wheels r = {robot.wheel_radius:g} m, track {robot.track_width:g} m, "
         f"footprint R = {robot.footprint_radius:g} m, offset l = {robot.offset:g} m, "
         f"margin {robot.margin:g} m, wheel limit {robot.max_wheel_speed:g} rad/s",
+        f"  checks:      {_path_checks_line(problem)}",
         f"  obstacles:   {len(problem.obstacles)}",
     ]
     for config, ellipse in zip(scenario.obstacles, problem.obstacles, strict=True):
