@@ -161,8 +161,9 @@ class NumericPolynomial:
             g_lo, g_hi = derivative.naive_enclosure(lo, hi)
             d_lo, d_hi = lo[:, k] - mid[:, k], hi[:, k] - mid[:, k]
             products = np.stack([g_lo * d_lo, g_lo * d_hi, g_hi * d_lo, g_hi * d_hi])
-            centred_lo = centred_lo + products.min(axis=0)
-            centred_hi = centred_hi + products.max(axis=0)
+            slack = 4 * _EPS * np.abs(products).max(axis=0)  # rounding of products and sums
+            centred_lo = centred_lo + products.min(axis=0) - slack
+            centred_hi = centred_hi + products.max(axis=0) + slack
         return np.maximum(naive_lo, centred_lo), np.minimum(naive_hi, centred_hi)
 
 
@@ -597,7 +598,10 @@ def _sign_change(
     mid = (lo + hi) / 2
     points = np.concatenate([mid, lo, hi, np.stack([lo[:, 0], hi[:, 1]], 1)])
     points = np.concatenate([points, np.stack([hi[:, 0], lo[:, 1]], 1)])
-    points = points[_w(points, c, E, rho) < 0]
+    # strictly inside W, beyond the rounding of w, so that the segment lies in W
+    d2 = np.sum((points - c) ** 2, axis=1)
+    margin_w = 64 * _EPS * (rho**2 + np.abs(E).sum() * d2)
+    points = points[_w(points, c, E, rho) < -margin_w]
     if not len(points):
         return None
     values = p(points)

@@ -291,3 +291,49 @@ def test_the_tables_cover_every_class_with_distinct_messages():
             kinds[kind] += any(kind in f for f in fragments)
     assert all(count >= 2 for count in kinds.values()), kinds
     assert len({c[0] for c in REFUSED}) == len(REFUSED)
+
+
+@pytest.mark.parametrize("power", [1, 30])
+def test_the_assumption_1_certificate_agrees_with_the_exact_distance(power):
+    """``(x^2+y^2)^k - 1`` is the unit circle for every k: a disc meets it iff | |c| - 1 | <= r.
+
+    Random discs on both sides of the circle, some crossing it, some clear of it by
+    as little as 1e-5: "clear" only when really clear, "meets" only when really
+    meeting (then the point named lies on the circle and in the disc).
+    """
+    import numpy as np
+    import sympy as sp
+
+    from controllers.budget import Deadline
+    from controllers.planar import NumericPolynomial, obstacle_clearance
+
+    x, y = sp.symbols("x y")
+    p = NumericPolynomial.from_expression(sp.expand((x**2 + y**2) ** power - 1), (x, y))
+    rng = np.random.default_rng(power)
+    verdicts = {"clear": 0, "meets": 0}
+    for _ in range(100):
+        angle, distance = rng.uniform(0, 2 * np.pi), rng.uniform(0.2, 2.5)
+        center = distance * np.array([np.cos(angle), np.sin(angle)])
+        gap = 10 ** rng.uniform(-5, -0.5) * rng.choice([-1, 1])
+        radius = abs(distance - 1) - gap
+        if radius <= 1e-3:
+            continue
+        verdict = obstacle_clearance(
+            p,
+            center,
+            np.eye(2),
+            radius,
+            resolution=1e-6,
+            max_boxes=200_000,
+            deadline=Deadline(10.0, "test"),
+            what="test",
+        )
+        verdicts[verdict.status] = verdicts.get(verdict.status, 0) + 1
+        if gap > 0:  # clear of the circle by gap >= 1e-5
+            assert verdict.status == "clear", (center, radius, gap, verdict)
+        else:  # crossing it by at least 1e-5
+            assert verdict.status == "meets", (center, radius, gap, verdict)
+            px, py = verdict.point
+            assert abs(math.hypot(px, py) - 1) < 1e-9
+            assert math.hypot(px - center[0], py - center[1]) <= radius + 1e-9
+    assert verdicts["clear"] > 20 and verdicts["meets"] > 20, verdicts
