@@ -97,12 +97,14 @@ class Metrics:
         if self.switches is not None:
             sliding = ""
             if self.sliding_entries is not None:
+                unit = "s" if self.mode == "mujoco" else "time units"
                 sliding = (
                     f", sliding entered {self.sliding_entries}x / left {self.sliding_exits}x"
-                    f" ({self.sliding_time_s:.3g} time units)"
+                    f" ({self.sliding_time_s:.3g} {unit})"
                 )
             lines.append(f"  switches:         {self.switches} transversal crossings{sliding}")
         x, y, theta = self.final_state
+        theta = math.remainder(theta, 2 * math.pi)  # shown in [-pi, pi]
         lines.append(f"  final state:      x = {x:.4f}, y = {y:.4f}, theta = {theta:.4f} rad")
         return "\n".join(lines)
 

@@ -143,10 +143,18 @@ class Ellipse:
         return np.array(self.E, dtype=float)
 
     def semi_axes(self) -> tuple[float, float, float]:
-        """``(a, b, angle)``: semi-axes ``a >= b`` (path units) and the angle of ``a`` (rad)."""
+        """``(a, b, angle)``: semi-axes ``a >= b`` (path units) and the angle of ``a`` (rad).
+
+        The angle is in ``(-pi/2, pi/2]`` (an axis has no direction: the eigenvector's
+        sign is arbitrary, so ``20 deg`` could otherwise come out as ``-160 deg``).
+        """
         values, vectors = np.linalg.eigh(self.matrix)  # ascending: largest axis first
         a, b = self.rho / np.sqrt(values)
         angle = math.atan2(vectors[1, 0], vectors[0, 0])
+        if angle <= -math.pi / 2:
+            angle += math.pi
+        elif angle > math.pi / 2:
+            angle -= math.pi
         return float(a), float(b), angle
 
     def expression(self, variables: Sequence[sp.Symbol]) -> sp.Expr:

@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 from controllers.errors import InputError
-from patrolnav_mj import commands, signals
+from patrolnav_mj import __version__, commands, signals
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -23,7 +23,7 @@ class _OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line (no usage dump) and exit 2."""
 
     def error(self, message: str) -> NoReturn:  # type: ignore[override]
-        raise InputError(f"{self.prog}: {message} (see {self.prog} --help)")
+        raise InputError(f"{message} (see {self.prog} --help)")
 
 
 def _positive_float(text: str) -> float:
@@ -77,6 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog="Run 'patrolnav COMMAND --help' for the options of a command.",
     )
+    parser.add_argument("--version", action="version", version=f"patrolnav {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
     sub.required = True
 
@@ -158,13 +159,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--model",
         choices=("integrator", "unicycle"),
-        default="integrator",
-        help="kinematic model: virtual integrator (4) or unicycle (2) with point-offset "
+        help="with --kinematic: virtual integrator (4) or unicycle (2) with point-offset "
         "feedback linearization (default: integrator)",
     )
     run.add_argument("--duration", type=_positive_float, metavar="S", help="simulated time")
     run.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
-    run.add_argument("--csv", metavar="FILE", help="write the trajectory: t,x,y,theta")
+    run.add_argument(
+        "--csv",
+        metavar="FILE",
+        help="write the trajectory, every logged channel (columns and units: README, "
+        "'Trajectory files')",
+    )
     run.add_argument(
         "--no-avoidance",
         action="store_true",
@@ -227,6 +232,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="also simulate in MuJoCo and draw the robot's controlled point beside the orbit",
     )
     figures.set_defaults(handler=commands.figures)
+
+    export = sub.add_parser(
+        "export",
+        help="write a scenario's complete MJCF (robot and obstacles) for MuJoCo's viewer",
+        description=(
+            "Write the scenario's complete, self-contained MJCF: the robot, the physical "
+            "obstacles, the C-space ellipses and path markers (visual only), the cameras. "
+            "It opens in MuJoCo's viewer (python -m mujoco.viewer --mjcf FILE) and in "
+            "mujoco.MjModel.from_xml_path, and steps like the rollout's model."
+        ),
+    )
+    export.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    export.add_argument("-o", "--output", required=True, metavar="FILE", help="the .xml to write")
+    export.set_defaults(handler=commands.export)
     return parser
 
 

@@ -45,11 +45,47 @@ def synth(args: argparse.Namespace) -> int:
         except InputError as error:
             raise InputError(f"expression {index} ({text[:40]!r}): {error}") from None
     result = synthesize(polynomials, variables)
+    empty = _certainly_empty(result)
     if args.json:
-        print(json.dumps(synthesis_to_json(result), indent=2))
+        document = synthesis_to_json(result)
+        document["path_empty"] = empty
+        print(json.dumps(document, indent=2))
     else:
         print(synthesis_to_text(result))
+        if empty:
+            print(
+                "Note: the real path V = {p = 0} is EMPTY (no real point: p keeps one sign); "
+                "D_V above is a level set of sum p_i^2 with nothing to converge to."
+            )
     return 0
+
+
+def _certainly_empty(result: object) -> bool:
+    """True when a planar curve provably has no real point (certified radius, no crossing).
+
+    ``bounding_radius`` certifies ``p != 0`` outside a disc; inside, lines through
+    every critical point of ``p`` cross each bounded component (:func:`sample_curve`).
+    Without a certificate (or for ``s != 1``, ``n != 2``) this says ``False``.
+    """
+    from controllers.budget import Deadline, TooHardError
+    from controllers.planar import NumericPolynomial, bounding_radius, sample_curve
+
+    if result.s != 1 or result.n != 2:  # type: ignore[attr-defined]
+        return False
+    p, variables = result.p[0], result.variables  # type: ignore[attr-defined]
+    try:
+        deadline = Deadline(2.0, "the empty-path check")
+        radius = bounding_radius(p, variables, deadline)
+        if radius is None:
+            return False
+        singular = result.singular  # type: ignore[attr-defined]
+        through = [pt for pt in (singular.real_points or ()) if len(pt) == 2]
+        box = (-radius, radius, -radius, radius)
+        numeric = NumericPolynomial.from_expression(p, variables)
+        sample = sample_curve(numeric, box, 400, deadline, through=through)
+    except (TooHardError, ValueError, TypeError):
+        return False
+    return len(sample.points) == 0
 
 
 def scenarios(args: argparse.Namespace) -> int:
@@ -117,6 +153,9 @@ def run(args: argparse.Namespace) -> int:
     from patrolnav_mj.validation import validated_problem
 
     check_output_targets({"--json": args.json, "--csv": args.csv}, inputs=[args.scenario])
+    if args.model is not None and not args.kinematic:
+        raise InputError("--model chooses the kinematic model: use it with --kinematic")
+    model = args.model or "integrator"
     if args.duration is not None and not (0 < args.duration <= 3600):
         raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
     scenario = _with_rule(load_scenario(args.scenario), args.rule)
@@ -128,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
         from controllers.kinematic import run_kinematic
 
         try:
-            result = run_kinematic(problem, duration=args.duration, model=args.model)
+            result = run_kinematic(problem, duration=args.duration, model=model)
         except SimulationError as error:
             metrics = failed_run_metrics(problem, "unstable", str(error))
             print(metrics.summary())
@@ -136,24 +175,94 @@ def run(args: argparse.Namespace) -> int:
                 write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
             return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
         metrics = result.metrics
-        columns = [
-            result.trajectory.t,
-            result.trajectory.positions[:, 0],
-            result.trajectory.positions[:, 1],
-            result.trajectory.headings,
-        ]
+        header, columns = kinematic_channels(result)
     else:
         from patrolnav_mj.rollout import rollout
 
         result = rollout(problem, duration=args.duration, progress=not args.quiet)
         metrics = result.metrics
-        columns = [result.t, result.positions[:, 0], result.positions[:, 1], result.headings]
+        header, columns = mujoco_channels(result)
     print(metrics.summary())
     if args.csv:
-        write_csv_atomic(args.csv, ["t", "x", "y", "theta"], columns)
+        write_csv_atomic(args.csv, header, columns)
     if args.json:
         write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
     return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
+
+
+def export(args: argparse.Namespace) -> int:
+    """``patrolnav export``: the scenario's complete MJCF."""
+    from patrolnav_mj.api import export_mjcf
+    from patrolnav_mj.atomic import check_output_target
+
+    check_output_target(args.output, inputs=[args.scenario])
+    print(export_mjcf(args.scenario, args.output))
+    return 0
+
+
+def kinematic_channels(result: object) -> tuple[list[str], list]:
+    """The columns of a kinematic run's CSV (README, "Trajectory files")."""
+    trajectory = result.trajectory  # type: ignore[attr-defined]
+    problem = result.problem  # type: ignore[attr-defined]
+    from controllers.obstacles import min_w
+
+    smallest = min_w(problem.obstacles, trajectory.positions)
+    inside = (smallest < 0).astype(int)
+    header = ["t", "x", "y", "theta", "mode", "ux", "uy", "min_w", "inside_w"]
+    columns = [
+        trajectory.t,
+        trajectory.positions[:, 0],
+        trajectory.positions[:, 1],
+        trajectory.headings,
+        trajectory.modes,
+        trajectory.velocities[:, 0],
+        trajectory.velocities[:, 1],
+        smallest,
+        inside,
+    ]
+    return header, columns
+
+
+def mujoco_channels(result: object) -> tuple[list[str], list]:
+    """The columns of a MuJoCo rollout's CSV (README, "Trajectory files")."""
+    import numpy as np
+
+    pose = result.pose  # type: ignore[attr-defined]
+    t = result.t  # type: ignore[attr-defined]
+    contact = np.zeros(len(t), dtype=int)
+    dt = t[1] - t[0] if len(t) > 1 else 1.0
+    for time_s, *_ in result.contacts:  # type: ignore[attr-defined]
+        contact[min(len(t) - 1, round(time_s / dt))] = 1
+    smallest = result.min_w  # type: ignore[attr-defined]
+    header = [
+        "t",
+        "x",
+        "y",
+        "theta",
+        "axle_x",
+        "axle_y",
+        "sigma",
+        "wheel_left",
+        "wheel_right",
+        "min_w",
+        "inside_w",
+        "contact",
+    ]
+    columns = [
+        t,
+        result.positions[:, 0],  # type: ignore[attr-defined]
+        result.positions[:, 1],  # type: ignore[attr-defined]
+        pose[:, 2],
+        pose[:, 0],
+        pose[:, 1],
+        result.sigma,  # type: ignore[attr-defined]
+        result.wheel_commands[:, 0],  # type: ignore[attr-defined]
+        result.wheel_commands[:, 1],  # type: ignore[attr-defined]
+        smallest,
+        (smallest < 0).astype(int),
+        contact,
+    ]
+    return header, columns
 
 
 def figures(args: argparse.Namespace) -> int:

@@ -38,6 +38,7 @@ from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
 
+from controllers.errors import InputError
 from controllers.scenario import Problem, Scenario
 from patrolnav_mj.model import SceneModel, build_scene
 from patrolnav_mj.rollout import (
@@ -181,6 +182,7 @@ def load(
     *,
     avoidance: bool | None = None,
     environment_kwargs: dict | None = None,
+    render_preset: str = "cpu",
 ) -> control.Environment:
     """A dm_control Environment of a scenario (one physics step per environment step).
 
@@ -188,7 +190,14 @@ def load(
       scenario: a :class:`Scenario` (validated and resolved here) or a resolved :class:`Problem`.
       avoidance: override the scenario's ``control.avoidance``.
       environment_kwargs: passed to :class:`dm_control.rl.control.Environment`.
+      render_preset: ``"cpu"`` (default): ``physics.render`` uses the fast visual preset of
+        the videos (no shadows, reflections or multisampling: about 10x faster on a
+        software renderer such as llvmpipe); ``"default"``: MuJoCo's own visuals.
     """
+    from patrolnav_mj.render import apply_preset
+
+    if render_preset not in ("cpu", "default"):
+        raise InputError(f"unknown render preset {render_preset!r} (cpu or default)")
     if isinstance(scenario, Scenario):
         from patrolnav_mj.validation import validated_problem
 
@@ -196,6 +205,7 @@ def load(
     else:
         problem = scenario
     scene = build_scene(problem)
+    apply_preset(scene.model, render_preset)
     physics = PatrolPhysics.from_model(wrapper.MjModel(scene.model)).attach(scene)
     task = PatrolTask(problem)
     kwargs = {

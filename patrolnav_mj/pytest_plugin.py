@@ -1,0 +1,94 @@
+"""A pytest plugin for users' own test suites: assert that a robot never touches anything.
+
+Registered through the ``pytest11`` entry point of the package, so it is active
+wherever patrolnav is installed. It gives:
+
+* the fixture ``patrolnav``: ``patrolnav.rollout(scenario, ...)`` and
+  ``patrolnav.kinematic(scenario, ...)`` (the :mod:`patrolnav_mj.api` functions,
+  scenario files resolved relative to the test file), and
+  ``patrolnav.assert_safe(result)``;
+* the marker ``@pytest.mark.patrolnav_scenario("file.toml", duration=None,
+  require_path=True, kinematic=False)``: the scenario is run before the test's
+  body, which fails with a readable message (the first contact's time, the geoms,
+  the clearance, the entry into a ``W_i``) when the run was not safe; the body
+  gets the finished run as the ``patrolnav_run`` fixture.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Register the ``patrolnav_scenario`` marker."""
+    config.addinivalue_line(
+        "markers",
+        "patrolnav_scenario(scenario, duration=None, require_path=True, kinematic=False): "
+        "run the scenario (MuJoCo, or kinematic) and fail unless it is safe; the run is "
+        "the patrolnav_run fixture",
+    )
+
+
+class PatrolnavHelper:
+    """What the ``patrolnav`` fixture gives a test (see the module docstring)."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+
+    def resolve(self, scenario: Any) -> Any:
+        """A relative ``.toml`` path is taken from the test file's folder."""
+        if isinstance(scenario, str | Path) and str(scenario).endswith(".toml"):
+            path = Path(scenario)
+            if not path.is_absolute():
+                return self.folder / path
+        return scenario
+
+    def rollout(self, scenario: Any, **options: Any) -> Any:
+        """:func:`patrolnav_mj.api.rollout`."""
+        from patrolnav_mj import api
+
+        return api.rollout(self.resolve(scenario), **options)
+
+    def kinematic(self, scenario: Any, **options: Any) -> Any:
+        """:func:`patrolnav_mj.api.kinematic`."""
+        from patrolnav_mj import api
+
+        return api.kinematic(self.resolve(scenario), **options)
+
+    @staticmethod
+    def assert_safe(result: Any, *, require_path: bool = True) -> None:
+        """:func:`patrolnav_mj.api.assert_safe`."""
+        from patrolnav_mj import api
+
+        api.assert_safe(result, require_path=require_path)
+
+
+@pytest.fixture
+def patrolnav(request: pytest.FixtureRequest) -> PatrolnavHelper:
+    """Rollouts and the safety assertion, scenario files relative to the test file."""
+    return PatrolnavHelper(Path(str(request.node.path)).parent)
+
+
+@pytest.fixture(autouse=True)
+def patrolnav_run(request: pytest.FixtureRequest, patrolnav: PatrolnavHelper) -> Any:
+    """The run of the test's ``patrolnav_scenario`` marker, already checked safe.
+
+    Used automatically by every test: ``None`` for a test without the marker.
+    """
+    marker = request.node.get_closest_marker("patrolnav_scenario")
+    if marker is None:
+        return None
+    if not marker.args:
+        raise pytest.UsageError("patrolnav_scenario needs a scenario: patrolnav_scenario(FILE)")
+    options = dict(marker.kwargs)
+    require_path = options.pop("require_path", True)
+    kinematic = options.pop("kinematic", False)
+    run = (patrolnav.kinematic if kinematic else patrolnav.rollout)(marker.args[0], **options)
+    try:
+        patrolnav.assert_safe(run, require_path=require_path)
+    except AssertionError as error:
+        pytest.fail(str(error), pytrace=False)
+    return run
