@@ -9,6 +9,7 @@ accepted.
 from __future__ import annotations
 
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -124,6 +125,14 @@ def test_the_message_names_the_character_and_its_position():
 # -- bounded reads: devices, FIFOs, directories, oversize --------------------------------
 
 
+MEMORY_LIMIT = 4 << 30
+"""Address space of the subprocesses below: a regression reading /dev/zero fails fast."""
+
+
+def _limit_memory() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+
+
 def _cli(args: list[str], cwd: Path, timeout: float = 30) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "patrolnav_mj", *args],
@@ -131,6 +140,7 @@ def _cli(args: list[str], cwd: Path, timeout: float = 30) -> subprocess.Complete
         text=True,
         timeout=timeout,
         cwd=cwd,
+        preexec_fn=_limit_memory,
     )
 
 
@@ -163,23 +173,23 @@ def test_scenario_files_are_read_bounded(tmp_path, label, make, fragment):
     path = make(tmp_path)
     before = snapshot(tmp_path)
     start = time.monotonic()
-    process = _cli(["run", path, "--kinematic", "--json", "out.json"], tmp_path, timeout=60)
-    assert time.monotonic() - start < 60
+    process = _cli(["run", path, "--kinematic", "--json", "out.json"], tmp_path)
+    assert time.monotonic() - start < 30
     assert process.returncode == 2, process.stderr
     assert process.stderr.count("\n") == 1 and "Traceback" not in process.stderr
     assert fragment in process.stderr, process.stderr
     assert snapshot(tmp_path) == before
 
 
-def test_a_fifo_with_a_writer_is_still_refused(tmp_path, capsys):
+def test_a_fifo_with_a_writer_is_still_refused(tmp_path):
     """Even with data flowing, a FIFO is not read (its size is unknown, it may never end)."""
     fifo = tmp_path / "scene.toml"
     os.mkfifo(fifo)
     writer = subprocess.Popen(["sh", "-c", f"cat /dev/zero > '{fifo}'"])
     try:
-        status = main(["validate", str(fifo)])
-        err = capsys.readouterr().err
-        assert status == 2 and "a FIFO" in err and err.count("\n") == 1
+        process = _cli(["validate", str(fifo)], tmp_path)
+        err = process.stderr
+        assert process.returncode == 2 and "a FIFO" in err and err.count("\n") == 1, err
     finally:
         writer.kill()
         writer.wait()
