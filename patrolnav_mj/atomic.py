@@ -20,9 +20,9 @@ import contextlib
 import errno
 import fcntl
 import os
+import secrets
 import stat
 import struct
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
@@ -33,6 +33,8 @@ MAX_PATH_BYTES = 4095
 
 _PROTECTED: set[tuple[int, int]] = set()
 """``(st_dev, st_ino)`` of the input files read by this process: never an output."""
+
+_CREATE_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
 
 _FS_IOC_GETFLAGS = 0x80086601
 _FS_IMMUTABLE_FL = 0x00000010
@@ -239,24 +241,40 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     The target is checked before (:func:`check_output_target`) and again just before
     the rename (it may have changed while the output was produced). On any exception
     (including ``KeyboardInterrupt`` and the interrupts of :mod:`patrolnav_mj.signals`)
-    the temporary file is removed and ``path`` is left untouched.
+    the temporary file is removed and ``path`` is left untouched. The temporary name
+    is known before the file is created, so a signal arriving at any moment, even
+    while the file is being created, cannot leave it behind.
     """
     target = check_output_target(path)
     prefix, suffix = _temporary_name_parts(target)
+    folder = target.parent
+    umask = os.umask(0)
+    os.umask(umask)
+    temporary: Path | None = None
     try:
-        handle, temporary = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=target.parent or ".")
-    except OSError as error:
-        raise InputError(f"{show_path(target)}: cannot create a file: {error.strerror}") from None
-    temporary_path = Path(temporary)
-    try:
-        os.close(handle)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary_path, 0o666 & ~umask)  # mkstemp: 0600; a plain file: 0666 - umask
-        yield temporary_path
+        for _attempt in range(100):
+            temporary = folder / f"{prefix}{secrets.token_hex(6)}{suffix}"
+            try:
+                handle = os.open(temporary, _CREATE_FLAGS, 0o600)
+            except FileExistsError:
+                temporary = None  # someone else's file: never removed by us
+                continue
+            except OSError as error:
+                temporary = None
+                raise InputError(
+                    f"{show_path(target)}: cannot create a file: {error.strerror}"
+                ) from None
+            break
+        else:
+            raise InputError(f"{show_path(target)}: cannot find a free temporary name")
+        try:
+            os.fchmod(handle, 0o666 & ~umask)  # as a plain new file: 0666 less the umask
+        finally:
+            os.close(handle)
+        yield temporary
         check_output_target(target)  # what is there now, just before replacing it
         try:
-            os.replace(temporary_path, target)
+            os.replace(temporary, target)
         except OSError as error:
             if error.errno in (errno.EPERM, errno.EACCES, errno.EISDIR, errno.EROFS):
                 raise InputError(
@@ -264,8 +282,9 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
                 ) from None
             raise
     finally:
-        with contextlib.suppress(FileNotFoundError):
-            temporary_path.unlink()
+        if temporary is not None:
+            with contextlib.suppress(FileNotFoundError):
+                temporary.unlink()
 
 
 def write_csv_atomic(

@@ -472,7 +472,8 @@ class _BackgroundWriter:
         """Stop now: end the encoder, drop the queued frames."""
         self._aborted = True
         self._writer.abort()  # a write blocked in the thread fails at once
-        self._queue.put(None)
+        with contextlib.suppress(queue.Full):
+            self._queue.put(None, timeout=10)  # the thread drops frames now: room soon
         self._thread.join(timeout=10)
 
 
@@ -489,7 +490,11 @@ def video_writer(path: Path, settings: RenderSettings) -> Iterator[_BackgroundWr
     except BaseException:
         background.abort()
         raise
-    background.close()
+    try:
+        background.close()  # the encoder finishes the file (a signal may come meanwhile)
+    except BaseException:
+        background.abort()
+        raise
 
 
 def render_frames(
