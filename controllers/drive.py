@@ -133,7 +133,6 @@ class PatrolController:
         if safety is not None:
             allowed = safety.bound(values[Out.BETA])
             dbx, dby = values[Out.DBETA_X], values[Out.DBETA_Y]
-            cap = braking_cap(cap, values[Out.BETA], dbx, dby, safety.beta_max)
         normal_F0 = dpx * F0x + dpy * F0y
         normal_K = dpx * Kx + dpy * Ky
         gradient2 = dpx * dpx + dpy * dpy
@@ -151,6 +150,7 @@ class PatrolController:
                 ux, uy = ux - pull * dpx, uy - pull * dpy
                 if safety is not None:
                     ux, uy = filtered(ux, uy, dbx, dby, allowed, self._commit)
+                    cap = braking_cap(cap, values[Out.BETA], dbx, dby, safety.beta_max, ux, uy)
                 self._sigma = NO_BRANCH
                 return (*capped(ux, uy, cap), sigma)
             # robust rule: the sliding motion meets the barrier constraint
@@ -166,6 +166,7 @@ class PatrolController:
         ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
         if safety is not None:
             ux, uy = filtered(ux, uy, dbx, dby, allowed, self._commit)
+            cap = braking_cap(cap, values[Out.BETA], dbx, dby, safety.beta_max, ux, uy)
         return (*capped(ux, uy, cap), sigma)
 
     def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:

@@ -99,12 +99,14 @@ static void normal_limited(double *ux, double *uy, double p, double dpx, double 
 }
 
 /* controllers.switching_law.braking_cap */
-static double braking_cap(double cap, double beta, double dbx, double dby, double beta_max) {
-  double norm = norm2d(dbx, dby);
-  if (norm == 0 || !isfinite(beta_max)) return cap;
+static double braking_cap(double cap, double beta, double dbx, double dby, double beta_max,
+                          double ux, double uy) {
+  double norm = norm2d(dbx, dby), speed = norm2d(ux, uy);
+  if (norm == 0 || speed == 0 || !isfinite(beta_max)) return cap;
+  double heading_in = fmax(0.0, (dbx * ux + dby * uy) / (norm * speed));
   double distance = beta > 0 ? beta * (1.0 - beta / beta_max) / norm : 0.0;
-  double fraction = fmin(1.0, fmax(0.0, distance / BRAKE_DISTANCE_M));
-  return cap * (MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * fraction);
+  double closeness = 1.0 - fmin(1.0, fmax(0.0, distance / BRAKE_DISTANCE_M));
+  return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness);
 }
 
 /* state[0]: the branch in force (0: none yet / sliding); state[1]: committed (robust rule) */
@@ -124,7 +126,6 @@ void patrol_command(const double *prm, double x, double y, double theta,
     if (safety) {
       allowed = prm[KAPPA] * (prm[BETA_MAX] - v[BETA]);
       dbx = v[DBETA_X]; dby = v[DBETA_Y];
-      cap = braking_cap(cap, v[BETA], dbx, dby, prm[BETA_MAX]);
     }
     double nF0 = dpx * F0x + dpy * F0y;
     double nK = dpx * Kx + dpy * Ky;
@@ -138,7 +139,10 @@ void patrol_command(const double *prm, double x, double y, double theta,
         capped(&ux, &uy, cap);
         double pull = prm[GAIN] * phi / g2;
         ux = ux - pull * dpx; uy = uy - pull * dpy;
-        if (safety) filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
+        if (safety) {
+          filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
+          cap = braking_cap(cap, v[BETA], dbx, dby, prm[BETA_MAX], ux, uy);
+        }
         capped(&ux, &uy, cap);
         state[0] = 0.0;
         slid = 1;
@@ -156,7 +160,10 @@ void patrol_command(const double *prm, double x, double y, double theta,
       }
       sigma = state[0];
       ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
-      if (safety) filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
+      if (safety) {
+        filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
+        cap = braking_cap(cap, v[BETA], dbx, dby, prm[BETA_MAX], ux, uy);
+      }
       capped(&ux, &uy, cap);
     }
   }

@@ -194,23 +194,37 @@ MIN_SPEED_FRACTION = 0.15
 """... down to this fraction of the cap at the buffer's edge (so the robot can still turn)."""
 
 
-def braking_cap(cap: float, beta: float, dbeta_x: float, dbeta_y: float, beta_max: float) -> float:
+def braking_cap(
+    cap: float,
+    beta: float,
+    dbeta_x: float,
+    dbeta_y: float,
+    beta_max: float,
+    ux: float,
+    uy: float,
+) -> float:
     """The sampled robust controller's speed cap near the buffer (an orbit-preserving slow-down).
 
     ``d = beta (1 - beta / beta_max) / |grad beta|`` is the first-order distance from the
     point to the buffer's edge ``{beta = beta_max}`` (the level ``1/beta = 1/beta_max`` of
-    the smooth function ``1/beta``, divided by its gradient). The cap is ``cap`` beyond
-    ``BRAKE_DISTANCE_M`` and falls linearly to ``MIN_SPEED_FRACTION * cap`` at the edge:
-    a robot with limited wheel speed then turns in a shorter distance where the filter
-    bends the command (``docs/safety.md``). Scaling the command does not change the
-    constraint (it is homogeneous in ``u``), nor the orbit.
+    the smooth function ``1/beta``, divided by its gradient), and
+    ``c = max(0, grad beta . u / (|grad beta| |u|))`` how much the (filtered) command
+    ``u`` still heads into the obstacles. The cap is
+    ``cap (1 - (1 - MIN_SPEED_FRACTION) c (1 - min(1, d / BRAKE_DISTANCE_M)))``: full
+    speed beyond ``BRAKE_DISTANCE_M`` or along the edge, down to
+    ``MIN_SPEED_FRACTION * cap`` when heading straight at it: a robot with limited wheel
+    speed then turns in a shorter distance where the filter bends the command
+    (``docs/safety.md``). Scaling the command changes neither the constraint (it is
+    homogeneous in ``u``) nor the orbit.
     """
     norm = length(dbeta_x, dbeta_y)
-    if norm == 0 or not math.isfinite(beta_max):
+    speed = length(ux, uy)
+    if norm == 0 or speed == 0 or not math.isfinite(beta_max):
         return cap
+    heading_in = max(0.0, (dbeta_x * ux + dbeta_y * uy) / (norm * speed))
     distance = beta * (1.0 - beta / beta_max) / norm if beta > 0 else 0.0
-    fraction = min(1.0, max(0.0, distance / BRAKE_DISTANCE_M))
-    return cap * (MIN_SPEED_FRACTION + (1.0 - MIN_SPEED_FRACTION) * fraction)
+    closeness = 1.0 - min(1.0, max(0.0, distance / BRAKE_DISTANCE_M))
+    return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness)
 
 
 NORMAL_RATE = 60.0

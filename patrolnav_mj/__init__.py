@@ -20,6 +20,8 @@ It points mediapy at imageio-ffmpeg's ffmpeg when there is none on ``PATH``
 
 from __future__ import annotations
 
+import sys
+import types
 from typing import Any
 
 from patrolnav_mj.media import use_bundled_ffmpeg
@@ -40,9 +42,29 @@ __all__ = [
 use_bundled_ffmpeg()
 
 
-def __getattr__(name: str) -> Any:
-    if name in __all__:
-        from patrolnav_mj import api
+class _Package(types.ModuleType):
+    """The package module: the API functions win over the submodules of the same name.
 
-        return getattr(api, name)
-    raise AttributeError(f"module 'patrolnav_mj' has no attribute {name!r}")
+    ``patrolnav_mj.rollout`` and ``patrolnav_mj.render`` are both submodules and API
+    functions; importing a submodule sets it as an attribute of the package, which
+    would hide the function. Import from the submodules explicitly instead
+    (``from patrolnav_mj.rollout import RolloutResult``).
+    """
+
+    def __getattr__(self, name: str) -> Any:
+        if name in __all__:
+            from patrolnav_mj import api
+
+            return getattr(api, name)
+        raise AttributeError(f"module 'patrolnav_mj' has no attribute {name!r}")
+
+    def __getattribute__(self, name: str) -> Any:
+        if name in _API_NAMES:
+            from patrolnav_mj import api
+
+            return getattr(api, name)
+        return super().__getattribute__(name)
+
+
+_API_NAMES = frozenset(__all__)
+sys.modules[__name__].__class__ = _Package

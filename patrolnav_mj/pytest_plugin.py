@@ -90,5 +90,16 @@ def patrolnav_run(request: pytest.FixtureRequest, patrolnav: PatrolnavHelper) ->
     try:
         patrolnav.assert_safe(run, require_path=require_path)
     except AssertionError as error:
-        pytest.fail(str(error), pytrace=False)
+        request.node.stash[_UNSAFE] = str(error)  # fails the test's call (pytest_runtest_call)
     return run
+
+
+_UNSAFE = pytest.StashKey[str]()
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_call(item: pytest.Item) -> None:
+    """Fail a marked test whose run was unsafe, before its body runs (a failure, not an error)."""
+    message = item.stash.get(_UNSAFE, None)
+    if message is not None:
+        pytest.fail(message, pytrace=False)

@@ -91,13 +91,14 @@ def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
         np.array([ux, uy]) / controller.speed_cap, raw / np.linalg.norm(raw), atol=1e-12
     )
     assert sigma == 1.0
-    # the robust controller brakes 9 cm from W1 (inside the braking distance), same direction
+    # the robust controller brakes 9 cm from W1 (inside the braking distance, heading partly
+    # towards it), same direction
     controller = make_controller(robust, None)
     ux, uy, sigma = controller.virtual_command(5.0, 0.0)
     values = robust.field.values((5.0, 0.0))
     expected = braking_cap(
-        controller.speed_cap, values.beta, *values.grad_beta, robust.field.safety.beta_max
+        controller.speed_cap, values.beta, *values.grad_beta, robust.field.safety.beta_max, *raw
     )
-    assert expected < 0.5 * controller.speed_cap
+    assert expected < controller.speed_cap
     assert math.hypot(ux, uy) == pytest.approx(expected, rel=1e-12)
     np.testing.assert_allclose(np.array([ux, uy]) / expected, raw / np.linalg.norm(raw), atol=1e-12)

@@ -19,6 +19,7 @@ import shutil
 import stat
 import subprocess
 import tempfile
+import time
 import weakref
 from pathlib import Path
 
@@ -163,7 +164,9 @@ def test_a_planted_library_is_never_loaded(cache_home, planted_library, label, p
     library, marker = planted_library
     marker.unlink(missing_ok=True)
     prepare(cache_home, library)
+    start = time.monotonic()
     built = native_cache.compile_library(SOURCE)
+    assert time.monotonic() - start < 60
     assert built is not None
     assert _sha(built) != _sha(library)  # rebuilt (or built elsewhere), not the plant
     assert load_answer(built) == 42

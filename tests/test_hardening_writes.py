@@ -9,6 +9,7 @@ regular file are written.
 
 from __future__ import annotations
 
+import importlib
 import os
 import stat
 import subprocess
@@ -134,7 +135,7 @@ def test_two_options_naming_one_file_are_refused(scene, capsys):
     ids=["render", "scenarios-export"],
 )
 def test_other_commands_refuse_a_fifo(scene, capsys, monkeypatch, argv):
-    from patrolnav_mj import render as render_module
+    render_module = importlib.import_module("patrolnav_mj.render")
 
     monkeypatch.setattr(render_module, "render_video", lambda *a, **k: 1 / 0)
     os.mkfifo(scene / "pipe.mp4")
@@ -144,6 +145,15 @@ def test_other_commands_refuse_a_fifo(scene, capsys, monkeypatch, argv):
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and "is a FIFO" in err, err
     assert time.monotonic() - start < TIME_BOUND_S
+    assert snapshot(scene) == before
+
+
+def test_render_refuses_its_own_scenario_file_as_output(scene, capsys):
+    """The scenario read by the command is remembered: no output may replace it."""
+    before = snapshot(scene)
+    status = main(["render", "scene.toml", "-o", "scene.toml"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "is an input of this run" in err, err
     assert snapshot(scene) == before
 
 

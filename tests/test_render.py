@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 
 import imageio_ffmpeg
@@ -73,7 +74,7 @@ def test_short_clip_decodes_with_the_right_frames_and_the_robot_moves(paper_prob
 
 @needs_gl
 def test_failed_render_leaves_no_corrupt_file(paper_problems, tmp_path, monkeypatch):
-    from patrolnav_mj import render as render_module
+    render_module = importlib.import_module("patrolnav_mj.render")
 
     problem = paper_problems["paper-fig1"]
     result = rollout(problem, duration=1.0, record_states=True)
@@ -111,7 +112,7 @@ def test_failed_render_leaves_no_corrupt_file(paper_problems, tmp_path, monkeypa
     ],
 )
 def test_bad_render_options_fail_before_rendering(options, fragment, capsys, monkeypatch, tmp_path):
-    from patrolnav_mj import render as render_module
+    render_module = importlib.import_module("patrolnav_mj.render")
 
     def forbidden(*args, **kwargs):
         raise AssertionError("rendering started")
