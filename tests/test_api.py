@@ -261,3 +261,14 @@ def test_validate_prints_the_angle_as_written(tmp_path, capsys):
     assert main(["validate", str(path)]) == 0
     out = capsys.readouterr().out
     assert "angle 30.0 deg" in out and "-150.0" not in out
+
+
+def test_render_to_frames_and_to_a_file(tmp_path):
+    result = pn.rollout("paper-fig1", duration=1.0, record_states=True)
+    frames = pn.render(result, width=160, height=120, fps=10)
+    assert frames.shape == (10, 120, 160, 3) and frames.dtype == np.uint8
+    assert frames.std() > 5  # a picture, not a blank
+    written = pn.render("paper-fig1", tmp_path / "v.mp4", duration=1.0, width=160, height=120)
+    assert written == tmp_path / "v.mp4" and written.stat().st_size > 1000
+    with pytest.raises(InputError, match=r"\.mp4"):
+        pn.render(result, tmp_path / "v.avi")
