@@ -100,7 +100,7 @@ class Ellipse:
                 "(not an ellipse)"
             )
         center = -A.inv() * sp.Matrix([d, e]) / 2
-        rho2 = sp.nsimplify((center.T * A * center)[0] - f)
+        rho2 = sp.expand((center.T * A * center)[0] - f)  # exact: the inputs are exact
         if not rho2 > 0:
             raise ObstacleError(f"obstacle {name!r}: the region w <= 0 has no interior (empty)")
         return cls(

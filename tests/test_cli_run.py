@@ -48,7 +48,7 @@ def test_run_kinematic_writes_json_and_csv(tmp_path, capsys):
     assert metrics["collided"] is False and metrics["reached_path"] is True
     with csv_file.open() as handle:
         rows = list(csv.reader(handle))
-    assert rows[0] == ["t", "x", "y", "theta"]
+    assert rows[0] == ["t", "x", "y", "theta", "mode", "ux", "uy", "min_w", "inside_w"]
     data = np.array(rows[1:], dtype=float)
     assert data[0, 1:3].tolist() == [5.0, 0.0]
     assert data[-1, 0] == pytest.approx(5.0)
@@ -111,8 +111,8 @@ def test_run_mujoco_default_mode(tmp_path, capsys):
     assert "path not reached" in capsys.readouterr().err
     assert main([*argv, "-q", "--exit-zero"]) == 0  # the metrics anyway
     data = np.loadtxt(csv_file, delimiter=",", skiprows=1)
-    assert csv_file.read_text().startswith("t,x,y,theta\n")
-    assert data.shape == (1501, 4) and data[-1, 0] == pytest.approx(3.0)
+    assert csv_file.read_text().startswith("t,x,y,theta,axle_x,axle_y,sigma,wheel_left,")
+    assert data.shape == (1501, 12) and data[-1, 0] == pytest.approx(3.0)
     metrics = json.loads(metrics_file.read_text())
     assert metrics["mode"] == "mujoco"
     assert metrics["collided"] is False and metrics["contact_steps"] == 0

@@ -248,8 +248,9 @@ def test_exit_status_unstable_from_a_real_kinematic_run():
 
     problem = validated_problem(load_builtin("paper-fig4"))
     begin = time.monotonic()
-    metrics = kinematic_outcome_metrics(problem, options=IntegratorOptions(max_seconds=0.02))
-    assert time.monotonic() - begin < 5.0
+    options = IntegratorOptions(max_evaluations=1000)  # deterministic, unlike a time limit
+    metrics = kinematic_outcome_metrics(problem, options=options)
+    assert time.monotonic() - begin < 30.0
     verdict = outcome(metrics)
     assert verdict.exit_status == 6 and "budget exhausted" in verdict.message
     # negative control: the default budget lets the same run finish, safely
