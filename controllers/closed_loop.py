@@ -189,7 +189,10 @@ class SupervisoryField:
     @staticmethod
     def _delta_expression(delta: float | str, variables: Sequence[sp.Symbol]) -> sp.Expr:
         if isinstance(delta, str):
-            return parse_polynomial(delta, variables)
+            try:
+                return parse_polynomial(delta, variables)
+            except InputError as error:
+                raise InputError(f"control.delta: {error}") from None
         value = float(delta)
         if not (np.isfinite(value) and value > 0):
             raise InputError(f"delta must be a positive number or expression (got {delta!r})")

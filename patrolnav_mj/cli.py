@@ -16,7 +16,6 @@ from controllers.errors import InputError
 from patrolnav_mj import __version__, commands, signals
 
 EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
 
 
 class _OneLineParser(argparse.ArgumentParser):

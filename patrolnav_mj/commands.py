@@ -275,9 +275,9 @@ def figures(args: argparse.Namespace) -> int:
     folder = Path(args.output)
     if folder.exists() and not folder.is_dir():
         raise InputError(f"{folder}: not a folder")
-    folder.mkdir(parents=True, exist_ok=True)
     scenario = load_scenario(args.scenario)
     problem = validated_problem(scenario, source=args.scenario)
+    folder.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be good
     result = run_kinematic(problem, duration=args.duration)
     trajectory = result.trajectory
     extra = []
