@@ -176,12 +176,17 @@ class SupervisoryField:
         self._compiled = CompiledArray(outputs, synthesis.variables)
         self.evaluate: Callable[[float, float], tuple[float, ...]] = self._compiled.scalar
         """Fast scalar path: ``evaluate(x, y)`` -> the tuple named by ``FIELD_OUTPUTS``."""
-        self.has_switching = avoidance and bool(self.obstacles)
+        avoiding = avoidance and bool(self.obstacles)
+        self.phi_vanishes = avoiding and _vanishes_identically(phi, self._compiled, self.obstacles)
+        """``phi = 0`` everywhere (e.g. a circle path around a concentric circular obstacle:
+        ``g`` is tangent to every level set of ``beta``). Rule (14) then takes ``sigma = +1``
+        everywhere and there is no switching curve to locate."""
+        self.has_switching = avoiding and not self.phi_vanishes
         self.rule = rule
         self.commit_sign = commit_sign(self.u_p)
         self.safety: SafetyFilter | None = (
             SafetyFilter.for_obstacles(self.obstacles, safety_buffer, safety_rate)
-            if rule == "robust" and self.has_switching
+            if rule == "robust" and avoiding
             else None
         )
         """The robust rule's barrier constraint (``None``: paper rule, or nothing to avoid)."""
@@ -229,3 +234,27 @@ class SupervisoryField:
         return np.array(
             filtered(float(u[0]), float(u[1]), *values.grad_beta, allowed, self.commit_sign)
         )
+
+
+def _vanishes_identically(
+    phi: sp.Expr, compiled: CompiledArray, obstacles: Sequence[Ellipse]
+) -> bool:
+    """Whether ``phi`` is identically zero: a numeric screen, then an exact check.
+
+    At 40 random points outside the obstacles ``|phi|`` is compared with
+    ``|grad beta| |g|`` (its natural size); only if it is round-off everywhere is the
+    numerator of ``phi`` expanded exactly (rare: the screen rejects any real switching).
+    """
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-10.0, 10.0, size=(400, 2))
+    outside = np.all([o.w(points) > 1e-3 for o in obstacles], axis=0)
+    points = points[outside][:40]
+    if len(points) == 0:
+        return False
+    values = compiled(points)
+    phi_values = np.abs(values[:, 4])
+    scale = np.hypot(values[:, 10], values[:, 11]) * (np.hypot(values[:, 2], values[:, 3]) + 1.0)
+    if np.any(phi_values > 1e-9 * (scale + 1e-300)):
+        return False
+    numerator, _ = sp.fraction(sp.together(phi))
+    return sp.expand(numerator) == 0

@@ -126,13 +126,17 @@ class PatrolController:
         F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
         F0x, F0y = normal_limited(F0x, F0y, values[Out.P], values[Out.DP_X], values[Out.DP_Y])
         cap = self.speed_cap
-        if not self._switching:
-            return (*capped(F0x + Kx, F0y + Ky, cap), 1.0)
         safety = self._safety
         allowed = dbx = dby = 0.0
         if safety is not None:
             allowed = safety.bound(values[Out.BETA])
             dbx, dby = values[Out.DBETA_X], values[Out.DBETA_Y]
+        if not self._switching:
+            ux, uy = F0x + Kx, F0y + Ky
+            if safety is not None:
+                ux, uy = filtered(ux, uy, dbx, dby, allowed, self._commit)
+                cap = braking_cap(cap, values[Out.BETA], dbx, dby, safety.beta_max, ux, uy)
+            return (*capped(ux, uy, cap), 1.0)
         normal_F0 = dpx * F0x + dpy * F0y
         normal_K = dpx * Kx + dpy * Ky
         gradient2 = dpx * dpx + dpy * dpy

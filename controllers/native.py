@@ -118,15 +118,20 @@ void patrol_command(const double *prm, double x, double y, double theta,
   normal_limited(&F0x, &F0y, v[P], v[DP_X], v[DP_Y]);
   double dpx = v[DPHI_X], dpy = v[DPHI_Y];
   double cap = prm[CAP], ux, uy, sigma;
+  int safety = prm[SAFETY] != 0.0;
+  double allowed = 0.0, dbx = 0.0, dby = 0.0;
+  if (safety) {
+    allowed = prm[KAPPA] * (prm[BETA_MAX] - v[BETA]);
+    dbx = v[DBETA_X]; dby = v[DBETA_Y];
+  }
   if (prm[SWITCHING] == 0.0) {
-    ux = F0x + Kx; uy = F0y + Ky; capped(&ux, &uy, cap); sigma = 1.0;
-  } else {
-    int safety = prm[SAFETY] != 0.0;
-    double allowed = 0.0, dbx = 0.0, dby = 0.0;
+    ux = F0x + Kx; uy = F0y + Ky;
     if (safety) {
-      allowed = prm[KAPPA] * (prm[BETA_MAX] - v[BETA]);
-      dbx = v[DBETA_X]; dby = v[DBETA_Y];
+      filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
+      cap = braking_cap(cap, v[BETA], dbx, dby, prm[BETA_MAX], ux, uy);
     }
+    capped(&ux, &uy, cap); sigma = 1.0;
+  } else {
     double nF0 = dpx * F0x + dpy * F0y;
     double nK = dpx * Kx + dpy * Ky;
     double g2 = dpx * dpx + dpy * dpy;

@@ -81,6 +81,7 @@ def validated_problem(
     deadline = Deadline(CERTIFY_SECONDS, "the path and Assumption 1 checks")
     samples = check_path(problem, source, deadline).samples
     check_obstacles(problem, samples, source, deadline)
+    _check_buffer_clear_of_path(problem, samples, source)
     for index, obstacle in enumerate(problem.obstacles):
         physical_reach = scenario.robot.reach + scenario.robot.margin
         try:
@@ -92,6 +93,28 @@ def validated_problem(
         raise InputError(f"{source}: start: {reasons[0]}")
     _check_delta(problem, samples, source)
     return problem
+
+
+def _check_buffer_clear_of_path(problem: Problem, samples: np.ndarray, source: str) -> None:
+    """Robust rule: the path must stay outside every safety buffer (``docs/safety.md``).
+
+    The filter keeps the controlled point ``buffer`` metres from every ``W_i``; a path
+    that comes closer could not be patrolled there.
+    """
+    safety = problem.field.safety
+    if safety is None or len(samples) == 0:
+        return
+    for obstacle in problem.obstacles:
+        distances = obstacle.distance(samples)
+        nearest = int(np.argmin(distances))
+        if distances[nearest] < safety.buffer:
+            x, y = samples[nearest]
+            raise InputError(
+                f"{source}: obstacle {obstacle.name!r}: the path passes {distances[nearest]:.3g} m "
+                f"from it (at ({x:.4g}, {y:.4g})), inside the robust rule's safety buffer of "
+                f"{safety.buffer:g} m, which would keep the robot off the path there: lower "
+                '[control] safety_buffer, or use rule = "paper"'
+            )
 
 
 def _check_numbers(scenario: Scenario, source: str) -> None:

@@ -306,3 +306,46 @@ def test_bad_safety_settings_are_one_line_exit_2(tmp_path, capsys, line, fragmen
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and fragment in err and "Traceback" not in err
+
+
+CONCENTRIC = """
+name = "filled"
+duration_s = 5.0
+[path]
+expressions = ["x^2 + y^2 - 1"]
+[[obstacles]]
+name = "inner"
+center = [{cx}, 0.0]
+semi_axes = [0.999, 0.999]
+[start]
+x = 3.0
+y = 0.0
+[control]
+rule = "{rule}"
+safety_buffer = {buffer}
+"""
+
+
+def test_a_switching_function_that_vanishes_everywhere_is_recognised(tmp_path, capsys):
+    """Circle path around a concentric circular obstacle: phi = grad beta . g = 0 everywhere.
+
+    It used to end in 20000 'crossings' at t = 0 (Zeno); rule (14) says sigma = +1 there.
+    """
+    path = tmp_path / "filled.toml"
+    path.write_text(CONCENTRIC.format(cx=0.0, rule="paper", buffer=0.05))
+    problem = validated_problem(parse_scenario(path.read_text()))
+    assert problem.field.phi_vanishes and not problem.field.has_switching
+    assert main(["run", str(path), "--kinematic", "-q"]) == 0
+    # negative control: moved off centre, phi is a real switching function
+    path.write_text(CONCENTRIC.format(cx=0.0005, rule="paper", buffer=0.05))
+    assert not validated_problem(parse_scenario(path.read_text())).field.phi_vanishes
+
+
+def test_a_path_inside_the_safety_buffer_is_refused(tmp_path, capsys):
+    path = tmp_path / "filled.toml"
+    path.write_text(CONCENTRIC.format(cx=0.0, rule="robust", buffer=0.05))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "inside the robust rule's safety buffer of 0.05 m" in err
+    path.write_text(CONCENTRIC.format(cx=0.0, rule="robust", buffer=0.0005))  # negative control
+    assert main(["validate", str(path)]) == 0
