@@ -230,23 +230,36 @@ def expected_patrol_speed(field_values: np.ndarray, cap: float | None) -> float 
     return float(finite.mean()) if len(finite) else None
 
 
-def failed_run_metrics(problem: object, status: str, message: str) -> Metrics:
-    """The record of a kinematic run the integrator could not finish (start pose only)."""
+def failed_run_metrics(
+    problem: object,
+    status: str,
+    message: str,
+    *,
+    mode: str = "kinematic",
+    model: str | None = None,
+) -> Metrics:
+    """The record of a run that did not get going: the start pose, ``status`` and why.
+
+    For a kinematic run the integrator could not finish (``unstable``) and for a
+    MuJoCo start that cannot be simulated (``invalid_start``).
+    """
     scenario = problem.scenario  # type: ignore[attr-defined]
+    mujoco = mode == "mujoco"
     return Metrics(
         scenario=scenario.name,
-        mode="kinematic",
+        mode=mode,
         duration_s=0.0,
         collided=False,
         first_contact_s=None,
-        contact_steps=None,
+        contact_steps=0 if mujoco else None,
         min_clearance_m=None,
         reached_path=False,
         time_to_path_s=None,
         path_error_rms_m=None,
         patrol_speed_mean=None,
-        switches=None,
-        final_state=(scenario.start.x, scenario.start.y, 0.0),
+        switches=0 if mujoco else None,
+        final_state=(*problem.start_point, problem.start_heading if mujoco else 0.0),  # type: ignore[attr-defined]
+        model=model,
         status=status,
         message=message,
         rule=problem.field.rule,  # type: ignore[attr-defined]

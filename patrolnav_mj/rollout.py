@@ -35,6 +35,7 @@ from controllers.metrics import (
     SETTLE_TIME,
     Metrics,
     expected_patrol_speed,
+    failed_run_metrics,
     obstacle_entry,
     path_progress,
     reach_tolerance,
@@ -407,23 +408,8 @@ def _robot_obstacle_contacts(
 def _invalid_start(problem: Problem, scene: SceneModel, reason: str) -> RolloutResult:
     x, y = problem.start_point
     theta = problem.start_heading
-    metrics = Metrics(
-        scenario=problem.scenario.name,
-        mode="mujoco",
-        duration_s=0.0,
-        collided=False,
-        first_contact_s=None,
-        contact_steps=0,
-        min_clearance_m=None,
-        reached_path=False,
-        time_to_path_s=None,
-        path_error_rms_m=None,
-        patrol_speed_mean=None,
-        switches=0,
-        final_state=(x, y, theta),
-        model="differential-drive",
-        status="invalid_start",
-        message=reason,
+    metrics = failed_run_metrics(
+        problem, "invalid_start", reason, mode="mujoco", model="differential-drive"
     )
     return RolloutResult(
         t=np.zeros(1),
