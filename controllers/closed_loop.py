@@ -47,7 +47,6 @@ from controllers.switching_law import (
     RULES,
     SafetyFilter,
     commit_sign,
-    filtered,
 )
 
 F_SCALE = 2
@@ -68,6 +67,9 @@ FIELD_OUTPUTS = (
     "dbeta_y",
     "dp_x",
     "dp_y",
+    "shield",
+    "dshield_x",
+    "dshield_y",
 )
 """Names of the entries returned by :attr:`SupervisoryField.evaluate`, in order
 (:class:`controllers.switching_law.Out` names the indices)."""
@@ -157,6 +159,21 @@ class SupervisoryField:
         phi = grad_beta[0] * g[0] + grad_beta[1] * g[1]
         F0 = [self.delta_expression * f[k] + self.u_p * g[k] for k in range(2)]
         K = [beta * p**2 * g[k] for k in range(2)]
+        avoiding = avoidance and bool(self.obstacles)
+        shielding = SafetyFilter.for_obstacles(self.obstacles, safety_buffer, safety_rate)
+        self.safety: SafetyFilter | None = shielding if rule == "robust" and avoiding else None
+        """The robust rule's barrier constraint (``None``: paper rule, or nothing to avoid)."""
+        # the shield is an output under both rules, so that both evaluate one and the
+        # same program (sub-expressions shared with beta): bit-identical where it is idle
+        shield = sp.Integer(0)
+        if avoiding:
+            shield = sum(
+                (
+                    sp.Float(weight) / obstacle.expression(synthesis.variables)
+                    for weight, obstacle in zip(shielding.weights, self.obstacles, strict=True)
+                ),
+                sp.Integer(0),
+            )
         outputs = [
             F0[0],
             F0[1],
@@ -172,11 +189,13 @@ class SupervisoryField:
             grad_beta[1],
             sp.diff(p, x),
             sp.diff(p, y),
+            shield,
+            sp.diff(shield, x),
+            sp.diff(shield, y),
         ]
         self._compiled = CompiledArray(outputs, synthesis.variables)
         self.evaluate: Callable[[float, float], tuple[float, ...]] = self._compiled.scalar
         """Fast scalar path: ``evaluate(x, y)`` -> the tuple named by ``FIELD_OUTPUTS``."""
-        avoiding = avoidance and bool(self.obstacles)
         self.phi_vanishes = avoiding and _vanishes_identically(phi, self._compiled, self.obstacles)
         """``phi = 0`` everywhere (e.g. a circle path around a concentric circular obstacle:
         ``g`` is tangent to every level set of ``beta``). Rule (14) then takes ``sigma = +1``
@@ -184,12 +203,6 @@ class SupervisoryField:
         self.has_switching = avoiding and not self.phi_vanishes
         self.rule = rule
         self.commit_sign = commit_sign(self.u_p)
-        self.safety: SafetyFilter | None = (
-            SafetyFilter.for_obstacles(self.obstacles, safety_buffer, safety_rate)
-            if rule == "robust" and avoiding
-            else None
-        )
-        """The robust rule's barrier constraint (``None``: paper rule, or nothing to avoid)."""
 
     @staticmethod
     def _delta_expression(delta: float | str, variables: Sequence[sp.Symbol]) -> sp.Expr:
@@ -222,18 +235,9 @@ class SupervisoryField:
         return self._compiled(points)
 
     def rule_field(self, point: Sequence[float]) -> np.ndarray:
-        """The right-hand side of (17) with the sign of rule (14) (no sliding logic).
-
-        Under the robust rule the command is passed through the safety filter.
-        """
+        """The right-hand side of (17) with the sign of rule (14) (no sliding, no filter)."""
         values = self.values(point)
-        u = values.field(values.rule_sigma if self.has_switching else 1)
-        if self.safety is None:
-            return u
-        allowed = self.safety.bound(values.beta)
-        return np.array(
-            filtered(float(u[0]), float(u[1]), *values.grad_beta, allowed, self.commit_sign)
-        )
+        return values.field(values.rule_sigma if self.has_switching else 1)
 
 
 def _vanishes_identically(

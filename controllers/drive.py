@@ -129,13 +129,14 @@ class PatrolController:
         safety = self._safety
         allowed = dbx = dby = 0.0
         if safety is not None:
-            allowed = safety.bound(values[Out.BETA])
-            dbx, dby = values[Out.DBETA_X], values[Out.DBETA_Y]
+            allowed = safety.bound(values[Out.SHIELD])
+            dbx, dby = values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
         if not self._switching:
             ux, uy = F0x + Kx, F0y + Ky
             if safety is not None:
-                ux, uy = filtered(ux, uy, dbx, dby, allowed, self._commit)
-                cap = braking_cap(cap, values[Out.BETA], dbx, dby, safety.beta_max, ux, uy)
+                nominal = ux, uy
+                ux, uy = filtered(ux, uy, dbx, dby, allowed)
+                cap = braking_cap(cap, values[Out.SHIELD], dbx, dby, safety.beta_max, *nominal)
             return (*capped(ux, uy, cap), 1.0)
         normal_F0 = dpx * F0x + dpy * F0y
         normal_K = dpx * Kx + dpy * Ky
@@ -153,8 +154,9 @@ class PatrolController:
                 pull = self.sliding_gain * phi / gradient2
                 ux, uy = ux - pull * dpx, uy - pull * dpy
                 if safety is not None:
-                    ux, uy = filtered(ux, uy, dbx, dby, allowed, self._commit)
-                    cap = braking_cap(cap, values[Out.BETA], dbx, dby, safety.beta_max, ux, uy)
+                    nominal = ux, uy
+                    ux, uy = filtered(ux, uy, dbx, dby, allowed)
+                    cap = braking_cap(cap, values[Out.SHIELD], dbx, dby, safety.beta_max, *nominal)
                 self._sigma = NO_BRANCH
                 return (*capped(ux, uy, cap), sigma)
             # robust rule: the sliding motion meets the barrier constraint
@@ -169,8 +171,9 @@ class PatrolController:
         sigma = self._sigma
         ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
         if safety is not None:
-            ux, uy = filtered(ux, uy, dbx, dby, allowed, self._commit)
-            cap = braking_cap(cap, values[Out.BETA], dbx, dby, safety.beta_max, ux, uy)
+            nominal = ux, uy
+            ux, uy = filtered(ux, uy, dbx, dby, allowed)
+            cap = braking_cap(cap, values[Out.SHIELD], dbx, dby, safety.beta_max, *nominal)
         return (*capped(ux, uy, cap), sigma)
 
     def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:

@@ -240,19 +240,17 @@ class _Dynamics:
         """The robust rule's safety filter (identity under the paper's rule)."""
         if self.safety is None:
             return ux, uy
-        allowed = self.safety.bound(values[Out.BETA])
-        return filtered(
-            ux, uy, values[Out.DBETA_X], values[Out.DBETA_Y], allowed, self.field.commit_sign
-        )
+        allowed = self.safety.bound(values[Out.SHIELD])
+        return filtered(ux, uy, values[Out.DSHIELD_X], values[Out.DSHIELD_Y], allowed)
 
     def safety_excess(self, state: np.ndarray) -> float:
         """Robust rule: how far the sliding (equivalent) field breaks the barrier constraint."""
         values = self._values(state)
         F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
         sigma = self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
-        allowed = self.safety.bound(values[Out.BETA]) if self.safety else math.inf
+        allowed = self.safety.bound(values[Out.SHIELD]) if self.safety else math.inf
         ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
-        return safety_excess(ux, uy, values[Out.DBETA_X], values[Out.DBETA_Y], allowed)
+        return safety_excess(ux, uy, values[Out.DSHIELD_X], values[Out.DSHIELD_Y], allowed)
 
     def sliding_sigma_from(self, F0x, F0y, Kx, Ky, phi, dpx, dpy) -> float:  # noqa: ANN001
         """``sigma_eq`` of the equivalent field (with the drift correction)."""
@@ -425,7 +423,7 @@ def _switch_events(dynamics: _Dynamics, mode: int) -> list:
             # divided by beta^2 > 0: the same sign outside the obstacles, and smooth
             # through their boundaries (beta jumps from +inf to -inf there, 1/beta does
             # not), so a solver step cannot skip the crossing by landing inside
-            beta = dynamics.field.evaluate(*dynamics.lift.position(state))[Out.BETA]
+            beta = dynamics.field.evaluate(*dynamics.lift.position(state))[Out.SHIELD]
             return dynamics.safety_excess(state) / (beta * beta)
 
         meet_constraint.terminal, meet_constraint.direction = True, 1

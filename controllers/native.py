@@ -52,7 +52,7 @@ _CHAIN = r"""
 enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING,
        SAFETY, BETA_MAX, KAPPA, COMMIT, NPARAM };
 enum { F0X, F0Y, KX, KY, PHI, DPHI_X, DPHI_Y, BETA, P, DELTA, DBETA_X, DBETA_Y, DP_X, DP_Y,
-       NFIELD };
+       SHIELD, DSHIELD_X, DSHIELD_Y, NFIELD };
 
 /* sqrt(x^2 + y^2): as controllers.switching_law.length (math.hypot is not libm's hypot) */
 static double norm2d(double x, double y) { return sqrt(x * x + y * y); }
@@ -68,22 +68,13 @@ static double safety_excess(double ux, double uy, double dbx, double dby, double
 }
 
 /* controllers.switching_law.filtered */
-static void filtered(double *ux, double *uy, double dbx, double dby, double allowed,
-                     double turn) {
-  double speed = norm2d(*ux, *uy), norm = norm2d(dbx, dby);
-  if (speed == 0 || norm == 0) return;
-  double nx = dbx / norm, ny = dby / norm;
-  double along = (nx * *ux + ny * *uy) / speed;
-  double cosine = allowed / norm;
-  if (along <= cosine) return;
-  cosine = fmax(-1.0, fmin(1.0, cosine));
-  double sine = sqrt(1.0 - cosine * cosine);
-  double tx = *ux / speed - along * nx, ty = *uy / speed - along * ny;
-  double tangent = norm2d(tx, ty);
-  if (tangent > 1e-12) { tx = tx / tangent; ty = ty / tangent; }
-  else { tx = -turn * ny; ty = turn * nx; }
-  *ux = speed * (cosine * nx + sine * tx);
-  *uy = speed * (cosine * ny + sine * ty);
+static void filtered(double *ux, double *uy, double dbx, double dby, double allowed) {
+  double excess = dbx * *ux + dby * *uy - allowed * norm2d(*ux, *uy);
+  if (excess <= 0) return;
+  double norm2 = dbx * dbx + dby * dby;
+  if (norm2 == 0) return;
+  double scale = excess / norm2;
+  *ux = *ux - scale * dbx; *uy = *uy - scale * dby;
 }
 
 /* controllers.switching_law.normal_limited */
@@ -121,14 +112,15 @@ void patrol_command(const double *prm, double x, double y, double theta,
   int safety = prm[SAFETY] != 0.0;
   double allowed = 0.0, dbx = 0.0, dby = 0.0;
   if (safety) {
-    allowed = prm[KAPPA] * (prm[BETA_MAX] - v[BETA]);
-    dbx = v[DBETA_X]; dby = v[DBETA_Y];
+    allowed = prm[KAPPA] * (prm[BETA_MAX] - v[SHIELD]);
+    dbx = v[DSHIELD_X]; dby = v[DSHIELD_Y];
   }
   if (prm[SWITCHING] == 0.0) {
     ux = F0x + Kx; uy = F0y + Ky;
     if (safety) {
-      filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
-      cap = braking_cap(cap, v[BETA], dbx, dby, prm[BETA_MAX], ux, uy);
+      double nux = ux, nuy = uy;
+      filtered(&ux, &uy, dbx, dby, allowed);
+      cap = braking_cap(cap, v[SHIELD], dbx, dby, prm[BETA_MAX], nux, nuy);
     }
     capped(&ux, &uy, cap); sigma = 1.0;
   } else {
@@ -145,8 +137,9 @@ void patrol_command(const double *prm, double x, double y, double theta,
         double pull = prm[GAIN] * phi / g2;
         ux = ux - pull * dpx; uy = uy - pull * dpy;
         if (safety) {
-          filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
-          cap = braking_cap(cap, v[BETA], dbx, dby, prm[BETA_MAX], ux, uy);
+          double nux = ux, nuy = uy;
+      filtered(&ux, &uy, dbx, dby, allowed);
+          cap = braking_cap(cap, v[SHIELD], dbx, dby, prm[BETA_MAX], nux, nuy);
         }
         capped(&ux, &uy, cap);
         state[0] = 0.0;
@@ -166,8 +159,9 @@ void patrol_command(const double *prm, double x, double y, double theta,
       sigma = state[0];
       ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
       if (safety) {
-        filtered(&ux, &uy, dbx, dby, allowed, prm[COMMIT]);
-        cap = braking_cap(cap, v[BETA], dbx, dby, prm[BETA_MAX], ux, uy);
+        double nux = ux, nuy = uy;
+      filtered(&ux, &uy, dbx, dby, allowed);
+        cap = braking_cap(cap, v[SHIELD], dbx, dby, prm[BETA_MAX], nux, nuy);
       }
       capped(&ux, &uy, cap);
     }

@@ -15,10 +15,10 @@ Two rules (``[control] rule``):
 * ``"robust"`` (default): the same law, plus
 
   1. a *safety filter* on the barrier ``beta = sum 1/w_i`` (a control barrier
-     function along the orbit): the command ``u`` is turned, at the same speed, to
-     the closest direction with ``grad beta . u <= kappa (beta_max - beta) |u|``,
-     i.e. ``dbeta/ds <= kappa (beta_max - beta)`` per metre travelled (closed form,
-     one constraint; invariant under speed caps and time reparametrisations);
+     function): the command ``u`` is projected onto the half-plane
+     ``grad beta . v <= kappa (beta_max - beta) |u|`` (closed form, one constraint;
+     homogeneous in ``u``, so invariant under speed caps and time
+     reparametrisations; Lipschitz);
   2. a *commitment* that leaves a sliding motion which runs into that
      constraint: the branch ``c = sign(u_p)`` (the patrol direction) is kept
      until rule (14) agrees with it again (past a hysteresis in the sampled
@@ -68,48 +68,54 @@ class Out(IntEnum):
     DBETA_Y = 11
     DP_X = 12
     DP_Y = 13
+    SHIELD = 14
+    DSHIELD_X = 15
+    DSHIELD_Y = 16
 
 
 @dataclass(frozen=True)
 class SafetyFilter:
     """The control-barrier constraint of the robust rule.
 
+    Its barrier is the *shield* ``h = sum_i c_i / w_i`` (a field output), with
+    ``c_i = rho_i^2 ((1 + buffer / b_i)^2 - 1)`` and ``b_i`` the smallest semi-axis of
+    ``W_i``; the kept set is ``{h <= 1}``. Outside the obstacles every term is
+    positive, so ``h <= 1`` gives ``w_i >= c_i`` for each ``i``: the level set
+    ``{w_i = c_i}`` is ``W_i`` scaled about its centre by ``1 + buffer / b_i``, which is
+    at least ``buffer`` from ``W_i`` (``docs/safety.md``). The weights make the buffer
+    the same for large and small obstacles (``beta = sum 1/w_i`` itself weighs them
+    by their size).
+
     Attributes:
-      beta_max: the barrier level kept (``beta <= beta_max`` keeps ``buffer`` from every W_i).
+      weights: ``c_i`` per obstacle.
       rate: ``kappa`` (1 / path unit: per metre travelled).
-      buffer: the distance (path units) that ``beta_max`` guarantees.
+      buffer: the distance (path units) the kept set keeps from every ``W_i``.
+      beta_max: the level of the kept set, 1.
     """
 
-    beta_max: float
+    weights: tuple[float, ...]
     rate: float
     buffer: float
+    beta_max: float = 1.0
 
     @classmethod
     def for_obstacles(
         cls, obstacles: Sequence[Ellipse], buffer: float, rate: float
     ) -> SafetyFilter:
-        """``beta_max = 1 / max_i c_i`` with ``c_i = rho_i^2 ((1 + buffer / b_i)^2 - 1)``.
-
-        ``b_i`` is the smallest semi-axis of ``W_i``. Since every term of ``beta`` is
-        positive outside the obstacles, ``beta <= beta_max`` gives ``w_i >= c_i``; the
-        level set ``{w_i = c_i}`` is ``W_i`` scaled about its centre by
-        ``1 + buffer / b_i``, which is at least ``buffer`` from ``W_i`` (``docs/safety.md``).
-        """
+        """The weights ``c_i`` of the obstacles for a buffer (m) and ``kappa`` (1/m)."""
         if not (math.isfinite(buffer) and buffer > 0):
             raise InputError(f"safety buffer must be > 0 (got {buffer})")
         if not (math.isfinite(rate) and rate > 0):
             raise InputError(f"safety rate must be > 0 (got {rate})")
-        if not obstacles:
-            return cls(math.inf, rate, buffer)
-        levels = []
-        for obstacle in obstacles:
-            smallest = obstacle.semi_axes()[1]
-            levels.append(obstacle.rho**2 * ((1.0 + buffer / smallest) ** 2 - 1.0))
-        return cls(1.0 / max(levels), rate, buffer)
+        weights = tuple(
+            obstacle.rho**2 * ((1.0 + buffer / obstacle.semi_axes()[1]) ** 2 - 1.0)
+            for obstacle in obstacles
+        )
+        return cls(weights, rate, buffer)
 
-    def bound(self, beta: float) -> float:
-        """The largest allowed ``dbeta/ds`` (per path unit): ``kappa (beta_max - beta)``."""
-        return self.rate * (self.beta_max - beta)
+    def bound(self, shield: float) -> float:
+        """The largest allowed ``dh/ds`` (per path unit): ``kappa (1 - h)``."""
+        return self.rate * (self.beta_max - shield)
 
 
 def length(x: float, y: float) -> float:
@@ -152,39 +158,29 @@ def safety_excess(ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed:
 
 
 def filtered(
-    ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed: float, turn: float = 1.0
+    ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed: float
 ) -> tuple[float, float]:
-    """The command turned, at the same speed, so that ``grad beta . u <= allowed |u|``.
+    """The closest command to ``u`` with ``grad beta . v <= allowed |u|`` (a projection).
 
-    With ``n = grad beta / |grad beta|`` the constraint asks that the direction ``d`` of
-    ``u`` have ``n . d <= c = allowed / |grad beta|``. A direction that breaks it is
-    replaced by the closest one that meets it, ``d = c n + sqrt(1 - c^2) t`` with ``t``
-    the unit vector orthogonal to ``n`` on the side of ``u`` (``turn`` times ``n`` turned
-    by +90 degrees when ``u`` is parallel to ``n``); where ``c < -1`` no direction meets
-    it and ``d = -n``, the steepest descent of ``beta``. Speed is kept, and the
-    constraint is invariant under any positive scaling of ``u`` (a speed cap, a stiff
-    start): it bounds ``dbeta/ds`` along the orbit.
+    The half-plane's offset scales with the nominal speed ``|u|``: the map is
+    positively homogeneous (a speed cap or the stiff start of the paper's scenes
+    scale it, they do not change it) and Lipschitz in ``u`` and in the state. The
+    correction is along ``grad beta`` only, so the component of ``u`` along the
+    obstacle's edge is kept and the approach slows down. (A first version turned
+    ``u`` at constant speed towards the edge; that map jumps where ``u`` points
+    straight at an obstacle, and in pockets between obstacles the closed loop
+    chattered there.)
 
-    Where ``grad beta = 0`` or ``u = 0`` the constraint does not bind and ``u`` is kept.
+    Where ``grad beta = 0`` the constraint does not depend on ``u`` and ``u`` is kept.
     """
-    speed = length(ux, uy)
-    norm = length(dbeta_x, dbeta_y)
-    if speed == 0 or norm == 0:
+    excess = dbeta_x * ux + dbeta_y * uy - allowed * length(ux, uy)
+    if excess <= 0:
         return ux, uy
-    nx, ny = dbeta_x / norm, dbeta_y / norm
-    along = (nx * ux + ny * uy) / speed
-    cosine = allowed / norm
-    if along <= cosine:
+    norm2 = dbeta_x * dbeta_x + dbeta_y * dbeta_y
+    if norm2 == 0:
         return ux, uy
-    cosine = max(-1.0, min(1.0, cosine))
-    sine = math.sqrt(1.0 - cosine * cosine)
-    tx, ty = ux / speed - along * nx, uy / speed - along * ny
-    tangent = length(tx, ty)
-    if tangent > 1e-12:
-        tx, ty = tx / tangent, ty / tangent
-    else:
-        tx, ty = -turn * ny, turn * nx
-    return speed * (cosine * nx + sine * tx), speed * (cosine * ny + sine * ty)
+    scale = excess / norm2
+    return ux - scale * dbeta_x, uy - scale * dbeta_y
 
 
 BRAKE_DISTANCE_M = 0.3
@@ -208,8 +204,9 @@ def braking_cap(
     ``d = beta (1 - beta / beta_max) / |grad beta|`` is the first-order distance from the
     point to the buffer's edge ``{beta = beta_max}`` (the level ``1/beta = 1/beta_max`` of
     the smooth function ``1/beta``, divided by its gradient), and
-    ``c = max(0, grad beta . u / (|grad beta| |u|))`` how much the (filtered) command
-    ``u`` still heads into the obstacles. The cap is
+    ``c = max(0, grad beta . u / (|grad beta| |u|))`` how much the nominal command
+    ``u`` (before the filter) heads into the obstacles: the more the filter has to
+    bend it, the slower the robot must go to follow the bend. The cap is
     ``cap (1 - (1 - MIN_SPEED_FRACTION) c (1 - min(1, d / BRAKE_DISTANCE_M)))``: full
     speed beyond ``BRAKE_DISTANCE_M`` or along the edge, down to
     ``MIN_SPEED_FRACTION * cap`` when heading straight at it: a robot with limited wheel

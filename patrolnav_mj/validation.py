@@ -96,25 +96,32 @@ def validated_problem(
 
 
 def _check_buffer_clear_of_path(problem: Problem, samples: np.ndarray, source: str) -> None:
-    """Robust rule: the path must stay outside every safety buffer (``docs/safety.md``).
+    """Robust rule: the path must lie in the set the filter keeps (``docs/safety.md``).
 
-    The filter keeps the controlled point ``buffer`` metres from every ``W_i``; a path
-    that comes closer could not be patrolled there.
+    The filter keeps the shield ``sum_i c_i / w_i <= 1``, which is ``buffer`` metres from
+    every ``W_i`` and less room still between obstacles (the terms add up). A path
+    that leaves that set could not be patrolled there.
     """
     safety = problem.field.safety
     if safety is None or len(samples) == 0:
         return
-    for obstacle in problem.obstacles:
-        distances = obstacle.distance(samples)
-        nearest = int(np.argmin(distances))
-        if distances[nearest] < safety.buffer:
-            x, y = samples[nearest]
-            raise InputError(
-                f"{source}: obstacle {obstacle.name!r}: the path passes {distances[nearest]:.3g} m "
-                f"from it (at ({x:.4g}, {y:.4g})), inside the robust rule's safety buffer of "
-                f"{safety.buffer:g} m, which would keep the robot off the path there: lower "
-                '[control] safety_buffer, or use rule = "paper"'
-            )
+    w = np.array([obstacle.w(samples) for obstacle in problem.obstacles])  # (M, K)
+    shield = np.sum(np.asarray(safety.weights)[:, None] / w, axis=0)
+    worst = int(np.argmax(shield))
+    if shield[worst] <= safety.beta_max:
+        return
+    x, y = samples[worst]
+    distances = [float(o.distance(samples[worst : worst + 1])[0]) for o in problem.obstacles]
+    order = np.argsort(distances)
+    near = ", ".join(
+        f"{problem.obstacles[k].name!r} {distances[k]:.3g} m" for k in order[:2] if k < len(order)
+    )
+    raise InputError(
+        f"{source}: the path at ({x:.4g}, {y:.4g}) lies inside the robust rule's safety "
+        f"buffer (shield sum c_i/w_i = {shield[worst]:.4g} > 1; nearest: {near}), "
+        "which would keep the robot off the path there: lower [control] safety_buffer, or use "
+        'rule = "paper"'
+    )
 
 
 def _check_numbers(scenario: Scenario, source: str) -> None:

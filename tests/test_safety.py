@@ -19,7 +19,7 @@ import pytest
 from controllers.kinematic import kinematic_outcome_metrics, run_kinematic
 from controllers.obstacles import Ellipse
 from controllers.outcome import outcome
-from controllers.switching_law import SafetyFilter, filtered, safety_excess
+from controllers.switching_law import SafetyFilter, filtered
 from patrolnav_mj.cli import main
 from patrolnav_mj.scenario_files import load_builtin, parse_scenario
 from patrolnav_mj.scene_families import sliding_trap_family
@@ -53,27 +53,57 @@ def _dense_clearance(problem, trajectory, count=20000):
 # -- the filter and the buffer, against brute force -------------------------------------
 
 
-def test_filter_meets_the_constraint_keeps_the_speed_and_turns_least():
+def _turned(u, gradient, allowed):
+    """The first version of the filter (for the negative control): turn u at its speed."""
+    speed, norm = np.linalg.norm(u), np.linalg.norm(gradient)
+    n, d = gradient / norm, u / speed
+    cosine = allowed / norm
+    if n @ d <= cosine:
+        return u
+    cosine = max(-1.0, min(1.0, cosine))
+    t = d - (n @ d) * n
+    t = t / np.linalg.norm(t) if np.linalg.norm(t) > 1e-12 else np.array([-n[1], n[0]])
+    return speed * (cosine * n + math.sqrt(1 - cosine**2) * t)
+
+
+def test_filter_is_the_projection_onto_the_scaled_half_plane():
     rng = np.random.default_rng(1)
-    angles = np.linspace(-math.pi, math.pi, 200001)
-    directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    for _ in range(200):
+    for _ in range(300):
         u = rng.normal(size=2) * rng.uniform(0.1, 10)
         gradient = rng.normal(size=2) * rng.uniform(0.1, 10)
         allowed = rng.uniform(-0.9, 0.9) * np.linalg.norm(gradient)
         out = np.array(filtered(*u, *gradient, allowed))
-        assert np.linalg.norm(out) == pytest.approx(np.linalg.norm(u), rel=1e-12)
-        assert safety_excess(*out, *gradient, allowed) <= 1e-9 * np.linalg.norm(u)
-        if safety_excess(*u, *gradient, allowed) <= 0:
+        offset = allowed * np.linalg.norm(u)  # the half-plane grad beta . v <= allowed |u|
+        assert gradient @ out <= offset + 1e-9 * np.linalg.norm(u) * np.linalg.norm(gradient)
+        if gradient @ u <= offset:
             assert np.array_equal(out, u)  # a safe command is not touched, bit for bit
             continue
-        feasible = directions @ gradient <= allowed
-        best = directions[feasible][np.argmax(directions[feasible] @ u)]
-        chosen = out / np.linalg.norm(out)
-        assert chosen @ u >= best @ u - 1e-6 * np.linalg.norm(u)  # no feasible one is closer
+        # brute force: no point of the half-plane is closer to u
+        candidates = u + rng.normal(size=(20000, 2)) * np.linalg.norm(out - u) * 2
+        inside = candidates[candidates @ gradient <= offset]
+        assert np.min(np.linalg.norm(inside - u, axis=1)) >= np.linalg.norm(out - u) * (1 - 1e-9)
+        if allowed >= 0:  # the half-plane holds 0: the projection never speeds up
+            assert np.linalg.norm(out) <= np.linalg.norm(u) * (1 + 1e-12)
 
 
-def test_beta_max_keeps_the_buffer_from_every_ellipse():
+def test_filter_is_continuous_where_the_command_points_straight_at_the_obstacle():
+    """Negative control: the first, turning filter jumps there (pockets chattered)."""
+    gradient = np.array([1.0, 0.0])
+    allowed = 0.1
+    for eps in (1e-6, 1e-9):
+        left, right = np.array([1.0, eps]), np.array([1.0, -eps])
+        a, b = (
+            np.array(filtered(*left, *gradient, allowed)),
+            np.array(filtered(*right, *gradient, allowed)),
+        )
+        assert np.linalg.norm(a - b) < 10 * eps
+        assert (
+            np.linalg.norm(_turned(left, gradient, allowed) - _turned(right, gradient, allowed))
+            > 1.0
+        )
+
+
+def test_the_shield_keeps_the_buffer_from_every_ellipse():
     obstacles = [
         Ellipse.from_axes("A", (0.0, 0.0), (1.0, 0.3), 0.4),
         Ellipse.from_axes("B", (2.5, 0.5), (0.5, 0.5)),
@@ -85,13 +115,14 @@ def test_beta_max_keeps_the_buffer_from_every_ellipse():
     points = rng.uniform(-4, 5, size=(200000, 2))
     w = np.array([o.w(points) for o in obstacles])
     outside = np.all(w > 0, axis=0)
-    beta = np.sum(1.0 / w[:, outside], axis=0)
-    distance = np.min([o.distance(points[outside]) for o in obstacles], axis=0)
-    kept = beta <= safety.beta_max
-    assert kept.sum() > 1000 and distance[kept].min() >= buffer - 1e-9
+    shield = np.sum(np.array(safety.weights)[:, None] / w[:, outside], axis=0)
+    distance = np.array([o.distance(points[outside]) for o in obstacles])  # (3, N)
+    kept = shield <= safety.beta_max
+    assert kept.sum() > 1000 and distance[:, kept].min() >= buffer - 1e-9
     # negative control: the level of a buffer ten times smaller lets points closer than 5 cm in
     smaller = SafetyFilter.for_obstacles(obstacles, buffer / 10, 4.0)
-    assert distance[beta <= smaller.beta_max].min() < buffer
+    shield_small = np.sum(np.array(smaller.weights)[:, None] / w[:, outside], axis=0)
+    assert distance[:, shield_small <= 1].min() < buffer
 
 
 # -- the README's own example ---------------------------------------------------------
@@ -346,6 +377,7 @@ def test_a_path_inside_the_safety_buffer_is_refused(tmp_path, capsys):
     path.write_text(CONCENTRIC.format(cx=0.0, rule="robust", buffer=0.05))
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "inside the robust rule's safety buffer of 0.05 m" in err
+    assert err.count("\n") == 1 and "inside the robust rule's safety buffer" in err
+    assert "nearest: 'inner' 0.001 m" in err
     path.write_text(CONCENTRIC.format(cx=0.0, rule="robust", buffer=0.0005))  # negative control
     assert main(["validate", str(path)]) == 0
