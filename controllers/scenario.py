@@ -78,7 +78,7 @@ class ControlConfig:
       rule: the switching rule: ``"robust"`` (rule (14) with the safety filter and the
         commitment, ``docs/safety.md``) or ``"paper"`` (rule (14) alone).
       safety_buffer: robust rule: the distance (m) kept from every C-space ellipse.
-      safety_rate: robust rule: ``kappa`` (1/m) of ``dbeta/ds <= kappa (beta_max - beta)``.
+      safety_rate: robust rule: ``kappa`` (1/m) of ``grad h . u <= kappa (1 - h) |u|``.
     """
 
     u_p: float = 1.0

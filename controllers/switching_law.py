@@ -14,9 +14,10 @@ Two rules (``[control] rule``):
   ``sigma_eq = -(grad phi . F0) / (grad phi . K)``).
 * ``"robust"`` (default): the same law, plus
 
-  1. a *safety filter* on the barrier ``beta = sum 1/w_i`` (a control barrier
-     function): the command ``u`` is projected onto the half-plane
-     ``grad beta . v <= kappa (beta_max - beta) |u|`` (closed form, one constraint;
+  1. a *safety filter* on the shield ``h = sum c_i / w_i`` (a control barrier
+     function; ``beta`` with weights that make ``h <= 1`` the set ``buffer`` metres
+     from every ``W_i``): the command ``u`` is projected onto the half-plane
+     ``grad h . v <= kappa (1 - h) |u|`` (closed form, one constraint;
      homogeneous in ``u``, so invariant under speed caps and time
      reparametrisations; Lipschitz);
   2. a *commitment* that leaves a sliding motion which runs into that
@@ -24,9 +25,9 @@ Two rules (``[control] rule``):
      until rule (14) agrees with it again (past a hysteresis in the sampled
      controller), instead of sliding into a deadlock on ``phi = 0``.
 
-  Then ``beta(t) <= max(beta(0), beta_max)`` along every solution, so the
-  controlled point never enters a ``W_i``; ``beta_max`` is chosen so that
-  ``beta <= beta_max`` keeps it at least ``buffer`` metres from every ``W_i``.
+  Then ``h(t) <= max(h(0), 1)`` along every solution, so the controlled point
+  never enters a ``W_i``, and stays ``buffer`` metres from every ``W_i`` when it
+  starts in ``{h <= 1}``.
 
 Units: path units (= m) and time units (= s in MuJoCo mode).
 """
@@ -48,7 +49,7 @@ DEFAULT_BUFFER_M = 0.05
 """Default safety buffer (m): the robust rule keeps the controlled point this far from every W_i."""
 
 DEFAULT_SAFETY_RATE = 4.0
-"""Default ``kappa`` (1/m) of the safety constraint ``dbeta/ds <= kappa (beta_max - beta)``."""
+"""Default ``kappa`` (1/m) of the safety constraint ``grad h . u <= kappa (1 - h) |u|``."""
 
 
 class Out(IntEnum):
@@ -150,9 +151,9 @@ def capped(ux: float, uy: float, cap: float) -> tuple[float, float]:
 
 
 def safety_excess(ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed: float) -> float:
-    """``grad beta . u - allowed |u|``: > 0 when ``u`` breaks the barrier constraint.
+    """``grad h . u - allowed |u|``: > 0 when ``u`` breaks the barrier constraint.
 
-    ``allowed = kappa (beta_max - beta)`` (:meth:`SafetyFilter.bound`), per unit of path length.
+    ``allowed = kappa (1 - h)`` (:meth:`SafetyFilter.bound`), per unit of path length.
     """
     return dbeta_x * ux + dbeta_y * uy - allowed * length(ux, uy)
 
@@ -160,18 +161,18 @@ def safety_excess(ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed:
 def filtered(
     ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed: float
 ) -> tuple[float, float]:
-    """The closest command to ``u`` with ``grad beta . v <= allowed |u|`` (a projection).
+    """The closest command to ``u`` with ``grad h . v <= allowed |u|`` (a projection).
 
     The half-plane's offset scales with the nominal speed ``|u|``: the map is
     positively homogeneous (a speed cap or the stiff start of the paper's scenes
     scale it, they do not change it) and Lipschitz in ``u`` and in the state. The
-    correction is along ``grad beta`` only, so the component of ``u`` along the
+    correction is along ``grad h`` only, so the component of ``u`` along the
     obstacle's edge is kept and the approach slows down. (A first version turned
     ``u`` at constant speed towards the edge; that map jumps where ``u`` points
     straight at an obstacle, and in pockets between obstacles the closed loop
     chattered there.)
 
-    Where ``grad beta = 0`` the constraint does not depend on ``u`` and ``u`` is kept.
+    Where ``grad h = 0`` the constraint does not depend on ``u`` and ``u`` is kept.
     """
     excess = dbeta_x * ux + dbeta_y * uy - allowed * length(ux, uy)
     if excess <= 0:
@@ -183,10 +184,10 @@ def filtered(
     return ux - scale * dbeta_x, uy - scale * dbeta_y
 
 
-BRAKE_DISTANCE_M = 0.3
+BRAKE_DISTANCE_M = 0.5
 """Sampled robust controller: the speed cap falls linearly over this distance to the buffer."""
 
-MIN_SPEED_FRACTION = 0.15
+MIN_SPEED_FRACTION = 0.05
 """... down to this fraction of the cap at the buffer's edge (so the robot can still turn)."""
 
 
@@ -201,10 +202,10 @@ def braking_cap(
 ) -> float:
     """The sampled robust controller's speed cap near the buffer (an orbit-preserving slow-down).
 
-    ``d = beta (1 - beta / beta_max) / |grad beta|`` is the first-order distance from the
-    point to the buffer's edge ``{beta = beta_max}`` (the level ``1/beta = 1/beta_max`` of
-    the smooth function ``1/beta``, divided by its gradient), and
-    ``c = max(0, grad beta . u / (|grad beta| |u|))`` how much the nominal command
+    ``d = beta (1 - beta / beta_max) / |grad h|`` is the first-order distance from the
+    point to the buffer's edge ``{h = h_max}`` (the level ``1/h = 1/h_max`` of
+    the smooth function ``1/h``, divided by its gradient), and
+    ``c = max(0, grad h . u / (|grad h| |u|))`` how much the nominal command
     ``u`` (before the filter) heads into the obstacles: the more the filter has to
     bend it, the slower the robot must go to follow the bend. The cap is
     ``cap (1 - (1 - MIN_SPEED_FRACTION) c (1 - min(1, d / BRAKE_DISTANCE_M)))``: full

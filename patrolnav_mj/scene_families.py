@@ -71,3 +71,57 @@ def sliding_trap_family(duration_s: float = 20.0) -> list[Scenario]:
 def start_angle(scene: Scenario) -> float:
     """The polar angle (rad) of a scene's start (for tables)."""
     return math.atan2(scene.start.y, scene.start.x)
+
+
+def pocket_family(count: int = 30, seed: int = 7, duration_s: float = 20.0) -> list[Scenario]:
+    """Three-wall pockets, the robot starting inside (found by an adversarial probe).
+
+    A back wall between the start and the circle path and two side walls, tilted
+    up to 15 degrees, leave a concave pocket whose corners the robust rule's first
+    version ran into in MuJoCo (the kinematic runs collapsed there). Random
+    (``numpy.random.default_rng(seed)``): back wall at ``x`` in [2.2, 2.6], pocket
+    half-height in [0.4, 0.7], side-wall half-length in [0.6, 1.0]; the start inside
+    with a random heading; ``u_p`` in {1, -1, 5}.
+    """
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    scenes = []
+    for index in range(count):
+        back = float(rng.uniform(2.2, 2.6))
+        half = float(rng.uniform(0.4, 0.7))
+        length = float(rng.uniform(0.6, 1.0))
+        side_x = back + 0.35 + 0.8 * length
+        walls = (
+            ObstacleConfig(name="Back", center=(back, 0.0), semi_axes=(0.35, half + 0.3)),
+            ObstacleConfig(
+                name="Top",
+                center=(side_x, half + 0.3),
+                semi_axes=(length, 0.3),
+                angle_deg=float(rng.uniform(-15, 15)),
+            ),
+            ObstacleConfig(
+                name="Bot",
+                center=(side_x, -half - 0.3),
+                semi_axes=(length, 0.3),
+                angle_deg=float(rng.uniform(-15, 15)),
+            ),
+        )
+        start = StartConfig(
+            x=round(back + 0.35 + float(rng.uniform(0.2, 0.8)), 3),
+            y=round(float(rng.uniform(-0.3, 0.3)) * half, 3),
+            theta_deg=round(float(rng.uniform(-180, 180)), 1),
+        )
+        u_p = float(rng.choice([1.0, -1.0, 5.0]))
+        scenes.append(
+            Scenario(
+                name=f"pocket-{index}",
+                description="three-wall pocket around the start (adversarial family)",
+                path=PathConfig(expressions=("x^2 + y^2 - 1",)),
+                obstacles=walls,
+                start=start,
+                control=ControlConfig(u_p=u_p),
+                duration_s=duration_s,
+            )
+        )
+    return scenes

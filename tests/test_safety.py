@@ -22,7 +22,7 @@ from controllers.outcome import outcome
 from controllers.switching_law import SafetyFilter, filtered
 from patrolnav_mj.cli import main
 from patrolnav_mj.scenario_files import load_builtin, parse_scenario
-from patrolnav_mj.scene_families import sliding_trap_family
+from patrolnav_mj.scene_families import pocket_family, sliding_trap_family
 from patrolnav_mj.validation import validated_problem
 
 FAMILY = sliding_trap_family()
@@ -381,3 +381,22 @@ def test_a_path_inside_the_safety_buffer_is_refused(tmp_path, capsys):
     assert "nearest: 'inner' 0.001 m" in err
     path.write_text(CONCENTRIC.format(cx=0.0, rule="robust", buffer=0.0005))  # negative control
     assert main(["validate", str(path)]) == 0
+
+
+POCKETS = pocket_family()
+POCKET_DEFAULT = [POCKETS[k] for k in (0, 5, 6, 8, 14, 19, 23)]  # those that broke version 1
+
+
+@pytest.mark.parametrize("scene", POCKET_DEFAULT, ids=[s.name for s in POCKET_DEFAULT])
+def test_pockets_mujoco_no_contact_and_min_w_nonnegative(scene):
+    _check_mujoco(scene)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", POCKETS, ids=[s.name for s in POCKETS])
+def test_pockets_all(scene):
+    problem = validated_problem(scene, source=scene.name)
+    run = run_kinematic(problem)
+    smallest_w, distance = _dense_clearance(problem, run.trajectory, count=4000)
+    assert smallest_w > 0 and distance >= problem.field.safety.buffer - 1e-6
+    _check_mujoco(scene)
