@@ -74,7 +74,7 @@ def test_feedback_linearization_moves_the_offset_point_with_u():
 def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
     import dataclasses
 
-    from controllers.switching_law import braking_cap
+    from controllers.switching_law import Out, braking_cap
     from patrolnav_mj.rollout import make_controller
     from patrolnav_mj.validation import validated_problem
 
@@ -95,9 +95,10 @@ def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
     # towards it), same direction
     controller = make_controller(robust, None)
     ux, uy, sigma = controller.virtual_command(5.0, 0.0)
-    values = robust.field.values((5.0, 0.0))
+    out = robust.field.evaluate(5.0, 0.0)
+    shield, gradient = out[Out.SHIELD], (out[Out.DSHIELD_X], out[Out.DSHIELD_Y])
     expected = braking_cap(
-        controller.speed_cap, values.beta, *values.grad_beta, robust.field.safety.beta_max, *raw
+        controller.speed_cap, shield, *gradient, robust.field.safety.beta_max, *raw
     )
     assert expected < controller.speed_cap
     assert math.hypot(ux, uy) == pytest.approx(expected, rel=1e-12)
