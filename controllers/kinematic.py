@@ -67,8 +67,16 @@ def start_problems(problem: Problem) -> list[str]:
         if float(obstacle.w(np.array([x, y]))) <= 0:
             reasons.append(f"the start ({x:g}, {y:g}) is inside obstacle {obstacle.name!r}")
             continue
+        if not problem.field.has_switching:
+            continue
+        # w >= rho^2 ((1 + room/b)^2 - 1) already proves the distance >= room (the
+        # homothety bound of docs/safety.md): the exact distance only when needed
+        smallest = obstacle.semi_axes()[1]
+        level = obstacle.rho**2 * ((1.0 + room / smallest) ** 2 - 1.0)
+        if float(obstacle.w(np.array([x, y]))) >= level:
+            continue
         gap = float(obstacle.distance(np.array([[x, y]]))[0])
-        if problem.field.has_switching and gap < room:
+        if gap < room:
             reasons.append(
                 f"the start ({x:g}, {y:g}) is {gap:.3g} m from obstacle {obstacle.name!r}, "
                 f"closer than {room:g} m: the robot has no room to stop and turn there "

@@ -203,12 +203,19 @@ def reach_tolerance(footprint_radius: float | None) -> float:
 
 
 def obstacle_entry(
-    obstacles: Sequence[Ellipse], t: np.ndarray, positions: np.ndarray
+    obstacles: Sequence[Ellipse],
+    t: np.ndarray,
+    positions: np.ndarray,
+    values: np.ndarray | None = None,
 ) -> tuple[bool, float | None, str | None]:
-    """``(entered, first time, obstacle name)``: the first sample with some ``w_i < 0``."""
+    """``(entered, first time, obstacle name)``: the first sample with some ``w_i < 0``.
+
+    ``values``: the ``w_i`` at the positions, ``(M, K)``, when already computed.
+    """
     if not obstacles:
         return False, None, None
-    values = np.array([o.w(positions) for o in obstacles])  # (M, K)
+    if values is None:
+        values = np.array([o.w(positions) for o in obstacles])  # (M, K)
     inside = np.flatnonzero(values.min(axis=0) < 0)
     if len(inside) == 0:
         return False, None, None

@@ -490,14 +490,15 @@ def _metrics(
         window = positions[progress.patrol_from :: 10]
         cap = make_controller(problem, None).speed_cap
         asked = expected_patrol_speed(problem.field.batch(window), cap)
-    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, t, positions)
+    w_values = np.array([o.w(positions) for o in problem.obstacles]) if problem.obstacles else None
+    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, t, positions, w_values)
     sliding = np.abs(sigma) < 1.0 - 1e-12
     sign = np.sign(sigma)
     crossings = int(np.sum((sign[1:] != sign[:-1]) & ~sliding[1:] & ~sliding[:-1]))
     entries = int(np.sum(sliding[1:] & ~sliding[:-1]))
     exits = int(np.sum(~sliding[1:] & sliding[:-1]))
     sliding_time = float(np.sum(np.diff(t)[sliding[:-1]])) if len(t) > 1 else 0.0
-    smallest_w = float(min_w(problem.obstacles, positions).min()) if problem.obstacles else None
+    smallest_w = float(w_values.min()) if w_values is not None else None
     return Metrics(
         scenario=problem.scenario.name,
         mode="mujoco",
