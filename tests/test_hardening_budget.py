@@ -15,8 +15,6 @@ over 120 s; now both stop after 4 CPU seconds of Algorithm 1 (about 5-8 s wall).
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import textwrap
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -26,9 +24,7 @@ import pytest
 
 from controllers import budget
 from controllers.errors import InputError
-from tests.hardening_helpers import snapshot
-
-PATROLNAV = str(Path(sys.executable).with_name("patrolnav"))
+from tests.hardening_helpers import run_measured
 
 OFFENDER = "(x^2+y^2-1)*(1 + (x^2 + y^2)^7/1000) + x^5*y^5/1000"
 
@@ -100,32 +96,7 @@ ACCEPTED = [
 
 def run_cli(args: list[str], folder: Path, text: str | None) -> dict:
     """Run ``patrolnav ARGS`` in ``folder``; status, output, CPU and wall seconds."""
-    if text is not None:
-        (folder / "s.toml").write_text(text)
-    before = snapshot(folder)
-    start = time.monotonic()
-    process = subprocess.Popen(
-        [PATROLNAV, *args],
-        cwd=folder,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PATROLNAV_CHECK_BUDGET_S": ""},
-    )
-    stdout = process.stdout.read()
-    stderr = process.stderr.read()
-    _, status, usage = os.wait4(process.pid, 0)
-    process.returncode = os.waitstatus_to_exitcode(status)
-    process.stdout.close()
-    process.stderr.close()
-    return {
-        "status": process.returncode,
-        "stdout": stdout,
-        "stderr": stderr,
-        "cpu": usage.ru_utime + usage.ru_stime,
-        "wall": time.monotonic() - start,
-        "unchanged": snapshot(folder) == before,
-    }
+    return run_measured(args, folder, text)
 
 
 @pytest.fixture(scope="module")

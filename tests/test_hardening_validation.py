@@ -24,21 +24,15 @@ singular, multi-component and unbounded paths, ``control_rate_hz = 1e-9`` and
 from __future__ import annotations
 
 import math
-import os
 import re
-import subprocess
-import sys
 import textwrap
-import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
 from controllers import budget
-from tests.hardening_helpers import snapshot
-
-PATROLNAV = str(Path(sys.executable).with_name("patrolnav"))
+from tests.hardening_helpers import run_measured
 
 CPU_BOUND = 1.0 + budget.ALGORITHM1_SECONDS + budget.CERTIFY_SECONDS
 """CPU seconds for one ``validate``: start-up and the two budgets (the degree-60 case: 4.3 s)."""
@@ -215,31 +209,7 @@ POINT = re.compile(r"\((-?[0-9.e+-]+), (-?[0-9.e+-]+)\)")
 
 def validate(folder: Path, text: str | None, target: str = "s.toml") -> dict:
     """``patrolnav validate`` in ``folder``: status, output, CPU and wall seconds."""
-    if text is not None:
-        (folder / target).write_text(text)
-    before = snapshot(folder)
-    start = time.monotonic()
-    process = subprocess.Popen(
-        [PATROLNAV, "validate", target],
-        cwd=folder,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PATROLNAV_CHECK_BUDGET_S": ""},
-    )
-    stdout, stderr = process.stdout.read(), process.stderr.read()
-    _, status, usage = os.wait4(process.pid, 0)
-    process.returncode = os.waitstatus_to_exitcode(status)
-    process.stdout.close()
-    process.stderr.close()
-    return {
-        "status": process.returncode,
-        "stdout": stdout,
-        "stderr": stderr,
-        "cpu": usage.ru_utime + usage.ru_stime,
-        "wall": time.monotonic() - start,
-        "unchanged": snapshot(folder) == before,
-    }
+    return run_measured(["validate", target], folder, text, target)
 
 
 @pytest.fixture(scope="module")
