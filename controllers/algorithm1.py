@@ -8,7 +8,7 @@ coefficients, ``V = V(p_1, ..., p_s)``.
    order with ``e_1 > e_2 > ... > e_s`` and lex ``x_1 > ... > x_n`` inside a
    position (sympy: ``order='ilex', TOP=False``; Singular: ``(c, lp)``).
 2. ``nu_i`` = number of basis elements whose first ``s - i`` entries vanish
-   (the printed algorithm's ``n`` reads ``s``, see SPEC section 2).
+   (the printed algorithm's ``n`` reads ``s``, see docs/paper.md, "Errata and readings").
 3. ``lambda_i = sum_{j = nu_{i-1} + 1}^{nu_i} [c_j]_{s-i+1} c_j``.
 4. ``Lambda = [lambda_s ... lambda_1]`` (an ``s x s`` matrix, lower
    triangular with sum-of-squares diagonal for this order).

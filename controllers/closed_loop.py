@@ -11,7 +11,7 @@ For a planar path ``V = V(p)`` (``s = 1``, ``n = 2``) with Algorithm 1's
 
 For the unit circle ``phi = X dbeta/dY - Y dbeta/dX``: ``{phi <= 0}`` is the
 set Lambda of eq. (16). (Eq. (14) prints ``<= 0`` on both branches; the
-second one is ``> 0``, SPEC section 2.)
+second one is ``> 0``: docs/paper.md, "Errata and readings".)
 
 Scaling of ``f``: Algorithm 1's representative ``f_alg`` of the unit circle
 is half of the paper's eq. (12), ``f = -(X, Y) p``, which the paper simulates

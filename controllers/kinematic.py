@@ -137,7 +137,7 @@ def run_kinematic(
 
 
 def kinematic_metrics(problem: Problem, trajectory: HybridTrajectory, *, model: str) -> Metrics:
-    """The SPEC's metrics of a kinematic trajectory."""
+    """The metrics (docs/paper.md, "Contracts") of a kinematic trajectory."""
     positions = trajectory.positions
     entries = [e.t for e in trajectory.events if e.kind == "enter_obstacle"]
     trajectory_entries = [e.obstacle for e in trajectory.events if e.kind == "enter_obstacle"]

@@ -1,4 +1,4 @@
-"""Run metrics (SPEC section 4), shared by the kinematic and the MuJoCo modes.
+"""Run metrics (docs/paper.md, "Contracts"), shared by the kinematic and the MuJoCo modes.
 
 All lengths are path units (metres in MuJoCo scenes), times are the run's
 time units (paper time units kinematically, seconds in MuJoCo).

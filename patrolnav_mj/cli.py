@@ -1,4 +1,4 @@
-"""The ``patrolnav`` command line (SPEC section 4).
+"""The ``patrolnav`` command line (docs/paper.md, "Contracts").
 
 Every rejected input ends with one line on stderr and exit status 2; Ctrl-C
 ends with a line and status 130. Outputs are written atomically (temporary

@@ -30,7 +30,7 @@ def orbit_distance(a: np.ndarray, b: np.ndarray, spacing: float = 1e-3) -> float
 
 
 def rk4_fixed(rhs, x0, dt, steps):
-    """Plain fixed-step RK4 (the trap SPEC section 2 warns about)."""
+    """Plain fixed-step RK4 (the trap of docs/paper.md, "Errata and readings")."""
     x = np.array(x0, float)
     out = [x.copy()]
     for _ in range(steps):

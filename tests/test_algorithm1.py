@@ -57,7 +57,7 @@ def test_module_basis_equals_the_independent_ideal_basis_when_s_is_1(syntheses, 
 def test_3d_circle_basis_nu_and_lambda(syntheses):
     result = syntheses["circle3d"]
     x, y, _z = result.variables
-    # hand computation (SPEC section 2 reading of steps 2-4 with n -> s)
+    # hand computation (docs/paper.md reading of steps 2-4 with n -> s)
     assert result.basis == ((0, 1), (x, 0), (y, 0))
     assert result.nu == (0, 1, 3)
     assert result.Lambda == sp.Matrix([[x**2 + y**2, 0], [0, 1]])
