@@ -17,7 +17,7 @@ def _text(expression: sp.Expr) -> str:
 
 
 def synthesis_to_json(result: Synthesis) -> dict[str, Any]:
-    """The ``synth --json`` document (docs/paper.md, "Contracts"): exact strings for every expression."""
+    """The ``synth --json`` document (docs/paper.md, "Contracts"): exact strings throughout."""
     singular = result.singular
     domain = result.domain
     return {

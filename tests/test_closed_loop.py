@@ -70,7 +70,8 @@ def test_gradient_of_phi_matches_finite_differences(paper_problems):
 
 
 def test_magnitude_at_the_start_matches_spec(paper_problems):
-    # docs/paper.md ("Filippov and the stiff start"): at x0 = (5, 0) |beta p^2 g| is about 2e4 (fig2's single obstacle)
+    # docs/paper.md ("Filippov and the stiff start"): at x0 = (5, 0) |beta p^2 g| is about
+    # 2e4 (fig2's single obstacle)
     values = paper_problems["paper-fig2"].field.values((5.0, 0.0))
     assert np.linalg.norm(values.K) == pytest.approx(8 * 24**2 * 5, rel=1e-12)
 

@@ -120,7 +120,8 @@ def test_negative_control_without_avoidance_enters_w1(paper_problems):
 
 
 def test_fixed_step_rk4_at_1e_3_is_wrong(paper_problems, paper_runs):
-    # the trap of docs/paper.md ("Filippov and the stiff start"): the reference is right (analytic p law above), RK4 is not
+    # the trap of docs/paper.md ("Filippov and the stiff start"): the reference is right
+    # (analytic p law above), RK4 is not
     field = paper_problems["paper-fig2"].field
     steps = 1000
     try:
