@@ -42,10 +42,9 @@ from controllers.closed_loop import SupervisoryField
 from controllers.lifts import point_offset_linearization
 from controllers.switching_law import (
     Out,
-    braking_cap,
     capped,
     equivalent_sigma,
-    filtered,
+    guarded,
     normal_limited,
     rule_sigma,
     safety_excess,
@@ -134,9 +133,7 @@ class PatrolController:
         if not self._switching:
             ux, uy = F0x + Kx, F0y + Ky
             if safety is not None:
-                nominal = ux, uy
-                ux, uy = filtered(ux, uy, dbx, dby, allowed)
-                cap = braking_cap(cap, values[Out.SHIELD], dbx, dby, safety.beta_max, *nominal)
+                ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
             return (*capped(ux, uy, cap), 1.0)
         normal_F0 = dpx * F0x + dpy * F0y
         normal_K = dpx * Kx + dpy * Ky
@@ -154,9 +151,7 @@ class PatrolController:
                 pull = self.sliding_gain * phi / gradient2
                 ux, uy = ux - pull * dpx, uy - pull * dpy
                 if safety is not None:
-                    nominal = ux, uy
-                    ux, uy = filtered(ux, uy, dbx, dby, allowed)
-                    cap = braking_cap(cap, values[Out.SHIELD], dbx, dby, safety.beta_max, *nominal)
+                    ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
                 self._sigma = NO_BRANCH
                 return (*capped(ux, uy, cap), sigma)
             # robust rule: the sliding motion meets the barrier constraint
@@ -171,9 +166,7 @@ class PatrolController:
         sigma = self._sigma
         ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
         if safety is not None:
-            nominal = ux, uy
-            ux, uy = filtered(ux, uy, dbx, dby, allowed)
-            cap = braking_cap(cap, values[Out.SHIELD], dbx, dby, safety.beta_max, *nominal)
+            ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
         return (*capped(ux, uy, cap), sigma)
 
     def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:

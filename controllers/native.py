@@ -50,7 +50,7 @@ _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _CHAIN = r"""
 /* the chain of controllers.drive, in the same order of operations */
 enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING,
-       SAFETY, BETA_MAX, KAPPA, COMMIT, NPARAM };
+       SAFETY, LEVEL, KAPPA, COMMIT, NPARAM };
 enum { F0X, F0Y, KX, KY, PHI, DPHI_X, DPHI_Y, BETA, P, DELTA, DBETA_X, DBETA_Y, DP_X, DP_Y,
        SHIELD, DSHIELD_X, DSHIELD_Y, NFIELD };
 
@@ -90,14 +90,22 @@ static void normal_limited(double *ux, double *uy, double p, double dpx, double 
 }
 
 /* controllers.switching_law.braking_cap */
-static double braking_cap(double cap, double beta, double dbx, double dby, double beta_max,
+static double braking_cap(double cap, double shield, double dbx, double dby, double level,
                           double ux, double uy) {
   double norm = norm2d(dbx, dby), speed = norm2d(ux, uy);
-  if (norm == 0 || speed == 0 || !isfinite(beta_max)) return cap;
+  if (norm == 0 || speed == 0 || !isfinite(level)) return cap;
   double heading_in = fmax(0.0, (dbx * ux + dby * uy) / (norm * speed));
-  double distance = beta > 0 ? beta * (1.0 - beta / beta_max) / norm : 0.0;
+  double distance = shield > 0 ? shield * (1.0 - shield / level) / norm : 0.0;
   double closeness = 1.0 - fmin(1.0, fmax(0.0, distance / BRAKE_DISTANCE_M));
   return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness);
+}
+
+/* controllers.switching_law.guarded: filter the nominal command, brake from it */
+static void guarded(double *ux, double *uy, double *cap, double shield, double dbx, double dby,
+                    double allowed, double level) {
+  double nux = *ux, nuy = *uy;
+  filtered(ux, uy, dbx, dby, allowed);
+  *cap = braking_cap(*cap, shield, dbx, dby, level, nux, nuy);
 }
 
 /* state[0]: the branch in force (0: none yet / sliding); state[1]: committed (robust rule) */
@@ -112,16 +120,12 @@ void patrol_command(const double *prm, double x, double y, double theta,
   int safety = prm[SAFETY] != 0.0;
   double allowed = 0.0, dbx = 0.0, dby = 0.0;
   if (safety) {
-    allowed = prm[KAPPA] * (prm[BETA_MAX] - v[SHIELD]);
+    allowed = prm[KAPPA] * (prm[LEVEL] - v[SHIELD]);
     dbx = v[DSHIELD_X]; dby = v[DSHIELD_Y];
   }
   if (prm[SWITCHING] == 0.0) {
     ux = F0x + Kx; uy = F0y + Ky;
-    if (safety) {
-      double nux = ux, nuy = uy;
-      filtered(&ux, &uy, dbx, dby, allowed);
-      cap = braking_cap(cap, v[SHIELD], dbx, dby, prm[BETA_MAX], nux, nuy);
-    }
+    if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
     capped(&ux, &uy, cap); sigma = 1.0;
   } else {
     double nF0 = dpx * F0x + dpy * F0y;
@@ -136,11 +140,7 @@ void patrol_command(const double *prm, double x, double y, double theta,
         capped(&ux, &uy, cap);
         double pull = prm[GAIN] * phi / g2;
         ux = ux - pull * dpx; uy = uy - pull * dpy;
-        if (safety) {
-          double nux = ux, nuy = uy;
-      filtered(&ux, &uy, dbx, dby, allowed);
-          cap = braking_cap(cap, v[SHIELD], dbx, dby, prm[BETA_MAX], nux, nuy);
-        }
+        if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
         capped(&ux, &uy, cap);
         state[0] = 0.0;
         slid = 1;
@@ -158,11 +158,7 @@ void patrol_command(const double *prm, double x, double y, double theta,
       }
       sigma = state[0];
       ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
-      if (safety) {
-        double nux = ux, nuy = uy;
-      filtered(&ux, &uy, dbx, dby, allowed);
-        cap = braking_cap(cap, v[SHIELD], dbx, dby, prm[BETA_MAX], nux, nuy);
-      }
+      if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
       capped(&ux, &uy, cap);
     }
   }
@@ -287,7 +283,7 @@ class NativeController:
                 drive.max_wheel_speed,
                 1.0 if controller.field.has_switching else 0.0,
                 0.0 if safety is None else 1.0,
-                0.0 if safety is None else safety.beta_max,
+                0.0 if safety is None else safety.level,
                 0.0 if safety is None else safety.rate,
                 controller.field.commit_sign,
             ]

@@ -91,13 +91,13 @@ class SafetyFilter:
       weights: ``c_i`` per obstacle.
       rate: ``kappa`` (1 / path unit: per metre travelled).
       buffer: the distance (path units) the kept set keeps from every ``W_i``.
-      beta_max: the level of the kept set, 1.
+      level: the level of the kept set ``{h <= level}``, 1.
     """
 
     weights: tuple[float, ...]
     rate: float
     buffer: float
-    beta_max: float = 1.0
+    level: float = 1.0
 
     @classmethod
     def for_obstacles(
@@ -116,7 +116,7 @@ class SafetyFilter:
 
     def bound(self, shield: float) -> float:
         """The largest allowed ``dh/ds`` (per path unit): ``kappa (1 - h)``."""
-        return self.rate * (self.beta_max - shield)
+        return self.rate * (self.level - shield)
 
 
 def length(x: float, y: float) -> float:
@@ -193,16 +193,16 @@ MIN_SPEED_FRACTION = 0.05
 
 def braking_cap(
     cap: float,
-    beta: float,
-    dbeta_x: float,
-    dbeta_y: float,
-    beta_max: float,
+    shield: float,
+    dshield_x: float,
+    dshield_y: float,
+    level: float,
     ux: float,
     uy: float,
 ) -> float:
     """The sampled robust controller's speed cap near the buffer (an orbit-preserving slow-down).
 
-    ``d = beta (1 - beta / beta_max) / |grad h|`` is the first-order distance from the
+    ``d = h (1 - h / level) / |grad h|`` is the first-order distance from the
     point to the buffer's edge ``{h = h_max}`` (the level ``1/h = 1/h_max`` of
     the smooth function ``1/h``, divided by its gradient), and
     ``c = max(0, grad h . u / (|grad h| |u|))`` how much the nominal command
@@ -215,12 +215,12 @@ def braking_cap(
     (``docs/safety.md``). Scaling the command changes neither the constraint (it is
     homogeneous in ``u``) nor the orbit.
     """
-    norm = length(dbeta_x, dbeta_y)
+    norm = length(dshield_x, dshield_y)
     speed = length(ux, uy)
-    if norm == 0 or speed == 0 or not math.isfinite(beta_max):
+    if norm == 0 or speed == 0 or not math.isfinite(level):
         return cap
-    heading_in = max(0.0, (dbeta_x * ux + dbeta_y * uy) / (norm * speed))
-    distance = beta * (1.0 - beta / beta_max) / norm if beta > 0 else 0.0
+    heading_in = max(0.0, (dshield_x * ux + dshield_y * uy) / (norm * speed))
+    distance = shield * (1.0 - shield / level) / norm if shield > 0 else 0.0
     closeness = 1.0 - min(1.0, max(0.0, distance / BRAKE_DISTANCE_M))
     return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness)
 
@@ -253,3 +253,22 @@ def normal_limited(
         return ux, uy
     excess = (normal - math.copysign(limit, normal)) / norm
     return ux - excess * dp_x, uy - excess * dp_y
+
+
+def guarded(
+    ux: float,
+    uy: float,
+    cap: float,
+    shield: float,
+    dshield_x: float,
+    dshield_y: float,
+    safety: SafetyFilter,
+) -> tuple[float, float, float]:
+    """The sampled robust controller's last stage: ``(ux, uy, cap)`` filtered and braked.
+
+    :func:`filtered` on the nominal command ``u``, and :func:`braking_cap` from how much
+    ``u`` heads into the obstacles; the caller then caps the command to ``cap``.
+    """
+    allowed = safety.bound(shield)
+    vx, vy = filtered(ux, uy, dshield_x, dshield_y, allowed)
+    return vx, vy, braking_cap(cap, shield, dshield_x, dshield_y, safety.level, ux, uy)

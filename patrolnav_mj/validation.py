@@ -108,7 +108,7 @@ def _check_buffer_clear_of_path(problem: Problem, samples: np.ndarray, source: s
     w = np.array([obstacle.w(samples) for obstacle in problem.obstacles])  # (M, K)
     shield = np.sum(np.asarray(safety.weights)[:, None] / w, axis=0)
     worst = int(np.argmax(shield))
-    if shield[worst] <= safety.beta_max:
+    if shield[worst] <= safety.level:
         return
     x, y = samples[worst]
     distances = [float(o.distance(samples[worst : worst + 1])[0]) for o in problem.obstacles]

@@ -97,9 +97,7 @@ def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
     ux, uy, sigma = controller.virtual_command(5.0, 0.0)
     out = robust.field.evaluate(5.0, 0.0)
     shield, gradient = out[Out.SHIELD], (out[Out.DSHIELD_X], out[Out.DSHIELD_Y])
-    expected = braking_cap(
-        controller.speed_cap, shield, *gradient, robust.field.safety.beta_max, *raw
-    )
+    expected = braking_cap(controller.speed_cap, shield, *gradient, robust.field.safety.level, *raw)
     assert expected < controller.speed_cap
     assert math.hypot(ux, uy) == pytest.approx(expected, rel=1e-12)
     np.testing.assert_allclose(np.array([ux, uy]) / expected, raw / np.linalg.norm(raw), atol=1e-12)

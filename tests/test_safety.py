@@ -117,7 +117,7 @@ def test_the_shield_keeps_the_buffer_from_every_ellipse():
     outside = np.all(w > 0, axis=0)
     shield = np.sum(np.array(safety.weights)[:, None] / w[:, outside], axis=0)
     distance = np.array([o.distance(points[outside]) for o in obstacles])  # (3, N)
-    kept = shield <= safety.beta_max
+    kept = shield <= safety.level
     assert kept.sum() > 1000 and distance[:, kept].min() >= buffer - 1e-9
     # negative control: the level of a buffer ten times smaller lets points closer than 5 cm in
     smaller = SafetyFilter.for_obstacles(obstacles, buffer / 10, 4.0)
