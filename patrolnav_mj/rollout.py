@@ -241,45 +241,43 @@ def rollout(
     stuck_window = max(1, round(STUCK_TIME_S / dt))
     bar = _progress_bar(steps, dt, enabled=progress)
     done = 0
-    installed = _dispatch_installed(dispatch, data, compiled)
-    installed.__enter__()
-    try:
-        for k in range(steps):
-            if qpos_log is not None:
-                qpos_log[k] = data.qpos
-                qvel_log[k] = data.qvel
-            if python_step is None:
-                mujoco.mj_step(model, data)  # the dispatcher runs this rollout's controller
-            else:
-                mujoco.mj_step1(model, data)
-                python_step()
-                mujoco.mj_step2(model, data)
-            done = k + 1
-            if sensordata[contact_sensor]:
-                contact_steps += 1
-                contacts.extend(_robot_obstacle_contacts(model, data, scene, k * dt))
-            if k % CLEARANCE_EVERY == 0 and scene.obstacle_geoms:
-                clearance = min(clearance, _clearance(model, data, scene))
-            if k % WARNING_CHECK_EVERY == 0:
-                problem_text = _instability(model, data)
-                if problem_text:
-                    status, message = "unstable", f"t = {k * dt:.3f} s: {problem_text}"
-                    break
-                if k >= stuck_window:
-                    moved = float(np.hypot(*(log[k, :2] - log[k - stuck_window, :2])))
-                    if moved < STUCK_DISTANCE:
-                        status = "stuck"
-                        message = (
-                            f"t = {k * dt:.3f} s: the controlled point moved {moved:.3g} m in "
-                            f"the last {STUCK_TIME_S:g} s (at {log[k, 0]:.3f}, {log[k, 1]:.3f})"
-                        )
+    with _dispatch_installed(dispatch, data, compiled):
+        try:
+            for k in range(steps):
+                if qpos_log is not None:
+                    qpos_log[k] = data.qpos
+                    qvel_log[k] = data.qvel
+                if python_step is None:
+                    mujoco.mj_step(model, data)  # the dispatcher runs this rollout's controller
+                else:
+                    mujoco.mj_step1(model, data)
+                    python_step()
+                    mujoco.mj_step2(model, data)
+                done = k + 1
+                if sensordata[contact_sensor]:
+                    contact_steps += 1
+                    contacts.extend(_robot_obstacle_contacts(model, data, scene, k * dt))
+                if k % CLEARANCE_EVERY == 0 and scene.obstacle_geoms:
+                    clearance = min(clearance, _clearance(model, data, scene))
+                if k % WARNING_CHECK_EVERY == 0:
+                    problem_text = _instability(model, data)
+                    if problem_text:
+                        status, message = "unstable", f"t = {k * dt:.3f} s: {problem_text}"
                         break
-            if bar is not None and k % 500 == 0:
-                bar.update(min(500, steps - k))
-    finally:
-        installed.__exit__(None, None, None)
-        if bar is not None:
-            bar.close()
+                    if k >= stuck_window:
+                        moved = float(np.hypot(*(log[k, :2] - log[k - stuck_window, :2])))
+                        if moved < STUCK_DISTANCE:
+                            status = "stuck"
+                            message = (
+                                f"t = {k * dt:.3f} s: the controlled point moved {moved:.3g} m in "
+                                f"the last {STUCK_TIME_S:g} s (at {log[k, 0]:.3f}, {log[k, 1]:.3f})"
+                            )
+                            break
+                if bar is not None and k % 500 == 0:
+                    bar.update(min(500, steps - k))
+        finally:
+            if bar is not None:
+                bar.close()
     # the state after the last step: kinematics without the callback
     mujoco.mj_kinematics(model, data)
     log[done, :3] = site[0], site[1], math.atan2(xmat[3], xmat[0])
