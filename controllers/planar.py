@@ -105,24 +105,21 @@ class NumericPolynomial:
 
     def __call__(self, points: np.typing.ArrayLike) -> np.ndarray:
         """Values at points ``(N, n)`` -> ``(N,)``."""
-        points = np.atleast_2d(np.asarray(points, dtype=float))
-        if self.terms == 0:
-            return np.zeros(len(points))
-        out = np.empty(len(points))
-        for start in range(0, len(points), _CHUNK):
-            block = points[start : start + _CHUNK]
-            out[start : start + len(block)] = self._term_values(block).sum(axis=1)
-        return out
+        return self._summed(points, absolute=False)
 
     def magnitude(self, points: np.typing.ArrayLike) -> np.ndarray:
         """``sum_t |a_t x^(e_t)|`` at points: the scale of the rounding error of a value."""
+        return self._summed(points, absolute=True)
+
+    def _summed(self, points: np.typing.ArrayLike, *, absolute: bool) -> np.ndarray:
+        """The sum of the terms (or of their absolute values) at points, in chunks."""
         points = np.atleast_2d(np.asarray(points, dtype=float))
         if self.terms == 0:
             return np.zeros(len(points))
         out = np.empty(len(points))
         for start in range(0, len(points), _CHUNK):
-            block = points[start : start + _CHUNK]
-            out[start : start + len(block)] = np.abs(self._term_values(block)).sum(axis=1)
+            terms = self._term_values(points[start : start + _CHUNK])
+            out[start : start + len(terms)] = (np.abs(terms) if absolute else terms).sum(axis=1)
         return out
 
     def rounding(self, magnitude: np.ndarray) -> np.ndarray:
