@@ -6,7 +6,6 @@ Collisions here are the controlled point entering a C-space obstacle ``W_i``
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +21,6 @@ from controllers.metrics import (
     obstacle_entry,
     path_progress,
 )
-from controllers.obstacles import min_w
 from controllers.scenario import Problem
 
 SINGULAR_START_DISTANCE = 0.01
@@ -139,12 +137,13 @@ def run_kinematic(
 def kinematic_metrics(problem: Problem, trajectory: HybridTrajectory, *, model: str) -> Metrics:
     """The metrics (docs/paper.md, "Contracts") of a kinematic trajectory."""
     positions = trajectory.positions
-    entries = [e.t for e in trajectory.events if e.kind == "enter_obstacle"]
-    trajectory_entries = [e.obstacle for e in trajectory.events if e.kind == "enter_obstacle"]
-    inside = min_w(problem.obstacles, positions) < 0
-    first_inside = float(trajectory.t[np.argmax(inside)]) if np.any(inside) else None
-    candidates = [t for t in [*entries[:1], first_inside] if t is not None]
-    first_contact = min(candidates) if candidates else None
+    # the first entry: located exactly by an event, or seen in a sample (whichever is first)
+    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, trajectory.t, positions)
+    events = [e for e in trajectory.events if e.kind == "enter_obstacle"]
+    if events and (entry_time is None or events[0].t < entry_time):
+        entered, entry_time = True, events[0].t
+        entry_name = problem.obstacles[events[0].obstacle].name
+    first_contact = entry_time
     distance, smallest_w = clearance(problem.obstacles, positions)
     progress = path_progress(
         trajectory.t, positions, trajectory.velocities, problem.geometry, settle=SETTLE_TIME
@@ -155,10 +154,6 @@ def kinematic_metrics(problem: Problem, trajectory: HybridTrajectory, *, model: 
         asked = expected_patrol_speed(
             problem.field.batch(window), problem.scenario.control.speed_limit
         )
-    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, trajectory.t, positions)
-    if entries:
-        entered, entry_time = True, min(entries[0], entry_time or math.inf)
-        entry_name = entry_name or problem.obstacles[trajectory_entries[0]].name
     final = positions[-1]
     return Metrics(
         scenario=problem.scenario.name,
