@@ -9,11 +9,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers.obstacles import Ellipse, min_w
 from controllers.path_geometry import PathGeometry
+
+if TYPE_CHECKING:
+    from controllers.scenario import Problem
 
 REACH_TOLERANCE = 0.01
 """The path counts as reached when the distance to ``V`` first drops below this (path units)."""
@@ -238,7 +242,7 @@ def expected_patrol_speed(field_values: np.ndarray, cap: float | None) -> float 
 
 
 def failed_run_metrics(
-    problem: object,
+    problem: Problem,
     status: str,
     message: str,
     *,
@@ -250,7 +254,7 @@ def failed_run_metrics(
     For a kinematic run the integrator could not finish (``unstable``) and for a
     MuJoCo start that cannot be simulated (``invalid_start``).
     """
-    scenario = problem.scenario  # type: ignore[attr-defined]
+    scenario = problem.scenario
     mujoco = mode == "mujoco"
     return Metrics(
         scenario=scenario.name,
@@ -265,9 +269,9 @@ def failed_run_metrics(
         path_error_rms_m=None,
         patrol_speed_mean=None,
         switches=0 if mujoco else None,
-        final_state=(*problem.start_point, problem.start_heading if mujoco else 0.0),  # type: ignore[attr-defined]
+        final_state=(*problem.start_point, problem.start_heading if mujoco else 0.0),
         model=model,
         status=status,
         message=message,
-        rule=problem.field.rule,  # type: ignore[attr-defined]
+        rule=problem.field.rule,
     )

@@ -36,11 +36,15 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
 
 from controllers.budget import Deadline, TooHardError
+
+if TYPE_CHECKING:
+    from controllers.algorithm1 import Synthesis
 
 _EPS = float(np.finfo(float).eps)
 
@@ -642,3 +646,28 @@ def _split(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 )
             )
     return np.concatenate(new_lo), np.concatenate(new_hi)
+
+
+def certainly_empty(result: Synthesis) -> bool:
+    """True when a planar curve provably has no real point (certified radius, no crossing).
+
+    ``bounding_radius`` certifies ``p != 0`` outside a disc; inside, lines through
+    every critical point of ``p`` cross each bounded component (:func:`sample_curve`).
+    Without a certificate (or for ``s != 1``, ``n != 2``) this says ``False``.
+    """
+    if result.s != 1 or result.n != 2:
+        return False
+    p, variables = result.p[0], result.variables
+    try:
+        deadline = Deadline(2.0, "the empty-path check")
+        radius = bounding_radius(p, variables, deadline)
+        if radius is None:
+            return False
+        singular = result.singular
+        through = [pt for pt in (singular.real_points or ()) if len(pt) == 2]
+        box = (-radius, radius, -radius, radius)
+        numeric = NumericPolynomial.from_expression(p, variables)
+        sample = sample_curve(numeric, box, 400, deadline, through=through)
+    except (TooHardError, ValueError, TypeError):
+        return False
+    return len(sample.points) == 0

@@ -45,7 +45,9 @@ def synth(args: argparse.Namespace) -> int:
         except InputError as error:
             raise InputError(f"expression {index} ({text[:40]!r}): {error}") from None
     result = synthesize(polynomials, variables)
-    empty = _certainly_empty(result)
+    from controllers.planar import certainly_empty
+
+    empty = certainly_empty(result)
     if args.json:
         document = synthesis_to_json(result)
         document["path_empty"] = empty
@@ -58,34 +60,6 @@ def synth(args: argparse.Namespace) -> int:
                 "D_V above is a level set of sum p_i^2 with nothing to converge to."
             )
     return 0
-
-
-def _certainly_empty(result: object) -> bool:
-    """True when a planar curve provably has no real point (certified radius, no crossing).
-
-    ``bounding_radius`` certifies ``p != 0`` outside a disc; inside, lines through
-    every critical point of ``p`` cross each bounded component (:func:`sample_curve`).
-    Without a certificate (or for ``s != 1``, ``n != 2``) this says ``False``.
-    """
-    from controllers.budget import Deadline, TooHardError
-    from controllers.planar import NumericPolynomial, bounding_radius, sample_curve
-
-    if result.s != 1 or result.n != 2:  # type: ignore[attr-defined]
-        return False
-    p, variables = result.p[0], result.variables  # type: ignore[attr-defined]
-    try:
-        deadline = Deadline(2.0, "the empty-path check")
-        radius = bounding_radius(p, variables, deadline)
-        if radius is None:
-            return False
-        singular = result.singular  # type: ignore[attr-defined]
-        through = [pt for pt in (singular.real_points or ()) if len(pt) == 2]
-        box = (-radius, radius, -radius, radius)
-        numeric = NumericPolynomial.from_expression(p, variables)
-        sample = sample_curve(numeric, box, 400, deadline, through=through)
-    except (TooHardError, ValueError, TypeError):
-        return False
-    return len(sample.points) == 0
 
 
 def scenarios(args: argparse.Namespace) -> int:
