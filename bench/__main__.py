@@ -28,7 +28,7 @@ NEEDS_GL = {"render", "parallel-render"}
 def _have_gl() -> bool:
     import os
 
-    from patrolnav_mj import gl
+    from patrolnav_mj.video import gl
 
     return gl.probe(os.environ.get("MUJOCO_GL", "egl")) or gl.probe("osmesa")
 

@@ -17,8 +17,8 @@ def run(quick: bool) -> str:
     """Time each input; returns the printed table."""
     from sympy.core.cache import clear_cache
 
-    from controllers.algorithm1 import synthesize
-    from controllers.expressions import parse_polynomial, parse_variables
+    from controllers.algebra.algorithm1 import synthesize
+    from controllers.algebra.expressions import parse_polynomial, parse_variables
 
     repeats = 1 if quick else 5
     rows = []

@@ -7,10 +7,10 @@ from bench.timing import median_seconds, table
 
 def run(quick: bool) -> str:
     """Wall time of the Filippov simulation of (17), and its size."""
-    from controllers.filippov import IntegratorOptions
-    from controllers.kinematic import run_kinematic
-    from patrolnav_mj.scenario_files import load_builtin
-    from patrolnav_mj.validation import validated_problem
+    from controllers.sim.filippov import IntegratorOptions
+    from controllers.sim.kinematic import run_kinematic
+    from patrolnav_mj.scenarios.files import load_builtin
+    from patrolnav_mj.scenarios.validation import validated_problem
 
     problem = validated_problem(load_builtin("paper-fig4"))
     duration = 2.0 if quick else 20.0

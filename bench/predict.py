@@ -1,8 +1,8 @@
 """Benchmark: what ``patrolnav validate --predict`` adds to ``validate``.
 
 Both timed in one process, interleaved, medians: the checks alone
-(:func:`patrolnav_mj.validation.validated_problem`) and the checks plus the
-kinematic prediction (:func:`controllers.kinematic.kinematic_outcome_metrics`)
+(:func:`patrolnav_mj.scenarios.validation.validated_problem`) and the checks plus the
+kinematic prediction (:func:`controllers.sim.kinematic.kinematic_outcome_metrics`)
 on the paper's seven-obstacle scenario and on the README's sliding-trap example.
 """
 
@@ -36,9 +36,9 @@ theta_deg = 180.0
 
 def run(quick: bool) -> str:
     """Seconds of ``validate`` and of ``validate --predict``, and their ratio."""
-    from controllers.kinematic import kinematic_outcome_metrics
-    from patrolnav_mj.scenario_files import load_builtin, parse_scenario
-    from patrolnav_mj.validation import validated_problem
+    from controllers.sim.kinematic import kinematic_outcome_metrics
+    from patrolnav_mj.scenarios.files import load_builtin, parse_scenario
+    from patrolnav_mj.scenarios.validation import validated_problem
 
     scenarios = {
         "paper-fig4": load_builtin("paper-fig4"),

@@ -20,8 +20,8 @@ from bench.timing import table
 
 
 def _problem() -> object:
-    from patrolnav_mj.scenario_files import load_builtin
-    from patrolnav_mj.validation import validated_problem
+    from patrolnav_mj.scenarios.files import load_builtin
+    from patrolnav_mj.scenarios.validation import validated_problem
 
     return validated_problem(load_builtin("paper-fig4"))
 
@@ -31,14 +31,10 @@ def run(quick: bool) -> str:
     os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
-    from patrolnav_mj.render import (
-        FrameRenderer,
-        RecordedRun,
-        RenderSettings,
-        frame_steps,
-        video_writer,
-    )
-    from patrolnav_mj.rollout import rollout
+    from patrolnav_mj.mujoco.rollout import rollout
+    from patrolnav_mj.scenarios.render_settings import RenderSettings
+    from patrolnav_mj.video.encoder import video_writer
+    from patrolnav_mj.video.frames import FrameRenderer, RecordedRun, frame_steps
 
     width, height = (160, 120) if quick else (640, 480)
     frames_per_block = 10 if quick else 60
@@ -121,9 +117,10 @@ def run_parallel(quick: bool) -> str:
     import os as _os
 
     _os.environ.setdefault("MUJOCO_GL", "egl")
-    from patrolnav_mj.parallel_render import default_workers
-    from patrolnav_mj.render import RenderSettings, render_video
-    from patrolnav_mj.rollout import rollout
+    from patrolnav_mj.mujoco.rollout import rollout
+    from patrolnav_mj.scenarios.render_settings import RenderSettings
+    from patrolnav_mj.video.parallel import default_workers
+    from patrolnav_mj.video.render import render_video
 
     problem = _problem()
     duration = 5.0 if quick else 20.0

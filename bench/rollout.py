@@ -2,7 +2,7 @@
 
 * bare: ``for _ in range(n): mujoco.mj_step(model, data)`` on the same compiled
   paper-fig4 model, constant wheel commands;
-* closed loop: :func:`patrolnav_mj.rollout.rollout` -- the paper's controller at
+* closed loop: :func:`patrolnav_mj.mujoco.rollout.rollout` -- the paper's controller at
   every physics step, contact monitoring, trajectory logging, periodic clearance;
   with the robust rule (the default: barrier filter, commitment, braking) and with
   the paper's rule (14) alone;
@@ -26,11 +26,11 @@ def run(quick: bool) -> str:
 
     import mujoco
 
-    from patrolnav_mj.env import load, paper_policy
-    from patrolnav_mj.model import build_scene
-    from patrolnav_mj.rollout import rollout, set_initial_state
-    from patrolnav_mj.scenario_files import load_builtin
-    from patrolnav_mj.validation import validated_problem
+    from patrolnav_mj.mujoco.env import load, paper_policy
+    from patrolnav_mj.mujoco.rollout import rollout, set_initial_state
+    from patrolnav_mj.mujoco.scene import build_scene
+    from patrolnav_mj.scenarios.files import load_builtin
+    from patrolnav_mj.scenarios.validation import validated_problem
 
     problem = validated_problem(load_builtin("paper-fig4"))
     paper = load_builtin("paper-fig4")

@@ -14,17 +14,15 @@ The Python API (:mod:`patrolnav_mj.api`), importable from here:
 
 Importing this package does not import MuJoCo (the functions do, on first use).
 It points mediapy at imageio-ffmpeg's ffmpeg when there is none on ``PATH``
-(:func:`patrolnav_mj.media.use_bundled_ffmpeg`), so ``mediapy.write_video`` and
+(:func:`patrolnav_mj.video.media.use_bundled_ffmpeg`), so ``mediapy.write_video`` and
 ``show_video`` work out of the box.
 """
 
 from __future__ import annotations
 
-import sys
-import types
 from typing import Any
 
-from patrolnav_mj.media import use_bundled_ffmpeg
+from patrolnav_mj.video.media import use_bundled_ffmpeg
 
 __version__ = "0.1.0"
 
@@ -42,29 +40,10 @@ __all__ = [
 use_bundled_ffmpeg()
 
 
-class _Package(types.ModuleType):
-    """The package module: the API functions win over the submodules of the same name.
+def __getattr__(name: str) -> Any:
+    """The API functions, imported on first use (so importing the package stays light)."""
+    if name in __all__:
+        from patrolnav_mj import api
 
-    ``patrolnav_mj.rollout`` and ``patrolnav_mj.render`` are both submodules and API
-    functions; importing a submodule sets it as an attribute of the package, which
-    would hide the function. Import from the submodules explicitly instead
-    (``from patrolnav_mj.rollout import RolloutResult``).
-    """
-
-    def __getattr__(self, name: str) -> Any:
-        if name in __all__:
-            from patrolnav_mj import api
-
-            return getattr(api, name)
-        raise AttributeError(f"module 'patrolnav_mj' has no attribute {name!r}")
-
-    def __getattribute__(self, name: str) -> Any:
-        if name in _API_NAMES:
-            from patrolnav_mj import api
-
-            return getattr(api, name)
-        return super().__getattribute__(name)
-
-
-_API_NAMES = frozenset(__all__)
-sys.modules[__name__].__class__ = _Package
+        return getattr(api, name)
+    raise AttributeError(f"module 'patrolnav_mj' has no attribute {name!r}")

@@ -3,9 +3,9 @@
 Every function takes a scenario in any of these forms (:func:`scenario`): a
 built-in name (``"paper-fig4"``), the path of a TOML file (``str`` or
 ``Path``), TOML text, a dict shaped like the TOML file, a
-:class:`~controllers.scenario.Scenario`, or a resolved
-:class:`~controllers.scenario.Problem`. Bad input raises
-:class:`controllers.errors.InputError` with the same one-line message the
+:class:`~controllers.scenario.config.Scenario`, or a resolved
+:class:`~controllers.scenario.config.ResolvedScenario`. Bad input raises
+:class:`controllers.support.errors.InputError` with the same one-line message the
 command line prints.
 
 Units: metres, seconds, radians; wheel speeds in rad/s.
@@ -17,7 +17,7 @@ Units: metres, seconds, radians; wheel speeds in rad/s.
     >>> pn.assert_safe(result, require_path=False)
 
 Rollouts are reentrant: any number of them may run in threads of one process
-and each gives exactly its serial result (:mod:`patrolnav_mj.rollout`).
+and each gives exactly its serial result (:mod:`patrolnav_mj.mujoco.rollout`).
 """
 
 from __future__ import annotations
@@ -28,17 +28,17 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from controllers.errors import InputError
-from controllers.scenario import Problem, Scenario
+from controllers.scenario.config import ResolvedScenario, Scenario
+from controllers.support.errors import InputError
 
 if TYPE_CHECKING:
     import numpy as np
     from dm_control.rl import control
 
-    from controllers.kinematic import KinematicRun
-    from patrolnav_mj.rollout import RolloutResult
+    from controllers.sim.kinematic import KinematicRun
+    from patrolnav_mj.mujoco.rollout import RolloutResult
 
-ScenarioLike = Scenario | Problem | str | os.PathLike[str] | Mapping[str, Any]
+ScenarioLike = Scenario | ResolvedScenario | str | os.PathLike[str] | Mapping[str, Any]
 """Anything the API accepts as a scenario."""
 
 
@@ -48,9 +48,9 @@ def scenario(source: ScenarioLike) -> Scenario:
     A string is a built-in name, else TOML text when it holds a newline or ``=``,
     else a file path.
     """
-    from patrolnav_mj.scenario_files import load_scenario, parse_scenario, scenario_from_document
+    from patrolnav_mj.scenarios.files import load_scenario, parse_scenario, scenario_from_document
 
-    if isinstance(source, Problem):
+    if isinstance(source, ResolvedScenario):
         return source.scenario
     if isinstance(source, Scenario):
         return source
@@ -68,7 +68,7 @@ def scenario(source: ScenarioLike) -> Scenario:
 
 def validate(
     source: ScenarioLike, *, rule: str | None = None, avoidance: bool | None = None
-) -> Problem:
+) -> ResolvedScenario:
     """Run every check of ``patrolnav validate`` and resolve the scenario.
 
     Args:
@@ -79,9 +79,9 @@ def validate(
     Returns:
       The resolved problem (Algorithm 1's fields, the C-space obstacles, the closed loop).
     """
-    from patrolnav_mj.validation import validated_problem
+    from patrolnav_mj.scenarios.validation import validated_problem
 
-    if isinstance(source, Problem) and rule is None and avoidance is None:
+    if isinstance(source, ResolvedScenario) and rule is None and avoidance is None:
         return source
     config = scenario(source)
     if rule is not None:
@@ -107,13 +107,13 @@ def rollout(
       progress: a progress bar on stderr.
 
     Returns:
-      :class:`patrolnav_mj.rollout.RolloutResult`: ``t (K,)`` s, ``positions (K, 2)``
+      :class:`patrolnav_mj.mujoco.rollout.RolloutResult`: ``t (K,)`` s, ``positions (K, 2)``
       (the controlled point, m), ``headings (K,)`` rad, ``pose (K, 3)`` (axle centre and
       heading), ``sigma (K,)``, ``wheel_commands (K, 2)`` rad/s, ``min_w (K,)``,
       ``contacts`` (time, robot geom, obstacle geom, distance), ``metrics`` and
       ``outcome`` (the verdict and exit status of the command line).
     """
-    from patrolnav_mj.rollout import rollout as simulate
+    from patrolnav_mj.mujoco.rollout import rollout as simulate
 
     return simulate(
         validate(source, rule=rule),
@@ -140,11 +140,11 @@ def kinematic(
       rule: override the switching rule.
 
     Returns:
-      :class:`controllers.kinematic.KinematicRun`; its ``trajectory`` has ``t (K,)``,
+      :class:`controllers.sim.kinematic.KinematicRun`; its ``trajectory`` has ``t (K,)``,
       ``positions (K, 2)``, ``modes (K,)``, ``velocities (K, 2)`` and a dense output
       ``state_at(times)``; ``metrics`` as for :func:`rollout`.
     """
-    from controllers.kinematic import run_kinematic
+    from controllers.sim.kinematic import run_kinematic
 
     return run_kinematic(validate(source, rule=rule), duration=duration, model=model)
 
@@ -177,18 +177,14 @@ def render(
     """
     import numpy as np
 
-    from patrolnav_mj.gl import select_backend
+    from patrolnav_mj.video.gl import select_backend
 
     select_backend()
-    from patrolnav_mj.render import (
-        FrameRenderer,
-        RecordedRun,
-        frame_steps,
-        render_video,
-        settings_from_scenario,
-    )
-    from patrolnav_mj.rollout import RolloutResult
-    from patrolnav_mj.rollout import rollout as simulate
+    from patrolnav_mj.mujoco.rollout import RolloutResult
+    from patrolnav_mj.mujoco.rollout import rollout as simulate
+    from patrolnav_mj.scenarios.render_settings import settings_from_scenario
+    from patrolnav_mj.video.frames import FrameRenderer, RecordedRun, frame_steps
+    from patrolnav_mj.video.render import render_video
 
     if isinstance(source, RolloutResult):
         result = source
@@ -209,8 +205,8 @@ def render(
 
 
 def load(source: ScenarioLike, **kwargs: Any) -> control.Environment:
-    """The dm_control environment of the scenario (see :func:`patrolnav_mj.env.load`)."""
-    from patrolnav_mj.env import load as environment
+    """The dm_control environment of the scenario (see :func:`patrolnav_mj.mujoco.env.load`)."""
+    from patrolnav_mj.mujoco.env import load as environment
 
     return environment(validate(source), **kwargs)
 
@@ -222,8 +218,8 @@ def export_mjcf(source: ScenarioLike, output: str | os.PathLike[str]) -> Path:
     steps exactly like the rollout's model. Written atomically; the target is checked
     like every output of the command line.
     """
-    from patrolnav_mj.atomic import check_output_target, write_text_atomic
-    from patrolnav_mj.model import scene_xml
+    from patrolnav_mj.mujoco.scene import scene_xml
+    from patrolnav_mj.support.atomic import check_output_target, write_text_atomic
 
     target = check_output_target(Path(output))
     write_text_atomic(target, scene_xml(validate(source)))
@@ -239,11 +235,11 @@ def assert_safe(result: object, *, require_path: bool = True) -> None:
     the clearance, the entry into a ``W_i`` (obstacle, time, ``min w``).
 
     Args:
-      result: a :class:`~patrolnav_mj.rollout.RolloutResult`, a
-        :class:`~controllers.kinematic.KinematicRun` or their ``metrics``.
+      result: a :class:`~patrolnav_mj.mujoco.rollout.RolloutResult`, a
+        :class:`~controllers.sim.kinematic.KinematicRun` or their ``metrics``.
       require_path: also fail a run that did not reach or patrol the path.
     """
-    from controllers.outcome import outcome
+    from controllers.sim.outcome import outcome
 
     metrics = getattr(result, "metrics", result)
     verdict = outcome(metrics)

@@ -20,8 +20,8 @@ PATHS = {
 @pytest.fixture(scope="session")
 def syntheses():
     """Algorithm 1 results for every entry of PATHS (computed once per session)."""
-    from controllers.algorithm1 import synthesize
-    from controllers.expressions import parse_polynomial, parse_variables
+    from controllers.algebra.algorithm1 import synthesize
+    from controllers.algebra.expressions import parse_polynomial, parse_variables
 
     results = {}
     for name, (texts, names) in PATHS.items():
@@ -33,8 +33,8 @@ def syntheses():
 @pytest.fixture(scope="session")
 def paper_problems():
     """The four built-in paper scenarios, resolved."""
-    from patrolnav_mj.scenario_files import load_builtin
-    from patrolnav_mj.validation import validated_problem
+    from patrolnav_mj.scenarios.files import load_builtin
+    from patrolnav_mj.scenarios.validation import validated_problem
 
     return {f"paper-fig{k}": validated_problem(load_builtin(f"paper-fig{k}")) for k in range(1, 5)}
 
@@ -42,7 +42,7 @@ def paper_problems():
 @pytest.fixture(scope="session")
 def paper_runs(paper_problems):
     """Kinematic runs (virtual integrator, default accuracy) of the four paper scenarios."""
-    from controllers.kinematic import run_kinematic
+    from controllers.sim.kinematic import run_kinematic
 
     return {name: run_kinematic(problem) for name, problem in paper_problems.items()}
 
@@ -50,6 +50,6 @@ def paper_runs(paper_problems):
 @pytest.fixture(scope="session")
 def mujoco_runs(paper_problems):
     """MuJoCo rollouts of the four paper scenarios (states recorded)."""
-    from patrolnav_mj.rollout import rollout
+    from patrolnav_mj.mujoco.rollout import rollout
 
     return {name: rollout(problem, record_states=True) for name, problem in paper_problems.items()}

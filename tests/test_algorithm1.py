@@ -105,8 +105,8 @@ def test_sampled_domain_level_for_the_3d_circle(syntheses):
 
 
 def test_rejects_bad_inputs():
-    from controllers.algorithm1 import synthesize
-    from controllers.expressions import ExpressionError, parse_variables
+    from controllers.algebra.algorithm1 import synthesize
+    from controllers.algebra.expressions import ExpressionError, parse_variables
 
     x, y = parse_variables("x,y")
     with pytest.raises(ExpressionError, match="nonzero constant"):
@@ -118,8 +118,8 @@ def test_rejects_bad_inputs():
 
 
 def test_a_line_has_an_unbounded_domain():
-    from controllers.algorithm1 import synthesize
-    from controllers.expressions import parse_variables
+    from controllers.algebra.algorithm1 import synthesize
+    from controllers.algebra.expressions import parse_variables
 
     x, y = parse_variables("x,y")
     result = synthesize([x - 2 * y], (x, y))
@@ -134,8 +134,8 @@ def test_a_line_has_an_unbounded_domain():
 def test_paths_whose_jacobian_has_a_zero_column(text):
     # dp/dx = (1, 0) for p = x: sympy's module code needs the zero column left out
     # (found by the property-based test with the text 'x')
-    from controllers.algorithm1 import synthesize
-    from controllers.expressions import parse_polynomial, parse_variables
+    from controllers.algebra.algorithm1 import synthesize
+    from controllers.algebra.expressions import parse_polynomial, parse_variables
 
     variables = parse_variables("x,y")
     result = synthesize([parse_polynomial(text, variables)], variables)

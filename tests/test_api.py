@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import patrolnav_mj as pn
-from controllers.errors import InputError
+from controllers.support.errors import InputError
 from patrolnav_mj.cli import main
-from patrolnav_mj.scenario_files import dump_scenario, load_builtin
+from patrolnav_mj.scenarios.files import dump_scenario, load_builtin
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
@@ -147,8 +147,8 @@ def test_the_readme_python_example_runs(tmp_path, monkeypatch):
 def test_the_exported_mjcf_loads_and_steps_like_the_rollout(tmp_path):
     import mujoco
 
-    from patrolnav_mj.model import _scene_model, build_scene
-    from patrolnav_mj.rollout import rollout
+    from patrolnav_mj.mujoco.rollout import rollout
+    from patrolnav_mj.mujoco.scene import _scene_model, build_scene
 
     target = tmp_path / "scene.xml"
     assert main(["export", "paper-fig4", "-o", str(target)]) == 0

@@ -86,7 +86,7 @@ def test_figures_are_written_and_not_blank(tmp_path):
 
 
 def test_export_round_trip(tmp_path, capsys):
-    from patrolnav_mj.scenario_files import load_builtin, load_scenario
+    from patrolnav_mj.scenarios.files import load_builtin, load_scenario
 
     target = tmp_path / "fig4.toml"
     assert main(["scenarios", "--export", "paper-fig4", "-o", str(target)]) == 0

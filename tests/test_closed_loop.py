@@ -77,8 +77,8 @@ def test_magnitude_at_the_start_matches_spec(paper_problems):
 
 
 def test_delta_expression_must_stay_positive(paper_problems):
-    from controllers.closed_loop import SupervisoryField
-    from controllers.errors import InputError
+    from controllers.fields.supervisory import SupervisoryField
+    from controllers.support.errors import InputError
 
     synthesis = paper_problems["paper-fig1"].synthesis
     with pytest.raises(InputError, match="delta"):

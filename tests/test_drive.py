@@ -8,10 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.drive import DifferentialDrive
-from controllers.lifts import point_offset_linearization
-from patrolnav_mj.model import build_scene
-from patrolnav_mj.rollout import set_initial_state
+from controllers.robots.differential_drive import DifferentialDrive
+from controllers.robots.kinematic_models import point_offset_linearization
+from patrolnav_mj.mujoco.rollout import set_initial_state
+from patrolnav_mj.mujoco.scene import build_scene
 
 DRIVE = DifferentialDrive(wheel_radius=0.04, track_width=0.2, max_wheel_speed=50.0)
 
@@ -74,9 +74,9 @@ def test_feedback_linearization_moves_the_offset_point_with_u():
 def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
     import dataclasses
 
-    from controllers.switching_law import Out, braking_cap
-    from patrolnav_mj.rollout import make_controller
-    from patrolnav_mj.validation import validated_problem
+    from controllers.fields.switching_law import Out, braking_cap
+    from patrolnav_mj.mujoco.rollout import make_controller
+    from patrolnav_mj.scenarios.validation import validated_problem
 
     robust = paper_problems["paper-fig2"]
     scenario = robust.scenario

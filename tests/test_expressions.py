@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from controllers.expressions import (
+from controllers.algebra.expressions import (
     ExpressionError,
     default_variables,
     parse_polynomial,

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from controllers.native import native_controller
-from patrolnav_mj.rollout import make_controller, rollout
-from patrolnav_mj.scenario_files import builtin_names
+from controllers.robots.c_controller import native_controller
+from patrolnav_mj.mujoco.rollout import make_controller, rollout
+from patrolnav_mj.scenarios.files import builtin_names
 
 
 def _reference_field(problem, point):
@@ -70,7 +70,7 @@ def test_compiled_controller_equals_python_controller(paper_problems, name):
 
 
 def test_chassis_clearance_equals_the_all_geoms_minimum(paper_problems, mujoco_runs):
-    from patrolnav_mj.rollout import CLEARANCE_RANGE, _clearance
+    from patrolnav_mj.mujoco.rollout import CLEARANCE_RANGE, _clearance
 
     result = mujoco_runs["paper-fig4"]
     model, scene = result.scene.model, result.scene
@@ -87,8 +87,9 @@ def test_chassis_clearance_equals_the_all_geoms_minimum(paper_problems, mujoco_r
 
 
 def test_parallel_render_gives_the_serial_frames(paper_problems, tmp_path):
-    from patrolnav_mj import gl
-    from patrolnav_mj.render import RenderSettings, render_video
+    from patrolnav_mj.scenarios.render_settings import RenderSettings
+    from patrolnav_mj.video import gl
+    from patrolnav_mj.video.render import render_video
     from tests.test_render import decode
 
     if not gl.probe("egl") and not gl.probe("osmesa"):
@@ -121,8 +122,8 @@ def test_compiled_and_python_rollouts_are_bit_identical(index):
     not. Negative control: the 15-digit floats of sympy's own Python printer give a
     field that differs from the C one.)
     """
-    from patrolnav_mj.scene_families import sliding_trap_family
-    from patrolnav_mj.validation import validated_problem
+    from patrolnav_mj.scenarios.families import sliding_trap_family
+    from patrolnav_mj.scenarios.validation import validated_problem
 
     scene = sliding_trap_family(duration_s=8.0)[index]
     problem = validated_problem(scene, source=scene.name)

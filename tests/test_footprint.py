@@ -8,12 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.expressions import parse_variables
-from controllers.footprint import enclosing_cspace_ellipse, physical_obstacle
-from controllers.obstacles import Ellipse, ObstacleError
-from patrolnav_mj import names
-from patrolnav_mj.model import build_scene, ellipse_prism
-from patrolnav_mj.rollout import set_initial_state
+from controllers.algebra.expressions import parse_variables
+from controllers.geometry.footprint import enclosing_cspace_ellipse, physical_obstacle
+from controllers.geometry.obstacles import Ellipse, ObstacleError
+from patrolnav_mj.mujoco import names
+from patrolnav_mj.mujoco.rollout import set_initial_state
+from patrolnav_mj.mujoco.scene import build_scene, ellipse_prism
 
 
 def _disk_sweep(polygon, radius, count=180):

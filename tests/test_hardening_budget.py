@@ -22,8 +22,8 @@ from pathlib import Path
 
 import pytest
 
-from controllers import budget
-from controllers.errors import InputError
+from controllers.support import budget
+from controllers.support.errors import InputError
 from tests.hardening_helpers import run_measured
 
 OFFENDER = "(x^2+y^2-1)*(1 + (x^2 + y^2)^7/1000) + x^5*y^5/1000"

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from controllers import native_cache
+from controllers.robots import c_build as native_cache
 
 pytestmark = pytest.mark.skipif(native_cache.compiler() is None, reason="no C compiler")
 
@@ -237,8 +237,8 @@ def test_the_real_controller_rejects_a_planted_library(
     cache_home, planted_library, paper_problems, monkeypatch
 ):
     """End to end: a plant under the key of paper-fig1's controller source is not loaded."""
-    from controllers import native
-    from patrolnav_mj.rollout import make_controller
+    from controllers.robots import c_controller as native
+    from patrolnav_mj.mujoco.rollout import make_controller
 
     library, marker = planted_library
     marker.unlink(missing_ok=True)

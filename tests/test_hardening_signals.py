@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from patrolnav_mj import gl
+from patrolnav_mj.video import gl
 from tests.hardening_helpers import snapshot
 
 HAVE_GL = gl.probe(os.environ.get("MUJOCO_GL", "egl")) or gl.probe("osmesa")

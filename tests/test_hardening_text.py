@@ -17,9 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from controllers.expressions import ExpressionError, parse_polynomial, parse_variables
+from controllers.algebra.expressions import ExpressionError, parse_polynomial, parse_variables
 from patrolnav_mj.cli import main
-from patrolnav_mj.scenario_files import dump_scenario, load_builtin
+from patrolnav_mj.scenarios.files import dump_scenario, load_builtin
 from tests.hardening_helpers import snapshot
 
 TIME_BOUND_S = 10.0

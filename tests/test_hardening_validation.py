@@ -31,7 +31,7 @@ from pathlib import Path
 
 import pytest
 
-from controllers import budget
+from controllers.support import budget
 from tests.hardening_helpers import run_measured
 
 CPU_BOUND = 1.0 + budget.ALGORITHM1_SECONDS + budget.CERTIFY_SECONDS
@@ -278,8 +278,8 @@ def test_the_assumption_1_certificate_agrees_with_the_exact_distance(power):
     import numpy as np
     import sympy as sp
 
-    from controllers.budget import Deadline
-    from controllers.planar import NumericPolynomial, obstacle_clearance
+    from controllers.algebra.polynomial_numerics import NumericPolynomial, obstacle_clearance
+    from controllers.support.budget import Deadline
 
     x, y = sp.symbols("x y")
     p = NumericPolynomial.from_expression(sp.expand((x**2 + y**2) ** power - 1), (x, y))

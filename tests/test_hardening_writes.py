@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pytest
 
-from patrolnav_mj import atomic
 from patrolnav_mj.cli import main
-from patrolnav_mj.scenario_files import dump_scenario, load_builtin
+from patrolnav_mj.scenarios.files import dump_scenario, load_builtin
+from patrolnav_mj.support import atomic
 from tests.hardening_helpers import snapshot
 
 TIME_BOUND_S = 10.0
@@ -33,12 +33,12 @@ def scene(tmp_path, monkeypatch):
     scenario.write_text(dump_scenario(load_builtin("paper-fig1")))
     (tmp_path / "old.json").write_text("old\n")
     monkeypatch.chdir(tmp_path)
-    import controllers.kinematic
+    import controllers.sim.kinematic
 
     def forbidden(*args, **kwargs):
         raise AssertionError("the simulation started")
 
-    monkeypatch.setattr(controllers.kinematic, "run_kinematic", forbidden)
+    monkeypatch.setattr(controllers.sim.kinematic, "run_kinematic", forbidden)
     return tmp_path
 
 
@@ -135,7 +135,7 @@ def test_two_options_naming_one_file_are_refused(scene, capsys):
     ids=["render", "scenarios-export"],
 )
 def test_other_commands_refuse_a_fifo(scene, capsys, monkeypatch, argv):
-    render_module = importlib.import_module("patrolnav_mj.render")
+    render_module = importlib.import_module("patrolnav_mj.video.render")
 
     monkeypatch.setattr(render_module, "render_video", lambda *a, **k: 1 / 0)
     os.mkfifo(scene / "pipe.mp4")
@@ -259,7 +259,7 @@ def test_unsafe_scenario_names_are_refused_at_load(
 
 
 def test_safe_names_are_accepted():
-    from patrolnav_mj.scenario_files import check_safe_name
+    from patrolnav_mj.scenarios.files import check_safe_name
 
     for name in ("paper-fig4", "a", "A.b_c-1", "v2.0"):
         check_safe_name(name)  # negative control: no error

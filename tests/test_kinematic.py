@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.filippov import SLIDING, IntegratorOptions, simulate
-from controllers.kinematic import run_kinematic
-from controllers.lifts import PointLift
+from controllers.robots.kinematic_models import PointLift, UnicycleLift
+from controllers.sim.filippov import SLIDING, IntegratorOptions, simulate
+from controllers.sim.kinematic import run_kinematic
 from tests.helpers import orbit_distance, rk4_fixed
 
 PAPER = ["paper-fig1", "paper-fig2", "paper-fig3", "paper-fig4"]
@@ -110,7 +110,7 @@ def test_fig4_slides_on_the_switching_curve_with_a_filippov_field(paper_runs):
 
 
 def test_negative_control_without_avoidance_enters_w1(paper_problems):
-    from patrolnav_mj.validation import validated_problem
+    from patrolnav_mj.scenarios.validation import validated_problem
 
     problem = validated_problem(paper_problems["paper-fig2"].scenario, avoidance=False)
     metrics = run_kinematic(problem).metrics
@@ -167,9 +167,7 @@ def test_unicycle_offset_point_follows_the_virtual_orbit(paper_problems):
     unicycle = run_kinematic(problem, options=options, duration=15.0, model="unicycle")
     times = np.linspace(0, 15.0, 3001)
     offset_point = np.array([PointLift().position(z) for z in virtual.trajectory.state_at(times)])
-    lift = __import__("controllers.lifts", fromlist=["UnicycleLift"]).UnicycleLift(
-        problem.scenario.robot.offset
-    )
+    lift = UnicycleLift(problem.scenario.robot.offset)
     unicycle_point = np.array([lift.position(z) for z in unicycle.trajectory.state_at(times)])
     # stated bound: 1e-6 path units (exact feedback linearization; integration error only)
     assert np.max(np.linalg.norm(unicycle_point - offset_point, axis=1)) < 1e-6

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.metrics import SETTLE_TIME, path_progress, reach_tolerance
-from patrolnav_mj.scenario_files import load_builtin
-from patrolnav_mj.validation import validated_problem
+from controllers.sim.metrics import SETTLE_TIME, path_progress, reach_tolerance
+from patrolnav_mj.scenarios.files import load_builtin
+from patrolnav_mj.scenarios.validation import validated_problem
 
 
 def _circling(radius, speed, duration=10.0, dt=0.002):

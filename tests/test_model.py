@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.footprint import robot_fits_footprint
-from patrolnav_mj import names
-from patrolnav_mj.model import build_scene, scene_spec
+from controllers.geometry.footprint import robot_fits_footprint
+from patrolnav_mj.mujoco import names
+from patrolnav_mj.mujoco.scene import build_scene, scene_spec
 
 NAMED_TYPES = [
     (mujoco.mjtObj.mjOBJ_BODY, "nbody", 1),  # body 0 is the world
@@ -71,7 +71,7 @@ def test_cameras_and_menagerie_conventions():
 
 
 def test_robot_file_matches_the_default_robot_config():
-    from controllers.scenario import RobotConfig
+    from controllers.scenario.config import RobotConfig
 
     robot = RobotConfig()
     model = scene_spec().compile()

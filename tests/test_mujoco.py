@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.kinematic import run_kinematic
-from controllers.scenario import resolve
-from patrolnav_mj.rollout import rollout
+from controllers.scenario.config import resolve
+from controllers.sim.kinematic import run_kinematic
+from patrolnav_mj.mujoco.rollout import rollout
 from tests.helpers import orbit_distance
 
 PAPER = ["paper-fig1", "paper-fig2", "paper-fig3", "paper-fig4"]
@@ -79,7 +79,7 @@ def test_two_rollouts_are_bit_identical(paper_problems):
 
 
 def test_dm_control_environment_matches_the_fast_loop_bit_for_bit(paper_problems):
-    from patrolnav_mj.env import load, paper_policy
+    from patrolnav_mj.mujoco.env import load, paper_policy
 
     problem = paper_problems["paper-fig4"]
     environment = load(problem)
@@ -94,7 +94,7 @@ def test_dm_control_environment_matches_the_fast_loop_bit_for_bit(paper_problems
 
 
 def test_environment_spec_observations_and_reward(paper_problems):
-    from patrolnav_mj.env import load
+    from patrolnav_mj.mujoco.env import load
 
     environment = load(paper_problems["paper-fig2"])
     spec = environment.action_spec()
@@ -124,7 +124,7 @@ def test_stuck_robot_is_reported(paper_problems):
 
 
 def test_unstable_simulation_is_reported(paper_problems, monkeypatch):
-    from controllers.drive import PatrolController
+    from controllers.robots.differential_drive import PatrolController
 
     def broken(self, x, y, theta):
         return float("nan"), float("nan"), 1.0
@@ -160,8 +160,8 @@ def test_mujoco_orbit_matches_kinematic_unicycle_heading_convention(paper_proble
 
 def test_compiled_and_python_controllers_give_the_same_run(paper_problems):
     # the two implementations agree to 1e-12 per command; over a run the orbit matches closely
-    from controllers.native import native_controller
-    from patrolnav_mj.rollout import make_controller
+    from controllers.robots.c_controller import native_controller
+    from patrolnav_mj.mujoco.rollout import make_controller
 
     problem = paper_problems["paper-fig4"]
     if native_controller(make_controller(problem, None)) is None:
@@ -176,7 +176,7 @@ def test_compiled_and_python_controllers_give_the_same_run(paper_problems):
 def test_contact_sensor_agrees_with_the_contact_list(paper_problems):
     # the rollout counts collisions with MuJoCo's contact sensor; the negative control's
     # contact steps equal those found by scanning MuJoCo's contact list after every step
-    from patrolnav_mj.rollout import set_initial_state
+    from patrolnav_mj.mujoco.rollout import set_initial_state
 
     problem = resolve(paper_problems["paper-fig2"].scenario, avoidance=False)
     result = rollout(problem, duration=3.0, record_states=True)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from controllers.expressions import parse_variables
-from controllers.obstacles import Ellipse, ObstacleError, barrier_expression
+from controllers.algebra.expressions import parse_variables
+from controllers.geometry.obstacles import Ellipse, ObstacleError, barrier_expression
 
 VARIABLES = parse_variables("x,y")
 

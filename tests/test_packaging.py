@@ -63,7 +63,7 @@ def test_data_files_ship_in_the_wheel(installed, tmp_path):
     code = (
         "import importlib.resources as r;"
         "models = sorted(p.name for p in r.files('patrolnav_mj.models').iterdir());"
-        "scenarios = sorted(p.name for p in r.files('patrolnav_mj.scenarios').iterdir());"
+        "scenarios = sorted(p.name for p in r.files('patrolnav_mj.scenarios.builtin').iterdir());"
         "print(' '.join(models)); print(' '.join(scenarios))"
     )
     process = _run_installed(installed, code, tmp_path)
@@ -81,9 +81,9 @@ REQUIRED_SCENARIO_FILES = tuple(f"paper-fig{k}.toml" for k in range(1, 5))
 
 def test_installed_wheel_builds_a_mujoco_scene(installed, tmp_path):
     code = (
-        "from patrolnav_mj.scenario_files import load_builtin;"
-        "from patrolnav_mj.validation import validated_problem;"
-        "from patrolnav_mj.model import build_scene;"
+        "from patrolnav_mj.scenarios.files import load_builtin;"
+        "from patrolnav_mj.scenarios.validation import validated_problem;"
+        "from patrolnav_mj.mujoco.scene import build_scene;"
         "print(build_scene(validated_problem(load_builtin('paper-fig4'))).model.ngeom)"
     )
     process = _run_installed(installed, code, tmp_path)

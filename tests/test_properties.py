@@ -14,12 +14,12 @@ import sympy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from controllers.errors import InputError
-from controllers.expressions import ExpressionError, parse_polynomial, parse_variables
-from controllers.kinematic import run_kinematic
-from patrolnav_mj.random_scenarios import random_scenario
-from patrolnav_mj.scenario_files import dump_scenario, parse_scenario
-from patrolnav_mj.validation import validated_problem
+from controllers.algebra.expressions import ExpressionError, parse_polynomial, parse_variables
+from controllers.sim.kinematic import run_kinematic
+from controllers.support.errors import InputError
+from patrolnav_mj.scenarios.files import dump_scenario, parse_scenario
+from patrolnav_mj.scenarios.random_scenarios import random_scenario
+from patrolnav_mj.scenarios.validation import validated_problem
 
 SEEDS = st.integers(min_value=0, max_value=2**31 - 1)
 FAST = settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -43,7 +43,7 @@ def _check_kinematic(seed):
 
 
 def _check_mujoco(seed, duration=1.5):
-    from patrolnav_mj.rollout import rollout
+    from patrolnav_mj.mujoco.rollout import rollout
 
     problem = validated_problem(random_scenario(seed))
     metrics = rollout(problem, duration=duration).metrics

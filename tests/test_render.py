@@ -10,10 +10,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from patrolnav_mj import gl
 from patrolnav_mj.cli import main
-from patrolnav_mj.render import RenderSettings, render_video
-from patrolnav_mj.rollout import rollout
+from patrolnav_mj.mujoco.rollout import rollout
+from patrolnav_mj.scenarios.render_settings import RenderSettings
+from patrolnav_mj.video import gl
+from patrolnav_mj.video.render import render_video
 
 HAVE_GL = gl.probe(os.environ.get("MUJOCO_GL", "egl")) or gl.probe("osmesa")
 needs_gl = pytest.mark.skipif(
@@ -74,7 +75,7 @@ def test_short_clip_decodes_with_the_right_frames_and_the_robot_moves(paper_prob
 
 @needs_gl
 def test_failed_render_leaves_no_corrupt_file(paper_problems, tmp_path, monkeypatch):
-    render_module = importlib.import_module("patrolnav_mj.render")
+    render_module = importlib.import_module("patrolnav_mj.video.render")
 
     problem = paper_problems["paper-fig1"]
     result = rollout(problem, duration=1.0, record_states=True)
@@ -112,7 +113,7 @@ def test_failed_render_leaves_no_corrupt_file(paper_problems, tmp_path, monkeypa
     ],
 )
 def test_bad_render_options_fail_before_rendering(options, fragment, capsys, monkeypatch, tmp_path):
-    render_module = importlib.import_module("patrolnav_mj.render")
+    render_module = importlib.import_module("patrolnav_mj.video.render")
 
     def forbidden(*args, **kwargs):
         raise AssertionError("rendering started")
@@ -126,7 +127,7 @@ def test_bad_render_options_fail_before_rendering(options, fragment, capsys, mon
 
 
 def test_unwritable_output_folder_is_refused(tmp_path, capsys, monkeypatch):
-    from patrolnav_mj import atomic
+    from patrolnav_mj.support import atomic
 
     folder = tmp_path / "locked"
     folder.mkdir()

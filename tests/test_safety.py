@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.kinematic import kinematic_outcome_metrics, run_kinematic
-from controllers.obstacles import Ellipse
-from controllers.outcome import outcome
-from controllers.switching_law import SafetyFilter, filtered
+from controllers.fields.switching_law import SafetyFilter, filtered
+from controllers.geometry.obstacles import Ellipse
+from controllers.sim.kinematic import kinematic_outcome_metrics, run_kinematic
+from controllers.sim.outcome import outcome
 from patrolnav_mj.cli import main
-from patrolnav_mj.scenario_files import load_builtin, parse_scenario
-from patrolnav_mj.scene_families import pocket_family, sliding_trap_family
-from patrolnav_mj.validation import validated_problem
+from patrolnav_mj.scenarios.families import pocket_family, sliding_trap_family
+from patrolnav_mj.scenarios.files import load_builtin, parse_scenario
+from patrolnav_mj.scenarios.validation import validated_problem
 
 FAMILY = sliding_trap_family()
 README = Path(__file__).resolve().parent.parent / "README.md"
@@ -182,7 +182,7 @@ def test_family_breaks_the_paper_rule():
 
 
 def _check_mujoco(scene):
-    from patrolnav_mj.rollout import rollout
+    from patrolnav_mj.mujoco.rollout import rollout
 
     result = rollout(validated_problem(scene, source=scene.name))
     metrics = result.metrics
@@ -255,7 +255,7 @@ def test_steep_path_patrols_at_the_speed_asked_and_exit_8_without_the_normal_lim
     Negative control: with the limit switched off (the Python controller) the robot
     oscillates across the path at a tenth of the speed and the run says so (exit 8).
     """
-    import controllers.drive
+    import controllers.robots.differential_drive
 
     path = tmp_path / "quartic.toml"
     path.write_text(QUARTIC)
@@ -264,7 +264,9 @@ def test_steep_path_patrols_at_the_speed_asked_and_exit_8_without_the_normal_lim
     data = json.loads(metrics_file.read_text())
     assert data["patrol_speed_mean"] >= 0.95 * data["patrol_speed_expected"]
     monkeypatch.setenv("PATROLNAV_NATIVE", "0")
-    monkeypatch.setattr(controllers.drive, "normal_limited", lambda ux, uy, *_: (ux, uy))
+    monkeypatch.setattr(
+        controllers.robots.differential_drive, "normal_limited", lambda ux, uy, *_: (ux, uy)
+    )
     capsys.readouterr()
     assert main(["run", str(path), "-q"]) == 8
     err = capsys.readouterr().err
@@ -275,7 +277,7 @@ def test_exit_status_unstable_from_a_real_kinematic_run():
     """A kinematic run that exhausts its budget is a failure (6), not minutes of work."""
     import time
 
-    from controllers.filippov import IntegratorOptions
+    from controllers.sim.filippov import IntegratorOptions
 
     problem = validated_problem(load_builtin("paper-fig4"))
     begin = time.monotonic()

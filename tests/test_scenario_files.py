@@ -9,7 +9,7 @@ import textwrap
 import pytest
 
 from patrolnav_mj.cli import main
-from patrolnav_mj.scenario_files import builtin_names, dump_scenario, load_builtin, parse_scenario
+from patrolnav_mj.scenarios.files import builtin_names, dump_scenario, load_builtin, parse_scenario
 
 BASE = textwrap.dedent(
     """\
@@ -197,7 +197,7 @@ MALFORMED = [
         BASE + '[render]\nwidth = "wide"\n',
         'render.width: expected an integer, got "wide"',
     ),
-    ("odd render size", BASE + "[render]\nwidth = 641\n", "width and height must be even"),
+    ("odd render size", BASE + "[render]\nwidth = 641\n", "render.width must be even"),
     (
         "unknown camera",
         BASE + '[render]\ncamera = "drone"\n',

@@ -7,10 +7,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from patrolnav_mj.rollout import rollout
-from patrolnav_mj.scenario_files import builtin_names, load_builtin
-from patrolnav_mj.scene_families import sliding_trap_family
-from patrolnav_mj.validation import validated_problem
+from patrolnav_mj.mujoco.rollout import rollout
+from patrolnav_mj.scenarios.families import sliding_trap_family
+from patrolnav_mj.scenarios.files import builtin_names, load_builtin
+from patrolnav_mj.scenarios.validation import validated_problem
 
 
 def _problems():
@@ -26,8 +26,8 @@ def _run(problem, native):
 
 @pytest.mark.parametrize("native", [True, False], ids=["compiled", "python"])
 def test_rollouts_in_a_thread_pool_equal_their_serial_runs(native):
-    from controllers.native import native_controller
-    from patrolnav_mj.rollout import make_controller
+    from controllers.robots.c_controller import native_controller
+    from patrolnav_mj.mujoco.rollout import make_controller
 
     problems = _problems()
     if native and native_controller(make_controller(problems[0], None)) is None:
@@ -54,7 +54,7 @@ def test_compiled_and_python_rollouts_mixed_in_threads():
 def test_the_previous_mujoco_callback_is_restored():
     import mujoco
 
-    from patrolnav_mj.model import build_scene
+    from patrolnav_mj.mujoco.scene import build_scene
 
     problem = _problems()[0]
     scene = build_scene(problem)

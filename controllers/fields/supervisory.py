@@ -1,0 +1,264 @@
+"""The closed loop of Theorems 1 and 2 with the supervisory rule (14)/(17).
+
+For a planar path ``V = V(p)`` (``s = 1``, ``n = 2``) with Algorithm 1's
+``f`` and ``g`` (one tangent column), obstacles ``W_i`` and ``beta = sum 1/w_i``:
+
+    xdot = F_sigma(x) = F0(x) + sigma K(x)
+    F0 = delta(x) f(x) + u_p g(x)            (Theorem 1 family, eq. (6))
+    f  = F_SCALE * f_alg                     (see below)
+    K  = beta(x) p(x)^2 g(x)                 (Theorem 2's switching term)
+    sigma = +1 where phi(x) = dbeta/dx . g <= 0, else -1   (rule (14), (17))
+
+For the unit circle ``phi = X dbeta/dY - Y dbeta/dX``: ``{phi <= 0}`` is the
+set Lambda of eq. (16). (Eq. (14) prints ``<= 0`` on both branches; the
+second one is ``> 0``: docs/paper.md, "Errata and readings".)
+
+Scaling of ``f``: Algorithm 1's representative ``f_alg`` of the unit circle
+is half of the paper's eq. (12), ``f = -(X, Y) p``, which the paper simulates
+with ``delta = 1``. The closed loop therefore uses ``f = F_SCALE f_alg`` with
+``F_SCALE = 2`` for every path, so that the paper's scenarios read exactly as
+printed (``delta = 1``, ``u_p = 1``) and ``f`` is eq. (12) for the circle.
+
+Along every branch ``dp/dt = dp/dx . F0 = -F_SCALE delta Lambda p`` because
+``g`` is tangent: the switching never changes how fast the path is approached.
+
+The scalar evaluator is generated once from the exact sympy expressions
+(``lambdify`` with common sub-expression elimination, ``math`` module) and is
+the fast path used at every control step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from controllers.algebra.algorithm1 import Synthesis
+from controllers.algebra.expressions import parse_polynomial
+from controllers.algebra.programs import CompiledArray
+from controllers.fields.switching_law import (
+    DEFAULT_BUFFER_M,
+    DEFAULT_SAFETY_RATE,
+    RULES,
+    SafetyFilter,
+    commit_sign,
+)
+from controllers.geometry.obstacles import Ellipse, barrier_expression
+from controllers.support.errors import InputError
+
+F_SCALE = 2
+"""``f`` of the closed loop is ``F_SCALE`` times Algorithm 1's ``f`` (eq. (12) for the circle)."""
+
+FIELD_OUTPUTS = (
+    "F0x",
+    "F0y",
+    "Kx",
+    "Ky",
+    "phi",
+    "dphi_x",
+    "dphi_y",
+    "beta",
+    "p",
+    "delta",
+    "dbeta_x",
+    "dbeta_y",
+    "dp_x",
+    "dp_y",
+    "shield",
+    "dshield_x",
+    "dshield_y",
+)
+"""Names of the entries returned by :attr:`SupervisoryField.evaluate`, in order
+(:class:`controllers.fields.switching_law.Out` names the indices)."""
+
+
+@dataclass(frozen=True)
+class FieldValues:
+    """One evaluation of the closed loop at a point (path units, paper time units)."""
+
+    F0: np.ndarray
+    K: np.ndarray
+    phi: float
+    grad_phi: np.ndarray
+    beta: float
+    p: float
+    delta: float
+    grad_beta: np.ndarray
+
+    def field(self, sigma: float) -> np.ndarray:
+        """``F0 + sigma K`` (``sigma`` = +-1 on the branches, ``|sigma| <= 1`` when sliding)."""
+        return self.F0 + sigma * self.K
+
+    @property
+    def rule_sigma(self) -> int:
+        """The branch chosen by rule (14): +1 where ``phi <= 0``, else -1."""
+        return 1 if self.phi <= 0 else -1
+
+
+class SupervisoryField:
+    """The switched vector field (17) for one path, obstacle set and gains.
+
+    Args:
+      synthesis: Algorithm 1 output for a planar curve (``n = 2``, ``s = 1``, one ``g`` column).
+      obstacles: the C-space ellipses.
+      u_p: patrol speed parameter of eq. (6) (path units per time unit on the unit circle).
+      delta: ``delta(x) > 0`` of eq. (6): a positive number or a polynomial expression text
+        in the path variables (Remark 2); checked positive wherever it is evaluated.
+      avoidance: ``False`` forces ``beta = 0`` (a negative control: the obstacles are
+        then ignored by the controller but still checked by the metrics).
+      rule: ``"robust"`` (default: rule (14) with the safety filter and the commitment of
+        :mod:`controllers.fields.switching_law`) or ``"paper"`` (rule (14) alone).
+      safety_buffer: distance (path units) the robust rule keeps from every ``W_i``.
+      safety_rate: ``kappa`` (1 / path unit) of the robust rule's barrier constraint.
+    """
+
+    def __init__(
+        self,
+        synthesis: Synthesis,
+        obstacles: Sequence[Ellipse],
+        *,
+        u_p: float = 1.0,
+        delta: float | str = 1.0,
+        avoidance: bool = True,
+        rule: str = "robust",
+        safety_buffer: float = DEFAULT_BUFFER_M,
+        safety_rate: float = DEFAULT_SAFETY_RATE,
+    ) -> None:
+        if synthesis.n != 2 or synthesis.s != 1:
+            raise InputError(
+                "the supervisory closed loop needs one polynomial in two variables "
+                f"(got s = {synthesis.s}, n = {synthesis.n})"
+            )
+        if synthesis.g.cols != 1:
+            raise InputError("the path has no single tangent direction g (Syz(dp/dx) rank != 1)")
+        if not np.isfinite(u_p):
+            raise InputError(f"u_p must be finite (got {u_p})")
+        if rule not in RULES:
+            raise InputError(f"rule must be one of {', '.join(RULES)} (got {rule!r})")
+        if not (math.isfinite(safety_buffer) and 0 < safety_buffer <= 10):
+            raise InputError(f"safety_buffer must be in (0, 10] m (got {safety_buffer})")
+        if not (math.isfinite(safety_rate) and 0 < safety_rate <= 1e6):
+            raise InputError(f"safety_rate must be in (0, 1e6] 1/m (got {safety_rate})")
+        self.synthesis = synthesis
+        self.obstacles = tuple(obstacles)
+        self.u_p = float(u_p)
+        self.avoidance = avoidance
+        x, y = synthesis.variables
+        self.delta_expression = self._delta_expression(delta, synthesis.variables)
+        self.delta = delta
+        p = synthesis.p[0]
+        f = F_SCALE * synthesis.f
+        g = synthesis.g[:, 0]
+        beta = (
+            barrier_expression(self.obstacles, synthesis.variables) if avoidance else sp.Integer(0)
+        )
+        grad_beta = [sp.diff(beta, x), sp.diff(beta, y)]
+        phi = grad_beta[0] * g[0] + grad_beta[1] * g[1]
+        F0 = [self.delta_expression * f[k] + self.u_p * g[k] for k in range(2)]
+        K = [beta * p**2 * g[k] for k in range(2)]
+        avoiding = avoidance and bool(self.obstacles)
+        shielding = SafetyFilter.for_obstacles(self.obstacles, safety_buffer, safety_rate)
+        self.safety: SafetyFilter | None = shielding if rule == "robust" and avoiding else None
+        """The robust rule's barrier constraint (``None``: paper rule, or nothing to avoid)."""
+        # the shield is an output under both rules, so that both evaluate one and the
+        # same program (sub-expressions shared with beta): bit-identical where it is idle
+        shield = sp.Integer(0)
+        if avoiding:
+            shield = sum(
+                (
+                    sp.Float(weight) / obstacle.expression(synthesis.variables)
+                    for weight, obstacle in zip(shielding.weights, self.obstacles, strict=True)
+                ),
+                sp.Integer(0),
+            )
+        outputs = [
+            F0[0],
+            F0[1],
+            K[0],
+            K[1],
+            phi,
+            sp.diff(phi, x),
+            sp.diff(phi, y),
+            beta,
+            p,
+            self.delta_expression,
+            grad_beta[0],
+            grad_beta[1],
+            sp.diff(p, x),
+            sp.diff(p, y),
+            shield,
+            sp.diff(shield, x),
+            sp.diff(shield, y),
+        ]
+        self._compiled = CompiledArray(outputs, synthesis.variables)
+        self.evaluate: Callable[[float, float], tuple[float, ...]] = self._compiled.scalar
+        """Fast scalar path: ``evaluate(x, y)`` -> the tuple named by ``FIELD_OUTPUTS``."""
+        self.phi_vanishes = avoiding and _vanishes_identically(phi, self._compiled, self.obstacles)
+        """``phi = 0`` everywhere (e.g. a circle path around a concentric circular obstacle:
+        ``g`` is tangent to every level set of ``beta``). Rule (14) then takes ``sigma = +1``
+        everywhere and there is no switching curve to locate."""
+        self.has_switching = avoiding and not self.phi_vanishes
+        self.rule = rule
+        self.commit_sign = commit_sign(self.u_p)
+
+    @staticmethod
+    def _delta_expression(delta: float | str, variables: Sequence[sp.Symbol]) -> sp.Expr:
+        if isinstance(delta, str):
+            try:
+                return parse_polynomial(delta, variables)
+            except InputError as error:
+                raise InputError(f"control.delta: {error}") from None
+        value = float(delta)
+        if not (np.isfinite(value) and value > 0):
+            raise InputError(f"delta must be a positive number or expression (got {delta!r})")
+        return sp.Integer(int(value)) if value == int(value) else sp.Float(value)
+
+    def values(self, point: Sequence[float]) -> FieldValues:
+        """All closed-loop quantities at one point."""
+        out = self.evaluate(float(point[0]), float(point[1]))
+        return FieldValues(
+            F0=np.array(out[0:2]),
+            K=np.array(out[2:4]),
+            phi=out[4],
+            grad_phi=np.array(out[5:7]),
+            beta=out[7],
+            p=out[8],
+            delta=out[9],
+            grad_beta=np.array(out[10:12]),
+        )
+
+    def batch(self, points: np.ndarray) -> np.ndarray:
+        """Vectorised evaluation at ``(N, 2)`` points -> ``(N, len(FIELD_OUTPUTS))``."""
+        return self._compiled(points)
+
+    def rule_field(self, point: Sequence[float]) -> np.ndarray:
+        """The right-hand side of (17) with the sign of rule (14) (no sliding, no filter)."""
+        values = self.values(point)
+        return values.field(values.rule_sigma if self.has_switching else 1)
+
+
+def _vanishes_identically(
+    phi: sp.Expr, compiled: CompiledArray, obstacles: Sequence[Ellipse]
+) -> bool:
+    """Whether ``phi`` is identically zero: a numeric screen, then an exact check.
+
+    At 40 random points outside the obstacles ``|phi|`` is compared with
+    ``|grad beta| |g|`` (its natural size); only if it is round-off everywhere is the
+    numerator of ``phi`` expanded exactly (rare: the screen rejects any real switching).
+    """
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-10.0, 10.0, size=(400, 2))
+    outside = np.all([o.w(points) > 1e-3 for o in obstacles], axis=0)
+    points = points[outside][:40]
+    if len(points) == 0:
+        return False
+    values = compiled(points)
+    phi_values = np.abs(values[:, 4])
+    scale = np.hypot(values[:, 10], values[:, 11]) * (np.hypot(values[:, 2], values[:, 3]) + 1.0)
+    if np.any(phi_values > 1e-9 * (scale + 1e-300)):
+        return False
+    numerator, _ = sp.fraction(sp.together(phi))
+    return sp.expand(numerator) == 0

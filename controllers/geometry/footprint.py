@@ -1,0 +1,123 @@
+"""Physical obstacles versus C-space obstacles for a robot of reach ``r = R + l``.
+
+The body of the robot lies in the disk of radius ``R + l`` around the
+controlled point ``P`` (``R``: footprint radius around the axle, ``l``:
+offset). A physical obstacle ``O`` and its C-space ellipse ``W`` are
+consistent when ``O (+) disk(r) subset W`` (Minkowski sum, ``r = R + l +
+margin``): then ``P`` outside ``W`` keeps the body at least ``margin`` away
+from ``O``.
+
+The grown set ``O (+) disk(r)`` of an ellipse is bounded by its parallel curve,
+which is *not* an ellipse and bulges out of the ellipse with semi-axes
+``(a + r, b + r)`` between the vertices. Both directions therefore use a
+coaxial ellipse with an extra ``e >= 0`` found by bisection on a dense sample
+of the parallel curve (``PARALLEL_SAMPLES`` points, plus a relative safety of
+``SAFETY``):
+
+* :func:`physical_obstacle` (C-space -> physical): semi-axes ``(a - r - e, b - r - e)``;
+* :func:`enclosing_cspace_ellipse` (physical -> C-space, the paper's "enclose
+  the obstacle within an associated ellipse of minimal size"): ``(a + r + e, b + r + e)``.
+
+For circles ``e = 0`` and both are exact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.geometry.obstacles import Ellipse, ObstacleError
+
+PARALLEL_SAMPLES = 8192
+SAFETY = 1e-9
+
+WHEEL_HALF_WIDTH = 0.0125
+"""Half-width of a tyre (m), as in ``models/robot.xml``."""
+
+CASTER_RADIUS = 0.015
+"""Radius of the caster spheres (m)."""
+
+CASTER_FRACTION = 0.7
+"""The casters sit this fraction of the footprint radius ahead of / behind the axle."""
+
+
+def robot_fits_footprint(robot: object) -> bool:
+    """Every robot geom lies within ``footprint_radius`` of the axle centre (in the plane).
+
+    ``robot`` is a :class:`controllers.scenario.config.RobotConfig`.
+    """
+    wheel_corner = math.hypot(robot.track_width / 2 + WHEEL_HALF_WIDTH, robot.wheel_radius)
+    caster = CASTER_FRACTION * robot.footprint_radius + CASTER_RADIUS
+    return wheel_corner <= robot.footprint_radius and caster <= robot.footprint_radius
+
+
+def parallel_curve(a: float, b: float, r: float, count: int = PARALLEL_SAMPLES) -> np.ndarray:
+    """Outer parallel curve at distance ``r`` of ellipse ``(a, b)``: ``(count, 2)``."""
+    t = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
+    c, s = np.cos(t), np.sin(t)
+    normal = np.stack([b * c, a * s], axis=-1)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    return np.stack([a * c, b * s], axis=-1) + r * normal
+
+
+def _inside(a_outer: float, b_outer: float, a: float, b: float, r: float) -> bool:
+    """Whether the r-parallel curve of ``(a, b)`` is strictly inside ``(a_outer, b_outer)``."""
+    curve = parallel_curve(a, b, r)
+    value = (curve[:, 0] / a_outer) ** 2 + (curve[:, 1] / b_outer) ** 2
+    return bool(np.max(value) <= 1.0 - SAFETY)
+
+
+def _rebuild(like: Ellipse, a: float, b: float, angle: float, name: str) -> Ellipse:
+    return Ellipse.from_axes(name, like.center, (a, b), angle)
+
+
+def physical_obstacle(cspace: Ellipse, reach: float) -> Ellipse:
+    """The physical ellipse whose ``reach``-grown set lies inside the C-space ellipse.
+
+    Raises:
+      ObstacleError: the C-space ellipse is too thin for a robot of this reach.
+    """
+    a, b, angle = cspace.semi_axes()
+    if b - reach <= 0:
+        raise ObstacleError(
+            f"obstacle {cspace.name!r}: C-space ellipse (semi-axes {a:.3g}, {b:.3g}) is too thin "
+            f"for a robot of reach R + l + margin = {reach:.3g}"
+        )
+    low, high = 0.0, b - reach
+    if _inside(a, b, a - reach, b - reach, reach):
+        high = 0.0
+    for _ in range(60):
+        if high - low < 1e-12:
+            break
+        middle = (low + high) / 2
+        if _inside(a, b, a - reach - middle, b - reach - middle, reach):
+            high = middle
+        else:
+            low = middle
+    extra = high
+    if b - reach - extra <= 0:
+        raise ObstacleError(
+            f"obstacle {cspace.name!r}: C-space ellipse (semi-axes {a:.3g}, {b:.3g}) is too thin "
+            f"for a robot of reach R + l + margin = {reach:.3g}"
+        )
+    return _rebuild(cspace, a - reach - extra, b - reach - extra, angle, cspace.name)
+
+
+def enclosing_cspace_ellipse(physical: Ellipse, reach: float) -> Ellipse:
+    """The coaxial C-space ellipse enclosing the physical ellipse grown by ``reach``."""
+    a, b, angle = physical.semi_axes()
+    if not (math.isfinite(reach) and reach >= 0):
+        raise ObstacleError(f"obstacle {physical.name!r}: bad robot reach {reach}")
+    low, high = 0.0, max(a, reach) + 1.0
+    if _inside(a + reach, b + reach, a, b, reach):
+        high = 0.0
+    for _ in range(80):
+        if high - low < 1e-12:
+            break
+        middle = (low + high) / 2
+        if _inside(a + reach + middle, b + reach + middle, a, b, reach):
+            high = middle
+        else:
+            low = middle
+    return _rebuild(physical, a + reach + high, b + reach + high, angle, physical.name)

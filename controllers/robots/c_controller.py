@@ -1,0 +1,398 @@
+"""The paper's controller compiled to native code (C, through the system compiler) for speed.
+
+The closed-loop field (17) of a scenario is exported from its exact sympy
+expressions with common sub-expression elimination and sympy's C99 printer;
+the controller chain of :mod:`controllers.robots.differential_drive` (sampled sliding, hysteresis,
+speed cap, point-offset feedback linearization, wheel kinematics and
+saturation) is written once in C below, line for line the Python one. The
+source contains only numbers, arithmetic and ``libm`` calls: nothing a user
+typed. It is compiled with ``cc -O2 -ffp-contract=off`` into a shared library
+kept in a private cache (:mod:`controllers.robots.c_build`: a 0700 folder of the
+user, keyed by the source's SHA-256, each library checked against the hash
+recorded when it was built) and loaded with ``ctypes``.
+
+Two entry points:
+
+* ``patrol_command(params, x, y, theta, state, out)``: one command (the
+  :class:`NativeController` method ``wheel_command``);
+* ``patrol_step(context)``: one control step of one rollout. Each
+  :class:`NativeController` owns a context, bound (:meth:`NativeController.bind`)
+  to the ``MjData`` arrays it reads (the controlled point's site, the base's
+  rotation) and writes (``ctrl``) and to the trajectory log. MuJoCo's control
+  callback is :mod:`controllers.robots.c_dispatch`'s dispatcher, which runs the
+  step of the context registered for the ``MjData`` being stepped: the
+  controller runs inside ``mj_step`` with no Python in the loop, and rollouts in
+  threads each run their own controller.
+
+Without a C compiler (or with ``PATROLNAV_NATIVE=0``) :func:`native_controller`
+returns ``None`` and callers use the Python controller: the same results bit for
+bit (tested), about five times slower. This module never imports mujoco.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import weakref
+from pathlib import Path
+
+import numpy as np
+from sympy.printing.c import C99CodePrinter
+
+from controllers.algebra.programs import cse_program
+from controllers.fields.supervisory import FIELD_OUTPUTS
+from controllers.fields.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION, NORMAL_RATE
+from controllers.robots.c_build import compile_library
+from controllers.robots.differential_drive import PatrolController
+
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+_CHAIN = r"""
+/* the chain of controllers.robots.differential_drive, in the same order of operations */
+enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING,
+       SAFETY, LEVEL, KAPPA, COMMIT, NPARAM };
+enum { F0X, F0Y, KX, KY, PHI, DPHI_X, DPHI_Y, BETA, P, DELTA, DBETA_X, DBETA_Y, DP_X, DP_Y,
+       SHIELD, DSHIELD_X, DSHIELD_Y, NFIELD };
+
+/* sqrt(x^2 + y^2): as controllers.fields.switching_law.length (math.hypot is not libm's hypot) */
+static double norm2d(double x, double y) { return sqrt(x * x + y * y); }
+
+static void capped(double *ux, double *uy, double cap) {
+  double speed = norm2d(*ux, *uy);
+  if (speed > cap) { *ux = *ux * cap / speed; *uy = *uy * cap / speed; }
+}
+
+/* controllers.fields.switching_law.safety_excess */
+static double safety_excess(double ux, double uy, double dbx, double dby, double allowed) {
+  return dbx * ux + dby * uy - allowed * norm2d(ux, uy);
+}
+
+/* controllers.fields.switching_law.filtered */
+static void filtered(double *ux, double *uy, double dbx, double dby, double allowed) {
+  double excess = dbx * *ux + dby * *uy - allowed * norm2d(*ux, *uy);
+  if (excess <= 0) return;
+  double norm2 = dbx * dbx + dby * dby;
+  if (norm2 == 0) return;
+  double scale = excess / norm2;
+  *ux = *ux - scale * dbx; *uy = *uy - scale * dby;
+}
+
+/* controllers.fields.switching_law.normal_limited */
+static void normal_limited(double *ux, double *uy, double p, double dpx, double dpy) {
+  double norm2 = dpx * dpx + dpy * dpy;
+  if (norm2 == 0) return;
+  double norm = sqrt(norm2);
+  double normal = (*ux * dpx + *uy * dpy) / norm;
+  double limit = NORMAL_RATE * fabs(p) / norm;
+  if (fabs(normal) <= limit) return;
+  double excess = (normal - copysign(limit, normal)) / norm;
+  *ux = *ux - excess * dpx; *uy = *uy - excess * dpy;
+}
+
+/* controllers.fields.switching_law.braking_cap */
+static double braking_cap(double cap, double shield, double dbx, double dby, double level,
+                          double ux, double uy) {
+  double norm = norm2d(dbx, dby), speed = norm2d(ux, uy);
+  if (norm == 0 || speed == 0 || !isfinite(level)) return cap;
+  double heading_in = fmax(0.0, (dbx * ux + dby * uy) / (norm * speed));
+  double distance = shield > 0 ? shield * (1.0 - shield / level) / norm : 0.0;
+  double closeness = 1.0 - fmin(1.0, fmax(0.0, distance / BRAKE_DISTANCE_M));
+  return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness);
+}
+
+/* controllers.fields.switching_law.guarded: filter the nominal command, brake from it */
+static void guarded(double *ux, double *uy, double *cap, double shield, double dbx, double dby,
+                    double allowed, double level) {
+  double nux = *ux, nuy = *uy;
+  filtered(ux, uy, dbx, dby, allowed);
+  *cap = braking_cap(*cap, shield, dbx, dby, level, nux, nuy);
+}
+
+/* state[0]: the branch in force (0: none yet / sliding); state[1]: committed (robust rule) */
+void patrol_command(const double *prm, double x, double y, double theta,
+                    double *state, double *out) {
+  double v[NFIELD];
+  field(x, y, v);
+  double F0x = v[F0X], F0y = v[F0Y], Kx = v[KX], Ky = v[KY], phi = v[PHI];
+  normal_limited(&F0x, &F0y, v[P], v[DP_X], v[DP_Y]);
+  double dpx = v[DPHI_X], dpy = v[DPHI_Y];
+  double cap = prm[CAP], ux, uy, sigma;
+  int safety = prm[SAFETY] != 0.0;
+  double allowed = 0.0, dbx = 0.0, dby = 0.0;
+  if (safety) {
+    allowed = prm[KAPPA] * (prm[LEVEL] - v[SHIELD]);
+    dbx = v[DSHIELD_X]; dby = v[DSHIELD_Y];
+  }
+  if (prm[SWITCHING] == 0.0) {
+    ux = F0x + Kx; uy = F0y + Ky;
+    if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+    capped(&ux, &uy, cap); sigma = 1.0;
+  } else {
+    double nF0 = dpx * F0x + dpy * F0y;
+    double nK = dpx * Kx + dpy * Ky;
+    double g2 = dpx * dpx + dpy * dpy;
+    int slid = 0;
+    if (state[1] == 0.0 && nK > 0 && nF0 + nK > 0 && 0 > nF0 - nK
+        && phi * phi < prm[BAND] * prm[BAND] * g2) {
+      sigma = -nF0 / nK;
+      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      if (!safety || safety_excess(ux, uy, dbx, dby, allowed) < 0) {
+        capped(&ux, &uy, cap);
+        double pull = prm[GAIN] * phi / g2;
+        ux = ux - pull * dpx; uy = uy - pull * dpy;
+        if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+        capped(&ux, &uy, cap);
+        state[0] = 0.0;
+        slid = 1;
+      } else {
+        state[0] = prm[COMMIT]; state[1] = 1.0;
+      }
+    }
+    if (!slid) {
+      double rule = phi <= 0 ? 1.0 : -1.0;
+      int clear = phi * phi > prm[HYST] * prm[HYST] * g2;
+      if (state[1] != 0.0) {
+        if (rule == state[0] && clear) state[1] = 0.0;
+      } else if (state[0] == 0.0 || clear) {
+        state[0] = rule;
+      }
+      sigma = state[0];
+      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+      capped(&ux, &uy, cap);
+    }
+  }
+  double c = cos(theta), s = sin(theta);
+  double speed = ux * c + uy * s, omega = (-ux * s + uy * c) / prm[OFFSET];
+  double left = (speed - omega * prm[HALF_TRACK]) / prm[RADIUS];
+  double right = (speed + omega * prm[HALF_TRACK]) / prm[RADIUS];
+  double largest = fmax(fabs(left), fabs(right));
+  if (largest > prm[WMAX]) {
+    double scale = prm[WMAX] / largest;
+    left = left * scale; right = right * scale;
+  }
+  out[0] = left; out[1] = right; out[2] = sigma;
+}
+
+/* One rollout's context: which MjData arrays the step reads and writes, the branch
+   state, the trajectory log. Allocated by the caller (patrol_ctx_size bytes), one per
+   rollout, so any number of rollouts run at once (in threads) without sharing state. */
+struct patrol_ctx {
+  const double *prm, *site, *xmat;
+  double *ctrl, *state, *log;
+  long left, right, decimation, capacity, calls;
+  double last[3];
+};
+
+long patrol_ctx_size(void) { return (long)sizeof(struct patrol_ctx); }
+
+void patrol_bind(struct patrol_ctx *ctx, const double *prm, const double *site,
+                 const double *xmat, double *ctrl, long left, long right, double *state,
+                 double *log, long capacity, long decimation) {
+  ctx->prm = prm; ctx->site = site; ctx->xmat = xmat; ctx->ctrl = ctrl;
+  ctx->left = left; ctx->right = right; ctx->state = state; ctx->log = log;
+  ctx->capacity = capacity; ctx->decimation = decimation; ctx->calls = 0;
+  ctx->last[0] = ctx->last[1] = 0.0; ctx->last[2] = 1.0;
+}
+
+long patrol_calls(const struct patrol_ctx *ctx) { return ctx->calls; }
+
+/* the field alone: the outputs of controllers.fields.supervisory.FIELD_OUTPUTS (for the tests) */
+void patrol_field(double x, double y, double *out) { field(x, y, out); }
+
+/* One control step of one rollout: MuJoCo's control callback (through the dispatcher of
+   controllers.robots.c_dispatch) calls it inside mj_step, after the kinematics of the
+   current state; it logs the state and (every `decimation` calls) the command. */
+void patrol_step(void *opaque) {
+  struct patrol_ctx *ctx = (struct patrol_ctx *)opaque;
+  double x = ctx->site[0], y = ctx->site[1];
+  double theta = atan2(ctx->xmat[3], ctx->xmat[0]);
+  if (ctx->calls % ctx->decimation == 0) {
+    patrol_command(ctx->prm, x, y, theta, ctx->state, ctx->last);
+    ctx->ctrl[ctx->left] = ctx->last[0];
+    ctx->ctrl[ctx->right] = ctx->last[1];
+  }
+  if (ctx->calls < ctx->capacity) {
+    double *row = ctx->log + 6 * ctx->calls;
+    row[0] = x; row[1] = y; row[2] = theta; row[3] = ctx->last[2];
+    row[4] = ctx->ctrl[ctx->left]; row[5] = ctx->ctrl[ctx->right];
+  }
+  ctx->calls++;
+}
+"""
+
+LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
+"""Columns of the trajectory log the callback fills (one row per physics step)."""
+
+
+def field_source(controller: PatrolController) -> str:
+    """C source of ``static void field(double x, double y, double *out)`` (``FIELD_OUTPUTS``).
+
+    Printed from :func:`controllers.algebra.programs.cse_program`, the program the Python
+    controller's scalar field is printed from too (bit-identical values).
+    """
+    field = controller.field
+    inputs, replacements, reduced = cse_program(
+        list(field._compiled.expressions), field.synthesis.variables
+    )
+    printer = C99CodePrinter()
+    arguments = ", ".join(f"double {symbol}" for symbol in inputs)
+    lines = [f"static void field({arguments}, double *out) {{"]
+    for symbol, expression in replacements:
+        lines.append(f"  const double {symbol} = {printer.doprint(expression)};")
+    for index, expression in enumerate(reduced):
+        lines.append(f"  out[{index}] = {printer.doprint(expression)};")
+    lines.append("}")
+    return "\n".join(lines)
+
+
+def controller_source(controller: PatrolController) -> str:
+    """The whole C translation unit."""
+    constants = (
+        f"#define BRAKE_DISTANCE_M {BRAKE_DISTANCE_M!r}\n"
+        f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}\n"
+        f"#define NORMAL_RATE {NORMAL_RATE!r}\n"
+    )
+    return "#include <math.h>\n" + constants + "\n" + field_source(controller) + "\n" + _CHAIN
+
+
+class NativeController:
+    """The compiled controller, with the interface of the Python ``PatrolController``.
+
+    Attributes:
+      library: the loaded ``ctypes.CDLL`` (shared by every controller of the same field).
+      context_address, step_address: this controller's own context and ``patrol_step``
+        (see :meth:`bind`); no state is shared between controllers, so rollouts in
+        threads do not interfere.
+    """
+
+    def __init__(self, controller: PatrolController, library_path: Path) -> None:
+        self.python = controller
+        self.library = ctypes.CDLL(str(library_path))
+        drive = controller.drive
+        safety = controller.field.safety
+        self.params = np.array(
+            [
+                controller.speed_cap,
+                controller.sliding_gain,
+                controller.band,
+                controller.hysteresis,
+                controller.offset,
+                drive.wheel_radius,
+                0.5 * drive.track_width,
+                drive.max_wheel_speed,
+                1.0 if controller.field.has_switching else 0.0,
+                0.0 if safety is None else 1.0,
+                0.0 if safety is None else safety.level,
+                0.0 if safety is None else safety.rate,
+                controller.field.commit_sign,
+            ]
+        )
+        self._state = np.zeros(2)
+        self._out = np.zeros(3)
+        command = self.library.patrol_command
+        command.argtypes = [_DOUBLE_P, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                            _DOUBLE_P, _DOUBLE_P]  # fmt: skip
+        command.restype = None
+        self._command = command
+        self._params_p = self.params.ctypes.data_as(_DOUBLE_P)
+        self._state_p = self._state.ctypes.data_as(_DOUBLE_P)
+        self._out_p = self._out.ctypes.data_as(_DOUBLE_P)
+        bind = self.library.patrol_bind
+        long = ctypes.c_long
+        bind.argtypes = [ctypes.c_void_p, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, long, long,
+                         _DOUBLE_P, _DOUBLE_P, long, long]  # fmt: skip
+        bind.restype = None
+        self._bind = bind
+        self.library.patrol_calls.restype = ctypes.c_long
+        self.library.patrol_calls.argtypes = [ctypes.c_void_p]
+        self.library.patrol_ctx_size.restype = ctypes.c_long
+        size = int(self.library.patrol_ctx_size())
+        self._context = np.zeros(-(-size // 8))  # this rollout's own context (8-byte aligned)
+        self.context_address = int(self._context.ctypes.data)
+        """Address of this controller's context: the argument of ``patrol_step``."""
+        self.step_address = int(ctypes.cast(self.library.patrol_step, ctypes.c_void_p).value)
+        """Address of ``patrol_step(void *context)``, one control step (see :meth:`bind`)."""
+        self._bound: tuple = ()
+
+    def reset(self) -> None:
+        """Forget the branch in force (and the commitment)."""
+        self._state[:] = 0.0
+
+    def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        """``(w_left, w_right, sigma)``, as :meth:`PatrolController.wheel_command`."""
+        self._command(self._params_p, x, y, theta, self._state_p, self._out_p)
+        out = self._out
+        return float(out[0]), float(out[1]), float(out[2])
+
+    def bind(
+        self,
+        site: np.ndarray,
+        xmat: np.ndarray,
+        ctrl: np.ndarray,
+        left: int,
+        right: int,
+        log: np.ndarray,
+        decimation: int,
+    ) -> None:
+        """Point this controller's context at ``MjData`` arrays and a log ``(capacity, 6)``.
+
+        ``site``/``xmat`` are views of the controlled point's ``site_xpos`` row and the
+        base's ``xmat`` row (float64, C order); the arrays must outlive the rollout
+        (references are kept). ``patrol_step(context_address)`` then runs one control
+        step on them: :mod:`controllers.robots.c_dispatch` calls it from MuJoCo's control
+        callback for the ``MjData`` it was registered with.
+        """
+        for array in (site, xmat, ctrl, log):
+            if array.dtype != np.float64 or not array.flags.c_contiguous:
+                raise ValueError("bind needs C-contiguous float64 arrays")
+        self.reset()
+        self._bound = (site, xmat, ctrl, log)
+        self._bind(
+            self.context_address,
+            self._params_p,
+            site.ctypes.data_as(_DOUBLE_P),
+            xmat.ctypes.data_as(_DOUBLE_P),
+            ctrl.ctypes.data_as(_DOUBLE_P),
+            left,
+            right,
+            self._state_p,
+            log.ctypes.data_as(_DOUBLE_P),
+            log.shape[0],
+            decimation,
+        )
+
+    def field_values(self, x: float, y: float) -> np.ndarray:
+        """The compiled field (the entries of ``FIELD_OUTPUTS``) at one point."""
+        out = np.zeros(len(FIELD_OUTPUTS))
+        function = self.library.patrol_field
+        function.argtypes = [ctypes.c_double, ctypes.c_double, _DOUBLE_P]
+        function.restype = None
+        function(x, y, out.ctypes.data_as(_DOUBLE_P))
+        return out
+
+    @property
+    def calls(self) -> int:
+        """How many control steps ran since :meth:`bind`."""
+        return int(self.library.patrol_calls(self.context_address))
+
+
+def native_enabled() -> bool:
+    """False when ``PATROLNAV_NATIVE=0`` asks for the Python controller."""
+    return os.environ.get("PATROLNAV_NATIVE", "1") != "0"
+
+
+_LIBRARIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Compiled library per closed-loop field object (code generation costs ~0.1 s)."""
+
+
+def native_controller(controller: PatrolController) -> NativeController | None:
+    """The compiled twin of ``controller``, or ``None`` (no compiler, or disabled)."""
+    if not native_enabled():
+        return None
+    if controller.field not in _LIBRARIES:
+        _LIBRARIES[controller.field] = compile_library(controller_source(controller))
+    library = _LIBRARIES[controller.field]
+    if library is None:
+        return None
+    return NativeController(controller, library)

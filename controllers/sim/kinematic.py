@@ -1,0 +1,205 @@
+"""The kinematic mode: the closed loop (17) on the virtual integrator (4) or the unicycle (2).
+
+Collisions here are the controlled point entering a C-space obstacle ``W_i``
+(Definition 2), found exactly by event location; MuJoCo runs use contacts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.robots.kinematic_models import PointLift, UnicycleLift
+from controllers.scenario.config import ResolvedScenario
+from controllers.sim.filippov import HybridTrajectory, IntegratorOptions, simulate
+from controllers.sim.metrics import (
+    SETTLE_TIME,
+    Metrics,
+    clearance,
+    expected_patrol_speed,
+    obstacle_entry,
+    path_progress,
+)
+from controllers.support.errors import InputError
+
+SINGULAR_START_DISTANCE = 0.01
+"""A start closer than this (path units) to the singular set is rejected."""
+
+MODELS = ("integrator", "unicycle")
+
+
+@dataclass(frozen=True)
+class KinematicRun:
+    """A finished kinematic run."""
+
+    problem: ResolvedScenario
+    model: str
+    trajectory: HybridTrajectory
+    metrics: Metrics
+
+
+def start_room(problem: ResolvedScenario) -> float:
+    """The least distance (m) from the start to every ``W_i``: the buffer, or the offset ``l``.
+
+    Under the robust rule the start must lie outside the safety buffer (its guarantee
+    of ``buffer`` metres holds from there); under the paper's rule it must be at least
+    the offset ``l`` away, the distance the controlled point swings when the robot
+    turns in place to its first heading.
+    """
+    if problem.field.safety is not None:
+        return problem.field.safety.buffer
+    return problem.scenario.robot.offset
+
+
+def start_problems(problem: ResolvedScenario) -> list[str]:
+    """Why the start cannot be simulated (empty when it can).
+
+    Inside an obstacle, closer to one than :func:`start_room` (no room to stop and
+    turn), or on or next to the singular set where the field vanishes.
+    """
+    x, y = problem.start_point
+    reasons = []
+    room = start_room(problem)
+    for obstacle in problem.obstacles:
+        if float(obstacle.w(np.array([x, y]))) <= 0:
+            reasons.append(f"the start ({x:g}, {y:g}) is inside obstacle {obstacle.name!r}")
+            continue
+        if not problem.field.has_switching:
+            continue
+        # w >= rho^2 ((1 + room/b)^2 - 1) already proves the distance >= room (the
+        # homothety bound of docs/safety.md): the exact distance only when needed
+        smallest = obstacle.semi_axes()[1]
+        level = obstacle.rho**2 * ((1.0 + room / smallest) ** 2 - 1.0)
+        if float(obstacle.w(np.array([x, y]))) >= level:
+            continue
+        gap = float(obstacle.distance(np.array([[x, y]]))[0])
+        if gap < room:
+            reasons.append(
+                f"the start ({x:g}, {y:g}) is {gap:.3g} m from obstacle {obstacle.name!r}, "
+                f"closer than {room:g} m: the robot has no room to stop and turn there "
+                + (
+                    "(the robust rule's safety buffer; lower [control] safety_buffer or move the "
+                    "start)"
+                    if problem.field.safety is not None
+                    else "(turning in place swings the controlled point by the offset l)"
+                )
+            )
+    singular = problem.synthesis.singular
+    distance = singular.distance((x, y))
+    if distance is None:
+        distance = float(np.linalg.norm(problem.geometry.gradient(np.array([[x, y]]))[0]))
+    if distance < SINGULAR_START_DISTANCE:
+        reasons.append(
+            f"the start ({x:g}, {y:g}) is {distance:.3g} from the singular set "
+            f"({singular.description}), where the field vanishes and the robot would stall"
+        )
+    return reasons
+
+
+def run_kinematic(
+    problem: ResolvedScenario,
+    *,
+    duration: float | None = None,
+    model: str = "integrator",
+    options: IntegratorOptions | None = None,
+) -> KinematicRun:
+    """Simulate a resolved scenario kinematically and compute its metrics.
+
+    Args:
+      problem: the resolved scenario.
+      duration: simulated time (paper time units); default the scenario's.
+      model: ``"integrator"`` (eq. (4)) or ``"unicycle"`` (eq. (2) with point-offset
+        feedback linearization, offset ``robot.offset``).
+      options: integrator settings; default: tolerances of ``IntegratorOptions`` and
+        the scenario's ``control.speed_limit``.
+
+    Raises:
+      InputError: unknown model, or a start inside an obstacle / on the singular set.
+    """
+    if model not in MODELS:
+        raise InputError(f"unknown kinematic model {model!r} (choose from {', '.join(MODELS)})")
+    reasons = start_problems(problem)
+    if reasons:
+        raise InputError("; ".join(reasons))
+    scenario = problem.scenario
+    duration = scenario.duration_s if duration is None else float(duration)
+    if options is None:
+        options = IntegratorOptions(speed_limit=scenario.control.speed_limit)
+    lift = PointLift() if model == "integrator" else UnicycleLift(scenario.robot.offset)
+    x, y = problem.start_point
+    initial = lift.initial_state(x, y, problem.start_heading)
+    trajectory = simulate(problem.field, lift, initial, duration, options)
+    metrics = kinematic_metrics(problem, trajectory, model=model)
+    return KinematicRun(problem, model, trajectory, metrics)
+
+
+def kinematic_metrics(
+    problem: ResolvedScenario, trajectory: HybridTrajectory, *, model: str
+) -> Metrics:
+    """The metrics (docs/paper.md, "Contracts") of a kinematic trajectory."""
+    positions = trajectory.positions
+    # the first entry: located exactly by an event, or seen in a sample (whichever is first)
+    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, trajectory.t, positions)
+    events = [e for e in trajectory.events if e.kind == "enter_obstacle"]
+    if events and (entry_time is None or events[0].t < entry_time):
+        entered, entry_time = True, events[0].t
+        entry_name = problem.obstacles[events[0].obstacle].name
+    first_contact = entry_time
+    distance, smallest_w = clearance(problem.obstacles, positions)
+    progress = path_progress(
+        trajectory.t, positions, trajectory.velocities, problem.geometry, settle=SETTLE_TIME
+    )
+    asked = None
+    if progress.patrol_from is not None:
+        window = positions[progress.patrol_from :: 10]
+        asked = expected_patrol_speed(
+            problem.field.batch(window), problem.scenario.control.speed_limit
+        )
+    final = positions[-1]
+    return Metrics(
+        scenario=problem.scenario.name,
+        mode="kinematic",
+        model=model,
+        duration_s=float(trajectory.t[-1]),
+        collided=first_contact is not None,
+        first_contact_s=first_contact,
+        contact_steps=None,
+        min_clearance_m=distance,
+        reached_path=progress.reached,
+        time_to_path_s=progress.time_to_path,
+        path_error_rms_m=progress.error_rms,
+        patrol_speed_mean=progress.patrol_speed,
+        switches=trajectory.count("cross"),
+        final_state=(float(final[0]), float(final[1]), float(trajectory.headings[-1])),
+        min_w=smallest_w,
+        sliding_entries=trajectory.count("slide_in"),
+        sliding_exits=trajectory.count("slide_out"),
+        sliding_time_s=trajectory.sliding_time,
+        entered_obstacle=entered,
+        first_entry_s=entry_time,
+        first_entry_obstacle=entry_name,
+        patrol_speed_expected=asked,
+        rule=problem.field.rule,
+    )
+
+
+def kinematic_outcome_metrics(
+    problem: ResolvedScenario,
+    *,
+    duration: float | None = None,
+    model: str = "integrator",
+    options: IntegratorOptions | None = None,
+) -> Metrics:
+    """:func:`run_kinematic`'s metrics; a run the integrator cannot finish is ``unstable``.
+
+    (Zeno switching, a solver failure, a non-finite state: the record holds the
+    start and the reason, and :func:`controllers.sim.outcome.outcome` gives exit status 6.)
+    """
+    from controllers.sim.filippov import SimulationError
+    from controllers.sim.metrics import failed_run_metrics
+
+    try:
+        return run_kinematic(problem, duration=duration, model=model, options=options).metrics
+    except SimulationError as error:
+        return failed_run_metrics(problem, "unstable", str(error))

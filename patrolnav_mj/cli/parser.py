@@ -1,0 +1,274 @@
+"""The ``patrolnav`` command line (docs/paper.md, "Contracts").
+
+Every rejected input ends with one line on stderr and exit status 2; Ctrl-C
+ends with a line and status 130. Outputs are written atomically (temporary
+file, then rename), so an error never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from typing import NoReturn
+
+from controllers.support.errors import InputError
+from patrolnav_mj import __version__
+from patrolnav_mj.cli import commands
+from patrolnav_mj.support import signals
+
+EXIT_USAGE = 2
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line (no usage dump) and exit 2."""
+
+    def error(self, message: str) -> NoReturn:  # type: ignore[override]
+        raise InputError(f"{message} (see {self.prog} --help)")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+SCENARIO_HELP = "a built-in name (see 'patrolnav scenarios') or a scenario TOML file"
+
+
+RULE_CHOICES = ("robust", "paper")
+
+EXIT_EPILOG = (
+    "exit status: 0 safe and successful; 2 bad input; 3 collision (MuJoCo contact); "
+    "4 the controlled point entered a W_i; 5 stuck; 6 unstable; 7 path not reached; "
+    "8 not patrolling (far slower than the law asks); 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP. "
+    "A failure prints one line on stderr; --exit-zero gives 0 for any completed run."
+)
+
+
+def _add_outcome_options(command: argparse.ArgumentParser) -> None:
+    """``--rule`` and ``--exit-zero``, and the exit-status table as the epilog."""
+    command.add_argument(
+        "--rule",
+        choices=RULE_CHOICES,
+        help="switching rule: robust (rule (14) with the barrier filter; default) or paper "
+        "(rule (14) alone); default: the scenario's [control] rule",
+    )
+    command.add_argument(
+        "--exit-zero",
+        action="store_true",
+        help="exit 0 for any completed run (the failure is still printed and in the metrics)",
+    )
+    command.epilog = EXIT_EPILOG
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``patrolnav`` and its subcommands."""
+    parser = _OneLineParser(
+        prog="patrolnav",
+        description=(
+            "Patrolling and collision avoidance beyond classical navigation functions "
+            "(Possieri & Sassano): synthesise the paper's vector fields with Algorithm 1, "
+            "simulate the supervisory closed loop (14)/(17) kinematically or in MuJoCo, "
+            "check collisions with MuJoCo contacts, render videos and figures."
+        ),
+        epilog="Run 'patrolnav COMMAND --help' for the options of a command.",
+    )
+    parser.add_argument("--version", action="version", version=f"patrolnav {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
+    sub.required = True
+
+    demo = sub.add_parser(
+        "demo",
+        help="the main job: the paper's seven-obstacle scenario in MuJoCo, video and metrics",
+        description=(
+            "Run the paper's seven-obstacle scenario (paper-fig4) in MuJoCo, write "
+            "videos/paper-fig4.mp4 and print the metrics."
+        ),
+    )
+    demo.set_defaults(handler=commands.demo)
+
+    scenarios = sub.add_parser(
+        "scenarios",
+        help="list the built-in scenarios, or export one as a TOML file",
+        description="List the built-in scenarios with a one-line description.",
+    )
+    scenarios.add_argument("--export", metavar="NAME", help="print (or -o write) NAME as TOML")
+    scenarios.add_argument("-o", "--output", metavar="FILE", help="with --export: write FILE")
+    scenarios.set_defaults(handler=commands.scenarios)
+
+    synth = sub.add_parser(
+        "synth",
+        help="Algorithm 1: vector fields f, g and Lambda for a path p(x) = 0",
+        description=(
+            "Run Algorithm 1 on the polynomials p_1 .. p_s (the path is their common zero "
+            "set): the reduced module Groebner basis of dp/dx, Lambda, the syzygies giving "
+            "f (dp/dx f = -Lambda p) and g (dp/dx g = 0), the singular set and D_V. "
+            "Expressions use numbers, the variables, + - * / ** (or ^) and parentheses; "
+            "decimals are exact (0.5 is 1/2)."
+        ),
+        epilog="example: patrolnav synth 'x^2 + y^2 - 1' --json",
+    )
+    synth.add_argument("expr", nargs="+", metavar="EXPR", help="a polynomial p_i, e.g. 'x^2+y^2-1'")
+    synth.add_argument(
+        "--vars",
+        metavar="x,y",
+        help="comma-separated variables in order (default: x,y, or x,y,z when z is used)",
+    )
+    synth.add_argument(
+        "--json", action="store_true", help="print exact JSON (strings sympy parses back)"
+    )
+    synth.set_defaults(handler=commands.synth)
+
+    validate = sub.add_parser(
+        "validate",
+        help="check a scenario file (no simulation) and print what it contains",
+        description=(
+            "Run every check of a scenario without simulating: the TOML keys and types, the "
+            "path (real, a curve), the obstacles (ellipses, fitting the robot), Assumption 1 "
+            "(no obstacle meets the path, the start is outside them), the singular set, "
+            "the gains. Prints the resolved scenario; exit status 2 on the first problem."
+        ),
+    )
+    validate.add_argument("scenario", metavar="FILE", help=SCENARIO_HELP)
+    validate.add_argument(
+        "--predict",
+        action="store_true",
+        help="also run the kinematic model (about 0.1-1 s) and say whether the scenario "
+        "reaches the path safely under its switching rule; exit status as for 'run'",
+    )
+    validate.add_argument(
+        "--rule", choices=RULE_CHOICES, help="switching rule (default: the scenario's, robust)"
+    )
+    validate.set_defaults(handler=commands.validate)
+
+    run = sub.add_parser(
+        "run",
+        help="simulate a scenario (MuJoCo by default) and print its metrics",
+        description=(
+            "Simulate a scenario and print the metrics: in MuJoCo (default; collisions are "
+            "robot-obstacle contacts) or kinematically (--kinematic; the closed loop (17) on "
+            "the virtual integrator, collisions are the controlled point entering a W_i)."
+        ),
+    )
+    run.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    run.add_argument("--kinematic", action="store_true", help="kinematic model instead of MuJoCo")
+    run.add_argument(
+        "--model",
+        choices=("integrator", "unicycle"),
+        help="with --kinematic: virtual integrator (4) or unicycle (2) with point-offset "
+        "feedback linearization (default: integrator)",
+    )
+    run.add_argument("--duration", type=_positive_float, metavar="S", help="simulated time")
+    run.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
+    run.add_argument(
+        "--csv",
+        metavar="FILE",
+        help="write the trajectory, every logged channel (columns and units: README, "
+        "'Trajectory files')",
+    )
+    run.add_argument(
+        "--no-avoidance",
+        action="store_true",
+        help="negative control: beta = 0 (the controller ignores the obstacles)",
+    )
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_outcome_options(run)
+    run.set_defaults(handler=commands.run)
+
+    render = sub.add_parser(
+        "render",
+        help="MuJoCo rollout to an mp4 video (offscreen EGL), with a progress bar",
+        description=(
+            "Simulate a scenario in MuJoCo and render it offscreen (EGL, or OSMesa when EGL "
+            "cannot start; MUJOCO_GL chooses) to an mp4: the path, the C-space obstacles "
+            "beside the physical ones, the trail of the controlled point and a caption. "
+            "Frames are sampled by simulated time: the video lasts the simulated duration."
+        ),
+    )
+    render.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    render.add_argument("-o", "--output", metavar="FILE", help="the .mp4 (default: SCENARIO.mp4)")
+    render.add_argument(
+        "--camera",
+        metavar="NAME",
+        help="overview (fixed, whole scene), chase (follows the robot) or follow "
+        "(fixed, turns to the robot); default from the scenario (overview)",
+    )
+    render.add_argument("--width", type=int, metavar="W", help="pixels (even; default 640)")
+    render.add_argument("--height", type=int, metavar="H", help="pixels (even; default 480)")
+    render.add_argument("--fps", type=int, metavar="F", help="frames per simulated second (30)")
+    render.add_argument("--duration", type=_positive_float, metavar="S", help="simulated seconds")
+    render.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="render frame ranges in N processes and join them (default 1; 0 = one per core). "
+        "Worth it with many cores: on 2 cores llvmpipe already uses both",
+    )
+    render.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _add_outcome_options(render)
+    render.set_defaults(handler=commands.render)
+
+    figures = sub.add_parser(
+        "figures",
+        help="PNG plots in the spirit of the paper's Figs. 1-7",
+        description=(
+            "Write <scenario>-trajectory.png (path V, obstacles W_i, the set Lambda of (16), "
+            "the trajectory) and <scenario>-beta-V.png (beta and V = p^2/100 along the run)."
+        ),
+    )
+    figures.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    figures.add_argument(
+        "-o", "--output", default="figures", metavar="DIR", help="folder (default: figures)"
+    )
+    figures.add_argument("--duration", type=_positive_float, metavar="S", help="simulated time")
+    figures.add_argument(
+        "--mujoco",
+        action="store_true",
+        help="also simulate in MuJoCo and draw the robot's controlled point beside the orbit",
+    )
+    figures.set_defaults(handler=commands.figures)
+
+    export = sub.add_parser(
+        "export",
+        help="write a scenario's complete MJCF (robot and obstacles) for MuJoCo's viewer",
+        description=(
+            "Write the scenario's complete, self-contained MJCF: the robot, the physical "
+            "obstacles, the C-space ellipses and path markers (visual only), the cameras. "
+            "It opens in MuJoCo's viewer (python -m mujoco.viewer --mjcf FILE) and in "
+            "mujoco.MjModel.from_xml_path, and steps like the rollout's model."
+        ),
+    )
+    export.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    export.add_argument("-o", "--output", required=True, metavar="FILE", help="the .xml to write")
+    export.set_defaults(handler=commands.export)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    parser = build_parser()
+    with signals.handled():  # SIGTERM and SIGHUP stop a command as Ctrl-C does
+        try:
+            args = parser.parse_args(argv)
+            handler: Callable[[argparse.Namespace], int] = args.handler
+            return handler(args)
+        except InputError as error:
+            print(f"patrolnav: error: {_one_line(str(error))}", file=sys.stderr)
+            return EXIT_USAGE
+        except KeyboardInterrupt as error:  # 130 (SIGINT), 143 (SIGTERM), 129 (SIGHUP)
+            print(signals.message(error), file=sys.stderr)
+            return signals.exit_status(error)
+
+
+def _one_line(message: str) -> str:
+    return " ".join(message.split())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,226 @@
+"""The dm_control environment of a patrol scenario: Physics readouts, Task, policy, ``load``.
+
+``load(scenario)`` returns a :class:`dm_control.rl.control.Environment`
+whose actions are the two wheel speeds ``(left, right)`` in rad/s (the
+velocity actuators' ``ctrl``) and whose observations are
+
+* ``position`` ``(2,)``: the controlled point ``P`` (m);
+* ``heading`` ``(1,)``: the robot's heading (rad);
+* ``p`` ``(1,)``: the path polynomial at ``P`` (``p = 0`` on the path);
+* ``beta`` ``(1,)``: the barrier ``sum 1 / w_i`` at ``P``;
+* ``wheel_speeds`` ``(2,)``: measured wheel speeds (rad/s).
+
+Reward (documented, in ``[0, 1]``): ``(1 - tanh(d / 0.1)) * no_contact`` where
+``d`` is the distance of ``P`` to the path and ``no_contact`` is 0 during a
+robot-obstacle contact, else 1.
+
+The paper's controller is a policy, :class:`PaperPolicy`, callable on a
+``TimeStep``; any other policy with the same signature plugs in the same way.
+The environment steps with dm_control's ``legacy_step`` (``mj_step2`` then
+``mj_step1``), so an observation holds the kinematics of the current state --
+what :func:`patrolnav_mj.mujoco.rollout.rollout`'s control callback sees inside
+``mj_step``: a rollout through the environment equals the fast loop bit for bit
+(tested).
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper
+from dm_control.rl import control
+from dm_control.suite import base
+
+from controllers.scenario.config import ResolvedScenario, Scenario
+from controllers.support.errors import InputError
+from patrolnav_mj.mujoco.rollout import (
+    CLEARANCE_RANGE,
+    control_decimation,
+    controller_for,
+    set_initial_state,
+)
+from patrolnav_mj.mujoco.scene import SceneModel, build_scene
+
+REWARD_LENGTH_SCALE = 0.1
+"""``d`` at which the path reward falls to ``1 - tanh(1)`` (m)."""
+
+
+class PatrolPhysics(dm_mujoco.Physics):
+    """Physics with readouts named by quantity. Call :meth:`attach` once after construction."""
+
+    scene: SceneModel
+
+    def attach(self, scene: SceneModel) -> PatrolPhysics:
+        """Remember the scene's ids (the robot and obstacle geoms, the control site)."""
+        self.scene = scene
+        return self
+
+    def control_point(self) -> np.ndarray:
+        """``(x, y)`` of the controlled point ``P`` (m)."""
+        return np.array(self.data.site_xpos[self.scene.control_site][:2])
+
+    def heading(self) -> float:
+        """Heading of the robot base (rad)."""
+        xmat = self.data.xmat[self.scene.base_body]
+        return math.atan2(xmat[3], xmat[0])
+
+    def pose(self) -> np.ndarray:
+        """``(x, y, theta)`` of ``P`` and the heading."""
+        x, y = self.control_point()
+        return np.array([x, y, self.heading()])
+
+    def wheel_speeds(self) -> np.ndarray:
+        """Measured ``(left, right)`` wheel speeds (rad/s)."""
+        qvel = self.data.qvel
+        return np.array([qvel[self.scene.left_joint_dof], qvel[self.scene.right_joint_dof]])
+
+    def touching_obstacle(self) -> bool:
+        """Whether the robot touches an obstacle now (MuJoCo's contact sensor, no Python loop)."""
+        return bool(self.data.sensordata[self.model.sensor_adr[self.scene.contact_sensor]])
+
+    def robot_obstacle_contacts(self) -> list[tuple[str, str, float]]:
+        """``(robot geom, obstacle geom, dist)`` for every current robot-obstacle contact."""
+        robot = set(self.scene.robot_geoms)
+        obstacles = set(self.scene.obstacle_geoms)
+        model = self.model.ptr
+        found = []
+        for contact in self.data.ptr.contact[: self.data.ncon]:
+            g1, g2 = int(contact.geom[0]), int(contact.geom[1])
+            if (g1 in robot and g2 in obstacles) or (g2 in robot and g1 in obstacles):
+                found.append(
+                    (
+                        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g1),
+                        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g2),
+                        float(contact.dist),
+                    )
+                )
+        return found
+
+    def clearance(self, distmax: float = CLEARANCE_RANGE) -> float:
+        """Smallest signed distance between robot and obstacle geoms (``mj_geomDistance``, m)."""
+        best = distmax
+        for obstacle in self.scene.obstacle_geoms:
+            for geom in self.scene.robot_geoms:
+                best = min(
+                    best,
+                    mujoco.mj_geomDistance(
+                        self.model.ptr, self.data.ptr, geom, obstacle, distmax, None
+                    ),
+                )
+        return best
+
+
+class PatrolTask(base.Task):
+    """Reach and patrol the scenario's path; see the module docstring for observations/reward."""
+
+    def __init__(
+        self, problem: ResolvedScenario, random: int | np.random.RandomState | None = None
+    ) -> None:
+        super().__init__(random=random)
+        self.problem = problem
+        self._values = problem.field.evaluate
+
+    def initialize_episode(self, physics: PatrolPhysics) -> None:
+        """Place the robot at the scenario's start pose, at rest (deterministic)."""
+        set_initial_state(physics.scene, physics.data.ptr, self.problem)
+
+    def get_observation(self, physics: PatrolPhysics) -> collections.OrderedDict:
+        """Position, heading, p and beta at ``P``, wheel speeds."""
+        x, y = physics.control_point()
+        values = self._values(x, y)
+        return collections.OrderedDict(
+            position=np.array([x, y]),
+            heading=np.array([physics.heading()]),
+            p=np.array([values[8]]),
+            beta=np.array([values[7]]),
+            wheel_speeds=physics.wheel_speeds(),
+        )
+
+    def get_reward(self, physics: PatrolPhysics) -> float:
+        """``(1 - tanh(d / 0.1))``, zero while the robot touches an obstacle.
+
+        ``d = |p| / |grad p|``, the first-order distance to the path (exact for a line,
+        ``|r^2 - 1| / (2 r)`` for the unit circle).
+        """
+        if physics.touching_obstacle():
+            return 0.0
+        x, y = physics.control_point()
+        distance = self.problem.geometry.first_order_distance(x, y)
+        return 1.0 - math.tanh(distance / REWARD_LENGTH_SCALE)
+
+
+class PaperPolicy:
+    """The paper's controller as a policy: ``policy(time_step) -> (left, right)`` (rad/s)."""
+
+    def __init__(self, problem: ResolvedScenario, decimation: int = 1) -> None:
+        self.controller = controller_for(problem)
+        self.decimation = decimation
+        self._calls = 0
+        self._action = np.zeros(2)
+        self.last_sigma = 1.0
+
+    def __call__(self, time_step: object) -> np.ndarray:
+        """The wheel command for the observation of ``time_step``."""
+        if self._calls % self.decimation == 0:
+            observation = time_step.observation
+            x, y = observation["position"]
+            left, right, self.last_sigma = self.controller.wheel_command(
+                x, y, observation["heading"][0]
+            )
+            self._action = np.array([left, right])
+        self._calls += 1
+        return self._action
+
+
+def load(
+    scenario: Scenario | ResolvedScenario,
+    *,
+    avoidance: bool | None = None,
+    environment_kwargs: dict | None = None,
+    render_preset: str = "cpu",
+) -> control.Environment:
+    """A dm_control Environment of a scenario (one physics step per environment step).
+
+    Args:
+      scenario: a :class:`Scenario` (validated and resolved here) or a :class:`ResolvedScenario`.
+      avoidance: override the scenario's ``control.avoidance``.
+      environment_kwargs: passed to :class:`dm_control.rl.control.Environment`.
+      render_preset: ``"cpu"`` (default): ``physics.render`` uses the fast visual preset of
+        the videos (no shadows, reflections or multisampling: about 10x faster on a
+        software renderer such as llvmpipe); ``"default"``: MuJoCo's own visuals.
+    """
+    from patrolnav_mj.mujoco.visual import apply_preset
+
+    if render_preset not in ("cpu", "default"):
+        raise InputError(f"unknown render preset {render_preset!r} (cpu or default)")
+    if isinstance(scenario, Scenario):
+        from patrolnav_mj.scenarios.validation import validated_problem
+
+        problem = validated_problem(scenario, avoidance=avoidance)
+    else:
+        problem = scenario
+    scene = build_scene(problem)
+    apply_preset(scene.model, render_preset)
+    physics = PatrolPhysics.from_model(wrapper.MjModel(scene.model)).attach(scene)
+    task = PatrolTask(problem)
+    kwargs = {
+        "time_limit": problem.scenario.duration_s,
+        "control_timestep": scene.model.opt.timestep,
+        "legacy_step": True,
+    }
+    kwargs.update(environment_kwargs or {})
+    return control.Environment(physics, task, **kwargs)
+
+
+def paper_policy(environment: control.Environment) -> PaperPolicy:
+    """The paper's policy for an environment made by :func:`load`."""
+    problem = environment.task.problem
+    decimation = control_decimation(problem, environment.physics.model.ptr)
+    return PaperPolicy(problem, decimation)

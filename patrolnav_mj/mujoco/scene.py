@@ -1,0 +1,309 @@
+"""Build the MuJoCo model of a scenario: the robot scene plus obstacles, outlines and path markers.
+
+The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
+:class:`mujoco.MjSpec`; the code then
+
+* sizes the robot to the scenario's ``[robot]`` section (wheel radius, track
+  width, footprint radius, offset of the controlled point, wheel speed limit);
+* adds one static obstacle per C-space ellipse ``W_i``: a vertical prism whose
+  cross-section is a polygon inscribed in the *physical* ellipse of
+  :func:`controllers.geometry.footprint.physical_obstacle` (``W_i`` shrunk by
+  ``R + l + margin``), so ``prism (+) disk(R + l) subset W_i`` holds with the
+  margin to spare;
+* adds visual-only geoms (``contype = conaffinity = 0``): a translucent floor
+  disc per ``W_i`` and one mesh of dots along the path ``V``;
+* places the overview camera above the scene.
+
+Units: metres (1 path unit = 1 m), seconds, radians.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from controllers.geometry.footprint import (
+    CASTER_FRACTION,
+    CASTER_RADIUS,
+    WHEEL_HALF_WIDTH,
+    physical_obstacle,
+    robot_fits_footprint,
+)
+from controllers.geometry.obstacles import Ellipse
+from controllers.scenario.config import ResolvedScenario, RobotConfig
+from patrolnav_mj.mujoco import names
+
+OBSTACLE_HEIGHT = 0.4
+"""Height of the obstacle prisms (m)."""
+
+OBSTACLE_POLYGON = 96
+"""Vertices of the inscribed polygon of each obstacle's cross-section."""
+
+PATH_MARKER_SPACING = 0.08
+"""Distance between path marker dots (m)."""
+
+MAX_PATH_MARKERS = 400
+PATH_MARKER_HALF_SIZE = 0.015
+PATH_MARKER_HEIGHT = 0.002
+PATH_MARKER_LIFT = 0.001
+
+CHASSIS_HALF_HEIGHT = 0.03
+CONTROL_SITE_HEIGHT = 0.07
+FRONT_CASTER_LIFT = 0.003
+"""The front caster rides this high above the floor (m): the robot rests on wheels + rear caster."""
+
+
+@dataclass(frozen=True)
+class SceneModel:
+    """A compiled scenario scene and the ids the rollout needs.
+
+    Attributes:
+      model: the compiled ``MjModel``.
+      robot_geoms: ids of the robot's collision geoms.
+      obstacle_geoms: ids of the physical obstacle geoms, in scenario order.
+      physical: the physical ellipses (the prisms are inscribed in them).
+      cspace: the C-space ellipses ``W_i``.
+      control_site: id of the controlled point's site.
+      base_body: id of the robot base.
+      contact_sensor: id of the robot-obstacle contact sensor.
+    """
+
+    model: mujoco.MjModel
+    robot_geoms: tuple[int, ...]
+    obstacle_geoms: tuple[int, ...]
+    physical: tuple[Ellipse, ...]
+    cspace: tuple[Ellipse, ...]
+    control_site: int
+    base_body: int
+    left_actuator: int
+    right_actuator: int
+    left_joint_dof: int
+    right_joint_dof: int
+    free_qpos: int
+    free_dof: int
+    contact_sensor: int
+
+
+def scene_spec() -> mujoco.MjSpec:
+    """The shipped scene (robot included) as an editable spec."""
+    folder = importlib.resources.files("patrolnav_mj.models")
+    with importlib.resources.as_file(folder / names.SCENE_FILE) as path:
+        return mujoco.MjSpec.from_file(str(path))
+
+
+def apply_robot(spec: mujoco.MjSpec, robot: RobotConfig) -> None:
+    """Resize the robot of ``spec`` to ``robot`` (in place)."""
+    r = robot.wheel_radius
+    half_track = robot.track_width / 2
+    spec.body(names.BASE_BODY).pos = [0.0, 0.0, r]
+    spec.geom(names.CHASSIS_GEOM).size = [robot.footprint_radius, CHASSIS_HALF_HEIGHT, 0.0]
+    spec.geom(names.CHASSIS_GEOM).pos = [0.0, 0.0, CHASSIS_HALF_HEIGHT]
+    spec.geom(names.CHASSIS_VISUAL).size = [robot.footprint_radius, CHASSIS_HALF_HEIGHT, 0.0]
+    spec.body(names.LEFT_WHEEL_BODY).pos = [0.0, half_track, 0.0]
+    spec.body(names.RIGHT_WHEEL_BODY).pos = [0.0, -half_track, 0.0]
+    for geom in (names.LEFT_WHEEL_GEOM, names.RIGHT_WHEEL_GEOM):
+        spec.geom(geom).size = [r, WHEEL_HALF_WIDTH, r]  # ellipsoid tyre
+    for geom in (names.LEFT_WHEEL_VISUAL, names.RIGHT_WHEEL_VISUAL):
+        spec.geom(geom).size = [r, WHEEL_HALF_WIDTH, 0.0]
+    caster_x = CASTER_FRACTION * robot.footprint_radius
+    spec.geom(names.FRONT_CASTER_GEOM).pos = [caster_x, 0.0, CASTER_RADIUS - r + FRONT_CASTER_LIFT]
+    spec.geom(names.REAR_CASTER_GEOM).pos = [-caster_x, 0.0, CASTER_RADIUS - r]
+    spec.site(names.CONTROL_SITE).pos = [robot.offset, 0.0, CONTROL_SITE_HEIGHT]
+    for motor in (names.LEFT_MOTOR, names.RIGHT_MOTOR):
+        spec.actuator(motor).ctrlrange = [-robot.max_wheel_speed, robot.max_wheel_speed]
+
+
+def ellipse_prism(ellipse: Ellipse, height: float, count: int = OBSTACLE_POLYGON) -> np.ndarray:
+    """Vertices ``(2 count, 3)`` of a prism over a polygon inscribed in ``ellipse`` (local)."""
+    a, b, angle = ellipse.semi_axes()
+    t = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
+    c, s = math.cos(angle), math.sin(angle)
+    local = np.stack([a * np.cos(t), b * np.sin(t)], axis=-1) @ np.array([[c, s], [-s, c]])
+    bottom = np.column_stack([local, np.zeros(count)])
+    top = np.column_stack([local, np.full(count, height)])
+    return np.vstack([bottom, top])
+
+
+def _path_markers(problem: ResolvedScenario) -> np.ndarray:
+    """Points of ``V`` at least ``PATH_MARKER_SPACING`` apart, ``(M, 2)``."""
+    from patrolnav_mj.scenarios.validation import path_samples
+
+    kept = np.empty((0, 2))
+    for point in path_samples(problem):
+        if len(kept) >= MAX_PATH_MARKERS:
+            break
+        if len(kept) == 0 or np.min(np.linalg.norm(kept - point, axis=1)) >= PATH_MARKER_SPACING:
+            kept = np.vstack([kept, point])
+    return kept
+
+
+def marker_boxes(
+    points: np.ndarray, half_size: float, height: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One mesh of flat boxes at ``points`` ``(M, 2)``: vertices ``(8M, 3)``, faces ``(12M, 3)``.
+
+    A single geom draws in one call: on a software rasteriser each geom has a
+    fixed cost, so a path of hundreds of separate dots would dominate a frame.
+    """
+    corners = np.array(
+        [[sx, sy, sz] for sz in (0.0, 1.0) for sy in (-1.0, 1.0) for sx in (-1.0, 1.0)]
+    )
+    corners[:, :2] *= half_size
+    corners[:, 2] *= height
+    box_faces = np.array(
+        [
+            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6],  # bottom, top
+            [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7],  # -y, +y
+            [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],  # -x, +x
+        ]
+    )  # fmt: skip
+    vertices = np.concatenate([corners + np.array([p[0], p[1], PATH_MARKER_LIFT]) for p in points])
+    faces = np.concatenate([box_faces + 8 * k for k in range(len(points))])
+    return vertices, faces
+
+
+def _add_mesh_geom(
+    body: object,
+    spec: mujoco.MjSpec,
+    name: str,
+    vertices: np.ndarray,
+    *,
+    position: tuple[float, float, float],
+    rgba: tuple[float, float, float, float],
+    collides: bool,
+    faces: np.ndarray | None = None,
+) -> None:
+    """A mesh geom (and its mesh, named ``<name>_mesh``) in ``body``.
+
+    ``collides=False`` makes it visual-only: no contacts, no mass, geom group 1.
+    """
+    mesh = spec.add_mesh()
+    mesh.name = f"{name}_mesh"
+    mesh.uservert = np.asarray(vertices).ravel().tolist()
+    if faces is not None:
+        mesh.userface = np.asarray(faces).ravel().tolist()
+    geom = body.add_geom()
+    geom.name = name
+    geom.type = mujoco.mjtGeom.mjGEOM_MESH
+    geom.meshname = mesh.name
+    geom.pos = list(position)
+    geom.rgba = list(rgba)
+    if collides:
+        geom.contype, geom.conaffinity, geom.condim = 1, 1, 3
+    else:
+        geom.contype, geom.conaffinity, geom.group, geom.density = 0, 0, 1, 0
+
+
+def build_scene(problem: ResolvedScenario) -> SceneModel:
+    """Compile the MuJoCo model of a resolved scenario."""
+    spec, physical = scene_spec_of(problem)
+    return _scene_model(spec.compile(), problem, physical)
+
+
+def scene_xml(problem: ResolvedScenario) -> str:
+    """The scenario's complete MJCF: robot, obstacles, markers, cameras, self-contained.
+
+    ``mujoco.MjModel.from_xml_string`` of it gives the model that :func:`build_scene`
+    compiles (the same dynamics; tested over the first steps of a rollout).
+    """
+    spec, _ = scene_spec_of(problem)
+    spec.compile()
+    return spec.to_xml()
+
+
+def scene_spec_of(problem: ResolvedScenario) -> tuple[mujoco.MjSpec, tuple]:
+    """The ``MjSpec`` of a resolved scenario (not compiled) and its physical obstacles."""
+    robot = problem.scenario.robot
+    spec = scene_spec()
+    if not robot_fits_footprint(robot):
+        raise ValueError("the robot's wheels or casters stick out of its footprint radius")
+    apply_robot(spec, robot)
+    reach = robot.reach + robot.margin
+    physical = tuple(physical_obstacle(w, reach) for w in problem.obstacles)
+    obstacles_body = spec.body(names.OBSTACLES_BODY)
+    for cspace, shape in zip(problem.obstacles, physical, strict=True):
+        _add_mesh_geom(
+            obstacles_body,
+            spec,
+            names.obstacle_geom(cspace.name),
+            ellipse_prism(shape, OBSTACLE_HEIGHT),
+            position=(shape.center[0], shape.center[1], 0.0),
+            rgba=(0.82, 0.42, 0.32, 1.0),
+            collides=True,
+        )
+        _add_mesh_geom(
+            spec.worldbody,
+            spec,
+            names.cspace_geom(cspace.name),
+            ellipse_prism(cspace, 0.004, 64),
+            position=(cspace.center[0], cspace.center[1], 0.001),
+            rgba=(0.95, 0.55, 0.3, 0.35),
+            collides=False,
+        )
+    markers = _path_markers(problem)
+    if len(markers):
+        vertices, faces = marker_boxes(markers, PATH_MARKER_HALF_SIZE, PATH_MARKER_HEIGHT)
+        _add_mesh_geom(
+            spec.worldbody,
+            spec,
+            names.PATH_MARKER_GEOM,
+            vertices,
+            faces=faces,
+            position=(0.0, 0.0, 0.0),
+            rgba=(0.1, 0.1, 0.1, 1.0),
+            collides=False,
+        )
+    _place_overview(spec, problem)
+    return spec, physical
+
+
+def _scene_model(model: mujoco.MjModel, problem: ResolvedScenario, physical: tuple) -> SceneModel:
+    def index(kind: mujoco.mjtObj, name: str) -> int:
+        return mujoco.mj_name2id(model, kind, name)
+
+    joint, geom = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_GEOM
+    return SceneModel(
+        model=model,
+        robot_geoms=tuple(index(geom, n) for n in names.ROBOT_GEOMS),
+        obstacle_geoms=tuple(index(geom, names.obstacle_geom(w.name)) for w in problem.obstacles),
+        physical=physical,
+        cspace=problem.obstacles,
+        control_site=index(mujoco.mjtObj.mjOBJ_SITE, names.CONTROL_SITE),
+        base_body=index(mujoco.mjtObj.mjOBJ_BODY, names.BASE_BODY),
+        left_actuator=index(mujoco.mjtObj.mjOBJ_ACTUATOR, names.LEFT_MOTOR),
+        right_actuator=index(mujoco.mjtObj.mjOBJ_ACTUATOR, names.RIGHT_MOTOR),
+        left_joint_dof=int(model.jnt_dofadr[index(joint, names.LEFT_WHEEL_JOINT)]),
+        right_joint_dof=int(model.jnt_dofadr[index(joint, names.RIGHT_WHEEL_JOINT)]),
+        free_qpos=int(model.jnt_qposadr[index(joint, names.BASE_JOINT)]),
+        free_dof=int(model.jnt_dofadr[index(joint, names.BASE_JOINT)]),
+        contact_sensor=index(mujoco.mjtObj.mjOBJ_SENSOR, names.CONTACT_SENSOR),
+    )
+
+
+def scene_bounds(problem: ResolvedScenario) -> tuple[float, float, float, float]:
+    """``(xmin, xmax, ymin, ymax)`` around the start, the obstacles and the unit box."""
+    points = [np.array([problem.start_point]), np.array([[-1.2, -1.2], [1.2, 1.2]])]
+    points += [w.boundary(64) for w in problem.obstacles]
+    stacked = np.vstack(points)
+    low, high = stacked.min(axis=0), stacked.max(axis=0)
+    return float(low[0]), float(high[0]), float(low[1]), float(high[1])
+
+
+def _place_overview(spec: mujoco.MjSpec, problem: ResolvedScenario) -> None:
+    """Put the overview camera above the scene centre, tilted 15 degrees, framing it all."""
+    x0, x1, y0, y1 = scene_bounds(problem)
+    center = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+    half = 0.5 * max(x1 - x0, (y1 - y0) * 4 / 3) + 0.6
+    fovy = math.radians(45.0)
+    height = half / math.tan(fovy / 2) * 0.8
+    tilt = math.radians(15.0)
+    camera = spec.camera(names.OVERVIEW_CAMERA)
+    camera.pos = [center[0], center[1] - height * math.tan(tilt), height]
+    camera.fovy = 45.0
+    # x axis along world x; y axis tilted towards +y
+    camera.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    camera.alt.xyaxes = [1, 0, 0, 0, math.cos(tilt), math.sin(tilt)]

@@ -1,0 +1,439 @@
+"""Scenario files (TOML): parse into :class:`~controllers.scenario.config.Scenario`, and write back.
+
+Reading is strict and happens once, at the edge: unknown keys (with a
+did-you-mean), wrong types and non-finite numbers are one-line errors that
+name the file, the key and the value. Writing produces a canonical file that
+reads back to an equal config (``patrolnav scenarios --export NAME``).
+
+Format (every section and key optional except ``name`` and ``path``)::
+
+    name = "my-patrol"
+    description = "one line shown by 'patrolnav scenarios'"
+    duration_s = 20.0
+
+    [path]
+    expressions = ["x^2/4 + y^2 - 1"]   # p_1 .. p_s; V = V(p)
+    variables = ["x", "y"]
+
+    [[obstacles]]                       # the paper's quadratic form (C-space)
+    name = "W1"
+    w = "0.5*(x-3.5)^2 + 0.25*y^2 - 1"
+
+    [[obstacles]]                       # or centre / semi-axes / angle
+    name = "crate"
+    center = [-2.0, 2.0]
+    semi_axes = [0.6, 0.3]
+    angle_deg = 30.0
+    space = "physical"                  # grown by the robot's footprint
+
+    [start]                             # the controlled point and the heading
+    x = 5.0
+    y = 0.0
+    theta_deg = 90.0
+
+    [control]
+    u_p = 1.0
+    delta = 1.0                         # or a polynomial, "1 + 0.1*x^2"
+    avoidance = true
+    # speed_limit = 2.0                 # kinematic: orbit-preserving scaling
+    # control_rate_hz = 100.0           # MuJoCo: default every physics step
+
+    [robot]                             # metres, rad/s
+    wheel_radius = 0.04
+    track_width = 0.2
+    footprint_radius = 0.12
+    offset = 0.06
+    max_wheel_speed = 50.0
+    margin = 0.02
+
+    [render]
+    width = 640
+    height = 480
+    fps = 30
+    camera = "overview"
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import importlib.resources
+import json
+import math
+import os
+import re
+import stat
+import tomllib
+import types
+import typing
+import unicodedata
+from pathlib import Path
+from typing import Any
+
+from controllers.scenario.config import (
+    ControlConfig,
+    ObstacleConfig,
+    PathConfig,
+    RenderConfig,
+    RobotConfig,
+    Scenario,
+    StartConfig,
+)
+from controllers.support.errors import InputError
+
+MAX_FILE_BYTES = 1_000_000
+MAX_OBSTACLES = 64
+
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+"""What a scenario ``name`` may be: it names output files (``render``, ``figures``)."""
+
+_LINE_BREAKS = {"\t", "\n", "\r"}
+"""The only control characters a string value may hold (multi-line expressions)."""
+
+_NAME_KEYS = re.compile(r"(name|description|obstacles\[\d+\]\.name)")
+"""Keys printed on one line: no control character at all."""
+
+_SECTIONS: dict[str, type] = {
+    "path": PathConfig,
+    "start": StartConfig,
+    "control": ControlConfig,
+    "robot": RobotConfig,
+    "render": RenderConfig,
+}
+
+
+_FIELD_TYPES: dict[type, dict[str, Any]] = {
+    config_type: typing.get_type_hints(config_type)
+    for config_type in (*_SECTIONS.values(), ObstacleConfig)
+}
+"""Field types of every config dataclass, resolved once at import (not while reading a file)."""
+
+
+class ScenarioFileError(InputError):
+    """A scenario file was rejected; the message names the file, the key and the value."""
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios (the TOML files in ``patrolnav_mj.scenarios.builtin``)."""
+    folder = importlib.resources.files("patrolnav_mj.scenarios.builtin")
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_builtin(name: str) -> Scenario:
+    """A built-in scenario by name."""
+    if name not in builtin_names():
+        close = difflib.get_close_matches(name, builtin_names(), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ScenarioFileError(
+            f"unknown scenario {name!r}{hint}; built-in: {', '.join(builtin_names())}"
+        )
+    resource = importlib.resources.files("patrolnav_mj.scenarios.builtin") / f"{name}.toml"
+    return parse_scenario(resource.read_text(encoding="utf-8"), source=f"<built-in {name}>")
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """A built-in name, or the path of a TOML scenario file."""
+    if name_or_path in builtin_names():
+        return load_builtin(name_or_path)
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        return load_builtin(name_or_path)  # raises with the list of names
+    data = read_bounded(path, MAX_FILE_BYTES)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ScenarioFileError(f"{_shown(path)}: not UTF-8 text (byte {error.start})") from None
+    return parse_scenario(text, source=_shown(path))
+
+
+def read_bounded(path: Path, limit: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` (one-line errors otherwise).
+
+    The file is opened without blocking (a FIFO with no writer would wait forever) and
+    checked on the open descriptor: a FIFO, a device (``/dev/zero``), a socket or a
+    directory is refused; at most ``limit + 1`` bytes are read, whatever ``stat`` says.
+    The file is remembered as an input: no output of the run may replace it.
+    """
+    from patrolnav_mj.support.atomic import protect_input
+
+    shown = _shown(path)
+    try:
+        handle = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError as error:
+        raise ScenarioFileError(f"{shown}: cannot read: {error.strerror}") from None
+    try:
+        info = os.fstat(handle)
+        if not stat.S_ISREG(info.st_mode):
+            raise ScenarioFileError(f"{shown}: not a regular file ({_kind(info.st_mode)})")
+        if info.st_size > limit:
+            raise ScenarioFileError(f"{shown}: file too large ({info.st_size} bytes > {limit})")
+        os.set_blocking(handle, True)
+        chunks: list[bytes] = []
+        remaining = limit + 1
+        while remaining > 0:
+            chunk = os.read(handle, min(remaining, 1 << 16))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            remaining -= len(chunk)
+    except OSError as error:
+        raise ScenarioFileError(f"{shown}: cannot read: {error.strerror}") from None
+    finally:
+        os.close(handle)
+    data = b"".join(chunks)
+    if len(data) > limit:
+        raise ScenarioFileError(f"{shown}: file too large (more than {limit} bytes)")
+    protect_input(info)
+    return data
+
+
+def _kind(mode: int) -> str:
+    for test, kind in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "not a plain file"
+
+
+def _shown(path: object) -> str:
+    text = str(path)
+    return text if text.isprintable() else repr(text)[1:-1]
+
+
+def parse_scenario(text: str, *, source: str = "<scenario>") -> Scenario:
+    """Parse and type-check scenario TOML text.
+
+    The semantic checks are in :mod:`patrolnav_mj.scenarios.validation`.
+
+    A UTF-8 byte order mark at the start of the text is ignored.
+    """
+    text = text.removeprefix("\ufeff")
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioFileError(f"{source}: invalid TOML: {error}") from None
+    return scenario_from_document(document, source=source)
+
+
+def scenario_from_document(document: dict[str, Any], *, source: str = "<scenario>") -> Scenario:
+    """Type-check a scenario given as the dict a TOML file reads as (same keys, same checks)."""
+    if not isinstance(document, dict):
+        raise ScenarioFileError(
+            f"{source}: a scenario is a table (dict), got {type(document).__name__}"
+        )
+    context = _Context(source)
+    allowed = {"name", "description", "duration_s", "obstacles", *_SECTIONS}
+    context.reject_unknown(document, allowed, "")
+    if "name" not in document:
+        raise ScenarioFileError(f"{source}: missing key 'name'")
+    if "path" not in document:
+        raise ScenarioFileError(f"{source}: missing section [path]")
+    values: dict[str, Any] = {
+        "name": context.value(document, "name", str, ""),
+    }
+    if not values["name"].strip() or len(values["name"]) > 80:
+        raise ScenarioFileError(f"{source}: name: must be 1 to 80 characters")
+    check_safe_name(values["name"], f"{source}: name")
+    if "description" in document:
+        values["description"] = context.value(document, "description", str, "")
+    if "duration_s" in document:
+        values["duration_s"] = context.value(document, "duration_s", float, "")
+    for section, config_type in _SECTIONS.items():
+        if section in document:
+            table = document[section]
+            if not isinstance(table, dict):
+                raise ScenarioFileError(f"{source}: {section}: expected a [{section}] table")
+            values[section] = context.dataclass(config_type, table, section)
+    if "obstacles" in document:
+        items = document["obstacles"]
+        if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
+            raise ScenarioFileError(f"{source}: obstacles: expected [[obstacles]] tables")
+        if len(items) > MAX_OBSTACLES:
+            raise ScenarioFileError(
+                f"{source}: obstacles: too many ({len(items)} > {MAX_OBSTACLES})"
+            )
+        obstacles = []
+        for index, item in enumerate(items):
+            where = f"obstacles[{index}]"
+            if "name" not in item:
+                item = {**item, "name": f"W{index + 1}"}
+            obstacles.append(context.dataclass(ObstacleConfig, item, where))
+        values["obstacles"] = tuple(obstacles)
+    return Scenario(**values)
+
+
+def check_safe_name(name: str, where: str = "name") -> None:
+    """Refuse a scenario name that is not safe in a file name (``SAFE_NAME``, no ``..``)."""
+    if not SAFE_NAME.fullmatch(name) or ".." in name:
+        raise ScenarioFileError(
+            f"{where}: {_show(name)} is not allowed: a name is used in output file names, so "
+            "it may only use ASCII letters, digits, '.', '_' and '-', must start with a "
+            "letter or digit and may not contain '..'"
+        )
+
+
+def check_text(raw: str, key: str, *, one_line: bool) -> None:
+    """Refuse control characters (ANSI escapes, bidi overrides, line separators) in ``raw``.
+
+    ``one_line``: tabs and line breaks are refused too (names and descriptions).
+    """
+    for position, char in enumerate(raw, start=1):
+        category = unicodedata.category(char)
+        if category in ("Cc", "Cf", "Cs", "Co", "Zl", "Zp") and (
+            one_line or char not in _LINE_BREAKS
+        ):
+            label = unicodedata.name(char, "control character")
+            raise ScenarioFileError(
+                f"{key}: character U+{ord(char):04X} ({label}) at position {position} "
+                "is not allowed"
+            )
+
+
+class _Context:
+    """Type checking of TOML values against dataclass field types, with located messages."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, message: str) -> typing.NoReturn:
+        raise ScenarioFileError(f"{self.source}: {key}: {message}")
+
+    def reject_unknown(self, table: dict, allowed: set[str], prefix: str) -> None:
+        for key in table:
+            if key not in allowed:
+                close = difflib.get_close_matches(key, sorted(allowed), n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                where = f"{prefix}.{key}" if prefix else key
+                self.fail(where, f"unknown key{hint}")
+
+    def dataclass(self, config_type: type, table: dict, prefix: str) -> Any:
+        fields = {f.name: f for f in dataclasses.fields(config_type)}
+        self.reject_unknown(table, set(fields), prefix)
+        hints = _FIELD_TYPES[config_type]
+        values = {
+            name: self.value(table, name, hints[name], prefix) for name in fields if name in table
+        }
+        missing = [
+            name
+            for name, f in fields.items()
+            if name not in table
+            and f.default is dataclasses.MISSING
+            and f.default_factory is dataclasses.MISSING
+        ]
+        if missing:
+            self.fail(f"{prefix}.{missing[0]}", "missing key")
+        return config_type(**values)
+
+    def value(self, table: dict, name: str, expected: Any, prefix: str) -> Any:
+        key = f"{prefix}.{name}" if prefix else name
+        return self.convert(table[name], expected, key)
+
+    def convert(self, raw: Any, expected: Any, key: str) -> Any:
+        origin = typing.get_origin(expected)
+        if origin in (typing.Union, types.UnionType):
+            options = typing.get_args(expected)
+            concrete = [o for o in options if o is not type(None)]
+            if len(concrete) == 1:
+                return self.convert(raw, concrete[0], key)  # Optional[X]: X's own message
+            errors = []
+            for option in options:
+                if option is type(None):
+                    continue
+                try:
+                    return self.convert(raw, option, key)
+                except ScenarioFileError as error:
+                    errors.append(str(error))
+            names = " or ".join(_type_name(o) for o in options if o is not type(None))
+            self.fail(key, f"expected {names}, got {_show(raw)}")
+        if origin is tuple:
+            args = typing.get_args(expected)
+            if not isinstance(raw, list):
+                self.fail(key, f"expected a list, got {_show(raw)}")
+            if len(args) == 2 and args[1] is Ellipsis:
+                if not raw:
+                    self.fail(key, "expected a non-empty list")
+                return tuple(self.convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(raw))
+            if len(raw) != len(args):
+                self.fail(key, f"expected {len(args)} values, got {len(raw)}")
+            return tuple(
+                self.convert(v, t, f"{key}[{i}]")
+                for i, (v, t) in enumerate(zip(raw, args, strict=True))
+            )
+        if expected is bool:
+            if not isinstance(raw, bool):
+                self.fail(key, f"expected true or false, got {_show(raw)}")
+            return raw
+        if expected is float:
+            if isinstance(raw, bool) or not isinstance(raw, int | float):
+                self.fail(key, f"expected a number, got {_show(raw)}")
+            if not math.isfinite(raw):
+                self.fail(key, f"expected a finite number, got {_show(raw)}")
+            return float(raw)
+        if expected is int:
+            if isinstance(raw, bool) or not isinstance(raw, int):
+                self.fail(key, f"expected an integer, got {_show(raw)}")
+            return raw
+        if expected is str:
+            if not isinstance(raw, str):
+                self.fail(key, f"expected a string, got {_show(raw)}")
+            if len(raw) > 4000:
+                self.fail(key, "string too long")
+            check_text(raw, f"{self.source}: {key}", one_line=bool(_NAME_KEYS.fullmatch(key)))
+            return raw
+        self.fail(key, f"unsupported type {expected}")
+
+
+def _type_name(option: Any) -> str:
+    return {float: "a number", str: "a string", int: "an integer", bool: "true/false"}.get(
+        option, str(option)
+    )
+
+
+def _show(raw: Any) -> str:
+    text = json.dumps(raw) if not isinstance(raw, float) else repr(raw)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+# -- writing -------------------------------------------------------------------------------
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """Canonical TOML for a scenario; :func:`parse_scenario` reads it back to an equal config."""
+    lines = [f"name = {_toml(scenario.name)}"]
+    if scenario.description:
+        lines.append(f"description = {_toml(scenario.description)}")
+    lines.append(f"duration_s = {_toml(scenario.duration_s)}")
+    for section in ("path", "start", "control", "robot", "render"):
+        lines += ["", f"[{section}]", *_table_lines(getattr(scenario, section))]
+    for obstacle in scenario.obstacles:
+        lines += ["", "[[obstacles]]", *_table_lines(obstacle)]
+    return "\n".join(lines) + "\n"
+
+
+def _table_lines(config: Any) -> list[str]:
+    lines = []
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if value is None:
+            continue  # TOML has no null: an absent key is the default None
+        lines.append(f"{f.name} = {_toml(value)}")
+    return lines
+
+
+def _toml(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # a valid TOML basic string
+    if isinstance(value, tuple | list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")

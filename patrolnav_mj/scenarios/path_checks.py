@@ -1,0 +1,311 @@
+"""The path and Assumption 1 checks of ``validate``, as the control law needs them.
+
+The law of Possieri & Sassano patrols one bounded, smooth closed curve ``V``
+and keeps away from obstacles that do not meet it. For a planar path
+``p(x, y) = 0`` these checks refuse, each with one line naming what was
+found and a point where:
+
+* an empty (non-real) path, or one on which ``dp/dx`` vanishes everywhere
+  (``x^2 + y^2``, ``(x^2 + y^2 - 1)^2``);
+* a singular point on the path (``dp/dx = 0``: crossings, cusps, tangencies,
+  isolated points): from the exact singular set of Algorithm 1 when it is
+  finite, else where ``|grad p|`` is below ``SINGULAR_RATIO`` times its rounding scale
+  at a sample;
+* an unbounded path: certified bounded when the top-degree form of ``p`` has no
+  real zero on the unit circle (:func:`controllers.algebra.polynomial_numerics.bounding_radius`);
+  otherwise ``V`` must stay off the edge of a square, checked exactly
+  (Sturm counts), grown by 4 up to ``MAX_HALF``;
+* several components (cells of the sampling grid joined through the crossings);
+* Assumption 1: an obstacle ``W_i`` meeting the path (a sample of ``V`` inside
+  ``W_i``, or a sign change of ``p`` inside ``W_i``), or one that cannot be
+  certified clear down to ``ASSUMPTION_RESOLUTION`` (a touch or a smaller gap).
+
+The samples of ``V`` are the crossings of the curve with ``PATH_LINES``
+horizontal and vertical lines (:func:`controllers.algebra.polynomial_numerics.sample_curve`): a
+coarse pass over the search box, then a fine pass over the bounding box of what
+it found. All of it runs under one :class:`~controllers.support.budget.Deadline` of
+:data:`~controllers.support.budget.CERTIFY_SECONDS` and a box budget.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import sympy as sp
+
+from controllers.algebra.polynomial_numerics import (
+    CurveSample,
+    NumericPolynomial,
+    bounding_radius,
+    edge_point,
+    obstacle_clearance,
+    sample_curve,
+)
+from controllers.scenario.config import ResolvedScenario
+from controllers.support.budget import CERTIFY_SECONDS, Deadline, TooHardError
+from controllers.support.errors import InputError
+
+COARSE_LINES = 128
+"""Lines per direction of the first sampling pass (over the whole search box) and the zoom."""
+
+ZOOM_STEPS = 8
+"""Sampling passes that may grow the box around the path before falling back to the whole box."""
+
+PATH_LINES = 400
+"""Lines per direction of the second pass (over the bounding box of the path)."""
+
+MAX_HALF = 1e6
+"""Largest half-width of the square searched for the path (path units)."""
+
+SINGULAR_RATIO = 1e-6
+"""A sample is singular when ``|grad p| <= SINGULAR_RATIO * sum |terms of grad p|``."""
+
+ASSUMPTION_RESOLUTION = 1e-6
+"""Smallest box (path units) of the Assumption 1 certificate: closer is refused."""
+
+ASSUMPTION_MAX_BOXES = 200_000
+"""Boxes the Assumption 1 certificate may examine per obstacle."""
+
+
+@dataclass(frozen=True)
+class PathAnalysis:
+    """What the checks found about ``V`` (see the module docstring).
+
+    Attributes:
+      samples: ``(M, 2)`` points of ``V`` (unique, sorted).
+      sample: the fine pass (lines, crossings, components).
+      half: half-width of the square searched.
+      radius: certified radius of ``V`` (``p != 0`` beyond it) or ``None``.
+      unbounded_at: a point where ``V`` reaches the edge of the largest square searched,
+        ``None`` when bounded.
+      edge_half: the half-width of that square.
+    """
+
+    samples: np.ndarray
+    sample: CurveSample
+    half: float
+    radius: float | None
+    unbounded_at: tuple[float, float] | None
+    edge_half: float | None = None
+
+
+def scene_half(problem: ResolvedScenario) -> float:
+    """Half-width of the square around the scene (start, obstacles; at least 3)."""
+    extent = max(abs(problem.start_point[0]), abs(problem.start_point[1]), 2.0)
+    for obstacle in problem.obstacles:
+        a, _, _ = obstacle.semi_axes()
+        extent = max(extent, abs(obstacle.center[0]) + a, abs(obstacle.center[1]) + a)
+    return 1.5 * extent
+
+
+def analyse_path(problem: ResolvedScenario, deadline: Deadline | None = None) -> PathAnalysis:
+    """Sample and bound the planar path of ``problem`` (cached per path and scene size)."""
+    synthesis = problem.synthesis
+    singular = synthesis.singular
+    # the critical points of p (its singular set, for one polynomial in the plane)
+    critical = tuple(singular.real_points or ()) if singular.zero_dimensional else ()
+    key = (synthesis.p[0], tuple(synthesis.variables), _nice(scene_half(problem)), critical)
+    if key not in _CACHE:
+        if len(_CACHE) >= _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = _compute(
+            *key, deadline or Deadline(CERTIFY_SECONDS, "sampling and bounding the path")
+        )
+    return _CACHE[key]
+
+
+_CACHE: dict[tuple, PathAnalysis] = {}
+_CACHE_SIZE = 16
+
+
+def _nice(value: float) -> Fraction:
+    """``value`` rounded up to two significant digits, as an exact fraction."""
+    exponent = math.floor(math.log10(value)) - 1
+    step = Fraction(10) ** exponent
+    return math.ceil(Fraction(value) / step) * step
+
+
+def _compute(
+    expression: sp.Expr, variables: tuple, half: Fraction, critical: tuple, deadline: Deadline
+) -> PathAnalysis:
+    p = NumericPolynomial.from_expression(expression, variables)
+    radius = bounding_radius(expression, variables, deadline)
+    unbounded_at = None
+    edge_half = None
+    if radius is not None and radius <= MAX_HALF:
+        half = max(half, _nice(1.05 * radius + 1e-3))
+    else:
+        radius = None
+        search = half
+        while True:
+            unbounded_at = edge_point(expression, variables, search, deadline)
+            if unbounded_at is None:
+                half = search
+                break
+            if search * 4 > MAX_HALF:
+                edge_half = float(search)
+                break
+            search *= 4
+    L = float(half)
+    coarse = sample_curve(p, (-L, L, -L, L), COARSE_LINES, deadline, critical)
+    if len(coarse.points) == 0:
+        return PathAnalysis(np.empty((0, 2)), coarse, L, radius, unbounded_at, edge_half)
+    box, points = _zoom(p, coarse.points, L, critical, deadline)
+    fine = sample_curve(p, box, PATH_LINES, deadline, critical)
+    samples = np.unique(np.round(np.concatenate([fine.points, points]), 12), axis=0)
+    return PathAnalysis(samples, fine, L, radius, unbounded_at, edge_half)
+
+
+def _zoom(
+    p: NumericPolynomial, points: np.ndarray, L: float, critical: tuple, deadline: Deadline
+) -> tuple[tuple[float, float, float, float], np.ndarray]:
+    """A box around the samples that the curve stays clear of, and the samples found on the way.
+
+    The bounding box of the samples, doubled, is sampled again until every
+    crossing lies at least one cell inside it (the curve between two crossings
+    stays in one cell, so it does not leave the box); ``[-L, L]^2`` when that does
+    not settle in ``ZOOM_STEPS``.
+    """
+    for _ in range(ZOOM_STEPS):
+        low, high = points.min(axis=0), points.max(axis=0)
+        size = np.maximum(high - low, 1e-6 * L)
+        low, high = np.maximum(low - size / 2, -L), np.minimum(high + size / 2, L)
+        box = (float(low[0]), float(high[0]), float(low[1]), float(high[1]))
+        probe = sample_curve(p, box, COARSE_LINES, deadline, critical)
+        points = np.concatenate([points, probe.points])
+        cell = (high - low) / COARSE_LINES
+        inside_low = (points.min(axis=0) >= low + cell) | (low <= -L)
+        inside_high = (points.max(axis=0) <= high - cell) | (high >= L)
+        if np.all(inside_low) and np.all(inside_high):
+            return box, points
+    return (-L, L, -L, L), points
+
+
+def check_path(problem: ResolvedScenario, source: str, deadline: Deadline) -> PathAnalysis:
+    """The path checks of the module docstring, in that order; the analysis when they pass.
+
+    Raises:
+      InputError: one line naming the problem and a point.
+    """
+    expression = problem.scenario.path.expressions[0]
+    where = f"{source}: path.expressions[0]: {expression!r}"
+    try:
+        analysis = analyse_path(problem, deadline)
+    except TooHardError as error:
+        raise TooHardError(f"{where}: {error}") from None
+    samples = analysis.samples
+    if len(samples) == 0:
+        raise InputError(
+            f"{where} has no real point near the scene (empty or non-real path) in "
+            f"[-{analysis.half:g}, {analysis.half:g}]^2"
+        )
+    synthesis = problem.synthesis
+    p = NumericPolynomial.from_expression(synthesis.p[0], synthesis.variables)
+    ratio = _gradient_ratio(p, samples)
+    if np.all(ratio <= SINGULAR_RATIO):
+        x, y = samples[int(np.argmin(ratio))]
+        raise InputError(
+            f"{where}: the real part is not a curve the law can follow: dp/dx vanishes at "
+            f"every point of it (e.g. at ({x:.4g}, {y:.4g}): a repeated factor or isolated "
+            "points)"
+        )
+    singular = _singular_point_on_path(problem, p, samples, ratio)
+    if singular is not None:
+        x, y = singular
+        raise InputError(
+            f"{where}: singular point on the path at ({x:.4g}, {y:.4g}) (dp/dx = 0 there: a "
+            "crossing, cusp, tangency or isolated point), where the field vanishes; the law "
+            "needs a smooth closed curve"
+        )
+    if analysis.unbounded_at is not None:
+        x, y = analysis.unbounded_at
+        h = analysis.edge_half
+        raise InputError(
+            f"{where}: the path is unbounded: it reaches ({x:.4g}, {y:.4g}) on the edge of "
+            f"[-{h:g}, {h:g}]^2; the law patrols a bounded closed curve"
+        )
+    components = analysis.sample.components()
+    if len(components) > 1:
+        points = analysis.sample.points
+        named = " and ".join(
+            f"({points[c[0], 0]:.4g}, {points[c[0], 1]:.4g})" for c in components[:2]
+        )
+        raise InputError(
+            f"{where}: the path has {len(components)} separate components (one near "
+            f"{named}); the law patrols one closed curve"
+        )
+    return analysis
+
+
+def _gradient_ratio(p: NumericPolynomial, points: np.ndarray) -> np.ndarray:
+    """``|grad p| / sum |terms of grad p|`` at points (0 where both vanish)."""
+    gx, gy = p.derivative(0), p.derivative(1)
+    norm = np.hypot(gx(points), gy(points))
+    scale = np.hypot(gx.magnitude(points), gy.magnitude(points))
+    return np.where(scale > 0, norm / np.where(scale > 0, scale, 1.0), 0.0)
+
+
+def _singular_point_on_path(
+    problem: ResolvedScenario, p: NumericPolynomial, samples: np.ndarray, ratio: np.ndarray
+) -> tuple[float, float] | None:
+    singular = problem.synthesis.singular
+    if singular.empty:
+        return None
+    if singular.zero_dimensional and singular.real_points is not None:
+        for point in singular.real_points:
+            here = np.array([point], dtype=float)
+            if abs(float(p(here)[0])) <= 1e-9 * (1.0 + float(p.magnitude(here)[0])):
+                return float(point[0]), float(point[1])
+        return None
+    worst = int(np.argmin(ratio))
+    if ratio[worst] <= SINGULAR_RATIO:
+        return float(samples[worst, 0]), float(samples[worst, 1])
+    return None
+
+
+def check_obstacles(
+    problem: ResolvedScenario, samples: np.ndarray, source: str, deadline: Deadline
+) -> None:
+    """Assumption 1 for every obstacle: refuse one that meets the path or is not certified clear.
+
+    Raises:
+      InputError: naming the obstacle and a point.
+    """
+    synthesis = problem.synthesis
+    p = NumericPolynomial.from_expression(synthesis.p[0], synthesis.variables)
+    for index, obstacle in enumerate(problem.obstacles):
+        where = f"{source}: obstacles[{index}] ({obstacle.name}): Assumption 1"
+        values = obstacle.w(samples)
+        worst = int(np.argmin(values))
+        if values[worst] <= 0:
+            x, y = samples[worst]
+            raise InputError(
+                f"{where} violated: the obstacle meets the path near ({x:.4g}, {y:.4g})"
+            )
+        try:
+            verdict = obstacle_clearance(
+                p,
+                obstacle.center,
+                obstacle.matrix,
+                obstacle.rho,
+                resolution=ASSUMPTION_RESOLUTION,
+                max_boxes=ASSUMPTION_MAX_BOXES,
+                deadline=deadline,
+                what="the certificate that the obstacle does not meet the path",
+            )
+        except TooHardError as error:
+            raise TooHardError(f"{where}: {error}") from None
+        if verdict.status == "meets":
+            x, y = verdict.point
+            raise InputError(
+                f"{where} violated: the obstacle meets the path near ({x:.4g}, {y:.4g})"
+            )
+        if verdict.status == "close":
+            x, y = verdict.point
+            raise InputError(
+                f"{where} not certified: the obstacle touches the path or comes within "
+                f"{ASSUMPTION_RESOLUTION:g} of it near ({x:.4g}, {y:.4g})"
+            )

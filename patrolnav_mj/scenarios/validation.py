@@ -1,0 +1,337 @@
+"""Semantic checks of a scenario, run once before any simulation.
+
+Each failure is an :class:`~controllers.support.errors.InputError` with one line
+naming the source (file or built-in name), the key and the value: the path
+is real and a curve, obstacles are proper ellipses with unique names and fit
+the robot, Assumption 1 holds (no obstacle meets the path; the start is
+outside every obstacle), the start is away from the singular set, and the
+gains, robot and render settings are in range.
+
+The path must be what the law can patrol (smooth, bounded, one component) and
+Assumption 1 is certified, not sampled: see :mod:`patrolnav_mj.scenarios.path_checks`
+and ``docs/validation.md``; both run under one time budget.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.algebra.expressions import parse_polynomial, parse_variables
+from controllers.geometry.footprint import physical_obstacle, robot_fits_footprint
+from controllers.scenario.config import ResolvedScenario, Scenario, obstacle_ellipse, resolve
+from controllers.sim.kinematic import start_problems
+from controllers.support.budget import CERTIFY_SECONDS, Deadline
+from controllers.support.errors import InputError
+from patrolnav_mj.scenarios.path_checks import analyse_path, check_obstacles, check_path
+from patrolnav_mj.scenarios.render_settings import render_problem
+
+MAX_GAIN = 1e3
+"""Largest accepted |u_p| and delta."""
+
+MIN_CONTROL_RATE_HZ = 50.0
+"""Slowest accepted ``[control] control_rate_hz`` (every 10th 2 ms physics step).
+
+paper-fig4 in MuJoCo reaches and patrols the circle at 50 Hz (0.997 m/s); at 30 Hz
+it does not reach the path within its 20 s, at 5-10 Hz it ends stuck.
+"""
+
+ROBOT_RANGES = {
+    "wheel_radius": (0.01, 0.5, "m"),
+    "track_width": (0.05, 2.0, "m"),
+    "footprint_radius": (0.05, 2.5, "m"),
+    "offset": (0.01, 1.0, "m"),
+    "max_wheel_speed": (1.0, 1000.0, "rad/s"),
+}
+"""``[robot]`` sizes the MJCF model of ``models/`` simulates (``patrolnav_mj.mujoco.scene``).
+
+Each end was run in MuJoCo (alone and all together) without warnings or
+non-finite states: below 0.01 m the wheel's inertia heads for MuJoCo's minimum
+(``wheel_radius = 1e-9`` stops model compilation), the tyres (0.0125 m half
+width) need a track of at least 0.05 m, the casters (at 0.7 R, radius 0.015 m) a
+footprint of at least 0.05 m; ``offset`` below 0.01 m makes the point-offset
+linearization's turn rate ``v / l`` unbounded in practice.
+"""
+
+
+def validated_problem(
+    scenario: Scenario, *, avoidance: bool | None = None, source: str | None = None
+) -> ResolvedScenario:
+    """Check a scenario and resolve it (synthesis, obstacles, closed loop).
+
+    Args:
+      scenario: the parsed configuration.
+      avoidance: override the scenario's ``control.avoidance``.
+      source: the file (or built-in name) named in messages; default the scenario name.
+
+    Raises:
+      InputError: the first problem found, as one line.
+    """
+    source = source or scenario.name
+    _check_numbers(scenario, source)
+    variables = _check_path(scenario, source)
+    _check_obstacles(scenario, source, variables)
+    _check_robot(scenario, source)
+    try:
+        problem = resolve(scenario, avoidance=avoidance)
+    except InputError as error:
+        raise InputError(f"{source}: {error}") from None
+    # the path (smooth, bounded, one component) and Assumption 1, certified, in one budget
+    deadline = Deadline(CERTIFY_SECONDS, "the path and Assumption 1 checks")
+    samples = check_path(problem, source, deadline).samples
+    check_obstacles(problem, samples, source, deadline)
+    _check_buffer_clear_of_path(problem, samples, source)
+    for index, obstacle in enumerate(problem.obstacles):
+        physical_reach = scenario.robot.reach + scenario.robot.margin
+        try:
+            physical_obstacle(obstacle, physical_reach)
+        except InputError as error:
+            raise InputError(f"{source}: obstacles[{index}]: {error}") from None
+    reasons = start_problems(problem)
+    if reasons:
+        raise InputError(f"{source}: start: {reasons[0]}")
+    _check_delta(problem, samples, source)
+    return problem
+
+
+def _check_buffer_clear_of_path(
+    problem: ResolvedScenario, samples: np.ndarray, source: str
+) -> None:
+    """Robust rule: the path must lie in the set the filter keeps (``docs/safety.md``).
+
+    The filter keeps the shield ``sum_i c_i / w_i <= 1``, which is ``buffer`` metres from
+    every ``W_i`` and less room still between obstacles (the terms add up). A path
+    that leaves that set could not be patrolled there.
+    """
+    safety = problem.field.safety
+    if safety is None or len(samples) == 0:
+        return
+    w = np.array([obstacle.w(samples) for obstacle in problem.obstacles])  # (M, K)
+    shield = np.sum(np.asarray(safety.weights)[:, None] / w, axis=0)
+    worst = int(np.argmax(shield))
+    if shield[worst] <= safety.level:
+        return
+    x, y = samples[worst]
+    distances = [float(o.distance(samples[worst : worst + 1])[0]) for o in problem.obstacles]
+    order = np.argsort(distances)
+    near = ", ".join(
+        f"{problem.obstacles[k].name!r} {distances[k]:.3g} m" for k in order[:2] if k < len(order)
+    )
+    raise InputError(
+        f"{source}: the path at ({x:.4g}, {y:.4g}) lies inside the robust rule's safety "
+        f"buffer (shield sum c_i/w_i = {shield[worst]:.4g} > 1; nearest: {near}), "
+        "which would keep the robot off the path there: lower [control] safety_buffer, or use "
+        'rule = "paper"'
+    )
+
+
+def _check_numbers(scenario: Scenario, source: str) -> None:
+    control = scenario.control
+    if not (0 < scenario.duration_s <= 3600):
+        raise InputError(f"{source}: duration_s: must be in (0, 3600], got {scenario.duration_s}")
+    if not (abs(control.u_p) <= MAX_GAIN):
+        raise InputError(
+            f"{source}: control.u_p: must satisfy |u_p| <= {MAX_GAIN:g}, got {control.u_p}"
+        )
+    if isinstance(control.delta, float | int) and not (0 < control.delta <= MAX_GAIN):
+        raise InputError(
+            f"{source}: control.delta: must be in (0, {MAX_GAIN:g}], got {control.delta}"
+        )
+    if control.speed_limit is not None and not control.speed_limit > 0:
+        raise InputError(f"{source}: control.speed_limit: must be > 0, got {control.speed_limit}")
+    if control.control_rate_hz is not None and not (0 < control.control_rate_hz <= 10000):
+        raise InputError(
+            f"{source}: control.control_rate_hz: must be in (0, 10000], "
+            f"got {control.control_rate_hz}"
+        )
+    if control.control_rate_hz is not None and control.control_rate_hz < MIN_CONTROL_RATE_HZ:
+        raise InputError(
+            f"{source}: control.control_rate_hz: {control.control_rate_hz:g} Hz is too slow for "
+            f"the robot: must be >= {MIN_CONTROL_RATE_HZ:g} Hz (at the 1.5 m/s command cap the "
+            "controlled point moves at most 3 cm between commands, within the 5 cm band of the "
+            "switching curve) and <= 10000 Hz"
+        )
+    robot = scenario.robot
+    for key, (low, high, unit) in ROBOT_RANGES.items():
+        value = getattr(robot, key)
+        if not low <= value <= high:
+            raise InputError(
+                f"{source}: robot.{key}: out of range, got {value} (the MuJoCo model is "
+                f"simulated for {low:g} to {high:g} {unit})"
+            )
+    if not 0 <= robot.margin <= 1:
+        raise InputError(f"{source}: robot.margin: must be in [0, 1], got {robot.margin}")
+    render = scenario.render
+    problem = render_problem(
+        render.width, render.height, render.fps, render.camera, key=f"{source}: render."
+    )
+    if problem:
+        raise InputError(problem)
+    start = scenario.start
+    for key, value in (("start.x", start.x), ("start.y", start.y)):
+        if abs(value) > 1e4:
+            raise InputError(f"{source}: {key}: |value| must be <= 1e4, got {value}")
+
+
+def _check_path(scenario: Scenario, source: str) -> tuple:
+    path = scenario.path
+    try:
+        variables = parse_variables(path.variables)
+    except InputError as error:
+        raise InputError(f"{source}: path.variables: {error}") from None
+    if len(variables) != 2 or len(path.expressions) != 1:
+        raise InputError(
+            f"{source}: path: the closed loop needs one expression in two variables "
+            f"(got {len(path.expressions)} in {len(variables)}); use 'patrolnav synth' "
+            "for other inputs"
+        )
+    for index, text in enumerate(path.expressions):
+        try:
+            polynomial = parse_polynomial(text, variables)
+        except InputError as error:
+            raise InputError(f"{source}: path.expressions[{index}]: {error}") from None
+        if polynomial.is_number:
+            raise InputError(
+                f"{source}: path.expressions[{index}]: {text!r} is a constant: the path is empty"
+            )
+    return variables
+
+
+def _check_obstacles(scenario: Scenario, source: str, variables: tuple) -> None:
+    names = [o.name for o in scenario.obstacles]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise InputError(f"{source}: obstacles: name {duplicates[0]!r} is used twice")
+    for index, obstacle in enumerate(scenario.obstacles):
+        where = f"{source}: obstacles[{index}] ({obstacle.name})"
+        if not obstacle.name.strip() or len(obstacle.name) > 40:
+            raise InputError(f"{where}: name must be 1 to 40 characters")
+        if not all(c.isalnum() or c in "_-" for c in obstacle.name):
+            raise InputError(f"{where}: name may only use letters, digits, '_' and '-'")
+        has_w = obstacle.w is not None
+        has_axes = obstacle.center is not None or obstacle.semi_axes is not None
+        if has_w and has_axes:
+            raise InputError(f"{where}: give either w or center and semi_axes, not both")
+        if not has_w and not has_axes:
+            raise InputError(f"{where}: give w, or center and semi_axes")
+        if has_axes and (obstacle.center is None or obstacle.semi_axes is None):
+            missing = "semi_axes" if obstacle.semi_axes is None else "center"
+            raise InputError(f"{where}: missing {missing} (center and semi_axes go together)")
+        if has_w and obstacle.angle_deg is not None:
+            raise InputError(f"{where}: angle_deg only applies to center and semi_axes")
+        if obstacle.space not in ("cspace", "physical"):
+            raise InputError(
+                f"{where}: space: expected 'cspace' or 'physical', got {obstacle.space!r}"
+            )
+        if has_axes and not all(math.isfinite(v) and abs(v) <= 1e4 for v in obstacle.center):
+            raise InputError(f"{where}: center out of range, got {list(obstacle.center)}")
+        try:
+            obstacle_ellipse(obstacle, variables, scenario.robot)
+        except InputError as error:
+            raise InputError(f"{where}: {error}") from None
+
+
+def _check_robot(scenario: Scenario, source: str) -> None:
+    if not robot_fits_footprint(scenario.robot):
+        raise InputError(
+            f"{source}: robot: the wheels (track_width {scenario.robot.track_width}, "
+            f"wheel_radius {scenario.robot.wheel_radius}) stick out of footprint_radius "
+            f"{scenario.robot.footprint_radius}"
+        )
+
+
+def scene_box(problem: ResolvedScenario) -> tuple[float, float]:
+    """Half-width ``L`` of the box ``[-L, L]^2`` searched for the path, and the scene extent."""
+    extent = max(abs(problem.start_point[0]), abs(problem.start_point[1]), 2.0)
+    for obstacle in problem.obstacles:
+        a, _, _ = obstacle.semi_axes()
+        extent = max(extent, abs(obstacle.center[0]) + a, abs(obstacle.center[1]) + a)
+    return 1.5 * extent, extent
+
+
+def path_samples(problem: ResolvedScenario) -> np.ndarray:
+    """Points of the real path ``V``, ``(M, 2)``: its crossings with a grid of lines.
+
+    See :func:`patrolnav_mj.scenarios.path_checks.analyse_path` (roots of ``p`` on each line,
+    so the accuracy does not depend on the degree).
+    """
+    return analyse_path(problem).samples
+
+
+def _check_delta(problem: ResolvedScenario, samples: np.ndarray, source: str) -> None:
+    delta = problem.scenario.control.delta
+    if not isinstance(delta, str):
+        return
+    half, _ = scene_box(problem)
+    axis = np.linspace(-half, half, 81)
+    grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
+    points = np.concatenate([grid, samples, [problem.start_point]])
+    values = problem.field.batch(points)[:, 9]
+    worst = int(np.argmin(values))
+    if not values[worst] > 0 or not math.isfinite(values[worst]):
+        x, y = points[worst]
+        raise InputError(
+            f"{source}: control.delta: {delta!r} is not positive "
+            f"(= {values[worst]:.4g} at ({x:.4g}, {y:.4g}))"
+        )
+    if float(np.max(values)) > MAX_GAIN:
+        raise InputError(f"{source}: control.delta: {delta!r} exceeds {MAX_GAIN:g} in the scene")
+
+
+def _path_checks_line(problem: ResolvedScenario) -> str:
+    """What the path and Assumption 1 checks established (for ``describe``)."""
+    analysis = analyse_path(problem)
+    if analysis.radius is not None:
+        bound = f"bounded (certified: p != 0 beyond radius {analysis.radius:.4g})"
+    else:
+        bound = f"bounded in [-{analysis.half:g}, {analysis.half:g}]^2 (exact edge check)"
+    return (
+        f"path smooth, {bound}, one component ({len(analysis.samples)} samples); "
+        f"Assumption 1 certified for {len(problem.obstacles)} obstacle(s)"
+    )
+
+
+def describe(problem: ResolvedScenario, source: str) -> str:
+    """What a validated scenario contains, for ``patrolnav validate``."""
+    scenario = problem.scenario
+    control = scenario.control
+    robot = scenario.robot
+    lines = [
+        f"{source}: OK",
+        f"  name:        {scenario.name}"
+        + (f" - {scenario.description}" if scenario.description else ""),
+        f"  path:        {', '.join(scenario.path.expressions)} = 0 in "
+        f"({', '.join(scenario.path.variables)}); "
+        f"singular set: {problem.synthesis.singular.description}",
+        f"  start:       ({scenario.start.x:g}, {scenario.start.y:g}), heading "
+        f"{math.degrees(problem.start_heading):.1f} deg"
+        + (" (along the initial field)" if scenario.start.theta_deg is None else ""),
+        f"  control:     u_p = {control.u_p:g}, delta = {control.delta}, avoidance "
+        f"{'on' if control.avoidance else 'off'}, speed limit "
+        f"{control.speed_limit if control.speed_limit is not None else 'none'} (kinematic), "
+        f"control rate {control.control_rate_hz or 'every physics step'}",
+        f"  duration:    {scenario.duration_s:g} s",
+        f"  robot:       wheels r = {robot.wheel_radius:g} m, track {robot.track_width:g} m, "
+        f"footprint R = {robot.footprint_radius:g} m, offset l = {robot.offset:g} m, "
+        f"margin {robot.margin:g} m, wheel limit {robot.max_wheel_speed:g} rad/s",
+        f"  checks:      {_path_checks_line(problem)}",
+        f"  obstacles:   {len(problem.obstacles)}",
+    ]
+    for config, ellipse in zip(scenario.obstacles, problem.obstacles, strict=True):
+        a, b, angle = ellipse.semi_axes()
+        given = (
+            f"w = {config.w}"
+            if config.w
+            else (f"center {list(config.center)}, semi-axes {list(config.semi_axes)}")
+        )
+        lines.append(
+            f"    {ellipse.name}: {given} [{config.space}] -> C-space centre "
+            f"({ellipse.center[0]:.4g}, {ellipse.center[1]:.4g}), semi-axes "
+            f"({a:.4g}, {b:.4g}), angle {math.degrees(angle):.1f} deg"
+        )
+    lines.append(
+        f"  render:      {scenario.render.width}x{scenario.render.height}, "
+        f"{scenario.render.fps} fps, camera {scenario.render.camera}"
+    )
+    return "\n".join(lines)

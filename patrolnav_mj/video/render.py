@@ -1,0 +1,121 @@
+"""Offscreen videos of MuJoCo patrols: simulate, render the frames, encode, in one call.
+
+Pipeline: the rollout records the state of every physics step; the frames
+(:mod:`.frames`) are rendered in this process or in worker processes
+(:mod:`.parallel`) and streamed to the encoder (:mod:`.encoder`). The file is
+written to a temporary name in the target folder and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from controllers.scenario.config import ResolvedScenario
+from patrolnav_mj.scenarios.render_settings import (
+    RenderSettings,
+    settings_from_scenario,
+    video_target,
+)
+from patrolnav_mj.support.atomic import atomic_path
+from patrolnav_mj.video.encoder import video_writer
+from patrolnav_mj.video.frames import FrameRenderer, RecordedRun, frame_steps
+
+
+@dataclass(frozen=True)
+class RenderReport:
+    """What :func:`render_video` wrote."""
+
+    path: Path
+    frames: int
+    width: int
+    height: int
+    fps: int
+    duration_s: float
+
+
+def render_frames(
+    renderer: FrameRenderer, steps: Sequence[int], *, progress: bool, label: str
+) -> Iterator[np.ndarray]:
+    """Yield the frames of ``steps`` with a progress bar (frames done, time left)."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=len(steps),
+            unit="frame",
+            desc=label,
+            file=sys.stderr,
+            disable=not sys.stderr.isatty(),
+        )
+    try:
+        for step in steps:
+            yield renderer.render(int(step))
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def render_video(
+    problem: ResolvedScenario,
+    output: str | Path,
+    settings: RenderSettings | None = None,
+    *,
+    duration: float | None = None,
+    progress: bool = False,
+    rollout_result: object | None = None,
+    workers: int | None = 1,
+) -> RenderReport:
+    """Simulate a scenario in MuJoCo and write its video to ``output`` (atomically).
+
+    Args:
+      problem: the resolved scenario.
+      output: the ``.mp4`` path; its folder must exist and be writable.
+      settings: size, fps, camera, preset (default from the scenario's ``[render]``).
+      duration: simulated seconds (default: the scenario's).
+      progress: progress bars on stderr.
+      rollout_result: a rollout with recorded states to render instead of simulating.
+      workers: rendering processes (1, the default: this process only; ``None``: one
+        per core). Fewer are used for short videos (:func:`parallel_render.worker_count`).
+        On a 2-core machine llvmpipe already spreads one renderer over both cores, so
+        extra processes gain little there (see the benchmark); they pay off with more cores.
+    """
+    from patrolnav_mj.mujoco.rollout import rollout
+    from patrolnav_mj.video.parallel import render_parallel, worker_count
+
+    settings = settings or settings_from_scenario(problem)
+    target = video_target(output)
+    result = rollout_result or rollout(
+        problem, duration=duration, progress=progress, record_states=True
+    )
+    run = RecordedRun.of(problem, result)
+    steps = frame_steps(result.t, settings.fps)
+    count = worker_count(workers, len(steps))
+    with atomic_path(target) as temporary:
+        if count > 1:
+            render_parallel(run, steps, temporary, settings, count, progress=progress)
+        else:
+            renderer = FrameRenderer(run, settings)
+            try:
+                with video_writer(temporary, settings) as writer:
+                    for frame in render_frames(
+                        renderer, steps, progress=progress, label="rendering"
+                    ):
+                        writer.add_image(frame)
+            finally:
+                renderer.close()
+    return RenderReport(
+        path=target,
+        frames=len(steps),
+        width=settings.width,
+        height=settings.height,
+        fps=settings.fps,
+        duration_s=len(steps) / settings.fps,
+    )
