@@ -28,7 +28,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from controllers.scenario.config import ResolvedScenario, Scenario
+from controllers.scenario.config import Scenario
+from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
 
 if TYPE_CHECKING:

@@ -70,7 +70,8 @@ def test_compiled_controller_equals_python_controller(paper_problems, name):
 
 
 def test_chassis_clearance_equals_the_all_geoms_minimum(paper_problems, mujoco_runs):
-    from patrolnav_mj.mujoco.rollout import CLEARANCE_RANGE, _clearance
+    from patrolnav_mj.mujoco.contacts import CLEARANCE_RANGE
+    from patrolnav_mj.mujoco.contacts import clearance as _clearance
 
     result = mujoco_runs["paper-fig4"]
     model, scene = result.scene.model, result.scene

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.scenario.config import resolve
+from controllers.scenario.resolved import resolve
 from controllers.sim.kinematic import run_kinematic
 from patrolnav_mj.mujoco.rollout import rollout
 from tests.helpers import orbit_distance

@@ -1,10 +1,10 @@
-"""Scenario configuration: frozen dataclasses with defaults, resolved once into the math objects.
+"""Scenario configuration: frozen dataclasses with defaults (what a scenario file says).
 
 A :class:`Scenario` is the whole problem statement: the path, the obstacles,
 the start, the gains of the closed loop, the robot and the render defaults.
 Files (TOML) are parsed into it and validated at the edge
-(:mod:`patrolnav_mj.scenarios.files`); :func:`resolve` turns it into the
-synthesised fields, the C-space ellipses and the supervisory field.
+(:mod:`patrolnav_mj.scenarios.files`); :func:`controllers.scenario.resolved.resolve`
+turns it, once, into the math objects every consumer shares.
 
 Units: path units (metres in the MuJoCo scenes), seconds (MuJoCo) or the
 paper's time units (kinematic), radians inside the code, degrees in files.
@@ -12,16 +12,9 @@ paper's time units (kinematic), radians inside the code, degrees in files.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
-from controllers.algebra.algorithm1 import Synthesis, synthesize
-from controllers.algebra.expressions import parse_polynomial, parse_variables
-from controllers.fields.supervisory import SupervisoryField
 from controllers.fields.switching_law import DEFAULT_BUFFER_M, DEFAULT_SAFETY_RATE
-from controllers.geometry.obstacles import Ellipse
-from controllers.geometry.path import PathGeometry
-from controllers.support.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -145,83 +138,3 @@ class Scenario:
     duration_s: float = 20.0
     robot: RobotConfig = field(default_factory=RobotConfig)
     render: RenderConfig = field(default_factory=RenderConfig)
-
-
-@dataclass(frozen=True)
-class ResolvedScenario:
-    """A scenario resolved into the math objects.
-
-    Attributes:
-      scenario: the configuration.
-      synthesis: Algorithm 1's output for the path.
-      obstacles: the C-space ellipses (``space = "physical"`` ones already grown).
-      field: the supervisory closed loop (17).
-      geometry: distance/tangent helpers for metrics.
-    """
-
-    scenario: Scenario
-    synthesis: Synthesis
-    obstacles: tuple[Ellipse, ...]
-    field: SupervisoryField
-    geometry: PathGeometry
-
-    @property
-    def start_point(self) -> tuple[float, float]:
-        """The controlled point's start ``(x, y)``."""
-        return self.scenario.start.x, self.scenario.start.y
-
-    @property
-    def start_heading(self) -> float:
-        """The start heading (rad): given, or along the initial field (17) at the start."""
-        if self.scenario.start.theta_deg is not None:
-            return math.radians(self.scenario.start.theta_deg)
-        ux, uy = self.field.rule_field(self.start_point)
-        if ux == 0 and uy == 0:
-            return 0.0
-        return math.atan2(uy, ux)
-
-
-def obstacle_ellipse(config: ObstacleConfig, variables: tuple, robot: RobotConfig) -> Ellipse:
-    """The C-space ellipse of one obstacle configuration."""
-    if config.w is not None:
-        shape = Ellipse.from_expression(config.name, config.w, variables)
-    elif config.center is not None and config.semi_axes is not None:
-        shape = Ellipse.from_axes(
-            config.name, config.center, config.semi_axes, math.radians(config.angle_deg or 0.0)
-        )
-    else:
-        raise InputError(f"obstacle {config.name!r}: give w, or center and semi_axes")
-    if config.space == "cspace":
-        return shape
-    if config.space == "physical":
-        from controllers.geometry.footprint import enclosing_cspace_ellipse
-
-        return enclosing_cspace_ellipse(shape, robot.reach + robot.margin)
-    raise InputError(f"obstacle {config.name!r}: space must be 'cspace' or 'physical'")
-
-
-def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedScenario:
-    """Synthesise the fields and build the closed loop of a scenario.
-
-    Args:
-      scenario: the configuration.
-      avoidance: override ``scenario.control.avoidance`` (``False``: negative control).
-    """
-    variables = parse_variables(scenario.path.variables)
-    polynomials = [parse_polynomial(text, variables) for text in scenario.path.expressions]
-    synthesis = synthesize(polynomials, variables)
-    obstacles = tuple(
-        obstacle_ellipse(config, variables, scenario.robot) for config in scenario.obstacles
-    )
-    use_avoidance = scenario.control.avoidance if avoidance is None else avoidance
-    closed_loop = SupervisoryField(
-        synthesis,
-        obstacles,
-        u_p=scenario.control.u_p,
-        delta=scenario.control.delta,
-        avoidance=use_avoidance,
-        rule=scenario.control.rule,
-        safety_buffer=scenario.control.safety_buffer,
-        safety_rate=scenario.control.safety_rate,
-    )
-    return ResolvedScenario(scenario, synthesis, obstacles, closed_loop, PathGeometry(synthesis))

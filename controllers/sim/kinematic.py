@@ -8,10 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from controllers.robots.kinematic_models import PointLift, UnicycleLift
-from controllers.scenario.config import ResolvedScenario
+from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.filippov import HybridTrajectory, IntegratorOptions, simulate
 from controllers.sim.metrics import (
     SETTLE_TIME,
@@ -22,9 +20,6 @@ from controllers.sim.metrics import (
     path_progress,
 )
 from controllers.support.errors import InputError
-
-SINGULAR_START_DISTANCE = 0.01
-"""A start closer than this (path units) to the singular set is rejected."""
 
 MODELS = ("integrator", "unicycle")
 
@@ -37,64 +32,6 @@ class KinematicRun:
     model: str
     trajectory: HybridTrajectory
     metrics: Metrics
-
-
-def start_room(problem: ResolvedScenario) -> float:
-    """The least distance (m) from the start to every ``W_i``: the buffer, or the offset ``l``.
-
-    Under the robust rule the start must lie outside the safety buffer (its guarantee
-    of ``buffer`` metres holds from there); under the paper's rule it must be at least
-    the offset ``l`` away, the distance the controlled point swings when the robot
-    turns in place to its first heading.
-    """
-    if problem.field.safety is not None:
-        return problem.field.safety.buffer
-    return problem.scenario.robot.offset
-
-
-def start_problems(problem: ResolvedScenario) -> list[str]:
-    """Why the start cannot be simulated (empty when it can).
-
-    Inside an obstacle, closer to one than :func:`start_room` (no room to stop and
-    turn), or on or next to the singular set where the field vanishes.
-    """
-    x, y = problem.start_point
-    reasons = []
-    room = start_room(problem)
-    for obstacle in problem.obstacles:
-        if float(obstacle.w(np.array([x, y]))) <= 0:
-            reasons.append(f"the start ({x:g}, {y:g}) is inside obstacle {obstacle.name!r}")
-            continue
-        if not problem.field.has_switching:
-            continue
-        # w >= rho^2 ((1 + room/b)^2 - 1) already proves the distance >= room (the
-        # homothety bound of docs/safety.md): the exact distance only when needed
-        smallest = obstacle.semi_axes()[1]
-        level = obstacle.rho**2 * ((1.0 + room / smallest) ** 2 - 1.0)
-        if float(obstacle.w(np.array([x, y]))) >= level:
-            continue
-        gap = float(obstacle.distance(np.array([[x, y]]))[0])
-        if gap < room:
-            reasons.append(
-                f"the start ({x:g}, {y:g}) is {gap:.3g} m from obstacle {obstacle.name!r}, "
-                f"closer than {room:g} m: the robot has no room to stop and turn there "
-                + (
-                    "(the robust rule's safety buffer; lower [control] safety_buffer or move the "
-                    "start)"
-                    if problem.field.safety is not None
-                    else "(turning in place swings the controlled point by the offset l)"
-                )
-            )
-    singular = problem.synthesis.singular
-    distance = singular.distance((x, y))
-    if distance is None:
-        distance = float(np.linalg.norm(problem.geometry.gradient(np.array([[x, y]]))[0]))
-    if distance < SINGULAR_START_DISTANCE:
-        reasons.append(
-            f"the start ({x:g}, {y:g}) is {distance:.3g} from the singular set "
-            f"({singular.description}), where the field vanishes and the robot would stall"
-        )
-    return reasons
 
 
 def run_kinematic(
@@ -119,9 +56,8 @@ def run_kinematic(
     """
     if model not in MODELS:
         raise InputError(f"unknown kinematic model {model!r} (choose from {', '.join(MODELS)})")
-    reasons = start_problems(problem)
-    if reasons:
-        raise InputError("; ".join(reasons))
+    if problem.start_problems:
+        raise InputError("; ".join(problem.start_problems))
     scenario = problem.scenario
     duration = scenario.duration_s if duration is None else float(duration)
     if options is None:

@@ -17,7 +17,7 @@ from controllers.geometry.obstacles import Ellipse, min_w
 from controllers.geometry.path import PathGeometry
 
 if TYPE_CHECKING:
-    from controllers.scenario.config import ResolvedScenario
+    from controllers.scenario.resolved import ResolvedScenario
 
 REACH_TOLERANCE = 0.01
 """The path counts as reached when the distance to ``V`` first drops below this (path units)."""

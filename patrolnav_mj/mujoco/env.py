@@ -31,21 +31,17 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
 
-from controllers.scenario.config import ResolvedScenario, Scenario
+from controllers.scenario.config import Scenario
+from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
-from patrolnav_mj.mujoco.rollout import (
-    CLEARANCE_RANGE,
-    control_decimation,
-    controller_for,
-    set_initial_state,
-)
+from patrolnav_mj.mujoco import contacts
+from patrolnav_mj.mujoco.rollout import control_decimation, controller_for, set_initial_state
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
 
 REWARD_LENGTH_SCALE = 0.1
@@ -83,38 +79,15 @@ class PatrolPhysics(dm_mujoco.Physics):
 
     def touching_obstacle(self) -> bool:
         """Whether the robot touches an obstacle now (MuJoCo's contact sensor, no Python loop)."""
-        return bool(self.data.sensordata[self.model.sensor_adr[self.scene.contact_sensor]])
+        return contacts.touching_obstacle(self.model.ptr, self.data.ptr, self.scene)
 
     def robot_obstacle_contacts(self) -> list[tuple[str, str, float]]:
         """``(robot geom, obstacle geom, dist)`` for every current robot-obstacle contact."""
-        robot = set(self.scene.robot_geoms)
-        obstacles = set(self.scene.obstacle_geoms)
-        model = self.model.ptr
-        found = []
-        for contact in self.data.ptr.contact[: self.data.ncon]:
-            g1, g2 = int(contact.geom[0]), int(contact.geom[1])
-            if (g1 in robot and g2 in obstacles) or (g2 in robot and g1 in obstacles):
-                found.append(
-                    (
-                        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g1),
-                        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g2),
-                        float(contact.dist),
-                    )
-                )
-        return found
+        return contacts.robot_obstacle_contacts(self.model.ptr, self.data.ptr, self.scene)
 
-    def clearance(self, distmax: float = CLEARANCE_RANGE) -> float:
+    def clearance(self, distmax: float = contacts.CLEARANCE_RANGE) -> float:
         """Smallest signed distance between robot and obstacle geoms (``mj_geomDistance``, m)."""
-        best = distmax
-        for obstacle in self.scene.obstacle_geoms:
-            for geom in self.scene.robot_geoms:
-                best = min(
-                    best,
-                    mujoco.mj_geomDistance(
-                        self.model.ptr, self.data.ptr, geom, obstacle, distmax, None
-                    ),
-                )
-        return best
+        return contacts.clearance(self.model.ptr, self.data.ptr, self.scene, distmax)
 
 
 class PatrolTask(base.Task):

@@ -33,8 +33,7 @@ from controllers.geometry.obstacles import min_w
 from controllers.robots.c_controller import LOG_COLUMNS, native_controller
 from controllers.robots.c_dispatch import dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
-from controllers.scenario.config import ResolvedScenario
-from controllers.sim.kinematic import start_problems
+from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.metrics import (
     SETTLE_TIME,
     Metrics,
@@ -45,13 +44,13 @@ from controllers.sim.metrics import (
     reach_tolerance,
 )
 from controllers.sim.outcome import Outcome, outcome
+from patrolnav_mj.mujoco.contacts import clearance as clearance_of
+from patrolnav_mj.mujoco.contacts import robot_obstacle_contacts
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
 
 CLEARANCE_EVERY = 10
 """Physics steps between two clearance (``mj_geomDistance``) evaluations."""
 
-CLEARANCE_RANGE = 1.0
-"""``distmax`` of ``mj_geomDistance`` (m): farther pairs report this value."""
 
 STUCK_TIME_S = 3.0
 STUCK_DISTANCE = 0.02
@@ -201,9 +200,8 @@ def rollout(
     with the reason (the command line rejects such scenarios earlier, exit 2).
     """
     scene = scene or build_scene(problem)
-    reasons = start_problems(problem)
-    if reasons:
-        return _invalid_start(problem, scene, "; ".join(reasons))
+    if problem.start_problems:
+        return _invalid_start(problem, scene, "; ".join(problem.start_problems))
     model = scene.model
     data = mujoco.MjData(model)
     set_initial_state(scene, data, problem)
@@ -256,9 +254,11 @@ def rollout(
                 done = k + 1
                 if sensordata[contact_sensor]:
                     contact_steps += 1
-                    contacts.extend(_robot_obstacle_contacts(model, data, scene, k * dt))
+                    contacts.extend(
+                        (k * dt, *pair) for pair in robot_obstacle_contacts(model, data, scene)
+                    )
                 if k % CLEARANCE_EVERY == 0 and scene.obstacle_geoms:
-                    clearance = min(clearance, _clearance(model, data, scene))
+                    clearance = min(clearance, clearance_of(model, data, scene))
                 if k % WARNING_CHECK_EVERY == 0:
                     problem_text = _instability(model, data)
                     if problem_text:
@@ -289,7 +289,7 @@ def rollout(
     if status == "ok" and problem_text:
         status, message = "unstable", f"t = {done * dt:.3f} s: {problem_text}"
     if scene.obstacle_geoms:
-        clearance = min(clearance, _clearance(model, data, scene))
+        clearance = min(clearance, clearance_of(model, data, scene))
 
     count = done + 1
     log = log[:count]
@@ -383,26 +383,6 @@ def _dispatch_installed(dispatch, data: mujoco.MjData, compiled) -> Iterator[Non
                 _INSTALLED["previous"] = None
 
 
-def _robot_obstacle_contacts(
-    model: mujoco.MjModel, data: mujoco.MjData, scene: SceneModel, t: float
-) -> list[tuple[float, str, str, float]]:
-    """The robot-obstacle pairs in MuJoCo's contact list (read when the sensor fires)."""
-    robot, obstacles = set(scene.robot_geoms), set(scene.obstacle_geoms)
-    found = []
-    for index in range(data.ncon):
-        g1, g2 = (int(g) for g in data.contact.geom[index])
-        if (g1 in robot and g2 in obstacles) or (g2 in robot and g1 in obstacles):
-            found.append(
-                (
-                    t,
-                    mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g1),
-                    mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g2),
-                    float(data.contact.dist[index]),
-                )
-            )
-    return found
-
-
 def _invalid_start(problem: ResolvedScenario, scene: SceneModel, reason: str) -> RolloutResult:
     x, y = problem.start_point
     theta = problem.start_heading
@@ -420,20 +400,6 @@ def _invalid_start(problem: ResolvedScenario, scene: SceneModel, reason: str) ->
         scene=scene,
         problem=problem,
     )
-
-
-def _clearance(model: mujoco.MjModel, data: mujoco.MjData, scene: SceneModel) -> float:
-    """Smallest signed distance between the robot and an obstacle geom (m), capped.
-
-    The chassis is the robot's nearest geom to any obstacle: every other robot geom
-    lies within the chassis' footprint disk and below its top, and the obstacles are
-    vertical prisms taller than the robot (a test checks this against all robot geoms).
-    """
-    best = CLEARANCE_RANGE
-    chassis = scene.robot_geoms[0]
-    for obstacle in scene.obstacle_geoms:
-        best = min(best, mujoco.mj_geomDistance(model, data, chassis, obstacle, best, None))
-    return best
 
 
 def _instability(model: mujoco.MjModel, data: mujoco.MjData) -> str:

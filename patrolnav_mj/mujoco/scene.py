@@ -30,11 +30,10 @@ from controllers.geometry.footprint import (
     CASTER_FRACTION,
     CASTER_RADIUS,
     WHEEL_HALF_WIDTH,
-    physical_obstacle,
-    robot_fits_footprint,
 )
 from controllers.geometry.obstacles import Ellipse
-from controllers.scenario.config import ResolvedScenario, RobotConfig
+from controllers.scenario.config import RobotConfig
+from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco import names
 
 OBSTACLE_HEIGHT = 0.4
@@ -219,11 +218,8 @@ def scene_spec_of(problem: ResolvedScenario) -> tuple[mujoco.MjSpec, tuple]:
     """The ``MjSpec`` of a resolved scenario (not compiled) and its physical obstacles."""
     robot = problem.scenario.robot
     spec = scene_spec()
-    if not robot_fits_footprint(robot):
-        raise ValueError("the robot's wheels or casters stick out of its footprint radius")
     apply_robot(spec, robot)
-    reach = robot.reach + robot.margin
-    physical = tuple(physical_obstacle(w, reach) for w in problem.obstacles)
+    physical = problem.physical_obstacles
     obstacles_body = spec.body(names.OBSTACLES_BODY)
     for cspace, shape in zip(problem.obstacles, physical, strict=True):
         _add_mesh_geom(

@@ -44,7 +44,7 @@ from controllers.algebra.polynomial_numerics import (
     obstacle_clearance,
     sample_curve,
 )
-from controllers.scenario.config import ResolvedScenario
+from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.budget import CERTIFY_SECONDS, Deadline, TooHardError
 from controllers.support.errors import InputError
 

@@ -18,10 +18,8 @@ import math
 
 import numpy as np
 
-from controllers.algebra.expressions import parse_polynomial, parse_variables
-from controllers.geometry.footprint import physical_obstacle, robot_fits_footprint
-from controllers.scenario.config import ResolvedScenario, Scenario, obstacle_ellipse, resolve
-from controllers.sim.kinematic import start_problems
+from controllers.scenario.config import Scenario
+from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.support.budget import CERTIFY_SECONDS, Deadline
 from controllers.support.errors import InputError
 from patrolnav_mj.scenarios.path_checks import analyse_path, check_obstacles, check_path
@@ -70,27 +68,23 @@ def validated_problem(
     """
     source = source or scenario.name
     _check_numbers(scenario, source)
-    variables = _check_path(scenario, source)
-    _check_obstacles(scenario, source, variables)
-    _check_robot(scenario, source)
+    _check_obstacle_entries(scenario, source)
     try:
-        problem = resolve(scenario, avoidance=avoidance)
+        problem = resolve(scenario, avoidance=avoidance)  # parses, builds, checks the start
     except InputError as error:
         raise InputError(f"{source}: {error}") from None
     # the path (smooth, bounded, one component) and Assumption 1, certified, in one budget
     deadline = Deadline(CERTIFY_SECONDS, "the path and Assumption 1 checks")
     samples = check_path(problem, source, deadline).samples
+    problem = problem.with_path_samples(samples)
     check_obstacles(problem, samples, source, deadline)
     _check_buffer_clear_of_path(problem, samples, source)
-    for index, obstacle in enumerate(problem.obstacles):
-        physical_reach = scenario.robot.reach + scenario.robot.margin
-        try:
-            physical_obstacle(obstacle, physical_reach)
-        except InputError as error:
-            raise InputError(f"{source}: obstacles[{index}]: {error}") from None
-    reasons = start_problems(problem)
-    if reasons:
-        raise InputError(f"{source}: start: {reasons[0]}")
+    try:
+        problem.physical_obstacles  # noqa: B018 (built once here; a too-thin W_i is refused)
+    except InputError as error:
+        raise InputError(f"{source}: {error}") from None
+    if problem.start_problems:
+        raise InputError(f"{source}: start: {problem.start_problems[0]}")
     _check_delta(problem, samples, source)
     return problem
 
@@ -174,31 +168,8 @@ def _check_numbers(scenario: Scenario, source: str) -> None:
             raise InputError(f"{source}: {key}: |value| must be <= 1e4, got {value}")
 
 
-def _check_path(scenario: Scenario, source: str) -> tuple:
-    path = scenario.path
-    try:
-        variables = parse_variables(path.variables)
-    except InputError as error:
-        raise InputError(f"{source}: path.variables: {error}") from None
-    if len(variables) != 2 or len(path.expressions) != 1:
-        raise InputError(
-            f"{source}: path: the closed loop needs one expression in two variables "
-            f"(got {len(path.expressions)} in {len(variables)}); use 'patrolnav synth' "
-            "for other inputs"
-        )
-    for index, text in enumerate(path.expressions):
-        try:
-            polynomial = parse_polynomial(text, variables)
-        except InputError as error:
-            raise InputError(f"{source}: path.expressions[{index}]: {error}") from None
-        if polynomial.is_number:
-            raise InputError(
-                f"{source}: path.expressions[{index}]: {text!r} is a constant: the path is empty"
-            )
-    return variables
-
-
-def _check_obstacles(scenario: Scenario, source: str, variables: tuple) -> None:
+def _check_obstacle_entries(scenario: Scenario, source: str) -> None:
+    """The obstacle entries as written: unique names, one shape form each, known space."""
     names = [o.name for o in scenario.obstacles]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
@@ -226,19 +197,6 @@ def _check_obstacles(scenario: Scenario, source: str, variables: tuple) -> None:
             )
         if has_axes and not all(math.isfinite(v) and abs(v) <= 1e4 for v in obstacle.center):
             raise InputError(f"{where}: center out of range, got {list(obstacle.center)}")
-        try:
-            obstacle_ellipse(obstacle, variables, scenario.robot)
-        except InputError as error:
-            raise InputError(f"{where}: {error}") from None
-
-
-def _check_robot(scenario: Scenario, source: str) -> None:
-    if not robot_fits_footprint(scenario.robot):
-        raise InputError(
-            f"{source}: robot: the wheels (track_width {scenario.robot.track_width}, "
-            f"wheel_radius {scenario.robot.wheel_radius}) stick out of footprint_radius "
-            f"{scenario.robot.footprint_radius}"
-        )
 
 
 def scene_box(problem: ResolvedScenario) -> tuple[float, float]:
@@ -253,9 +211,12 @@ def scene_box(problem: ResolvedScenario) -> tuple[float, float]:
 def path_samples(problem: ResolvedScenario) -> np.ndarray:
     """Points of the real path ``V``, ``(M, 2)``: its crossings with a grid of lines.
 
-    See :func:`patrolnav_mj.scenarios.path_checks.analyse_path` (roots of ``p`` on each line,
-    so the accuracy does not depend on the degree).
+    The samples validation certified (:attr:`ResolvedScenario.path_samples`); for a
+    scenario resolved without validation, :func:`patrolnav_mj.scenarios.path_checks.analyse_path`
+    (roots of ``p`` on each line, so the accuracy does not depend on the degree).
     """
+    if problem.path_samples is not None:
+        return problem.path_samples
     return analyse_path(problem).samples
 
 
