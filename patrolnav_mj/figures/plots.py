@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.scenario.config import ResolvedScenario
+from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.filippov import SLIDING
 from patrolnav_mj.support.atomic import atomic_path
 

@@ -16,7 +16,7 @@ from controllers.support.errors import InputError
 from patrolnav_mj.support.atomic import check_output_target
 
 if TYPE_CHECKING:
-    from controllers.scenario.config import ResolvedScenario
+    from controllers.scenario.resolved import ResolvedScenario
 
 CAMERA_CHOICES = ("overview", "chase", "follow")
 """Cameras a video can be rendered from (defined in ``models/scene.xml`` and ``robot.xml``)."""

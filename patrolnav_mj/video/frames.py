@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.scenario.config import ResolvedScenario
+from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.visual import apply_preset
 from patrolnav_mj.scenarios.render_settings import RenderSettings
 from patrolnav_mj.video.gl import INSTALL_HINT, RenderError

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.scenario.config import ResolvedScenario
+from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.scenarios.render_settings import (
     RenderSettings,
     settings_from_scenario,
