@@ -197,3 +197,34 @@ def test_contact_sensor_agrees_with_the_contact_list(paper_problems):
         ):
             scanned += 1
     assert scanned == result.metrics.contact_steps > 0
+
+
+def test_environment_reads_the_model_sensors_and_they_match_the_state(paper_problems):
+    """The sensors of models/robot.xml, read by name, equal MuJoCo's own state arrays."""
+    import math
+
+    from patrolnav_mj.mujoco.env import load, paper_policy
+
+    environment = load(paper_problems["paper-fig2"])
+    policy = paper_policy(environment)
+    time_step = environment.reset()
+    physics = environment.physics
+    scene = physics.scene
+    for _ in range(200):
+        time_step = environment.step(policy(time_step))
+    data = physics.data
+    site = data.site_xpos[scene.control_site][:2]
+    np.testing.assert_allclose(physics.control_point(), site, rtol=0, atol=1e-12)
+    xmat = data.xmat[scene.base_body]
+    assert physics.heading() == pytest.approx(math.atan2(xmat[3], xmat[0]), abs=1e-12)
+    qvel = data.qvel
+    expected = [qvel[scene.left_joint_dof], qvel[scene.right_joint_dof]]
+    np.testing.assert_allclose(physics.wheel_speeds(), expected, rtol=0, atol=1e-12)
+    # the base velocity sensor against a finite difference of the base position
+    before = np.array(data.xpos[scene.base_body][:2])
+    velocity = physics.base_velocity()
+    environment.step(policy(time_step))
+    after = np.array(data.xpos[scene.base_body][:2])
+    dt = physics.model.opt.timestep
+    np.testing.assert_allclose((after - before) / dt, velocity, atol=0.02)
+    assert np.linalg.norm(velocity) > 0.1  # moving: the comparison is not 0 == 0

@@ -75,6 +75,10 @@ class Out(IntEnum):
     DSHIELD_Y = 16
 
 
+BRANCH_OUTPUTS = slice(Out.F0X, Out.DPHI_Y + 1)
+"""The outputs rule (14) reads, in order: ``F0x, F0y, Kx, Ky, phi, dphi/dx, dphi/dy``."""
+
+
 @dataclass(frozen=True)
 class SafetyFilter:
     """The control-barrier constraint of the robust rule.

@@ -267,7 +267,6 @@ class NativeController:
     """
 
     def __init__(self, controller: PatrolController, library_path: Path) -> None:
-        self.python = controller
         self.library = ctypes.CDLL(str(library_path))
         drive = controller.drive
         safety = controller.field.safety

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 from controllers.fields.supervisory import SupervisoryField
 from controllers.fields.switching_law import (
+    BRANCH_OUTPUTS,
     Out,
     capped,
     equivalent_sigma,
@@ -122,7 +123,7 @@ class PatrolController:
     def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
         """``(ux, uy, sigma)``: the capped command of (17) at the controlled point (m/s)."""
         values = self._evaluate(x, y)
-        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
+        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[BRANCH_OUTPUTS]
         F0x, F0y = normal_limited(F0x, F0y, values[Out.P], values[Out.DP_X], values[Out.DP_Y])
         cap = self.speed_cap
         safety = self._safety

@@ -49,7 +49,7 @@ import numpy as np
 from scipy.integrate import OdeSolution, solve_ivp
 
 from controllers.fields.supervisory import SupervisoryField
-from controllers.fields.switching_law import Out, capped, filtered, safety_excess
+from controllers.fields.switching_law import BRANCH_OUTPUTS, Out, capped, filtered, safety_excess
 from controllers.robots.kinematic_models import Lift
 from controllers.support.errors import InputError
 
@@ -217,8 +217,8 @@ class _Dynamics:
             # a trial step far outside the scene: non-finite values make the solver
             # reject the step and shrink it
             return _NON_FINITE
-        if values[9] <= 0:
-            raise SimulationError(f"delta(x) = {values[9]:.6g} <= 0 at ({x:.6g}, {y:.6g})")
+        if values[Out.DELTA] <= 0:
+            raise SimulationError(f"delta(x) = {values[Out.DELTA]:.6g} <= 0 at ({x:.6g}, {y:.6g})")
         return values
 
     def _scaled(self, ux: float, uy: float) -> tuple[float, float]:
@@ -229,7 +229,7 @@ class _Dynamics:
     def command(self, state: np.ndarray, mode: int) -> tuple[float, float]:
         """The (filtered, speed-limited) virtual command in ``mode``."""
         values = self._values(state)
-        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
+        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[BRANCH_OUTPUTS]
         if mode == SLIDING:
             sigma = self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
             return self._scaled(F0x + sigma * Kx, F0y + sigma * Ky)
@@ -246,7 +246,7 @@ class _Dynamics:
     def safety_excess(self, state: np.ndarray) -> float:
         """Robust rule: how far the sliding (equivalent) field breaks the barrier constraint."""
         values = self._values(state)
-        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[:7]
+        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[BRANCH_OUTPUTS]
         sigma = self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
         allowed = self.safety.bound(values[Out.SHIELD]) if self.safety else math.inf
         ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
@@ -269,19 +269,19 @@ class _Dynamics:
 
     def phi(self, state: np.ndarray) -> float:
         """The switching function ``dbeta/dx . g`` at the state's controlled point."""
-        return self._values(state)[4]
+        return self._values(state)[Out.PHI]
 
     def one_sided(self, state: np.ndarray) -> tuple[float, float]:
         """``(a+, a-) = (grad phi . F+, grad phi . F-)`` of the (filtered) branch fields."""
         values = self._values(state)
-        F0x, F0y, Kx, Ky, _, dpx, dpy = values[:7]
+        F0x, F0y, Kx, Ky, _, dpx, dpy = values[BRANCH_OUTPUTS]
         plus = self._safe(values, F0x + Kx, F0y + Ky)
         minus = self._safe(values, F0x - Kx, F0y - Ky)
         return dpx * plus[0] + dpy * plus[1], dpx * minus[0] + dpy * minus[1]
 
     def sliding_sigma(self, state: np.ndarray) -> float:
         """``sigma_eq`` at a state."""
-        F0x, F0y, Kx, Ky, phi, dpx, dpy, *_ = self._values(state)
+        F0x, F0y, Kx, Ky, phi, dpx, dpy = self._values(state)[BRANCH_OUTPUTS]
         return self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
 
 

@@ -40,7 +40,7 @@ from dm_control.suite import base
 from controllers.scenario.config import Scenario
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
-from patrolnav_mj.mujoco import contacts
+from patrolnav_mj.mujoco import contacts, names
 from patrolnav_mj.mujoco.rollout import control_decimation, controller_for, set_initial_state
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
 
@@ -59,13 +59,13 @@ class PatrolPhysics(dm_mujoco.Physics):
         return self
 
     def control_point(self) -> np.ndarray:
-        """``(x, y)`` of the controlled point ``P`` (m)."""
-        return np.array(self.data.site_xpos[self.scene.control_site][:2])
+        """``(x, y)`` of the controlled point ``P`` (m), from the ``control_point_pos`` sensor."""
+        return np.array(self.named.data.sensordata[names.SENSOR_CONTROL_POINT][:2])
 
     def heading(self) -> float:
-        """Heading of the robot base (rad)."""
-        xmat = self.data.xmat[self.scene.base_body]
-        return math.atan2(xmat[3], xmat[0])
+        """Heading of the robot base (rad), from the ``base_heading`` sensor (its x axis)."""
+        axis = self.named.data.sensordata[names.SENSOR_HEADING]
+        return math.atan2(float(axis[1]), float(axis[0]))
 
     def pose(self) -> np.ndarray:
         """``(x, y, theta)`` of ``P`` and the heading."""
@@ -73,9 +73,18 @@ class PatrolPhysics(dm_mujoco.Physics):
         return np.array([x, y, self.heading()])
 
     def wheel_speeds(self) -> np.ndarray:
-        """Measured ``(left, right)`` wheel speeds (rad/s)."""
-        qvel = self.data.qvel
-        return np.array([qvel[self.scene.left_joint_dof], qvel[self.scene.right_joint_dof]])
+        """Measured ``(left, right)`` wheel speeds (rad/s), from the ``jointvel`` sensors."""
+        readings = self.named.data.sensordata
+        return np.array(
+            [
+                float(readings[names.SENSOR_LEFT_WHEEL_SPEED][0]),
+                float(readings[names.SENSOR_RIGHT_WHEEL_SPEED][0]),
+            ]
+        )
+
+    def base_velocity(self) -> np.ndarray:
+        """Planar velocity ``(vx, vy)`` of the robot base (m/s), from ``base_velocity``."""
+        return np.array(self.named.data.sensordata[names.SENSOR_BASE_VELOCITY][:2])
 
     def touching_obstacle(self) -> bool:
         """Whether the robot touches an obstacle now (MuJoCo's contact sensor, no Python loop)."""

@@ -32,9 +32,9 @@ SENSOR_RIGHT_WHEEL_SPEED = "right_wheel_speed"
 SENSOR_CONTROL_POINT = "control_point_pos"
 SENSOR_HEADING = "base_heading"
 SENSOR_BASE_VELOCITY = "base_velocity"
+"""The robot sensors, read by name by :class:`patrolnav_mj.mujoco.env.PatrolPhysics`."""
 
 # scene.xml
-FLOOR_GEOM = "floor"
 OVERVIEW_CAMERA = "overview"
 CHASE_CAMERA = "chase"
 FOLLOW_CAMERA = "follow"
@@ -44,7 +44,6 @@ OBSTACLES_BODY = "obstacles"
 CONTACT_SENSOR = "robot_obstacle_contacts"
 
 # added in code (patrolnav_mj.mujoco.scene)
-OBSTACLE_BODY_PREFIX = "obstacle_"
 OBSTACLE_GEOM_PREFIX = "obstacle_"
 CSPACE_GEOM_PREFIX = "cspace_"
 PATH_MARKER_PREFIX = "path_marker"

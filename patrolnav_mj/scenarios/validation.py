@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from controllers.fields.switching_law import Out
 from controllers.scenario.config import Scenario
 from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.support.budget import CERTIFY_SECONDS, Deadline
@@ -228,7 +229,7 @@ def _check_delta(problem: ResolvedScenario, samples: np.ndarray, source: str) ->
     axis = np.linspace(-half, half, 81)
     grid = np.stack(np.meshgrid(axis, axis), axis=-1).reshape(-1, 2)
     points = np.concatenate([grid, samples, [problem.start_point]])
-    values = problem.field.batch(points)[:, 9]
+    values = problem.field.batch(points)[:, Out.DELTA]
     worst = int(np.argmin(values))
     if not values[worst] > 0 or not math.isfinite(values[worst]):
         x, y = points[worst]
