@@ -26,8 +26,9 @@ def run(quick: bool) -> str:
 
     import mujoco
 
+    from patrolnav_mj.mujoco.controller_setup import set_initial_state
     from patrolnav_mj.mujoco.env import load, paper_policy
-    from patrolnav_mj.mujoco.rollout import rollout, set_initial_state
+    from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.mujoco.scene import build_scene
     from patrolnav_mj.scenarios.files import load_builtin
     from patrolnav_mj.scenarios.validation import validated_problem

@@ -1,7 +1,8 @@
 <!--
   patrol_robot: a small differential-drive robot (two driven wheels, two frictionless casters).
-  Dimensions are documented in README.md and equal controllers.scenario.RobotConfig's defaults;
-  patrolnav_mj.model rescales them to a scenario's [robot] section.
+  The source of truth for the robot: its sizes equal controllers.scenario.config.RobotConfig's
+  defaults (tested), and patrolnav_mj.mujoco.scene.apply_robot changes only the sizes a
+  scenario's [robot] section sets, keeping the shape constants written here.
 -->
 <mujoco model="patrol_robot">
   <compiler angle="radian" autolimits="true"/>
@@ -43,9 +44,11 @@
         rgba="0.9 0.9 0.92 1"/>
       <geom name="nose" class="visual" type="box" size="0.03 0.015 0.004" pos="0.08 0 0.064"
         rgba="0.95 0.75 0.1 1"/>
-      <!-- the front caster rides 3 mm above the floor: it only catches pitching -->
-      <geom name="front_caster" class="caster" pos="0.085 0 -0.022"/>
-      <geom name="rear_caster" class="caster" pos="-0.085 0 -0.025"/>
+      <!-- casters at 0.7 R; the front one rides 3 mm above the floor: it only catches pitching.
+        The positions are the exact doubles of 0.7 * 0.12 and 0.015 - 0.04 + 0.003, the model
+        earlier releases simulated, so the paper scenarios' trajectories stay bit for bit. -->
+      <geom name="front_caster" class="caster" pos="0.08399999999999999 0 -0.022000000000000002"/>
+      <geom name="rear_caster" class="caster" pos="-0.08399999999999999 0 -0.025"/>
       <site name="axle_center" pos="0 0 0" size="0.01" rgba="1 1 1 1" group="4"/>
       <site name="control_point" pos="0.06 0 0.07" size="0.012" rgba="1 0.2 0.1 1"/>
       <camera name="chase" mode="track" pos="0 -1.2 2.6" xyaxes="1 0 0 0 0.908 0.419"/>

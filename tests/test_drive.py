@@ -10,7 +10,7 @@ import pytest
 
 from controllers.robots.differential_drive import DifferentialDrive
 from controllers.robots.kinematic_models import point_offset_linearization
-from patrolnav_mj.mujoco.rollout import set_initial_state
+from patrolnav_mj.mujoco.controller_setup import set_initial_state
 from patrolnav_mj.mujoco.scene import build_scene
 
 DRIVE = DifferentialDrive(wheel_radius=0.04, track_width=0.2, max_wheel_speed=50.0)
@@ -75,7 +75,7 @@ def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
     import dataclasses
 
     from controllers.fields.switching_law import Out, braking_cap
-    from patrolnav_mj.mujoco.rollout import make_controller
+    from patrolnav_mj.mujoco.controller_setup import python_controller
     from patrolnav_mj.scenarios.validation import validated_problem
 
     robust = paper_problems["paper-fig2"]
@@ -84,7 +84,7 @@ def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
         dataclasses.replace(scenario, control=dataclasses.replace(scenario.control, rule="paper"))
     )
     raw = paper.field.rule_field((5.0, 0.0))
-    controller = make_controller(paper, None)
+    controller = python_controller(paper)
     ux, uy, sigma = controller.virtual_command(5.0, 0.0)
     assert math.hypot(ux, uy) == pytest.approx(controller.speed_cap)
     np.testing.assert_allclose(
@@ -93,7 +93,7 @@ def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
     assert sigma == 1.0
     # the robust controller brakes 9 cm from W1 (inside the braking distance, heading partly
     # towards it), same direction
-    controller = make_controller(robust, None)
+    controller = python_controller(robust)
     ux, uy, sigma = controller.virtual_command(5.0, 0.0)
     out = robust.field.evaluate(5.0, 0.0)
     shield, gradient = out[Out.SHIELD], (out[Out.DSHIELD_X], out[Out.DSHIELD_Y])

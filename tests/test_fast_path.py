@@ -8,7 +8,8 @@ import pytest
 import sympy as sp
 
 from controllers.robots.c_controller import native_controller
-from patrolnav_mj.mujoco.rollout import make_controller, rollout
+from patrolnav_mj.mujoco.controller_setup import python_controller
+from patrolnav_mj.mujoco.rollout import rollout
 from patrolnav_mj.scenarios.files import builtin_names
 
 
@@ -32,7 +33,7 @@ def _points(problem, count, seed):
 @pytest.mark.parametrize("name", builtin_names())
 def test_compiled_and_python_fields_equal_sympy(paper_problems, name):
     problem = paper_problems[name]
-    compiled = native_controller(make_controller(problem, None))
+    compiled = native_controller(python_controller(problem))
     if compiled is None:
         pytest.skip("no C compiler: the Python controller is used")
     for point in _points(problem, 25, seed=3):
@@ -47,8 +48,8 @@ def test_compiled_and_python_fields_equal_sympy(paper_problems, name):
 @pytest.mark.parametrize("name", builtin_names())
 def test_compiled_controller_equals_python_controller(paper_problems, name):
     problem = paper_problems[name]
-    python = make_controller(problem, None)
-    compiled = native_controller(make_controller(problem, None))
+    python = python_controller(problem)
+    compiled = native_controller(python_controller(problem))
     if compiled is None:
         pytest.skip("no C compiler: the Python controller is used")
     rng = np.random.default_rng(8)
@@ -129,14 +130,14 @@ def test_compiled_and_python_rollouts_are_bit_identical(index):
     scene = sliding_trap_family(duration_s=8.0)[index]
     problem = validated_problem(scene, source=scene.name)
     compiled = (
-        rollout(problem, native=True) if native_controller(make_controller(problem, None)) else None
+        rollout(problem, native=True) if native_controller(python_controller(problem)) else None
     )
     if compiled is None:
         pytest.skip("no C compiler: the Python controller is used")
     python = rollout(problem, native=False)
     assert np.array_equal(compiled.positions, python.positions)
     assert np.array_equal(compiled.wheel_commands, python.wheel_commands)
-    native = native_controller(make_controller(problem, None))
+    native = native_controller(python_controller(problem))
     field = problem.field
     rng = np.random.default_rng(index)
     points = rng.uniform(-3, 6, size=(300, 2))

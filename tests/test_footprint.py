@@ -12,7 +12,7 @@ from controllers.algebra.expressions import parse_variables
 from controllers.geometry.footprint import enclosing_cspace_ellipse, physical_obstacle
 from controllers.geometry.obstacles import Ellipse, ObstacleError
 from patrolnav_mj.mujoco import names
-from patrolnav_mj.mujoco.rollout import set_initial_state
+from patrolnav_mj.mujoco.controller_setup import set_initial_state
 from patrolnav_mj.mujoco.scene import build_scene, ellipse_prism
 
 

@@ -238,11 +238,11 @@ def test_the_real_controller_rejects_a_planted_library(
 ):
     """End to end: a plant under the key of paper-fig1's controller source is not loaded."""
     from controllers.robots import c_controller as native
-    from patrolnav_mj.mujoco.rollout import make_controller
+    from patrolnav_mj.mujoco.controller_setup import python_controller
 
     library, marker = planted_library
     marker.unlink(missing_ok=True)
-    controller = make_controller(paper_problems["paper-fig1"], None)
+    controller = python_controller(paper_problems["paper-fig1"])
     source = native.controller_source(controller)
     name = f"patrol_{hashlib.sha256(source.encode()).hexdigest()[:24]}.so"
     folder = cache_home / "patrolnav" / "native"

@@ -130,3 +130,32 @@ def test_path_markers_and_cspace_outlines_have_no_contacts(paper_problems):
     ]
     assert len(visual) == 1 + len(paper_problems["paper-fig4"].obstacles)  # one marker mesh
     assert all(model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0 for g in visual)
+
+
+def test_the_mjcf_is_the_source_of_truth_for_the_robot():
+    """RobotConfig's defaults and the footprint constants are the XML's own values."""
+    import dataclasses
+
+    from controllers.geometry import footprint
+    from controllers.scenario.config import RobotConfig
+    from patrolnav_mj.mujoco.scene import apply_robot, shipped_robot
+
+    shipped = shipped_robot(scene_spec())
+    defaults = RobotConfig()
+    for key in ("wheel_radius", "track_width", "footprint_radius", "offset", "max_wheel_speed"):
+        assert getattr(defaults, key) == pytest.approx(getattr(shipped, key), abs=1e-12), key
+    assert footprint.WHEEL_HALF_WIDTH == pytest.approx(shipped.wheel_half_width, abs=1e-12)
+    assert footprint.CASTER_RADIUS == pytest.approx(shipped.caster_radius, abs=1e-12)
+    assert footprint.CASTER_FRACTION == pytest.approx(shipped.caster_fraction, abs=1e-12)
+    # the default robot simulates the XML as written: apply_robot changes nothing
+    untouched = scene_spec()
+    apply_robot(untouched, defaults)
+    assert untouched.to_xml() == scene_spec().to_xml()
+    # negative control: a scenario size is applied, and only what depends on it moves
+    wider = scene_spec()
+    apply_robot(wider, dataclasses.replace(defaults, track_width=0.3))
+    assert wider.body(names.LEFT_WHEEL_BODY).pos[1] == pytest.approx(0.15)
+    assert wider.to_xml() != scene_spec().to_xml()
+    assert list(wider.geom(names.FRONT_CASTER_GEOM).pos) == list(
+        scene_spec().geom(names.FRONT_CASTER_GEOM).pos
+    )

@@ -161,10 +161,10 @@ def test_mujoco_orbit_matches_kinematic_unicycle_heading_convention(paper_proble
 def test_compiled_and_python_controllers_give_the_same_run(paper_problems):
     # the two implementations agree to 1e-12 per command; over a run the orbit matches closely
     from controllers.robots.c_controller import native_controller
-    from patrolnav_mj.mujoco.rollout import make_controller
+    from patrolnav_mj.mujoco.controller_setup import python_controller
 
     problem = paper_problems["paper-fig4"]
-    if native_controller(make_controller(problem, None)) is None:
+    if native_controller(python_controller(problem)) is None:
         pytest.skip("no C compiler: only the Python controller exists here")
     compiled = rollout(problem, duration=4.0, native=True)
     python = rollout(problem, duration=4.0, native=False)
@@ -176,7 +176,7 @@ def test_compiled_and_python_controllers_give_the_same_run(paper_problems):
 def test_contact_sensor_agrees_with_the_contact_list(paper_problems):
     # the rollout counts collisions with MuJoCo's contact sensor; the negative control's
     # contact steps equal those found by scanning MuJoCo's contact list after every step
-    from patrolnav_mj.mujoco.rollout import set_initial_state
+    from patrolnav_mj.mujoco.controller_setup import set_initial_state
 
     problem = resolve(paper_problems["paper-fig2"].scenario, avoidance=False)
     result = rollout(problem, duration=3.0, record_states=True)

@@ -27,10 +27,10 @@ def _run(problem, native):
 @pytest.mark.parametrize("native", [True, False], ids=["compiled", "python"])
 def test_rollouts_in_a_thread_pool_equal_their_serial_runs(native):
     from controllers.robots.c_controller import native_controller
-    from patrolnav_mj.mujoco.rollout import make_controller
+    from patrolnav_mj.mujoco.controller_setup import python_controller
 
     problems = _problems()
-    if native and native_controller(make_controller(problems[0], None)) is None:
+    if native and native_controller(python_controller(problems[0])) is None:
         pytest.skip("no C compiler: the Python controller is used")
     serial = [_run(problem, native) for problem in problems]
     with ThreadPoolExecutor(max_workers=4) as pool:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import collections
 import math
 import os
+from typing import TYPE_CHECKING
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -41,8 +42,15 @@ from controllers.scenario.config import Scenario
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
 from patrolnav_mj.mujoco import contacts, names
-from patrolnav_mj.mujoco.rollout import control_decimation, controller_for, set_initial_state
+from patrolnav_mj.mujoco.controller_setup import (
+    control_decimation,
+    patrol_controller,
+    set_initial_state,
+)
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
+
+if TYPE_CHECKING:
+    import dm_env
 
 REWARD_LENGTH_SCALE = 0.1
 """``d`` at which the path reward falls to ``1 - tanh(1)`` (m)."""
@@ -113,7 +121,7 @@ class PatrolTask(base.Task):
         """Place the robot at the scenario's start pose, at rest (deterministic)."""
         set_initial_state(physics.scene, physics.data.ptr, self.problem)
 
-    def get_observation(self, physics: PatrolPhysics) -> collections.OrderedDict:
+    def get_observation(self, physics: PatrolPhysics) -> collections.OrderedDict[str, np.ndarray]:
         """Position, heading, p and beta at ``P``, wheel speeds."""
         x, y = physics.control_point()
         values = self._values(x, y)
@@ -142,13 +150,13 @@ class PaperPolicy:
     """The paper's controller as a policy: ``policy(time_step) -> (left, right)`` (rad/s)."""
 
     def __init__(self, problem: ResolvedScenario, decimation: int = 1) -> None:
-        self.controller = controller_for(problem)
+        self.controller = patrol_controller(problem)
         self.decimation = decimation
         self._calls = 0
         self._action = np.zeros(2)
         self.last_sigma = 1.0
 
-    def __call__(self, time_step: object) -> np.ndarray:
+    def __call__(self, time_step: dm_env.TimeStep) -> np.ndarray:
         """The wheel command for the observation of ``time_step``."""
         if self._calls % self.decimation == 0:
             observation = time_step.observation
@@ -165,7 +173,7 @@ def load(
     scenario: Scenario | ResolvedScenario,
     *,
     avoidance: bool | None = None,
-    environment_kwargs: dict | None = None,
+    environment_kwargs: dict[str, object] | None = None,
     render_preset: str = "cpu",
 ) -> control.Environment:
     """A dm_control Environment of a scenario (one physics step per environment step).
@@ -192,7 +200,7 @@ def load(
     apply_preset(scene.model, render_preset)
     physics = PatrolPhysics.from_model(wrapper.MjModel(scene.model)).attach(scene)
     task = PatrolTask(problem)
-    kwargs = {
+    kwargs: dict[str, object] = {
         "time_limit": problem.scenario.duration_s,
         "control_timestep": scene.model.opt.timestep,
         "legacy_step": True,

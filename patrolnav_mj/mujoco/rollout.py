@@ -19,11 +19,7 @@ no progress for ``STUCK_TIME_S`` (``status = "stuck"``).
 
 from __future__ import annotations
 
-import contextlib
 import math
-import sys
-import threading
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import mujoco
@@ -32,34 +28,30 @@ import numpy as np
 from controllers.geometry.obstacles import min_w
 from controllers.robots.c_controller import LOG_COLUMNS, native_controller
 from controllers.robots.c_dispatch import dispatcher
-from controllers.robots.differential_drive import DifferentialDrive, PatrolController
 from controllers.scenario.resolved import ResolvedScenario
-from controllers.sim.metrics import (
-    SETTLE_TIME,
-    Metrics,
-    expected_patrol_speed,
-    failed_run_metrics,
-    obstacle_entry,
-    path_progress,
-    reach_tolerance,
-)
+from controllers.sim.metrics import Metrics, failed_run_metrics
 from controllers.sim.outcome import Outcome, outcome
 from patrolnav_mj.mujoco.contacts import clearance as clearance_of
 from patrolnav_mj.mujoco.contacts import robot_obstacle_contacts
+from patrolnav_mj.mujoco.controller_setup import (
+    compiled_controller_installed,
+    control_decimation,
+    python_control_step,
+    python_controller,
+    set_initial_state,
+)
+from patrolnav_mj.mujoco.rollout_metrics import rollout_metrics
+from patrolnav_mj.mujoco.run_checks import (
+    STUCK_TIME_S,
+    WARNING_CHECK_EVERY,
+    instability,
+    progress_bar,
+    stuck_message,
+)
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
 
 CLEARANCE_EVERY = 10
 """Physics steps between two clearance (``mj_geomDistance``) evaluations."""
-
-
-STUCK_TIME_S = 3.0
-STUCK_DISTANCE = 0.02
-"""A run is stuck when the controlled point moves less than this in ``STUCK_TIME_S``."""
-
-WARNING_CHECK_EVERY = 50
-
-SPEED_CAP_FRACTION = 0.75
-"""The command speed cap as a fraction of the robot's top speed ``r w_max``."""
 
 
 @dataclass
@@ -118,55 +110,6 @@ class RolloutResult:
         return outcome(self.metrics)
 
 
-def make_controller(problem: ResolvedScenario, model: mujoco.MjModel) -> PatrolController:
-    """The paper's controller for the scenario's robot."""
-    robot = problem.scenario.robot
-    cap = SPEED_CAP_FRACTION * robot.max_speed
-    if problem.scenario.control.speed_limit is not None:
-        cap = min(cap, problem.scenario.control.speed_limit)
-    return PatrolController(
-        field=problem.field,
-        drive=DifferentialDrive(robot.wheel_radius, robot.track_width, robot.max_wheel_speed),
-        offset=robot.offset,
-        speed_cap=cap,
-    )
-
-
-def set_initial_state(scene: SceneModel, data: mujoco.MjData, problem: ResolvedScenario) -> None:
-    """Place the robot so its controlled point is at the scenario's start, at rest."""
-    model = scene.model
-    mujoco.mj_resetData(model, data)
-    theta = problem.start_heading
-    x, y = problem.start_point
-    offset = problem.scenario.robot.offset
-    address = scene.free_qpos
-    data.qpos[address : address + 3] = [
-        x - offset * math.cos(theta),
-        y - offset * math.sin(theta),
-        problem.scenario.robot.wheel_radius,
-    ]
-    data.qpos[address + 3 : address + 7] = [math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)]
-    mujoco.mj_forward(model, data)
-
-
-def control_decimation(problem: ResolvedScenario, model: mujoco.MjModel) -> int:
-    """Physics steps per control step."""
-    rate = problem.scenario.control.control_rate_hz
-    if rate is None:
-        return 1
-    return max(1, round(1.0 / (rate * model.opt.timestep)))
-
-
-def controller_for(problem: ResolvedScenario, model: mujoco.MjModel | None = None) -> object:
-    """The compiled controller when a C compiler is available, else the Python one.
-
-    Both have ``wheel_command(x, y, theta)`` and ``reset()``; the compiled one also
-    runs as a MuJoCo control callback. They agree to 1e-12 (tested).
-    """
-    python = make_controller(problem, model)
-    return native_controller(python) or python
-
-
 def rollout(
     problem: ResolvedScenario,
     *,
@@ -210,8 +153,8 @@ def rollout(
     steps = max(1, round(duration / dt))
     decimation = control_decimation(problem, model)
 
-    python_controller = make_controller(problem, model)
-    compiled = None if native is False else native_controller(python_controller)
+    python = python_controller(problem)
+    compiled = None if native is False else native_controller(python)
     if native is True and compiled is None:
         raise RuntimeError("the compiled controller is not available (no C compiler?)")
     log = np.zeros((steps + 1, len(LOG_COLUMNS)))
@@ -226,7 +169,7 @@ def rollout(
         )
         python_step = None
     else:
-        python_step = _python_step(python_controller, scene, site, xmat, data.ctrl, log, decimation)
+        python_step = python_control_step(python, scene, site, xmat, data.ctrl, log, decimation)
     contact_sensor = int(model.sensor_adr[scene.contact_sensor])
     sensordata = data.sensordata
     qpos_log = np.empty((steps + 1, model.nq)) if record_states else None
@@ -237,12 +180,12 @@ def rollout(
     clearance = math.inf
     status, message = "ok", ""
     stuck_window = max(1, round(STUCK_TIME_S / dt))
-    bar = _progress_bar(steps, dt, enabled=progress)
+    bar = progress_bar(steps, dt, enabled=progress)
     done = 0
-    with _dispatch_installed(dispatch, data, compiled):
+    with compiled_controller_installed(dispatch, data, compiled):
         try:
             for k in range(steps):
-                if qpos_log is not None:
+                if qpos_log is not None and qvel_log is not None:
                     qpos_log[k] = data.qpos
                     qvel_log[k] = data.qvel
                 if python_step is None:
@@ -260,19 +203,14 @@ def rollout(
                 if k % CLEARANCE_EVERY == 0 and scene.obstacle_geoms:
                     clearance = min(clearance, clearance_of(model, data, scene))
                 if k % WARNING_CHECK_EVERY == 0:
-                    problem_text = _instability(model, data)
+                    problem_text = instability(model, data)
                     if problem_text:
                         status, message = "unstable", f"t = {k * dt:.3f} s: {problem_text}"
                         break
-                    if k >= stuck_window:
-                        moved = float(np.hypot(*(log[k, :2] - log[k - stuck_window, :2])))
-                        if moved < STUCK_DISTANCE:
-                            status = "stuck"
-                            message = (
-                                f"t = {k * dt:.3f} s: the controlled point moved {moved:.3g} m in "
-                                f"the last {STUCK_TIME_S:g} s (at {log[k, 0]:.3f}, {log[k, 1]:.3f})"
-                            )
-                            break
+                    message = stuck_message(log, k, stuck_window, dt)
+                    if message:
+                        status = "stuck"
+                        break
                 if bar is not None and k % 500 == 0:
                     bar.update(min(500, steps - k))
         finally:
@@ -282,10 +220,10 @@ def rollout(
     mujoco.mj_kinematics(model, data)
     log[done, :3] = site[0], site[1], math.atan2(xmat[3], xmat[0])
     log[done, 3:] = log[done - 1, 3:]
-    if qpos_log is not None:
+    if qpos_log is not None and qvel_log is not None:
         qpos_log[done] = data.qpos
         qvel_log[done] = data.qvel
-    problem_text = _instability(model, data)
+    problem_text = instability(model, data)
     if status == "ok" and problem_text:
         status, message = "unstable", f"t = {done * dt:.3f} s: {problem_text}"
     if scene.obstacle_geoms:
@@ -294,7 +232,7 @@ def rollout(
     count = done + 1
     log = log[:count]
     t = np.arange(count) * dt
-    metrics = _metrics(
+    metrics = rollout_metrics(
         problem,
         t,
         log[:, :2],
@@ -322,67 +260,6 @@ def rollout(
     )
 
 
-def _python_step(controller, scene, site, xmat, ctrl, log, decimation):  # noqa: ANN001, ANN202
-    """The Python twin of the compiled ``patrol_step`` (same log layout).
-
-    Called between ``mj_step1`` and ``mj_step2``, where MuJoCo would call its control
-    callback: the same state, the same order, so the same trajectory bit for bit;
-    no process-global callback is involved.
-    """
-    controller.reset()
-    left_index, right_index = scene.left_actuator, scene.right_actuator
-    capacity = log.shape[0]
-    state = {"calls": 0, "sigma": 1.0}
-
-    def step() -> None:
-        calls = state["calls"]
-        x, y = site[0], site[1]
-        theta = math.atan2(xmat[3], xmat[0])
-        if calls % decimation == 0:
-            left, right, state["sigma"] = controller.wheel_command(x, y, theta)
-            ctrl[left_index] = left
-            ctrl[right_index] = right
-        if calls < capacity:
-            log[calls] = (x, y, theta, state["sigma"], ctrl[left_index], ctrl[right_index])
-        state["calls"] = calls + 1
-
-    return step
-
-
-_INSTALL_LOCK = threading.Lock()
-_INSTALLED = {"count": 0, "previous": None}
-
-
-@contextlib.contextmanager
-def _dispatch_installed(dispatch, data: mujoco.MjData, compiled) -> Iterator[None]:  # noqa: ANN001
-    """Register this rollout's compiled controller with the process-wide dispatcher.
-
-    MuJoCo's control callback is global to the process; the dispatcher of
-    :mod:`controllers.robots.c_dispatch` is installed while at least one compiled
-    rollout runs (the previous callback is put back after the last one) and runs,
-    for each ``MjData``, the controller registered for it: rollouts in threads do
-    not see each other's controllers.
-    """
-    if compiled is None:
-        yield
-        return
-    with _INSTALL_LOCK:
-        if _INSTALLED["count"] == 0:
-            _INSTALLED["previous"] = mujoco.get_mjcb_control()
-            mujoco.set_mjcb_control(dispatch.callback)
-        _INSTALLED["count"] += 1
-    dispatch.register(data._address, compiled.step_address, compiled.context_address)
-    try:
-        yield
-    finally:
-        dispatch.unregister(data._address)
-        with _INSTALL_LOCK:
-            _INSTALLED["count"] -= 1
-            if _INSTALLED["count"] == 0:
-                mujoco.set_mjcb_control(_INSTALLED["previous"])
-                _INSTALLED["previous"] = None
-
-
 def _invalid_start(problem: ResolvedScenario, scene: SceneModel, reason: str) -> RolloutResult:
     x, y = problem.start_point
     theta = problem.start_heading
@@ -399,95 +276,4 @@ def _invalid_start(problem: ResolvedScenario, scene: SceneModel, reason: str) ->
         metrics=metrics,
         scene=scene,
         problem=problem,
-    )
-
-
-def _instability(model: mujoco.MjModel, data: mujoco.MjData) -> str:
-    """A message when MuJoCo raised a warning or the state is not finite, else ``""``."""
-    counts = data.warning.number
-    if counts.any():
-        index = int(np.flatnonzero(counts)[0])
-        return f"MuJoCo warning {mujoco.mjtWarning(index).name} (x{counts[index]})"
-    if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
-        return "non-finite state"
-    return ""
-
-
-def _progress_bar(steps: int, dt: float, *, enabled: bool):  # noqa: ANN202
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(
-        total=steps,
-        unit="step",
-        desc=f"simulating {steps * dt:g} s",
-        file=sys.stderr,
-        leave=False,
-        disable=not sys.stderr.isatty(),
-    )
-
-
-def _metrics(
-    problem: ResolvedScenario,
-    t: np.ndarray,
-    positions: np.ndarray,
-    headings: np.ndarray,
-    sigma: np.ndarray,
-    contacts: list,
-    contact_steps: int,
-    clearance: float | None,
-    status: str,
-    message: str,
-) -> Metrics:
-    velocities = np.gradient(positions, t, axis=0) if len(t) > 1 else np.zeros_like(positions)
-    progress = path_progress(
-        t,
-        positions,
-        velocities,
-        problem.geometry,
-        tolerance=reach_tolerance(problem.scenario.robot.footprint_radius),
-        settle=SETTLE_TIME,
-    )
-    asked = None
-    if progress.patrol_from is not None:
-        window = positions[progress.patrol_from :: 10]
-        cap = make_controller(problem, None).speed_cap
-        asked = expected_patrol_speed(problem.field.batch(window), cap)
-    w_values = np.array([o.w(positions) for o in problem.obstacles]) if problem.obstacles else None
-    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, t, positions, w_values)
-    sliding = np.abs(sigma) < 1.0 - 1e-12
-    sign = np.sign(sigma)
-    crossings = int(np.sum((sign[1:] != sign[:-1]) & ~sliding[1:] & ~sliding[:-1]))
-    entries = int(np.sum(sliding[1:] & ~sliding[:-1]))
-    exits = int(np.sum(~sliding[1:] & sliding[:-1]))
-    sliding_time = float(np.sum(np.diff(t)[sliding[:-1]])) if len(t) > 1 else 0.0
-    smallest_w = float(w_values.min()) if w_values is not None else None
-    return Metrics(
-        scenario=problem.scenario.name,
-        mode="mujoco",
-        duration_s=float(t[-1]),
-        collided=bool(contacts),
-        first_contact_s=contacts[0][0] if contacts else None,
-        contact_steps=contact_steps,
-        min_clearance_m=clearance,
-        reached_path=progress.reached,
-        time_to_path_s=progress.time_to_path,
-        path_error_rms_m=progress.error_rms,
-        patrol_speed_mean=progress.patrol_speed,
-        switches=crossings,
-        final_state=(float(positions[-1, 0]), float(positions[-1, 1]), float(headings[-1])),
-        min_w=smallest_w,
-        model="differential-drive",
-        sliding_entries=entries,
-        sliding_exits=exits,
-        sliding_time_s=sliding_time,
-        status=status,
-        message=message,
-        entered_obstacle=entered,
-        first_entry_s=entry_time,
-        first_entry_obstacle=entry_name,
-        first_contact_geoms=(contacts[0][1], contacts[0][2]) if contacts else None,
-        patrol_speed_expected=asked,
-        rule=problem.field.rule,
     )

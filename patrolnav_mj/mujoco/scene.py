@@ -4,7 +4,9 @@ The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
 :class:`mujoco.MjSpec`; the code then
 
 * sizes the robot to the scenario's ``[robot]`` section (wheel radius, track
-  width, footprint radius, offset of the controlled point, wheel speed limit);
+  width, footprint radius, offset of the controlled point, wheel speed limit),
+  changing only the sizes that differ from ``robot.xml`` (the XML is the source of
+  truth: :func:`apply_robot`);
 * adds one static obstacle per C-space ellipse ``W_i``: a vertical prism whose
   cross-section is a polygon inscribed in the *physical* ellipse of
   :func:`controllers.geometry.footprint.physical_obstacle` (``W_i`` shrunk by
@@ -26,11 +28,6 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from controllers.geometry.footprint import (
-    CASTER_FRACTION,
-    CASTER_RADIUS,
-    WHEEL_HALF_WIDTH,
-)
 from controllers.geometry.obstacles import Ellipse
 from controllers.scenario.config import RobotConfig
 from controllers.scenario.resolved import ResolvedScenario
@@ -49,11 +46,6 @@ MAX_PATH_MARKERS = 400
 PATH_MARKER_HALF_SIZE = 0.015
 PATH_MARKER_HEIGHT = 0.002
 PATH_MARKER_LIFT = 0.001
-
-CHASSIS_HALF_HEIGHT = 0.03
-CONTROL_SITE_HEIGHT = 0.07
-FRONT_CASTER_LIFT = 0.003
-"""The front caster rides this high above the floor (m): the robot rests on wheels + rear caster."""
 
 
 @dataclass(frozen=True)
@@ -94,26 +86,95 @@ def scene_spec() -> mujoco.MjSpec:
         return mujoco.MjSpec.from_file(str(path))
 
 
+@dataclass(frozen=True)
+class ShippedRobot:
+    """The robot as ``models/robot.xml`` defines it: the source of truth for its shape.
+
+    Attributes (m, rad/s): the five :class:`RobotConfig` sizes the XML fixes, and the
+    shape constants the resizing keeps (chassis half height, wheel half width, caster
+    radius, caster position as a fraction of the footprint, front caster lift,
+    height of the controlled point).
+    """
+
+    wheel_radius: float
+    track_width: float
+    footprint_radius: float
+    offset: float
+    max_wheel_speed: float
+    chassis_half_height: float
+    wheel_half_width: float
+    caster_radius: float
+    caster_fraction: float
+    front_caster_lift: float
+    control_site_height: float
+
+    def sizes_of(self, robot: RobotConfig) -> dict[str, bool]:
+        """Which of the five sizes ``robot`` changes from the XML's."""
+        keys = ("wheel_radius", "track_width", "footprint_radius", "offset", "max_wheel_speed")
+        return {key: getattr(robot, key) != getattr(self, key) for key in keys}
+
+
+def shipped_robot(spec: mujoco.MjSpec) -> ShippedRobot:
+    """Read the robot's sizes and shape constants from an unmodified scene spec."""
+    wheel = spec.geom(names.LEFT_WHEEL_GEOM)
+    chassis = spec.geom(names.CHASSIS_GEOM)
+    front = spec.geom(names.FRONT_CASTER_GEOM)
+    radius = float(wheel.size[0])
+    caster_radius = float(front.size[0])
+    return ShippedRobot(
+        wheel_radius=radius,
+        track_width=2.0 * float(spec.body(names.LEFT_WHEEL_BODY).pos[1]),
+        footprint_radius=float(chassis.size[0]),
+        offset=float(spec.site(names.CONTROL_SITE).pos[0]),
+        max_wheel_speed=float(spec.actuator(names.LEFT_MOTOR).ctrlrange[1]),
+        chassis_half_height=float(chassis.size[1]),
+        wheel_half_width=float(wheel.size[1]),
+        caster_radius=caster_radius,
+        caster_fraction=float(front.pos[0]) / float(chassis.size[0]),
+        front_caster_lift=float(front.pos[2]) - (caster_radius - radius),
+        control_site_height=float(spec.site(names.CONTROL_SITE).pos[2]),
+    )
+
+
 def apply_robot(spec: mujoco.MjSpec, robot: RobotConfig) -> None:
-    """Resize the robot of ``spec`` to ``robot`` (in place)."""
+    """Resize the robot of ``spec`` to ``robot`` (in place), changing only what differs.
+
+    ``models/robot.xml`` is the source of truth: a scenario that keeps the XML's
+    sizes simulates the XML as written (nothing is rewritten); each size the
+    scenario changes moves only the elements that depend on it, keeping the XML's
+    shape constants (:class:`ShippedRobot`).
+    """
+    shipped = shipped_robot(spec)
+    changed = shipped.sizes_of(robot)
     r = robot.wheel_radius
-    half_track = robot.track_width / 2
-    spec.body(names.BASE_BODY).pos = [0.0, 0.0, r]
-    spec.geom(names.CHASSIS_GEOM).size = [robot.footprint_radius, CHASSIS_HALF_HEIGHT, 0.0]
-    spec.geom(names.CHASSIS_GEOM).pos = [0.0, 0.0, CHASSIS_HALF_HEIGHT]
-    spec.geom(names.CHASSIS_VISUAL).size = [robot.footprint_radius, CHASSIS_HALF_HEIGHT, 0.0]
-    spec.body(names.LEFT_WHEEL_BODY).pos = [0.0, half_track, 0.0]
-    spec.body(names.RIGHT_WHEEL_BODY).pos = [0.0, -half_track, 0.0]
-    for geom in (names.LEFT_WHEEL_GEOM, names.RIGHT_WHEEL_GEOM):
-        spec.geom(geom).size = [r, WHEEL_HALF_WIDTH, r]  # ellipsoid tyre
-    for geom in (names.LEFT_WHEEL_VISUAL, names.RIGHT_WHEEL_VISUAL):
-        spec.geom(geom).size = [r, WHEEL_HALF_WIDTH, 0.0]
-    caster_x = CASTER_FRACTION * robot.footprint_radius
-    spec.geom(names.FRONT_CASTER_GEOM).pos = [caster_x, 0.0, CASTER_RADIUS - r + FRONT_CASTER_LIFT]
-    spec.geom(names.REAR_CASTER_GEOM).pos = [-caster_x, 0.0, CASTER_RADIUS - r]
-    spec.site(names.CONTROL_SITE).pos = [robot.offset, 0.0, CONTROL_SITE_HEIGHT]
-    for motor in (names.LEFT_MOTOR, names.RIGHT_MOTOR):
-        spec.actuator(motor).ctrlrange = [-robot.max_wheel_speed, robot.max_wheel_speed]
+    if changed["wheel_radius"]:
+        spec.body(names.BASE_BODY).pos = [0.0, 0.0, r]
+        for geom in (names.LEFT_WHEEL_GEOM, names.RIGHT_WHEEL_GEOM):
+            spec.geom(geom).size = [r, shipped.wheel_half_width, r]  # ellipsoid tyre
+        for geom in (names.LEFT_WHEEL_VISUAL, names.RIGHT_WHEEL_VISUAL):
+            spec.geom(geom).size = [r, shipped.wheel_half_width, 0.0]
+    if changed["track_width"]:
+        half_track = robot.track_width / 2
+        spec.body(names.LEFT_WHEEL_BODY).pos = [0.0, half_track, 0.0]
+        spec.body(names.RIGHT_WHEEL_BODY).pos = [0.0, -half_track, 0.0]
+    if changed["footprint_radius"]:
+        size = [robot.footprint_radius, shipped.chassis_half_height, 0.0]
+        spec.geom(names.CHASSIS_GEOM).size = size
+        spec.geom(names.CHASSIS_VISUAL).size = size
+    if changed["footprint_radius"] or changed["wheel_radius"]:
+        caster_x = shipped.caster_fraction * robot.footprint_radius
+        bottom = shipped.caster_radius - r  # the caster's centre height in the base frame
+        spec.geom(names.FRONT_CASTER_GEOM).pos = [
+            caster_x,
+            0.0,
+            bottom + shipped.front_caster_lift,
+        ]
+        spec.geom(names.REAR_CASTER_GEOM).pos = [-caster_x, 0.0, bottom]
+    if changed["offset"]:
+        spec.site(names.CONTROL_SITE).pos = [robot.offset, 0.0, shipped.control_site_height]
+    if changed["max_wheel_speed"]:
+        for motor in (names.LEFT_MOTOR, names.RIGHT_MOTOR):
+            spec.actuator(motor).ctrlrange = [-robot.max_wheel_speed, robot.max_wheel_speed]
 
 
 def ellipse_prism(ellipse: Ellipse, height: float, count: int = OBSTACLE_POLYGON) -> np.ndarray:
