@@ -1,4 +1,4 @@
-# Quick start:  make demo   (the main job)   |   make test   (lint + the test suite)
+# Quick start:  make demo   (the main job)   |   make test   (lint, type check, the test suite)
 # Both create or refresh .venv by themselves; nothing is reinstalled when
 # pyproject.toml and constraints.txt have not changed.
 
@@ -24,11 +24,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/python -m mypy
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/python -m mypy
 
 format: $(STAMP)
 	$(BIN)/ruff format .
