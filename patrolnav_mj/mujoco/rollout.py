@@ -6,11 +6,12 @@ measured pose of the controlled point, contacts are checked at every physics
 step, the trajectory is logged at every step, the clearance between robot and
 obstacle geoms (``mujoco.mj_geomDistance``) every ``CLEARANCE_EVERY`` steps.
 
-The pose is read from ``MjData`` after ``mj_step``, i.e. the kinematics of
-the start of that step (MuJoCo computes positions before integrating): the
-controller sees its sensors with one physics step (2 ms) of latency. The
-dm_control environment (:mod:`patrolnav_mj.mujoco.env`) reads the same fields, so
-both paths give bit-identical trajectories (tested).
+The controller runs inside each step, after MuJoCo has computed the positions
+of the current state (``mj_step1``, or the control callback of ``mj_step``)
+and before it integrates: it sees the pose of the state it acts on, without
+delay. The dm_control environment (:mod:`patrolnav_mj.mujoco.env`) reads the
+same quantities from the robot's sensors, and both give bit-identical
+trajectories (tested).
 
 A run stops early, with a metrics record saying why, on a MuJoCo warning or a
 non-finite state (``status = "unstable"``) or when the controlled point makes
