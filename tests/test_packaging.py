@@ -89,3 +89,21 @@ def test_installed_wheel_builds_a_mujoco_scene(installed, tmp_path):
     process = _run_installed(installed, code, tmp_path)
     assert process.returncode == 0, process.stderr
     assert int(process.stdout) > 20
+
+
+def test_the_install_ships_every_sub_package_and_py_typed_but_not_bench(installed):
+    """Every layer sub-package is installed, with the typing marker; the benchmarks are not."""
+    shipped = {
+        str(p.parent.relative_to(installed)).replace(os.sep, ".")
+        for p in installed.rglob("__init__.py")
+    }
+    in_repo = {
+        str(p.parent.relative_to(ROOT)).replace(os.sep, ".")
+        for folder in ("controllers", "patrolnav_mj")
+        for p in (ROOT / folder).rglob("__init__.py")
+    }
+    assert in_repo <= shipped, in_repo - shipped
+    assert not (installed / "bench").exists()
+    assert (installed / "controllers" / "py.typed").exists()
+    assert (installed / "patrolnav_mj" / "py.typed").exists()
+    assert (installed / "patrolnav_mj" / "models" / "robot.xml").exists()
