@@ -37,6 +37,7 @@ if TYPE_CHECKING:
     from dm_control.rl import control
 
     from controllers.sim.kinematic import KinematicRun
+    from controllers.sim.metrics import Metrics
     from patrolnav_mj.mujoco.rollout import RolloutResult
 
 ScenarioLike = Scenario | ResolvedScenario | str | os.PathLike[str] | Mapping[str, Any]
@@ -227,7 +228,9 @@ def export_mjcf(source: ScenarioLike, output: str | os.PathLike[str]) -> Path:
     return target
 
 
-def assert_safe(result: object, *, require_path: bool = True) -> None:
+def assert_safe(
+    result: RolloutResult | KinematicRun | Metrics, *, require_path: bool = True
+) -> None:
     """Fail (``AssertionError``) with a readable message unless the run was safe.
 
     Safe: no contact between the robot and an obstacle, the controlled point never
@@ -240,15 +243,17 @@ def assert_safe(result: object, *, require_path: bool = True) -> None:
         :class:`~controllers.sim.kinematic.KinematicRun` or their ``metrics``.
       require_path: also fail a run that did not reach or patrol the path.
     """
+    from controllers.sim.metrics import Metrics
     from controllers.sim.outcome import outcome
 
-    metrics = getattr(result, "metrics", result)
+    metrics = result if isinstance(result, Metrics) else result.metrics
     verdict = outcome(metrics)
     lenient = {"path not reached", "not patrolling"}
     if verdict.ok or (not require_path and verdict.name in lenient):
         return
     lines = [f"scenario {metrics.scenario!r} ({metrics.mode}) is not safe: {verdict.message}"]
-    contacts = getattr(result, "contacts", None) or []
+    # only a RolloutResult has contacts (checked without importing mujoco)
+    contacts: list[tuple[float, str, str, float]] = getattr(result, "contacts", None) or []
     if contacts:
         t, robot_geom, obstacle_geom, distance = contacts[0]
         lines.append(

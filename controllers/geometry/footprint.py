@@ -24,6 +24,7 @@ For circles ``e = 0`` and both are exact.
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 
@@ -42,7 +43,30 @@ CASTER_FRACTION = 0.7
 """The casters sit this fraction of the footprint radius ahead of / behind the axle."""
 
 
-def robot_fits_footprint(robot: object) -> bool:
+class RobotShape(Protocol):
+    """The robot dimensions the footprint check reads (m).
+
+    :class:`controllers.scenario.config.RobotConfig` is one; it is not imported here,
+    since the scenario layer sits above the geometry layer (``tests/test_layers.py``).
+    """
+
+    @property
+    def wheel_radius(self) -> float:
+        """Wheel radius."""
+        ...
+
+    @property
+    def track_width(self) -> float:
+        """Distance between the wheel centres."""
+        ...
+
+    @property
+    def footprint_radius(self) -> float:
+        """``R``: every body point lies within ``R`` of the axle centre."""
+        ...
+
+
+def robot_fits_footprint(robot: RobotShape) -> bool:
     """Every robot geom lies within ``footprint_radius`` of the axle centre (in the plane).
 
     ``robot`` is a :class:`controllers.scenario.config.RobotConfig`.

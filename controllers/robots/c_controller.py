@@ -40,7 +40,7 @@ import numpy as np
 from sympy.printing.c import C99CodePrinter
 
 from controllers.algebra.programs import cse_program
-from controllers.fields.supervisory import FIELD_OUTPUTS
+from controllers.fields.supervisory import FIELD_OUTPUTS, SupervisoryField
 from controllers.fields.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION, NORMAL_RATE
 from controllers.robots.c_build import compile_library
 from controllers.robots.differential_drive import PatrolController
@@ -310,9 +310,12 @@ class NativeController:
         self._context = np.zeros(-(-size // 8))  # this rollout's own context (8-byte aligned)
         self.context_address = int(self._context.ctypes.data)
         """Address of this controller's context: the argument of ``patrol_step``."""
-        self.step_address = int(ctypes.cast(self.library.patrol_step, ctypes.c_void_p).value)
+        step_address = ctypes.cast(self.library.patrol_step, ctypes.c_void_p).value
+        if step_address is None:  # a NULL function pointer: the library is broken
+            raise RuntimeError(f"{library_path}: patrol_step has no address")
+        self.step_address = step_address
         """Address of ``patrol_step(void *context)``, one control step (see :meth:`bind`)."""
-        self._bound: tuple = ()
+        self._bound: tuple[np.ndarray, ...] = ()
 
     def reset(self) -> None:
         """Forget the branch in force (and the commitment)."""
@@ -381,7 +384,7 @@ def native_enabled() -> bool:
     return os.environ.get("PATROLNAV_NATIVE", "1") != "0"
 
 
-_LIBRARIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_LIBRARIES: weakref.WeakKeyDictionary[SupervisoryField, Path | None] = weakref.WeakKeyDictionary()
 """Compiled library per closed-loop field object (code generation costs ~0.1 s)."""
 
 

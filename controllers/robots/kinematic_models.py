@@ -42,7 +42,14 @@ def point_offset_linearization(
 class Lift(Protocol):
     """A robot model driven by the virtual command ``u``."""
 
-    dimension: int
+    @property
+    def dimension(self) -> int:
+        """Length of a state."""
+        ...
+
+    def initial_state(self, x: float, y: float, theta: float) -> np.ndarray:
+        """A state whose controlled point is ``(x, y)``, heading ``theta`` (rad)."""
+        ...
 
     def position(self, state: np.ndarray) -> tuple[float, float]:
         """The controlled point of a state."""

@@ -41,9 +41,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 from scipy.integrate import OdeSolution, solve_ivp
@@ -99,6 +99,21 @@ class Segment:
     mode: int
     solution: OdeSolution
     steps: np.ndarray
+
+
+class IvpResult(Protocol):
+    """What :func:`simulate` reads of ``solve_ivp``'s result (scipy ships no types for it).
+
+    ``status``: -1 failed, 0 reached the end of the interval, 1 a terminal event.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    sol: OdeSolution
+    t_events: list[np.ndarray]
+    y_events: list[np.ndarray]
+    status: int
+    message: str
 
 
 @dataclass
@@ -252,7 +267,9 @@ class _Dynamics:
         ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
         return safety_excess(ux, uy, values[Out.DSHIELD_X], values[Out.DSHIELD_Y], allowed)
 
-    def sliding_sigma_from(self, F0x, F0y, Kx, Ky, phi, dpx, dpy) -> float:  # noqa: ANN001
+    def sliding_sigma_from(
+        self, F0x: float, F0y: float, Kx: float, Ky: float, phi: float, dpx: float, dpy: float
+    ) -> float:
         """``sigma_eq`` of the equivalent field (with the drift correction)."""
         normal_K = dpx * Kx + dpy * Ky
         if normal_K == 0:
@@ -299,7 +316,7 @@ def _mode_at_curve(a_plus: float, a_minus: float) -> int:
 def simulate(
     field: SupervisoryField,
     lift: Lift,
-    initial_state: Sequence[float],
+    initial_state: Sequence[float] | np.ndarray,
     duration: float,
     options: IntegratorOptions | None = None,
 ) -> HybridTrajectory:
@@ -405,44 +422,61 @@ def simulate(
     return trajectory
 
 
-def _switch_events(dynamics: _Dynamics, mode: int) -> list:
+class EventFunction:
+    """An event of ``solve_ivp``: ``event(t, state, mode)``, zero where the event happens.
+
+    ``terminal`` and ``direction`` are the attributes ``solve_ivp`` reads: a terminal
+    event ends the integration; ``direction`` +1 / -1 / 0 keeps only upward, downward
+    or all zero crossings of ``value(state)``.
+    """
+
+    def __init__(
+        self, value: Callable[[np.ndarray], float], *, terminal: bool, direction: int
+    ) -> None:
+        self.value = value
+        self.terminal = terminal
+        self.direction = direction
+
+    def __call__(self, t: float, state: np.ndarray, mode: int) -> float:
+        """``value(state)`` (``t`` and ``mode``, passed by ``solve_ivp``, are not used)."""
+        return self.value(state)
+
+
+def _switch_events(dynamics: _Dynamics, mode: int) -> list[EventFunction]:
     """Terminal event functions of a mode (see the module docstring)."""
     if mode == SLIDING:
 
-        def leave_plus(t: float, state: np.ndarray, mode: int) -> float:
+        def leave_plus(state: np.ndarray) -> float:
             return dynamics.sliding_sigma(state) - 1.0
 
-        def leave_minus(t: float, state: np.ndarray, mode: int) -> float:
+        def leave_minus(state: np.ndarray) -> float:
             return dynamics.sliding_sigma(state) + 1.0
 
-        leave_plus.terminal, leave_plus.direction = True, 1
-        leave_minus.terminal, leave_minus.direction = True, -1
+        leaving = [
+            EventFunction(leave_plus, terminal=True, direction=1),
+            EventFunction(leave_minus, terminal=True, direction=-1),
+        ]
         if dynamics.safety is None:
-            return [leave_plus, leave_minus]
+            return leaving
 
-        def meet_constraint(t: float, state: np.ndarray, mode: int) -> float:
+        def meet_constraint(state: np.ndarray) -> float:
             # divided by beta^2 > 0: the same sign outside the obstacles, and smooth
             # through their boundaries (beta jumps from +inf to -inf there, 1/beta does
             # not), so a solver step cannot skip the crossing by landing inside
             beta = dynamics.field.evaluate(*dynamics.lift.position(state))[Out.SHIELD]
             return dynamics.safety_excess(state) / (beta * beta)
 
-        meet_constraint.terminal, meet_constraint.direction = True, 1
-        return [leave_plus, leave_minus, meet_constraint]
+        return [*leaving, EventFunction(meet_constraint, terminal=True, direction=1)]
 
-    def reach_curve(t: float, state: np.ndarray, mode: int) -> float:
-        return dynamics.phi(state)
-
-    reach_curve.terminal = True
     # a branch ends where phi crosses into the other side; a committed branch (robust
     # rule, held where rule (14) disagrees) ends where phi comes back
-    reach_curve.direction = {
+    direction = {
         BRANCH_PLUS: 1,
         BRANCH_MINUS: -1,
         COMMITTED_PLUS: -1,
         COMMITTED_MINUS: 1,
     }[mode]
-    return [reach_curve]
+    return [EventFunction(dynamics.phi, terminal=True, direction=direction)]
 
 
 def _integrate_mode(
@@ -451,10 +485,10 @@ def _integrate_mode(
     t: float,
     duration: float,
     state: np.ndarray,
-    switch_events: list,
-    obstacle_events: list,
+    switch_events: list[EventFunction],
+    obstacle_events: list[EventFunction],
     options: IntegratorOptions,
-) -> Any:
+) -> IvpResult:
     """One mode from ``t`` until a terminal event or ``duration`` (``solve_ivp``'s result).
 
     Under the robust rule no trajectory may enter an obstacle, but the sliding field
@@ -511,7 +545,7 @@ def _slide_or_commit(
     return SLIDING
 
 
-def _obstacle_events(field: SupervisoryField, lift: Lift) -> list:
+def _obstacle_events(field: SupervisoryField, lift: Lift) -> list[EventFunction]:
     """Non-terminal events: the controlled point enters an obstacle (``w_i`` falls through 0)."""
     functions = []
     for obstacle in field.obstacles:
@@ -520,9 +554,7 @@ def _obstacle_events(field: SupervisoryField, lift: Lift) -> list:
         rho2 = obstacle.rho**2
 
         def enter(
-            t: float,
             state: np.ndarray,
-            mode: int,
             center: np.ndarray = center,
             matrix: np.ndarray = matrix,
             rho2: float = rho2,
@@ -530,8 +562,7 @@ def _obstacle_events(field: SupervisoryField, lift: Lift) -> list:
             d = np.asarray(lift.position(state)) - center
             return float(d @ matrix @ d - rho2)
 
-        enter.terminal, enter.direction = False, -1
-        functions.append(enter)
+        functions.append(EventFunction(enter, terminal=False, direction=-1))
     return functions
 
 

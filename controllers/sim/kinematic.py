@@ -77,10 +77,14 @@ def kinematic_metrics(
     positions = trajectory.positions
     # the first entry: located exactly by an event, or seen in a sample (whichever is first)
     entered, entry_time, entry_name = obstacle_entry(problem.obstacles, trajectory.t, positions)
-    events = [e for e in trajectory.events if e.kind == "enter_obstacle"]
-    if events and (entry_time is None or events[0].t < entry_time):
-        entered, entry_time = True, events[0].t
-        entry_name = problem.obstacles[events[0].obstacle].name
+    entries = [
+        (e.t, e.obstacle)
+        for e in trajectory.events
+        if e.kind == "enter_obstacle" and e.obstacle is not None
+    ]
+    if entries and (entry_time is None or entries[0][0] < entry_time):
+        entered, entry_time = True, entries[0][0]
+        entry_name = problem.obstacles[entries[0][1]].name
     first_contact = entry_time
     distance, smallest_w = clearance(problem.obstacles, positions)
     progress = path_progress(

@@ -99,8 +99,7 @@ def outcome(metrics: Metrics) -> Outcome:
         )
     asked = metrics.patrol_speed_expected
     speed = metrics.patrol_speed_mean
-    slow = asked is not None and speed is not None and abs(speed) < PATROL_SPEED_FRACTION * asked
-    if slow:
+    if asked is not None and speed is not None and abs(speed) < PATROL_SPEED_FRACTION * asked:
         return Outcome(
             "not patrolling",
             EXIT_NOT_PATROLLING,

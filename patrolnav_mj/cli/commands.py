@@ -13,9 +13,14 @@ from controllers.support.errors import InputError
 from patrolnav_mj.scenarios.render_settings import video_target
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from controllers.scenario.config import Scenario
+    from controllers.scenario.resolved import ResolvedScenario
+    from controllers.sim.kinematic import KinematicRun
     from controllers.sim.metrics import Metrics
     from controllers.sim.outcome import Outcome
+    from patrolnav_mj.mujoco.rollout import RolloutResult
 
 
 def outcome(metrics: Metrics) -> Outcome:
@@ -25,7 +30,7 @@ def outcome(metrics: Metrics) -> Outcome:
     return verdict(metrics)
 
 
-def failed_run_metrics(problem: object, status: str, message: str) -> Metrics:
+def failed_run_metrics(problem: ResolvedScenario, status: str, message: str) -> Metrics:
     """:func:`controllers.sim.metrics.failed_run_metrics` (imported when first needed)."""
     from controllers.sim.metrics import failed_run_metrics as record
 
@@ -146,21 +151,21 @@ def run(args: argparse.Namespace) -> int:
         from controllers.sim.kinematic import run_kinematic
 
         try:
-            result = run_kinematic(problem, duration=args.duration, model=model)
+            kinematic_run = run_kinematic(problem, duration=args.duration, model=model)
         except SimulationError as error:
             metrics = failed_run_metrics(problem, "unstable", str(error))
             print(metrics.summary())
             if args.json:
                 write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
             return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
-        metrics = result.metrics
-        header, columns = kinematic_channels(result)
+        metrics = kinematic_run.metrics
+        header, columns = kinematic_channels(kinematic_run)
     else:
         from patrolnav_mj.mujoco.rollout import rollout
 
-        result = rollout(problem, duration=args.duration, progress=not args.quiet)
-        metrics = result.metrics
-        header, columns = mujoco_channels(result)
+        mujoco_run = rollout(problem, duration=args.duration, progress=not args.quiet)
+        metrics = mujoco_run.metrics
+        header, columns = mujoco_channels(mujoco_run)
     print(metrics.summary())
     if args.csv:
         write_csv_atomic(args.csv, header, columns)
@@ -179,10 +184,10 @@ def export(args: argparse.Namespace) -> int:
     return 0
 
 
-def kinematic_channels(result: object) -> tuple[list[str], list]:
+def kinematic_channels(result: KinematicRun) -> tuple[list[str], list[np.ndarray]]:
     """The columns of a kinematic run's CSV (README, "Trajectory files")."""
-    trajectory = result.trajectory  # type: ignore[attr-defined]
-    problem = result.problem  # type: ignore[attr-defined]
+    trajectory = result.trajectory
+    problem = result.problem
     from controllers.geometry.obstacles import min_w
 
     smallest = min_w(problem.obstacles, trajectory.positions)
@@ -202,17 +207,17 @@ def kinematic_channels(result: object) -> tuple[list[str], list]:
     return header, columns
 
 
-def mujoco_channels(result: object) -> tuple[list[str], list]:
+def mujoco_channels(result: RolloutResult) -> tuple[list[str], list[np.ndarray]]:
     """The columns of a MuJoCo rollout's CSV (README, "Trajectory files")."""
     import numpy as np
 
-    pose = result.pose  # type: ignore[attr-defined]
-    t = result.t  # type: ignore[attr-defined]
+    pose = result.pose
+    t = result.t
     contact = np.zeros(len(t), dtype=int)
     dt = t[1] - t[0] if len(t) > 1 else 1.0
-    for time_s, *_ in result.contacts:  # type: ignore[attr-defined]
+    for time_s, *_ in result.contacts:
         contact[min(len(t) - 1, round(time_s / dt))] = 1
-    smallest = result.min_w  # type: ignore[attr-defined]
+    smallest = result.min_w
     header = [
         "t",
         "x",
@@ -229,14 +234,14 @@ def mujoco_channels(result: object) -> tuple[list[str], list]:
     ]
     columns = [
         t,
-        result.positions[:, 0],  # type: ignore[attr-defined]
-        result.positions[:, 1],  # type: ignore[attr-defined]
+        result.positions[:, 0],
+        result.positions[:, 1],
         pose[:, 2],
         pose[:, 0],
         pose[:, 1],
-        result.sigma,  # type: ignore[attr-defined]
-        result.wheel_commands[:, 0],  # type: ignore[attr-defined]
-        result.wheel_commands[:, 1],  # type: ignore[attr-defined]
+        result.sigma,
+        result.wheel_commands[:, 0],
+        result.wheel_commands[:, 1],
         smallest,
         (smallest < 0).astype(int),
         contact,

@@ -28,7 +28,8 @@ from __future__ import annotations
 import collections
 import math
 import os
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from typing import Protocol
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -48,9 +49,6 @@ from patrolnav_mj.mujoco.controller_setup import (
     set_initial_state,
 )
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
-
-if TYPE_CHECKING:
-    import dm_env
 
 REWARD_LENGTH_SCALE = 0.1
 """``d`` at which the path reward falls to ``1 - tanh(1)`` (m)."""
@@ -146,6 +144,15 @@ class PatrolTask(base.Task):
         return 1.0 - math.tanh(distance / REWARD_LENGTH_SCALE)
 
 
+class TimeStep(Protocol):
+    """What a policy reads of a ``dm_env.TimeStep``: the observation of :class:`PatrolTask`."""
+
+    @property
+    def observation(self) -> Mapping[str, np.ndarray]:
+        """The observations by name (see the module docstring)."""
+        ...
+
+
 class PaperPolicy:
     """The paper's controller as a policy: ``policy(time_step) -> (left, right)`` (rad/s)."""
 
@@ -156,7 +163,7 @@ class PaperPolicy:
         self._action = np.zeros(2)
         self.last_sigma = 1.0
 
-    def __call__(self, time_step: dm_env.TimeStep) -> np.ndarray:
+    def __call__(self, time_step: TimeStep) -> np.ndarray:
         """The wheel command for the observation of ``time_step``."""
         if self._calls % self.decimation == 0:
             observation = time_step.observation

@@ -11,6 +11,7 @@ a start outside every obstacle, away from the singular set at the origin.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from fractions import Fraction
 
 import numpy as np
@@ -32,7 +33,11 @@ def _rational(value: float, denominator: int = 20) -> Fraction:
     return Fraction(round(value * denominator), denominator)
 
 
-def _path(rng: np.random.Generator) -> tuple[str, callable]:
+Curve = Callable[[np.ndarray], np.ndarray]
+"""A parametrisation ``t (N,) -> (N, 2)`` of a closed curve, ``t`` in ``[0, 2 pi)``."""
+
+
+def _path(rng: np.random.Generator) -> tuple[str, Curve]:
     """An expression and a parametrisation ``t -> (N, 2)`` of its real curve."""
     kind = rng.choice(["circle", "ellipse", "superellipse"])
     a = _rational(rng.uniform(0.8, 2.0))
@@ -40,7 +45,7 @@ def _path(rng: np.random.Generator) -> tuple[str, callable]:
     if kind == "superellipse":
         text = f"(x/{float(a)})^4 + (y/{float(b)})^4 - 1"
 
-        def curve(t: np.ndarray) -> np.ndarray:
+        def superellipse(t: np.ndarray) -> np.ndarray:
             c, s = np.cos(t), np.sin(t)
             return np.stack(
                 [
@@ -50,13 +55,13 @@ def _path(rng: np.random.Generator) -> tuple[str, callable]:
                 axis=-1,
             )
 
-        return text, curve
+        return text, superellipse
     text = f"x^2/{float(a * a)} + y^2/{float(b * b)} - 1"
 
-    def curve(t: np.ndarray) -> np.ndarray:
+    def ellipse(t: np.ndarray) -> np.ndarray:
         return np.stack([float(a) * np.cos(t), float(b) * np.sin(t)], axis=-1)
 
-    return text, curve
+    return text, ellipse
 
 
 def random_scenario(seed: int, *, duration_s: float = 5.0) -> Scenario:
@@ -68,7 +73,7 @@ def random_scenario(seed: int, *, duration_s: float = 5.0) -> Scenario:
     start_angle = rng.uniform(0, 2 * np.pi)
     start_radius = rng.uniform(radius + 1.5, radius + 3.5)
     start = np.array([math.cos(start_angle), math.sin(start_angle)]) * start_radius
-    obstacles = []
+    obstacles: list[tuple[ObstacleConfig, Ellipse]] = []
     for _ in range(200):
         if len(obstacles) >= int(rng.integers(1, 6)):
             break
@@ -77,7 +82,9 @@ def random_scenario(seed: int, *, duration_s: float = 5.0) -> Scenario:
         center = np.array([math.cos(angle), math.sin(angle)]) * distance
         semi = (float(rng.uniform(0.4, 1.0)), float(rng.uniform(0.4, 1.0)))
         tilt = float(rng.uniform(0, 180))
-        candidate = Ellipse.from_axes("c", center, semi, math.radians(tilt))
+        candidate = Ellipse.from_axes(
+            "c", (float(center[0]), float(center[1])), semi, math.radians(tilt)
+        )
         clear_of_path = np.min(candidate.distance(samples)) > PATH_CLEARANCE
         clear_of_start = float(candidate.distance(start[None, :])[0]) > 0.3
         clear_of_others = all(

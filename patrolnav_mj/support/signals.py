@@ -24,7 +24,9 @@ import signal
 import subprocess
 import threading
 import weakref
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
+from types import FrameType
+from typing import IO, Any, Literal, overload
 
 HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 """The signals that stop a command cleanly."""
@@ -41,10 +43,16 @@ class Interrupted(KeyboardInterrupt):
 _received: list[int] = []
 """Signals received while :func:`handled` was active (the first one raised)."""
 
-_children: weakref.WeakSet = weakref.WeakSet()
+Child = subprocess.Popen[str] | subprocess.Popen[bytes]
+"""A child process (its pipes carry ``str`` with ``text=True``, else ``bytes``)."""
+
+Stream = int | IO[Any] | None
+"""A child's ``stdin``, ``stdout`` or ``stderr``: a file, ``PIPE``/``DEVNULL``, or ``None``."""
+
+_children: weakref.WeakSet[Child] = weakref.WeakSet()
 
 
-def _handler(signum: int, frame: object) -> None:
+def _handler(signum: int, frame: FrameType | None) -> None:
     _received.append(signum)
     if len(_received) > 1:
         return  # already stopping: let the cleanup finish
@@ -105,14 +113,57 @@ def translate(error: BaseException) -> BaseException:
     return error
 
 
-def start_child(argv: list[str], **options: object) -> subprocess.Popen:
-    """``subprocess.Popen`` in a new session, ended by :func:`end_children` if still running."""
-    process = subprocess.Popen(argv, start_new_session=True, **options)
+@overload
+def start_child(
+    argv: list[str],
+    *,
+    stdin: Stream = None,
+    stdout: Stream = None,
+    stderr: Stream = None,
+    env: Mapping[str, str] | None = None,
+    text: Literal[True],
+) -> subprocess.Popen[str]: ...
+
+
+@overload
+def start_child(
+    argv: list[str],
+    *,
+    stdin: Stream = None,
+    stdout: Stream = None,
+    stderr: Stream = None,
+    env: Mapping[str, str] | None = None,
+    text: Literal[False] | None = None,
+) -> subprocess.Popen[bytes]: ...
+
+
+def start_child(
+    argv: list[str],
+    *,
+    stdin: Stream = None,
+    stdout: Stream = None,
+    stderr: Stream = None,
+    env: Mapping[str, str] | None = None,
+    text: bool | None = None,
+) -> Child:
+    """``subprocess.Popen`` in a new session, ended by :func:`end_children` if still running.
+
+    The keywords are ``Popen``'s (``text=True``: the pipes carry ``str``, else ``bytes``).
+    """
+    process = subprocess.Popen(
+        argv,
+        start_new_session=True,
+        stdin=stdin,
+        stdout=stdout,
+        stderr=stderr,
+        env=env,
+        text=text,
+    )
     _children.add(process)
     return process
 
 
-def stop_child(process: subprocess.Popen, *, grace: float = 5.0) -> None:
+def stop_child(process: Child, *, grace: float = 5.0) -> None:
     """End ``process``: SIGTERM, then SIGKILL after ``grace`` seconds; reap it."""
     if process.poll() is None:
         with contextlib.suppress(ProcessLookupError):
