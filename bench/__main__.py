@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bench import algorithm1, kinematic, predict, render, rollout
+from bench import algorithm1, compare, kinematic, predict, render, rollout
 
 SECTIONS = {
     "rollout": rollout.run,
@@ -19,6 +19,7 @@ SECTIONS = {
     "parallel-render": render.run_parallel,
     "kinematic": kinematic.run,
     "algorithm1": algorithm1.run,
+    "compare": compare.run,
 }
 
 

@@ -29,7 +29,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("patrolnav_mj.support", "patrolnav_mj.models"),
     ("patrolnav_mj.scenarios",),
     ("patrolnav_mj.mujoco",),
-    ("patrolnav_mj.video", "patrolnav_mj.figures"),
+    ("patrolnav_mj.video", "patrolnav_mj.figures", "patrolnav_mj.compare"),
     ("patrolnav_mj.api", "patrolnav_mj"),
     ("patrolnav_mj.cli", "patrolnav_mj.pytest_plugin", "patrolnav_mj.__main__"),
 )

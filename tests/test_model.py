@@ -144,9 +144,9 @@ def test_the_mjcf_is_the_source_of_truth_for_the_robot():
     defaults = RobotConfig()
     for key in ("wheel_radius", "track_width", "footprint_radius", "offset", "max_wheel_speed"):
         assert getattr(defaults, key) == pytest.approx(getattr(shipped, key), abs=1e-12), key
-    assert footprint.WHEEL_HALF_WIDTH == pytest.approx(shipped.wheel_half_width, abs=1e-12)
-    assert footprint.CASTER_RADIUS == pytest.approx(shipped.caster_radius, abs=1e-12)
-    assert footprint.CASTER_FRACTION == pytest.approx(shipped.caster_fraction, abs=1e-12)
+    assert pytest.approx(shipped.wheel_half_width, abs=1e-12) == footprint.WHEEL_HALF_WIDTH
+    assert pytest.approx(shipped.caster_radius, abs=1e-12) == footprint.CASTER_RADIUS
+    assert pytest.approx(shipped.caster_fraction, abs=1e-12) == footprint.CASTER_FRACTION
     # the default robot simulates the XML as written: apply_robot changes nothing
     untouched = scene_spec()
     apply_robot(untouched, defaults)

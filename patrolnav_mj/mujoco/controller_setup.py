@@ -24,6 +24,7 @@ import numpy as np
 from controllers.robots.c_controller import NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
+from controllers.robots.law_controller import LawController
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.scene import SceneModel
 
@@ -81,7 +82,7 @@ def patrol_controller(problem: ResolvedScenario) -> PatrolController | NativeCon
 
 
 def python_control_step(
-    controller: PatrolController,
+    controller: PatrolController | LawController,
     scene: SceneModel,
     site: np.ndarray,
     xmat: np.ndarray,

@@ -29,6 +29,8 @@ import numpy as np
 from controllers.geometry.obstacles import min_w
 from controllers.robots.c_controller import LOG_COLUMNS, native_controller
 from controllers.robots.c_dispatch import dispatcher
+from controllers.robots.differential_drive import PatrolController
+from controllers.robots.law_controller import LawController
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.metrics import Metrics, failed_run_metrics
 from controllers.sim.outcome import Outcome, outcome
@@ -119,6 +121,7 @@ def rollout(
     progress: bool = False,
     record_states: bool = False,
     native: bool | None = None,
+    controller: PatrolController | LawController | None = None,
 ) -> RolloutResult:
     """Simulate a resolved scenario in MuJoCo.
 
@@ -130,6 +133,9 @@ def rollout(
       record_states: also keep ``qpos``/``qvel`` of every step (for rendering).
       native: force (``True``) or forbid (``False``) the compiled controller;
         default: compiled when a C compiler is available.
+      controller: drive the robot with this Python controller instead of the paper's
+        (e.g. a baseline law in a :class:`~controllers.robots.law_controller.LawController`,
+        ``python -m bench compare``); it runs in Python, at the scenario's control rate.
 
     The compiled controller runs inside ``mj_step`` from MuJoCo's control callback
     (the process-wide dispatcher of :mod:`controllers.robots.c_dispatch`, which runs
@@ -154,8 +160,14 @@ def rollout(
     steps = max(1, round(duration / dt))
     decimation = control_decimation(problem, model)
 
-    python = python_controller(problem)
-    compiled = None if native is False else native_controller(python)
+    if controller is not None and native is True:
+        raise ValueError("a custom controller runs in Python: native=True does not apply")
+    python: PatrolController | LawController
+    if controller is None:
+        paper = python_controller(problem)
+        python, compiled = paper, None if native is False else native_controller(paper)
+    else:
+        python, compiled = controller, None
     if native is True and compiled is None:
         raise RuntimeError("the compiled controller is not available (no C compiler?)")
     log = np.zeros((steps + 1, len(LOG_COLUMNS)))

@@ -1,0 +1,51 @@
+"""The differential-drive chain after a virtual command, shared by every feedback law.
+
+``u = law.command(P)`` (m/s) -> the speed cap -> point-offset feedback linearization
+``(v, omega)`` -> wheel speeds -> one common saturation factor; the same chain as the
+paper's :class:`~controllers.robots.differential_drive.PatrolController`, without its
+switching state, so a baseline law and the paper's law drive the same robot the
+same way (``python -m bench compare``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from controllers.fields.baseline_laws import VirtualLaw
+from controllers.fields.switching_law import capped
+from controllers.robots.differential_drive import DifferentialDrive
+from controllers.robots.kinematic_models import point_offset_linearization
+
+
+@dataclass
+class LawController:
+    """A :class:`VirtualLaw` on the differential-drive robot.
+
+    Args:
+      law: the virtual-integrator law.
+      drive: wheel geometry and limit.
+      offset: ``l`` (m), the controlled point ahead of the axle.
+      speed_cap: largest ``|u|`` (m/s).
+    """
+
+    law: VirtualLaw
+    drive: DifferentialDrive
+    offset: float
+    speed_cap: float
+
+    def reset(self) -> None:
+        """No state to forget (the interface of the paper's controller)."""
+
+    def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
+        """``(ux, uy, sigma)``: the capped command (m/s); ``sigma = 1`` (no branch)."""
+        ux, uy = self.law.command(x, y)
+        ux, uy = capped(ux, uy, self.speed_cap)
+        return ux, uy, 1.0
+
+    def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        """``(w_left, w_right, sigma)`` (rad/s) for ``P = (x, y)`` and heading ``theta``."""
+        ux, uy, sigma = self.virtual_command(x, y)
+        v, omega = point_offset_linearization(ux, uy, theta, self.offset)
+        left, right = self.drive.wheel_speeds(v, omega)
+        left, right = self.drive.saturate(left, right)
+        return left, right, sigma
