@@ -160,6 +160,8 @@ def render(
     height: int | None = None,
     fps: int | None = None,
     duration: float | None = None,
+    inset: bool = True,
+    legend: bool = True,
 ) -> Path | np.ndarray:
     """A video of a MuJoCo rollout: written to ``output`` (.mp4), or returned as frames.
 
@@ -168,11 +170,15 @@ def render(
       output: the .mp4 to write (atomically); ``None`` returns the frames instead,
         an array ``(N, height, width, 3)`` of ``uint8`` that ``mediapy.show_video(frames,
         fps=fps)`` shows in a notebook.
-      camera: ``overview``, ``chase`` or ``follow`` (default: the scenario's).
+      camera: ``overview`` (framed on the path, the obstacles and the whole trajectory),
+        ``chase`` (behind the robot, turning with it) or ``follow`` (tracks the robot
+        from a fixed bearing); default: the scenario's.
       width: pixels (default: the scenario's).
       height: pixels (default: the scenario's).
       fps: frames per simulated second (default: the scenario's).
       duration: simulated seconds, when ``source`` is a scenario.
+      inset: with the overview, a close-up of the robot in a free corner.
+      legend: the caption bar (time, speed, what the controller does) and the legend.
 
     Returns:
       The path written, or the frames.
@@ -190,11 +196,21 @@ def render(
 
     if isinstance(source, RolloutResult):
         result = source
+        if result.problem is None:
+            raise InputError("this rollout does not carry its scenario: render the scenario")
         problem = result.problem
     else:
         problem = validate(source)
         result = simulate(problem, duration=duration, record_states=True)
-    settings = settings_from_scenario(problem, width=width, height=height, fps=fps, camera=camera)
+    settings = settings_from_scenario(
+        problem,
+        width=width,
+        height=height,
+        fps=fps,
+        camera=camera,
+        inset=inset,
+        legend=legend,
+    )
     if output is not None:
         return render_video(problem, Path(output), settings, rollout_result=result).path
     run = RecordedRun.of(problem, result)
@@ -206,11 +222,17 @@ def render(
     return np.stack(frames)
 
 
-def load(source: ScenarioLike, **kwargs: Any) -> control.Environment:
-    """The dm_control environment of the scenario (see :func:`patrolnav_mj.mujoco.env.load`)."""
+def load(
+    source: ScenarioLike, *, avoidance: bool | None = None, **kwargs: Any
+) -> control.Environment:
+    """The dm_control environment of the scenario (see :func:`patrolnav_mj.mujoco.env.load`).
+
+    ``avoidance`` overrides ``[control] avoidance`` (``False``: the negative control);
+    the other keywords go to :func:`patrolnav_mj.mujoco.env.load`.
+    """
     from patrolnav_mj.mujoco.env import load as environment
 
-    return environment(validate(source), **kwargs)
+    return environment(validate(source, avoidance=avoidance), **kwargs)
 
 
 def export_mjcf(source: ScenarioLike, output: str | os.PathLike[str]) -> Path:

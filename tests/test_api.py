@@ -272,3 +272,14 @@ def test_render_to_frames_and_to_a_file(tmp_path):
     assert written == tmp_path / "v.mp4" and written.stat().st_size > 1000
     with pytest.raises(InputError, match=r"\.mp4"):
         pn.render(result, tmp_path / "v.avi")
+
+
+def test_load_applies_the_avoidance_override():
+    """``pn.load(name, avoidance=False)`` is the negative control, not silently the default."""
+    plain = pn.load("paper-fig2")
+    control = pn.load("paper-fig2", avoidance=False)
+    observation = plain.reset().observation
+    blind = control.reset().observation
+    assert observation["beta"][0] > 0  # the barrier near W1
+    assert plain.task.problem.field.avoidance and not control.task.problem.field.avoidance
+    assert blind["p"][0] == observation["p"][0]

@@ -39,6 +39,7 @@ from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_control.suite import base
 
+from controllers.fields.switching_law import Out
 from controllers.scenario.config import Scenario
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
@@ -126,8 +127,8 @@ class PatrolTask(base.Task):
         return collections.OrderedDict(
             position=np.array([x, y]),
             heading=np.array([physics.heading()]),
-            p=np.array([values[8]]),
-            beta=np.array([values[7]]),
+            p=np.array([values[Out.P]]),
+            beta=np.array([values[Out.BETA]]),
             wheel_speeds=physics.wheel_speeds(),
         )
 
