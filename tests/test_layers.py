@@ -31,6 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("patrolnav_mj.mujoco",),
     ("patrolnav_mj.video", "patrolnav_mj.figures", "patrolnav_mj.compare"),
     ("patrolnav_mj.api", "patrolnav_mj"),
+    ("patrolnav_mj.sweeps",),
     ("patrolnav_mj.cli", "patrolnav_mj.pytest_plugin", "patrolnav_mj.__main__"),
 )
 ENGINE_MODULES = ("mujoco", "dm_control")

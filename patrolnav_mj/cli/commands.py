@@ -359,3 +359,22 @@ def demo(args: argparse.Namespace) -> int:
     print(result.metrics.summary())
     print(f"video: {report.path} ({report.frames} frames, {report.duration_s:g} s)")
     return _exit_status(outcome(result.metrics), exit_zero=False)
+
+
+def sweep(args: argparse.Namespace) -> int:
+    """``patrolnav sweep``: many rollouts, a Parquet dataset and its summary."""
+    from patrolnav_mj.sweeps.sweep import run_sweep
+
+    report = run_sweep(
+        args.spec,
+        args.output,
+        resume=args.resume,
+        kinematic=args.kinematic,
+        backend=args.backend,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.quiet,
+    )
+    print(report.text, end="")
+    print(f"dataset: {report.folder} ({report.summary['runs']} rows; summary.md, summary.png)")
+    return 0

@@ -247,6 +247,45 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
     export.add_argument("-o", "--output", required=True, metavar="FILE", help="the .xml to write")
     export.set_defaults(handler=commands.export)
+
+    sweep = sub.add_parser(
+        "sweep",
+        help="many rollouts over a family of scenarios: a Parquet dataset and its summary",
+        description=(
+            "Expand a sweep specification (a base scenario and axes: grids and random "
+            "distributions with a seed; or a folder of scenario files) and run every scenario "
+            "(MuJoCo, or --kinematic) on every core. Each run becomes one row of a Parquet "
+            "dataset in DIR (one part file per chunk, written atomically); the summary (rates "
+            "with Wilson intervals, the clearance distribution, a plot) is printed and written "
+            "to DIR/summary.{json,md,png}. Format: docs/sweeps.md."
+        ),
+        epilog=(
+            "exit status: 0 when every run completed (whatever their outcomes: see the "
+            "summary); 2 a bad spec or option, nothing written; 130 Ctrl-C (complete part "
+            "files are kept: rerun with --resume)."
+        ),
+    )
+    sweep.add_argument("spec", metavar="SPEC.toml", help="the sweep specification")
+    sweep.add_argument("-o", "--output", required=True, metavar="DIR", help="the dataset folder")
+    sweep.add_argument(
+        "--resume", action="store_true", help="continue DIR: skip the chunks already written"
+    )
+    sweep.add_argument("--kinematic", action="store_true", help="kinematic model instead of MuJoCo")
+    sweep.add_argument(
+        "--backend",
+        choices=("threads", "processes", "ray"),
+        default="threads",
+        help="threads (default: the physics runs without the GIL), processes, or ray "
+        "(chunks as Ray tasks; pip install 'patrolnav[ray]')",
+    )
+    sweep.add_argument(
+        "--address", metavar="ADDR", help="with --backend ray: the cluster (ray.init address)"
+    )
+    sweep.add_argument(
+        "--workers", type=int, metavar="N", help="threads or processes (default: one per core)"
+    )
+    sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(handler=commands.sweep)
     return parser
 
 

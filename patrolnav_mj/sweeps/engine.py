@@ -1,0 +1,271 @@
+"""Run a sweep's scenarios and turn each into one plain row.
+
+:func:`run_one` validates a run's scenario (every check of ``patrolnav validate``)
+and simulates it: MuJoCo with :func:`patrolnav_mj.sweeps.fast_rollout.fast_rollout`
+(the rollout of :func:`patrolnav_mj.mujoco.rollout.rollout`, with the same metrics
+bit for bit, stepped many physics steps per Python call so that threads run
+the physics in parallel), or the kinematic model
+(:func:`controllers.sim.kinematic.kinematic_outcome_metrics`, as ``patrolnav run
+--kinematic``). A scenario the checks refuse is an ``invalid`` row carrying the
+message, as ``patrolnav run`` would print it.
+
+:func:`run_local` is the local engine: a pool of threads (``mj_step`` releases the
+GIL) or of processes over the runs; each finished chunk becomes one part file,
+written atomically by the main thread. An interrupt (Ctrl-C, SIGTERM) cancels the
+runs not started, lets the running ones finish (at most one run per worker),
+and leaves complete part files only.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from dataclasses import dataclass
+from typing import Any
+
+from controllers.sim.metrics import Metrics
+from controllers.support.errors import InputError
+from patrolnav_mj.sweeps.expand import Plan, Run
+from patrolnav_mj.sweeps.spec import SweepSpec
+
+BACKENDS = ("threads", "processes", "ray")
+INVALID = "invalid"
+"""The outcome of a run whose scenario the checks refused (exit status 2 for ``run``)."""
+ERROR = "error"
+"""The outcome of a run that raised something unexpected (a bug: the message says what)."""
+
+
+def version() -> str:
+    """The package version recorded in every row."""
+    from patrolnav_mj import __version__
+
+    return __version__
+
+
+def metrics_row(metrics: Metrics) -> dict[str, Any]:
+    """The metric columns of a row: ``Metrics.to_json()`` (what ``run --json`` writes)."""
+    document = metrics.to_json()
+    document.pop("scenario", None)
+    return document
+
+
+def _identity(run: Run, spec: SweepSpec, outcome: str, status: int) -> dict[str, Any]:
+    from patrolnav_mj.scenarios.files import dump_scenario
+
+    row: dict[str, Any] = {
+        "run_index": run.index,
+        "sweep": spec.name,
+        "seed": spec.seed,
+        "scenario": run.scenario.name if run.scenario is not None else f"{spec.name}-{run.index}",
+        "scenario_hash": run.scenario_hash,
+        "version": version(),
+        "outcome": outcome,
+        "exit_status": status,
+        "scenario_toml": dump_scenario(run.scenario) if run.scenario is not None else None,
+    }
+    row.update({f"param.{key}": value for key, value in run.params.items()})
+    return row
+
+
+def run_one(run: Run, spec: SweepSpec) -> dict[str, Any]:
+    """Validate and simulate one run; its row (plain Python values)."""
+    from controllers.sim.outcome import EXIT_BAD_INPUT, outcome
+
+    if run.scenario is None:
+        row = _identity(run, spec, INVALID, EXIT_BAD_INPUT)
+        row["message"] = run.error
+        return row
+    from patrolnav_mj.scenarios.validation import validated_problem
+
+    try:
+        problem = validated_problem(run.scenario, source=run.scenario.name)
+    except InputError as error:
+        row = _identity(run, spec, INVALID, EXIT_BAD_INPUT)
+        row["message"] = " ".join(str(error).split())
+        return row
+    try:
+        metrics = simulate(problem, spec)
+    except (Exception, RecursionError) as error:  # a bug: recorded, the sweep goes on
+        row = _identity(run, spec, ERROR, 1)
+        row["message"] = f"{type(error).__name__}: {error}"
+        return row
+    verdict = outcome(metrics)
+    row = _identity(run, spec, verdict.name, verdict.exit_status)
+    row.update(metrics_row(metrics))
+    return row
+
+
+def simulate(problem: Any, spec: SweepSpec) -> Metrics:
+    """The metrics of one validated scenario in the spec's mode."""
+    if spec.mode == "kinematic":
+        from controllers.sim.kinematic import kinematic_outcome_metrics
+
+        return kinematic_outcome_metrics(problem, model=spec.model)
+    from patrolnav_mj.mujoco.rollout import rollout
+
+    return rollout(problem).metrics
+
+
+def run_chunk(runs: tuple[Run, ...], spec: SweepSpec) -> list[dict[str, Any]]:
+    """The rows of a chunk of runs, one after the other (a process or Ray task)."""
+    return [run_one(run, spec) for run in runs]
+
+
+@dataclass
+class Progress:
+    """Counts of a sweep as it runs (for the bar and the summary)."""
+
+    total: int
+    skipped: int = 0
+    done: int = 0
+    started: float = 0.0
+    physics_steps: int = 0
+
+    @property
+    def elapsed(self) -> float:
+        """Seconds since the engine started."""
+        return time.perf_counter() - self.started
+
+
+def progress_bar(total: int, *, enabled: bool) -> Any:
+    """A tqdm bar over the runs on stderr: runs/s and the time left (``None`` when off)."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        unit="run",
+        desc="sweep",
+        file=sys.stderr,
+        dynamic_ncols=True,
+        disable=not sys.stderr.isatty(),
+    )
+
+
+def default_workers() -> int:
+    """One worker per core this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+WriteChunk = Callable[[int, list[dict[str, Any]]], object]
+"""Writes one finished chunk's rows (its return value is ignored)."""
+
+
+def run_local(
+    plan: Plan,
+    pending: list[int],
+    write: WriteChunk,
+    *,
+    workers: int,
+    backend: str = "threads",
+    progress: bool = True,
+) -> Progress:
+    """Run the ``pending`` chunks of ``plan`` on this machine; ``write(chunk, rows)`` each.
+
+    Args:
+      plan: the expanded sweep.
+      pending: the chunk numbers to run (the others are done).
+      write: called in this thread, once per finished chunk, with its rows in run order.
+      workers: threads or processes.
+      backend: ``"threads"`` (runs in a thread pool) or ``"processes"`` (chunks in a
+        process pool).
+      progress: a progress bar on stderr.
+    """
+    chunks = plan.chunks()
+    total = sum(len(chunks[c]) for c in pending)
+    state = Progress(total=total, started=time.perf_counter())
+    bar = progress_bar(total, enabled=progress)
+    try:
+        if backend == "processes":
+            _run_processes(plan, pending, write, workers, state, bar)
+        else:
+            _run_threads(plan, pending, write, workers, state, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    return state
+
+
+@contextlib.contextmanager
+def _pool(executor: Executor) -> Iterator[Executor]:
+    """The executor, shut down on the way out: pending work cancelled, running work awaited."""
+    try:
+        yield executor
+    finally:
+        executor.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_threads(
+    plan: Plan,
+    pending: list[int],
+    write: WriteChunk,
+    workers: int,
+    state: Progress,
+    bar: Any,
+) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    chunks = plan.chunks()
+    spec = plan.spec
+    rows: dict[int, list[dict[str, Any]]] = {chunk: [] for chunk in pending}
+    queue = [(chunk, run) for chunk in pending for run in chunks[chunk]]
+    in_flight: dict[Future[dict[str, Any]], int] = {}
+    position = 0
+    with _pool(ThreadPoolExecutor(max_workers=workers, thread_name_prefix="sweep")) as pool:
+        while position < len(queue) or in_flight:
+            while position < len(queue) and len(in_flight) < 2 * workers:
+                chunk, run = queue[position]
+                in_flight[pool.submit(run_one, run, spec)] = chunk
+                position += 1
+            finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            for future in finished:
+                chunk = in_flight.pop(future)
+                rows[chunk].append(future.result())
+                _count(state, bar, 1)
+                if len(rows[chunk]) == len(chunks[chunk]):
+                    write(chunk, rows.pop(chunk))
+
+
+def _run_processes(
+    plan: Plan,
+    pending: list[int],
+    write: WriteChunk,
+    workers: int,
+    state: Progress,
+    bar: Any,
+) -> None:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunks = plan.chunks()
+    context = multiprocessing.get_context("forkserver")
+    executor = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    with _pool(executor) as pool:
+        futures = {pool.submit(run_chunk, chunks[chunk], plan.spec): chunk for chunk in pending}
+        remaining = set(futures)
+        while remaining:
+            finished, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+            for future in finished:
+                chunk = futures[future]
+                write(chunk, future.result())
+                _count(state, bar, len(chunks[chunk]))
+
+
+def _count(state: Progress, bar: Any, runs: int) -> None:
+    state.done += runs
+    if bar is not None:
+        bar.update(runs)
+
+
+def row_json(row: dict[str, Any]) -> str:
+    """A row as one JSON line (for debugging and the tests)."""
+    return json.dumps(row, sort_keys=True)

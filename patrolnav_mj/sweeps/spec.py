@@ -1,0 +1,468 @@
+"""Sweep specifications (TOML): a base scenario and axes, or a folder of scenario files.
+
+Parsed once, at the edge, into a frozen :class:`SweepSpec`; every problem is one
+:class:`SweepSpecError` line naming the file and the key (the command line prints
+it and exits 2 before anything is written). Format::
+
+    name = "obstacle-sweep"        # names the runs (name-000000, ...); a safe file name
+    base = "paper-fig1"            # a built-in scenario or a scenario file (relative to here)
+    # scenarios = "scenes/"        # or: a folder of scenario files, one run each (no axes)
+    seed = 7                       # the random axes' seed (integer >= 0)
+    samples = 4                    # random draws per grid point (default 1)
+    duration_s = 20.0              # override the scenario's duration (optional)
+    mode = "mujoco"                # or "kinematic" (the command line's --kinematic)
+    model = "integrator"           # kinematic model: integrator or unicycle
+    chunk_size = 16                # runs per Parquet part file
+
+    [axes]                         # a dotted scenario key per axis (AXIS_KEYS)
+    "control.u_p" = [0.5, 1.0]     # a list: a grid axis (the runs are the product)
+    "start.x" = { uniform = [4.0, 6.0] }     # a table: a random distribution
+    "control.rule" = { choice = ["robust", "paper"] }
+    "robot.offset" = 0.05          # a scalar: a constant override
+
+    [obstacles]                    # generated obstacles (same value forms per key)
+    count = [1, 2, 3]
+    semi_major = { uniform = [0.3, 0.8] }   # m
+    semi_minor = { uniform = [0.2, 0.5] }   # m
+    distance = { uniform = [2.0, 4.0] }     # centre's distance from the origin (m)
+    bearing_deg = { uniform = [0, 360] }    # centre's polar angle
+    angle_deg = { uniform = [0, 180] }      # first axis' angle
+
+Distributions: ``uniform = [lo, hi]``, ``loguniform = [lo, hi]`` (``lo > 0``),
+``normal = [mean, std]``, ``integers = [lo, hi]`` (inclusive), ``choice = [v, ...]``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from controllers.support.errors import InputError
+
+MAX_RUNS = 1_000_000
+"""Most runs one sweep may expand to."""
+
+MAX_SPEC_BYTES = 1_000_000
+MAX_GRID_VALUES = 10_000
+MAX_OBSTACLES = 16
+"""Most generated obstacles per scenario."""
+
+DISTRIBUTIONS = ("uniform", "loguniform", "normal", "integers", "choice")
+
+AXIS_KEYS: dict[str, str] = {
+    "duration_s": "number",
+    "start.x": "number",
+    "start.y": "number",
+    "start.theta_deg": "number",
+    "start.radius": "number",
+    "start.bearing_deg": "number",
+    "control.u_p": "number",
+    "control.delta": "number",
+    "control.avoidance": "bool",
+    "control.rule": "rule",
+    "control.safety_buffer": "number",
+    "control.safety_rate": "number",
+    "control.control_rate_hz": "number",
+    "control.speed_limit": "number",
+    "robot.wheel_radius": "number",
+    "robot.track_width": "number",
+    "robot.footprint_radius": "number",
+    "robot.offset": "number",
+    "robot.max_wheel_speed": "number",
+    "robot.margin": "number",
+}
+"""The keys an axis may vary and their kinds. ``start.radius`` and ``start.bearing_deg``
+(degrees) place the start in polar coordinates; they go together and replace
+``start.x``/``start.y``."""
+
+OBSTACLE_KEYS: dict[str, str] = {
+    "count": "count",
+    "semi_major": "positive",
+    "semi_minor": "positive",
+    "distance": "number",
+    "bearing_deg": "number",
+    "angle_deg": "number",
+}
+"""The per-obstacle keys of ``[obstacles]`` that take values (scalar, grid or distribution)."""
+
+OBSTACLE_OPTIONS = {"space", "keep_base", "path_clearance", "attempts"}
+"""The plain options of ``[obstacles]``."""
+
+TOP_KEYS = {
+    "name",
+    "description",
+    "base",
+    "scenarios",
+    "seed",
+    "samples",
+    "duration_s",
+    "mode",
+    "model",
+    "chunk_size",
+    "axes",
+    "obstacles",
+}
+
+RULES = ("robust", "paper")
+MODES = ("mujoco", "kinematic")
+MODELS = ("integrator", "unicycle")
+
+
+class SweepSpecError(InputError):
+    """A sweep specification was rejected (one line naming the file and the key)."""
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A random axis: ``kind`` in :data:`DISTRIBUTIONS` and its parameters."""
+
+    kind: str
+    values: tuple[Any, ...]
+
+
+AxisValue = float | int | str | bool | Distribution | tuple[Any, ...]
+"""A scalar (constant), a tuple (grid values) or a :class:`Distribution`."""
+
+
+@dataclass(frozen=True)
+class ObstacleAxes:
+    """The ``[obstacles]`` generator: per-key values and the placement options."""
+
+    values: dict[str, AxisValue]
+    space: str = "cspace"
+    keep_base: bool = False
+    path_clearance: float = 0.3
+    attempts: int = 200
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed sweep specification.
+
+    Attributes:
+      name: the sweep's name (runs are ``name-000000``, ...).
+      source: the file, for messages.
+      folder: the spec's folder (relative paths are read from it).
+      base: a built-in scenario name or a file path (``None`` in folder mode).
+      scenarios: the folder of scenario files (folder mode), else ``None``.
+      seed: the random axes' seed.
+      samples: random draws per grid point.
+      duration_s: duration override (s), or ``None``.
+      mode: ``"mujoco"`` or ``"kinematic"``.
+      model: the kinematic model.
+      chunk_size: runs per part file.
+      axes: dotted key -> value (scalar, grid tuple or distribution), in file order.
+      obstacles: the obstacle generator, or ``None``.
+      text: the spec's text (hashed into the dataset's manifest).
+    """
+
+    name: str
+    source: str
+    folder: Path
+    base: str | None
+    scenarios: Path | None
+    seed: int = 0
+    samples: int = 1
+    duration_s: float | None = None
+    mode: str = "mujoco"
+    model: str = "integrator"
+    chunk_size: int = 16
+    description: str = ""
+    axes: dict[str, AxisValue] = field(default_factory=dict)
+    obstacles: ObstacleAxes | None = None
+    text: str = ""
+
+    @property
+    def digest(self) -> str:
+        """SHA-256 of what decides the rows: the spec's text and the mode (hex)."""
+        document = {"text": self.text, "mode": self.mode, "model": self.model}
+        return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
+
+    def grid_axes(self) -> list[tuple[str, tuple[Any, ...]]]:
+        """``(key, values)`` of every grid axis (``obstacles.<key>`` for the generator's)."""
+        grids = [(key, value) for key, value in self.axes.items() if isinstance(value, tuple)]
+        if self.obstacles is not None:
+            grids += [
+                (f"obstacles.{key}", value)
+                for key, value in self.obstacles.values.items()
+                if isinstance(value, tuple)
+            ]
+        return grids
+
+    @property
+    def grid_size(self) -> int:
+        """Number of grid points (1 without grid axes)."""
+        return math.prod(len(values) for _, values in self.grid_axes())
+
+    def with_mode(self, mode: str | None, model: str | None = None) -> SweepSpec:
+        """The spec with its mode (and kinematic model) replaced where given."""
+        from dataclasses import replace
+
+        return replace(self, mode=mode or self.mode, model=model or self.model)
+
+
+def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
+    """Read and check a sweep specification file (one-line :class:`SweepSpecError`)."""
+    from patrolnav_mj.scenarios.files import ScenarioFileError, read_bounded
+
+    shown = os.fspath(path)
+    try:
+        data = read_bounded(Path(path), MAX_SPEC_BYTES)
+    except ScenarioFileError as error:
+        raise SweepSpecError(str(error)) from None
+    try:
+        text = data.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as error:
+        raise SweepSpecError(f"{shown}: not UTF-8 text (byte {error.start})") from None
+    return parse_spec(text, source=shown, folder=Path(path).resolve().parent)
+
+
+def parse_spec(text: str, *, source: str = "<sweep>", folder: Path | None = None) -> SweepSpec:
+    """Parse and check sweep TOML text; relative paths are read from ``folder``."""
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise SweepSpecError(f"{source}: invalid TOML: {error}") from None
+    return _Reader(source).spec(document, folder or Path.cwd(), text)
+
+
+class _Reader:
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, message: str) -> SweepSpecError:
+        return SweepSpecError(f"{self.source}: {key}: {message}")
+
+    def unknown(
+        self, table: dict[str, Any], allowed: set[str] | dict[str, Any], where: str
+    ) -> None:
+        for key in table:
+            if key not in allowed:
+                close = difflib.get_close_matches(key, sorted(allowed), n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise self.fail(f"{where}{key}", f"unknown key{hint}")
+
+    def integer(self, raw: Any, key: str, low: int, high: int) -> int:
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            raise self.fail(key, f"expected an integer, got {_show(raw)}")
+        if not low <= raw <= high:
+            raise self.fail(key, f"must be in [{low}, {high}], got {raw}")
+        return raw
+
+    def number(self, raw: Any, key: str) -> float:
+        if isinstance(raw, bool) or not isinstance(raw, int | float):
+            raise self.fail(key, f"expected a number, got {_show(raw)}")
+        if not math.isfinite(raw):
+            raise self.fail(key, f"expected a finite number, got {_show(raw)}")
+        return float(raw)
+
+    def string(self, raw: Any, key: str, choices: tuple[str, ...] | None = None) -> str:
+        if not isinstance(raw, str):
+            raise self.fail(key, f"expected a string, got {_show(raw)}")
+        if choices is not None and raw not in choices:
+            raise self.fail(key, f"expected one of {', '.join(choices)}, got {_show(raw)}")
+        if not raw.isprintable() or len(raw) > 4000:
+            raise self.fail(key, "must be printable text of at most 4000 characters")
+        return raw
+
+    def scalar(self, raw: Any, kind: str, key: str) -> float | int | str | bool:
+        if kind == "bool":
+            if not isinstance(raw, bool):
+                raise self.fail(key, f"expected true or false, got {_show(raw)}")
+            return raw
+        if kind == "rule":
+            return self.string(raw, key, RULES)
+        if kind == "count":
+            return self.integer(raw, key, 0, MAX_OBSTACLES)
+        value = self.number(raw, key)
+        if kind == "positive" and not value > 0:
+            raise self.fail(key, f"must be > 0, got {_show(raw)}")
+        return value
+
+    def axis(self, raw: Any, kind: str, key: str) -> AxisValue:
+        if isinstance(raw, list):
+            if not raw:
+                raise self.fail(key, "a grid axis needs at least one value")
+            if len(raw) > MAX_GRID_VALUES:
+                raise self.fail(key, f"at most {MAX_GRID_VALUES} grid values")
+            return tuple(self.scalar(v, kind, f"{key}[{i}]") for i, v in enumerate(raw))
+        if isinstance(raw, dict):
+            return self.distribution(raw, kind, key)
+        return self.scalar(raw, kind, key)
+
+    def distribution(self, raw: dict[str, Any], kind: str, key: str) -> Distribution:
+        if len(raw) != 1:
+            raise self.fail(
+                key, f"a distribution is one of {', '.join(DISTRIBUTIONS)} (got {sorted(raw)})"
+            )
+        ((name, values),) = raw.items()
+        if name not in DISTRIBUTIONS:
+            close = difflib.get_close_matches(name, DISTRIBUTIONS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise self.fail(f"{key}.{name}", f"unknown distribution{hint}")
+        where = f"{key}.{name}"
+        if not isinstance(values, list):
+            raise self.fail(where, f"expected a list, got {_show(values)}")
+        if name == "choice":
+            if not values:
+                raise self.fail(where, "needs at least one value")
+            return Distribution(
+                name, tuple(self.scalar(v, kind, f"{where}[{i}]") for i, v in enumerate(values))
+            )
+        if kind in ("bool", "rule"):
+            raise self.fail(where, f"{key} takes grid values or choice, not {name}")
+        if len(values) != 2:
+            raise self.fail(where, f"expected 2 values, got {len(values)}")
+        low: float
+        high: float
+        if name == "integers" or kind == "count":
+            if name != "integers":
+                raise self.fail(where, f"{key} takes integers or choice, not {name}")
+            low, high = (
+                self.integer(v, f"{where}[{i}]", -(10**9), 10**9) for i, v in enumerate(values)
+            )
+            if kind == "count" and not (low >= 0 and high <= MAX_OBSTACLES):
+                raise self.fail(where, f"counts must be in [0, {MAX_OBSTACLES}]")
+        else:
+            low, high = (self.number(v, f"{where}[{i}]") for i, v in enumerate(values))
+        if name == "normal":
+            if not high > 0:
+                raise self.fail(where, f"the standard deviation must be > 0, got {_show(high)}")
+            if kind == "positive":
+                raise self.fail(where, f"{key} must stay > 0: use uniform or loguniform")
+        elif not low <= high:
+            raise self.fail(where, f"expected low <= high, got [{low}, {high}]")
+        if name == "loguniform" and not low > 0:
+            raise self.fail(where, f"loguniform needs low > 0, got {low}")
+        if kind == "positive" and name in ("uniform", "integers") and not low > 0:
+            raise self.fail(where, f"{key} must stay > 0, got low = {low}")
+        return Distribution(name, (low, high))
+
+    def spec(self, document: dict[str, Any], folder: Path, text: str) -> SweepSpec:
+        self.unknown(document, TOP_KEYS, "")
+        if "name" not in document:
+            raise SweepSpecError(f"{self.source}: missing key 'name'")
+        name = self.string(document["name"], "name")
+        from patrolnav_mj.scenarios.files import ScenarioFileError, check_safe_name
+
+        if not 1 <= len(name) <= 60:
+            raise self.fail("name", "must be 1 to 60 characters")
+        try:
+            check_safe_name(name, f"{self.source}: name")
+        except ScenarioFileError as error:
+            raise SweepSpecError(str(error)) from None
+        has_base, has_folder = "base" in document, "scenarios" in document
+        if has_base == has_folder:
+            raise SweepSpecError(
+                f"{self.source}: give either 'base' (a scenario and axes) or 'scenarios' "
+                "(a folder of scenario files)"
+            )
+        base = self.string(document["base"], "base") if has_base else None
+        scenarios = None
+        if has_folder:
+            raw = self.string(document["scenarios"], "scenarios")
+            scenarios = (folder / raw).resolve()
+            if not scenarios.is_dir():
+                raise self.fail("scenarios", f"{raw!r} is not a folder")
+            for key in ("axes", "obstacles", "samples"):
+                if key in document:
+                    raise self.fail(key, "a folder of scenario files takes no axes")
+        if base is not None and (base.endswith(".toml") or os.sep in base):
+            base = str((folder / base).resolve())
+        values: dict[str, Any] = {}
+        if "seed" in document:
+            values["seed"] = self.integer(document["seed"], "seed", 0, 2**63 - 1)
+        if "samples" in document:
+            values["samples"] = self.integer(document["samples"], "samples", 1, MAX_RUNS)
+        if "duration_s" in document:
+            duration = self.number(document["duration_s"], "duration_s")
+            if not 0 < duration <= 3600:
+                raise self.fail("duration_s", f"must be in (0, 3600], got {duration:g}")
+            values["duration_s"] = duration
+        if "mode" in document:
+            values["mode"] = self.string(document["mode"], "mode", MODES)
+        if "model" in document:
+            values["model"] = self.string(document["model"], "model", MODELS)
+        if "chunk_size" in document:
+            values["chunk_size"] = self.integer(document["chunk_size"], "chunk_size", 1, 100_000)
+        if "description" in document:
+            values["description"] = self.string(document["description"], "description")
+        axes: dict[str, AxisValue] = {}
+        if "axes" in document:
+            table = document["axes"]
+            if not isinstance(table, dict):
+                raise self.fail("axes", "expected an [axes] table")
+            self.unknown(table, AXIS_KEYS, "axes.")
+            for key, raw in table.items():
+                axes[key] = self.axis(raw, AXIS_KEYS[key], f"axes.{key}")
+            polar = {"start.radius", "start.bearing_deg"} & set(axes)
+            if polar and len(polar) != 2:
+                missing = ({"start.radius", "start.bearing_deg"} - polar).pop()
+                raise self.fail(f"axes.{missing}", "start.radius and start.bearing_deg go together")
+            if polar and {"start.x", "start.y"} & set(axes):
+                raise self.fail("axes.start.radius", "give start.x/start.y or the polar start")
+        obstacles = None
+        if "obstacles" in document:
+            obstacles = self.obstacle_axes(document["obstacles"])
+        spec = SweepSpec(
+            name=name,
+            source=self.source,
+            folder=folder,
+            base=base,
+            scenarios=scenarios,
+            axes=axes,
+            obstacles=obstacles,
+            text=text,
+            **values,
+        )
+        runs = spec.grid_size * spec.samples
+        if runs > MAX_RUNS:
+            raise SweepSpecError(
+                f"{self.source}: the sweep expands to {runs} runs (at most {MAX_RUNS})"
+            )
+        return spec
+
+    def obstacle_axes(self, table: Any) -> ObstacleAxes:
+        if not isinstance(table, dict):
+            raise self.fail("obstacles", "expected an [obstacles] table")
+        self.unknown(table, set(OBSTACLE_KEYS) | OBSTACLE_OPTIONS, "obstacles.")
+        values = {
+            key: self.axis(table[key], kind, f"obstacles.{key}")
+            for key, kind in OBSTACLE_KEYS.items()
+            if key in table
+        }
+        missing = [key for key in ("count", "semi_major", "distance") if key not in values]
+        if missing:
+            raise self.fail(f"obstacles.{missing[0]}", "missing key")
+        options: dict[str, Any] = {}
+        if "space" in table:
+            options["space"] = self.string(
+                table["space"], "obstacles.space", ("cspace", "physical")
+            )
+        if "keep_base" in table:
+            if not isinstance(table["keep_base"], bool):
+                raise self.fail("obstacles.keep_base", "expected true or false")
+            options["keep_base"] = table["keep_base"]
+        if "path_clearance" in table:
+            clearance = self.number(table["path_clearance"], "obstacles.path_clearance")
+            if not clearance >= 0:
+                raise self.fail("obstacles.path_clearance", "must be >= 0")
+            options["path_clearance"] = clearance
+        if "attempts" in table:
+            options["attempts"] = self.integer(table["attempts"], "obstacles.attempts", 1, 100_000)
+        return ObstacleAxes(values=values, **options)
+
+
+def _show(raw: Any) -> str:
+    try:
+        text = json.dumps(raw) if not isinstance(raw, float) else repr(raw)
+    except (TypeError, ValueError):
+        text = type(raw).__name__
+    return text if len(text) <= 40 else text[:37] + "..."
