@@ -1,11 +1,15 @@
-"""Benchmark: the render pipeline against a bare ``mujoco.Renderer.render()`` loop.
+"""Benchmark: the render pipeline against the bare MuJoCo render loop of the same views.
 
-Pipeline = the physics (the recorded rollout, per frame of video) + scene
-update from the recorded state + trail overlay + caption + h264 encoding
-(mediapy/ffmpeg, one long-lived encoder as in a real render), per frame.
-Bare = ``update_scene`` + ``render`` on the same model and settings. Both at
-640x480 (quick: 160x120), interleaved in blocks, medians; the ratio is frames/s
-of the pipeline over the bare loop.
+Pipeline = the physics (the recorded rollout, per frame of video) + scene update
+from the recorded state + MuJoCo drawing every view of the frame (the overview and
+its close-up inset) + reading colour *and depth* + the trail composited under the
+robot + labels, caption and legend + h264 encoding (one long-lived encoder as in a
+real render), per frame. Bare = scene update + MuJoCo drawing the same views +
+reading the colours, nothing else (what ``mujoco.Renderer.update_scene`` +
+``render()`` do, once per view). Both at 640x480 (quick: 160x120), interleaved in
+blocks, medians; the ratio is frames/s of the pipeline over the bare loop. Two more
+rows put the cost of the inset (a bare loop of the overview alone) and of MuJoCo's
+default visuals in proportion.
 """
 
 from __future__ import annotations
@@ -14,12 +18,14 @@ import os
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from bench.timing import table
 
 
-def _problem() -> object:
+def _problem() -> Any:
     from patrolnav_mj.scenarios.files import load_builtin
     from patrolnav_mj.scenarios.validation import validated_problem
 
@@ -27,10 +33,8 @@ def _problem() -> object:
 
 
 def run(quick: bool) -> str:
-    """Pipeline vs bare renderer, and the CPU preset vs MuJoCo's default visuals."""
+    """Pipeline vs bare loop of the same views, the inset's cost, the CPU preset's gain."""
     os.environ.setdefault("MUJOCO_GL", "egl")
-    import mujoco
-
     from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.scenarios.render_settings import RenderSettings
     from patrolnav_mj.video.encoder import video_writer
@@ -39,50 +43,48 @@ def run(quick: bool) -> str:
     width, height = (160, 120) if quick else (640, 480)
     frames_per_block = 10 if quick else 60
     blocks = 2 if quick else 9
+    duration = 2.0 if quick else 20.0
     problem = _problem()
-    result = rollout(problem, duration=2.0 if quick else 20.0, record_states=True)
+    result = rollout(problem, duration=duration, record_states=True)
     steps = frame_steps(result.t, 30)
-
-    run = RecordedRun.of(problem, result)
+    recorded = RecordedRun.of(problem, result)
 
     def frame_renderer(preset: str) -> FrameRenderer:
-        return FrameRenderer(run, RenderSettings(width=width, height=height, preset=preset))
+        return FrameRenderer(recorded, RenderSettings(width=width, height=height, preset=preset))
 
-    def bare_loop(renderer: FrameRenderer) -> object:
-        """``update_scene`` + ``render`` only, on ``renderer``'s model and settings."""
-        data = mujoco.MjData(renderer.model)
+    def bare_loop(renderer: FrameRenderer, views: int) -> Callable[[int], float]:
+        """Scene update + MuJoCo drawing the first ``views`` views + reading the colours."""
+        chosen = renderer.views[:views]
 
         def block(start: int) -> float:
             begin = time.perf_counter()
             for step in steps[start : start + frames_per_block]:
-                data.qpos[:] = result.qpos[step]
-                mujoco.mj_kinematics(renderer.model, data)
-                mujoco.mj_camlight(renderer.model, data)
-                renderer.renderer.update_scene(data, camera=renderer.camera)
-                renderer.renderer.render()
+                renderer.pose(int(step))
+                renderer.renderer.render(renderer.data, chosen, depth=False)
             return (time.perf_counter() - begin) / frames_per_block
 
         return block
 
     cpu = frame_renderer("cpu")
-    bare_block = bare_loop(cpu)
+    view_count = len(cpu.views)
+    bare_block = bare_loop(cpu, view_count)
+    single_block = bare_loop(cpu, 1)
+    default = frame_renderer("default")
+    default_block = bare_loop(default, view_count)
     sim_seconds_per_frame = {"value": 0.0}
 
-    def pipeline_block(start: int, writer: object) -> float:
+    def pipeline_block(start: int, writer: Any) -> float:
         begin = time.perf_counter()
         for step in steps[start : start + frames_per_block]:
             writer.add_image(cpu.render(int(step)))
         elapsed = time.perf_counter() - begin
         return elapsed / frames_per_block + sim_seconds_per_frame["value"]
 
-    default = frame_renderer("default")
-    default_block = bare_loop(default)
-
     # the physics of the pipeline: the recorded rollout, per frame of video
     begin = time.perf_counter()
-    rollout(problem, duration=2.0 if quick else 20.0, record_states=True, scene=result.scene)
+    rollout(problem, duration=duration, record_states=True, scene=result.scene)
     sim_seconds_per_frame["value"] = (time.perf_counter() - begin) / len(steps)
-    bare, pipeline, defaults = [], [], []
+    bare, pipeline, single, defaults = [], [], [], []
     settings = RenderSettings(width=width, height=height)
     with (
         tempfile.TemporaryDirectory() as folder,
@@ -92,16 +94,25 @@ def run(quick: bool) -> str:
             start = (block * frames_per_block) % max(1, len(steps) - frames_per_block)
             bare.append(bare_block(start))
             pipeline.append(pipeline_block(start, writer))
+            single.append(single_block(start))
             defaults.append(default_block(start))
     cpu.close()
     default.close()
-    bare_s, pipeline_s, default_s = (statistics.median(x) for x in (bare, pipeline, defaults))
+    bare_s, pipeline_s, single_s, default_s = (
+        statistics.median(x) for x in (bare, pipeline, single, defaults)
+    )
+    views = "overview + close-up inset" if view_count > 1 else "overview"
     rows = [
-        ("bare Renderer.render() loop (CPU preset)", f"{1 / bare_s:.1f}", "1.00"),
+        (f"bare MuJoCo loop, same views ({views})", f"{1 / bare_s:.1f}", "1.00"),
         (
-            "render pipeline (overlays + encoding)",
+            "render pipeline (depth, trail, labels, caption, encoding, physics)",
             f"{1 / pipeline_s:.1f}",
             f"{bare_s / pipeline_s:.2f}",
+        ),
+        (
+            "bare MuJoCo loop, overview alone (no inset)",
+            f"{1 / single_s:.1f}",
+            f"{bare_s / single_s:.2f}",
         ),
         ("MuJoCo default visuals (bare loop)", f"{1 / default_s:.1f}", f"{bare_s / default_s:.2f}"),
     ]

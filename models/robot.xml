@@ -51,7 +51,11 @@
       <geom name="rear_caster" class="caster" pos="-0.08399999999999999 0 -0.025"/>
       <site name="axle_center" pos="0 0 0" size="0.01" rgba="1 1 1 1" group="4"/>
       <site name="control_point" pos="0.06 0 0.07" size="0.012" rgba="1 0.2 0.1 1"/>
-      <camera name="chase" mode="track" pos="0 -1.2 2.6" xyaxes="1 0 0 0 0.908 0.419"/>
+      <!-- chase: rides with the robot, 0.8 m behind and 0.45 m above the axle, looking at it
+        (targetbody: the view turns with the heading, its horizon stays level) -->
+      <camera name="chase" mode="targetbody" target="base" pos="-0.8 0 0.45" fovy="50"/>
+      <!-- follow: tracks the robot from a fixed bearing (south, 2.5 m away, 38 deg down) -->
+      <camera name="follow" mode="track" pos="0 -2 1.57" xyaxes="1 0 0 0 0.617 0.787"/>
       <body name="left_wheel" pos="0 0.1 0">
         <joint name="left_wheel_hinge" class="wheel"/>
         <geom name="left_wheel_tyre" class="wheel"/>

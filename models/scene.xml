@@ -29,8 +29,8 @@
     <light name="fill" pos="6 -6 8" dir="-0.5 0.5 -1" diffuse="0.25 0.25 0.25" castshadow="false"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="floor_grid" condim="3"
       friction="1 0.005 0.0001"/>
-    <camera name="overview" pos="1 -4 15" xyaxes="1 0 0 0 0.966 0.259"/>
-    <camera name="follow" mode="targetbody" target="base" pos="0 -9 9"/>
+    <!-- overview: placed per scenario on its content (patrolnav_mj.mujoco.scene._place_overview) -->
+    <camera name="overview" pos="1 -4 15" xyaxes="1 0 0 0 0.94 0.342" fovy="45"/>
     <!-- static container of the scenario's obstacle geoms (added in code) -->
     <body name="obstacles"/>
   </worldbody>

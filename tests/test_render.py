@@ -6,7 +6,6 @@ import importlib
 import os
 
 import imageio_ffmpeg
-import mujoco
 import numpy as np
 import pytest
 
@@ -14,6 +13,7 @@ from patrolnav_mj.cli import main
 from patrolnav_mj.mujoco.rollout import rollout
 from patrolnav_mj.scenarios.render_settings import RenderSettings
 from patrolnav_mj.video import gl
+from patrolnav_mj.video.frames import FrameRenderer, RecordedRun
 from patrolnav_mj.video.render import render_video
 
 HAVE_GL = gl.probe(os.environ.get("MUJOCO_GL", "egl")) or gl.probe("osmesa")
@@ -52,24 +52,33 @@ def test_short_clip_decodes_with_the_right_frames_and_the_robot_moves(paper_prob
     assert meta["size"] == (320, 240) and meta["fps"] == 10
     assert frames.std() > 10 and np.abs(np.diff(frames.astype(int), axis=0)).max() > 50
     # the robot moved: where it was at t = 0 and where it is at the end, the picture changed;
-    # far from its path (bottom-left corner), it did not (the overview camera is fixed)
-    model = result.scene.model
-    data = mujoco.MjData(model)
-    camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "overview")
+    # far from its path (a corner of the overview the content leaves free), it did not.
+    # The overview camera is the renderer's (framed on the run): its pose from MuJoCo.
+    renderer = FrameRenderer(RecordedRun.of(problem, result), settings)
     changes = []
-    for step in (0, round(1.9 / model.opt.timestep)):
-        data.qpos[:] = result.qpos[step]
-        mujoco.mj_forward(model, data)
-        site = result.scene.control_site
-        u, v = project(model, data, camera, data.site_xpos[site], 320, 240)
-        window = (slice(int(v) - 3, int(v) + 4), slice(int(u) - 3, int(u) + 4))
-        changes.append(
-            np.abs(frames[-1][window].astype(int) - frames[0][window].astype(int)).mean()
-        )
-    corner = np.abs(
-        frames[-1][200:235, 5:60].astype(int) - frames[0][200:235, 5:60].astype(int)
-    ).mean()
-    assert min(changes) > 5 * max(corner, 1.0)
+    try:
+        for step in (0, round(1.9 / result.scene.model.opt.timestep)):
+            renderer.pose(step)
+            site = result.scene.control_site
+            u, v = project(
+                renderer.model,
+                renderer.data,
+                renderer.camera,
+                renderer.data.site_xpos[site],
+                320,
+                240,
+            )
+            window = (slice(int(v) - 3, int(v) + 4), slice(int(u) - 3, int(u) + 4))
+            changes.append(
+                np.abs(frames[-1][window].astype(int) - frames[0][window].astype(int)).mean()
+            )
+        box = renderer.overview.inset  # the close-up changes too: compare a floor corner
+    finally:
+        renderer.close()
+    rows = slice(renderer.caption_px + 4, renderer.caption_px + 30)
+    columns = slice(4, 40) if box.left > 160 else slice(280, 316)
+    corner = np.abs(frames[-1][rows, columns].astype(int) - frames[0][rows, columns].astype(int))
+    assert min(changes) > 5 * max(corner.mean(), 1.0)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4"]
 
 

@@ -315,7 +315,13 @@ def render(args: argparse.Namespace) -> int:
     from patrolnav_mj.scenarios.render_settings import settings_from_scenario
 
     settings = settings_from_scenario(
-        problem, width=args.width, height=args.height, fps=args.fps, camera=args.camera
+        problem,
+        width=args.width,
+        height=args.height,
+        fps=args.fps,
+        camera=args.camera,
+        inset=False if args.no_inset else None,
+        legend=False if args.no_legend else None,
     )
     from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.video.render import render_video

@@ -186,8 +186,11 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Simulate a scenario in MuJoCo and render it offscreen (EGL, or OSMesa when EGL "
             "cannot start; MUJOCO_GL chooses) to an mp4: the path, the C-space obstacles "
-            "beside the physical ones, the trail of the controlled point and a caption. "
-            "Frames are sampled by simulated time: the video lasts the simulated duration."
+            "beside the physical ones, the trail of the controlled point (under the robot), "
+            "the obstacles' names, a caption (time, speed, what the controller does) and a "
+            "legend; the overview is framed on everything the run shows and carries a "
+            "close-up of the robot. Frames are sampled by simulated time: the video lasts "
+            "the simulated duration."
         ),
     )
     render.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
@@ -195,8 +198,10 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument(
         "--camera",
         metavar="NAME",
-        help="overview (fixed, whole scene), chase (follows the robot) or follow "
-        "(fixed, turns to the robot); default from the scenario (overview)",
+        help="overview (fixed, frames the path, the obstacles and the whole trajectory, with "
+        "a close-up of the robot), chase (behind the robot, turning with it) or follow "
+        "(tracks the robot from a fixed bearing, 2.5 m away); default from the scenario "
+        "(overview)",
     )
     render.add_argument("--width", type=int, metavar="W", help="pixels (even; default 640)")
     render.add_argument("--height", type=int, metavar="H", help="pixels (even; default 480)")
@@ -209,6 +214,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="render frame ranges in N processes and join them (default 1; 0 = one per core). "
         "Worth it with many cores: on 2 cores llvmpipe already uses both",
+    )
+    render.add_argument(
+        "--no-inset", action="store_true", help="overview without the close-up of the robot"
+    )
+    render.add_argument(
+        "--no-legend", action="store_true", help="no caption bar and no legend strip"
     )
     render.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     _add_outcome_options(render)

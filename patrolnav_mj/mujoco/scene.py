@@ -342,8 +342,17 @@ def _scene_model(model: mujoco.MjModel, problem: ResolvedScenario, physical: tup
 
 
 def scene_bounds(problem: ResolvedScenario) -> tuple[float, float, float, float]:
-    """``(xmin, xmax, ymin, ymax)`` around the start, the obstacles and the unit box."""
-    points = [np.array([problem.start_point]), np.array([[-1.2, -1.2], [1.2, 1.2]])]
+    """``(xmin, xmax, ymin, ymax)`` (m) around the path, the obstacles and the start.
+
+    The path is its certified samples (:func:`patrolnav_mj.scenarios.validation.path_samples`),
+    each obstacle its C-space ellipse ``W_i`` (which holds the physical prism), the start
+    the controlled point grown by the robot's reach ``R + l``.
+    """
+    from patrolnav_mj.scenarios.validation import path_samples
+
+    reach = problem.scenario.robot.reach
+    start = np.asarray(problem.start_point, dtype=float)
+    points = [path_samples(problem), start + reach * np.array([[-1, -1], [1, 1]])]
     points += [w.boundary(64) for w in problem.obstacles]
     stacked = np.vstack(points)
     low, high = stacked.min(axis=0), stacked.max(axis=0)
@@ -351,16 +360,30 @@ def scene_bounds(problem: ResolvedScenario) -> tuple[float, float, float, float]
 
 
 def _place_overview(spec: mujoco.MjSpec, problem: ResolvedScenario) -> None:
-    """Put the overview camera above the scene centre, tilted 15 degrees, framing it all."""
+    """Put the overview camera where it frames the path, the obstacles and the start.
+
+    The camera looks down, tilted towards +y (:func:`render_settings.overview_rotation`),
+    at the smallest distance that holds the content of :func:`scene_bounds` (the box's
+    corners on the floor and at the obstacles' height) in a 4:3 image with a 5 % margin
+    (:func:`render_settings.fit_camera`). Videos re-fit it to the recorded trajectory and
+    their own size (:mod:`patrolnav_mj.video.framing`).
+    """
+    from patrolnav_mj.scenarios.render_settings import (
+        OVERVIEW_FOVY_DEG,
+        Window,
+        fit_camera,
+        overview_rotation,
+    )
+
     x0, x1, y0, y1 = scene_bounds(problem)
-    center = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
-    half = 0.5 * max(x1 - x0, (y1 - y0) * 4 / 3) + 0.6
-    fovy = math.radians(45.0)
-    height = half / math.tan(fovy / 2) * 0.8
-    tilt = math.radians(15.0)
+    corners = np.array(
+        [[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (0.0, OBSTACLE_HEIGHT)]
+    )
+    rotation = overview_rotation()
+    window = Window(0.05, 0.95, 0.05, 0.95)
+    position = fit_camera(corners, rotation, OVERVIEW_FOVY_DEG, 4 / 3, window)
     camera = spec.camera(names.OVERVIEW_CAMERA)
-    camera.pos = [center[0], center[1] - height * math.tan(tilt), height]
-    camera.fovy = 45.0
-    # x axis along world x; y axis tilted towards +y
+    camera.pos = position.tolist()
+    camera.fovy = OVERVIEW_FOVY_DEG
     camera.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
-    camera.alt.xyaxes = [1, 0, 0, 0, math.cos(tilt), math.sin(tilt)]
+    camera.alt.xyaxes = [*rotation[:, 0], *rotation[:, 1]]

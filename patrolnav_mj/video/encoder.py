@@ -13,6 +13,7 @@ import tempfile
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from patrolnav_mj.scenarios.render_settings import RenderSettings
 from patrolnav_mj.support import signals
 from patrolnav_mj.video.gl import RenderError
 
-ENCODER_CRF = 30
+ENCODER_CRF = 28
 """h264 constant rate factor: small files, good enough for these flat scenes."""
 
 ENCODER_ARGS = ["-preset", "ultrafast", "-threads", "1"]
@@ -68,7 +69,7 @@ class FfmpegWriter:
         if frame.shape != self.shape or frame.dtype != np.uint8:
             raise ValueError(f"frame {frame.shape} {frame.dtype} is not {self.shape} uint8")
         try:
-            self._process.stdin.write(np.ascontiguousarray(frame).data)
+            self._stdin.write(np.ascontiguousarray(frame).data)
         except (BrokenPipeError, ValueError, OSError):
             self._process.wait()
             raise self._failure() from None
@@ -77,7 +78,7 @@ class FfmpegWriter:
         """Finish the video; raise :class:`EncoderError` (or the interrupt) if ffmpeg failed."""
         try:
             with contextlib.suppress(BrokenPipeError, OSError):
-                self._process.stdin.close()
+                self._stdin.close()
             if self._process.wait() != 0:
                 raise self._failure()
         finally:
@@ -89,9 +90,16 @@ class FfmpegWriter:
         with contextlib.suppress(ProcessLookupError):
             self._process.kill()
         with contextlib.suppress(BrokenPipeError, OSError):
-            self._process.stdin.close()
+            self._stdin.close()
         signals.stop_child(self._process)
         self._log.close()
+
+    @property
+    def _stdin(self) -> IO[bytes]:
+        stream = self._process.stdin
+        if stream is None:  # never: the encoder is started with stdin=PIPE
+            raise EncoderError(f"{self.path}: the video encoder has no input pipe")
+        return stream
 
     def _failure(self) -> BaseException:
         status = self._process.returncode

@@ -1,83 +1,258 @@
-"""What is painted onto a rendered frame: polylines (the trail) and a caption.
+"""What is drawn onto a rendered frame besides the trail: caption, legend, labels, inset frame.
 
-Pure numpy on ``(H, W, 3)`` uint8 images; no GL.
+Pure numpy on ``(H, W, 3)`` uint8 images, glyphs rasterised once by Pillow (FreeType).
+The caption bar (top) and the legend strip (bottom) are opaque: the framing keeps
+the scene's content out of them (:mod:`.framing`), so they hide nothing, and a
+frame costs a copy of a prepared strip plus the caption's changing text.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 
-TRAIL_WIDTH_PX = 3
+BAR_RGB = (32, 36, 44)
+"""Background of the caption bar."""
+
+LEGEND_RGB = (245, 246, 248)
+"""Background of the legend strip."""
+
+TEXT_LIGHT = (250, 250, 250)
+TEXT_DARK = (28, 30, 36)
+
+# what the scene looks like (models/scene.xml, patrolnav_mj.mujoco.scene, CPU preset)
+PATH_RGB = (26, 26, 26)
+CSPACE_RGB = (240, 238, 128)
+"""The translucent C-space disc over the floor, as rendered."""
+OBSTACLE_RGB = (252, 172, 132)
+ROBOT_RGB = (41, 97, 181)
+ROBOT_TOP_RGB = (230, 230, 235)
+NOSE_RGB = (242, 191, 26)
+INSET_BORDER_RGB = (250, 250, 250)
 
 
-def rasterize_polyline(
-    pixels: np.ndarray, width: int, height: int, thickness: int = TRAIL_WIDTH_PX
-) -> np.ndarray:
-    """Flat pixel indices of a polyline ``(M, 2)`` (column, row) drawn ``thickness`` px wide."""
-    if len(pixels) < 2:
-        return np.empty(0, dtype=np.int64)
-    starts, ends = pixels[:-1], pixels[1:]
-    lengths = np.linalg.norm(ends - starts, axis=1)
-    counts = np.maximum(2, np.ceil(lengths / 0.5).astype(np.int64) + 1)
-    counts = np.minimum(counts, 4 * (width + height))  # a segment cut by the view: bounded
-    owner = np.repeat(np.arange(len(starts)), counts)
-    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    fraction = (offsets / np.repeat(counts - 1, counts))[:, None]
-    samples = starts[owner] + fraction * (ends[owner] - starts[owner])
-    radius = thickness // 2
-    grid = np.arange(-radius, radius + 1)
-    disk = np.array(
-        [(dx, dy) for dx in grid for dy in grid if dx * dx + dy * dy <= radius * radius + 1]
-    )
-    cells = np.rint(samples).astype(np.int64)[:, None, :] + disk[None, :, :]
-    cells = cells.reshape(-1, 2)
-    inside = (
-        (cells[:, 0] >= 0) & (cells[:, 0] < width) & (cells[:, 1] >= 0) & (cells[:, 1] < height)
-    )
-    cells = cells[inside]
-    return np.unique(cells[:, 1] * width + cells[:, 0])
+def font_size_for(height: int) -> int:
+    """Caption and legend font size (pixels) for a frame ``height`` pixels high."""
+    return max(9, min(22, round(height / 34)))
 
 
-class CaptionPainter:
-    """Draws one line of text in a dark box onto frames, from a cache of glyph masks.
-
-    Each character is rasterised once (Pillow, FreeType); a frame then costs a few
-    numpy blends on the caption's box instead of a full-image round trip through PIL.
-    """
+class TextPainter:
+    """Draws text onto frames from a cache of glyph masks (one Pillow font, one size)."""
 
     def __init__(self, size: int) -> None:
         from PIL import ImageFont
 
-        self._font = ImageFont.load_default(size=size)
+        self.size = size
+        font = ImageFont.load_default(size=size)
+        if not isinstance(font, ImageFont.FreeTypeFont):  # Pillow without FreeType
+            raise RuntimeError("Pillow without FreeType cannot draw the captions")
+        self._font = font
         ascent, descent = self._font.getmetrics()
-        self._height = ascent + descent
+        self.line_height = ascent + descent
         self._glyphs: dict[str, tuple[np.ndarray, int]] = {}
+        self._sprites: dict[tuple[str, bool], tuple[np.ndarray, np.ndarray | None]] = {}
 
     def _glyph(self, char: str) -> tuple[np.ndarray, int]:
         if char not in self._glyphs:
             from PIL import Image, ImageDraw
 
             advance = max(1, round(self._font.getlength(char)))
-            image = Image.new("L", (advance + 2, self._height), 0)
+            image = Image.new("L", (advance + 2, self.line_height), 0)
             ImageDraw.Draw(image).text((0, 0), char, font=self._font, fill=255)
             self._glyphs[char] = (np.asarray(image, dtype=np.float32) / 255.0, advance)
         return self._glyphs[char]
 
-    def draw(self, frame: np.ndarray, text: str, origin: tuple[int, int] = (4, 4)) -> None:
-        """Paint ``text`` onto ``frame`` ``(H, W, 3)`` uint8 in place."""
-        pad = 6
+    def width(self, text: str) -> int:
+        """Width of ``text`` in pixels."""
+        return sum(self._glyph(c)[1] for c in text) + 2
+
+    def mask(self, text: str) -> np.ndarray:
+        """Coverage ``(line_height, width)`` float32 in [0, 1] of ``text``."""
         glyphs = [self._glyph(c) for c in text]
-        width = sum(advance for _, advance in glyphs) + 2 * pad + 2
-        x0, y0 = origin
-        x1 = min(frame.shape[1], x0 + width)
-        y1 = min(frame.shape[0], y0 + self._height + 2 * pad)
-        alpha = np.zeros((y1 - y0, width), dtype=np.float32)
-        cursor = pad
+        alpha = np.zeros((self.line_height, self.width(text)), dtype=np.float32)
+        cursor = 0
         for mask, advance in glyphs:
-            h, w = mask.shape
-            piece = alpha[pad : pad + h, cursor : cursor + w]
-            np.maximum(piece, mask[: piece.shape[0], : piece.shape[1]], out=piece)
+            piece = alpha[:, cursor : cursor + mask.shape[1]]
+            np.maximum(piece, mask[:, : piece.shape[1]], out=piece)
             cursor += advance
-        alpha = alpha[:, : x1 - x0, None]
-        box = frame[y0:y1, x0:x1].astype(np.float32) * 0.42  # dark translucent box
-        frame[y0:y1, x0:x1] = (box + (255.0 - box) * alpha).astype(np.uint8)
+        return alpha
+
+    def draw(
+        self,
+        frame: np.ndarray,
+        text: str,
+        left: int,
+        top: int,
+        rgb: Sequence[int],
+        *,
+        halo: Sequence[int] | None = None,
+        cache: bool = False,
+    ) -> None:
+        """Paint ``text`` with its top-left corner at ``(left, top)`` (in place, clipped).
+
+        ``halo``: a one-pixel outline of this colour first (labels over the scene).
+        ``cache``: keep the text's masks for the next call (labels that come back).
+        """
+        key = (text, halo is not None)
+        masks = self._sprites.get(key) if cache else None
+        if masks is None:
+            alpha = self.mask(text)
+            outline = None
+            if halo is not None:
+                outline = alpha.copy()
+                for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+                    np.maximum(outline, np.roll(alpha, (dy, dx), axis=(0, 1)), out=outline)
+            masks = (alpha, outline)
+            if cache:
+                self._sprites[key] = masks
+        alpha, outline = masks
+        if outline is not None and halo is not None:
+            paint(frame, outline, left, top, halo)
+        paint(frame, alpha, left, top, rgb)
+
+
+def paint(frame: np.ndarray, alpha: np.ndarray, left: int, top: int, rgb: Sequence[int]) -> None:
+    """Blend colour ``rgb`` with coverage ``alpha`` ``(h, w)`` at ``(left, top)`` (clipped)."""
+    height, width = frame.shape[:2]
+    x0, y0 = max(0, left), max(0, top)
+    x1, y1 = min(width, left + alpha.shape[1]), min(height, top + alpha.shape[0])
+    if x1 <= x0 or y1 <= y0:
+        return
+    a = alpha[y0 - top : y1 - top, x0 - left : x1 - left, None]
+    region = frame[y0:y1, x0:x1].astype(np.float32)
+    colour = np.asarray(rgb, dtype=np.float32)
+    frame[y0:y1, x0:x1] = (region + (colour - region) * a + 0.5).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class Strip:
+    """A prepared opaque strip: its image ``(h, W, 3)`` and its top row in the frame."""
+
+    image: np.ndarray
+    top: int
+
+    def draw(self, frame: np.ndarray) -> None:
+        """Copy the strip into ``frame`` (in place)."""
+        frame[self.top : self.top + self.image.shape[0]] = self.image
+
+
+class CaptionBar:
+    """The top bar: scenario, time, speed, and what the controller does, in words.
+
+    Args:
+      width: frame width (pixels).
+      size: font size (pixels).
+    """
+
+    def __init__(self, width: int, size: int) -> None:
+        self.text = TextPainter(size)
+        self.pad = max(3, size // 3)
+        self.height = self.text.line_height + 2 * self.pad
+        self._blank = np.empty((self.height, width, 3), dtype=np.uint8)
+        self._blank[:] = BAR_RGB
+        self.width = width
+
+    def fits(self, texts: Sequence[str]) -> bool:
+        """Whether every one of ``texts`` fits on the bar."""
+        return all(self.text.width(t) + 2 * self.pad <= self.width for t in texts)
+
+    def draw(self, frame: np.ndarray, left_text: str, right_text: str) -> None:
+        """The bar with ``left_text`` at the left and ``right_text`` flush right."""
+        bar = self._blank.copy()
+        self.text.draw(bar, left_text, self.pad, self.pad, TEXT_LIGHT)
+        right = self.width - self.pad - self.text.width(right_text)
+        self.text.draw(bar, right_text, right, self.pad, (255, 214, 102), cache=True)
+        frame[: self.height] = bar
+
+
+LEGEND_ITEMS = ("path", "C-space W_i", "obstacle", "trail", "robot", "grid 1 m")
+"""The legend's entries, in order (each with its swatch)."""
+
+
+def _swatch(kind: str, size: int) -> np.ndarray:
+    """An RGB swatch ``(size, 2 size, 3)`` on the legend's background."""
+    from PIL import Image, ImageDraw
+
+    scale = 4  # drawn large, then reduced: anti-aliased edges
+    w, h = 2 * size * scale, size * scale
+    image = Image.new("RGB", (w, h), LEGEND_RGB)
+    draw = ImageDraw.Draw(image)
+    mid = h // 2
+    if kind == "path":
+        for k in range(4):
+            x = (k + 0.5) * w / 4
+            r = h * 0.09
+            draw.rectangle([x - r, mid - r, x + r, mid + r], fill=PATH_RGB)
+    elif kind == "C-space W_i":
+        draw.ellipse([w * 0.05, h * 0.12, w * 0.95, h * 0.88], fill=CSPACE_RGB)
+    elif kind == "obstacle":
+        draw.ellipse([w * 0.05, h * 0.12, w * 0.95, h * 0.88], fill=CSPACE_RGB)
+        draw.ellipse([w * 0.25, h * 0.3, w * 0.75, h * 0.7], fill=OBSTACLE_RGB)
+    elif kind == "trail":
+        draw.line([(w * 0.05, mid + h * 0.15), (w * 0.95, mid - h * 0.15)], fill=(25, 90, 215),
+                  width=max(2, h // 6))  # fmt: skip
+    elif kind == "robot":
+        r = h * 0.42
+        cx = w / 2
+        draw.ellipse([cx - r, mid - r, cx + r, mid + r], fill=ROBOT_RGB)
+        r2 = r * 0.8
+        draw.ellipse([cx - r2, mid - r2, cx + r2, mid + r2], fill=ROBOT_TOP_RGB)
+        draw.rectangle([cx + r * 0.35, mid - r * 0.14, cx + r * 0.8, mid + r * 0.14], fill=NOSE_RGB)
+    elif kind == "grid 1 m":
+        light, dark = (229, 232, 237), (218, 221, 229)
+        cell = h // 2
+        for i in range(0, w, cell):
+            for j in range(0, h, cell):
+                colour = light if ((i // cell) + (j // cell)) % 2 == 0 else dark
+                draw.rectangle([i, j, i + cell - 1, j + cell - 1], fill=colour)
+    reduced = image.resize((2 * size, size), Image.Resampling.LANCZOS)
+    return np.asarray(reduced, dtype=np.uint8)
+
+
+def legend_strip(width: int, size: int) -> np.ndarray:
+    """The legend: swatches and names of what the video shows, ``(h, width, 3)`` uint8.
+
+    The entries flow into as many rows as ``width`` needs.
+    """
+    text = TextPainter(size)
+    pad = max(3, size // 3)
+    swatch = text.line_height
+    entries = []
+    for item in LEGEND_ITEMS:
+        entries.append((item, 2 * swatch + pad // 2 + text.width(item)))
+    rows: list[list[tuple[str, int]]] = [[]]
+    used = pad
+    for item, extent in entries:
+        if rows[-1] and used + extent + 2 * pad > width:
+            rows.append([])
+            used = pad
+        rows[-1].append((item, extent))
+        used += extent + 2 * pad
+    row_height = text.line_height + pad
+    strip = np.empty((len(rows) * row_height + pad, width, 3), dtype=np.uint8)
+    strip[:] = LEGEND_RGB
+    strip[0, :] = (200, 203, 210)  # a hairline above the legend
+    for index, row in enumerate(rows):
+        top = pad + index * row_height
+        total = sum(extent for _, extent in row) + 2 * pad * (len(row) - 1)
+        cursor = max(pad, (width - total) // 2)
+        for item, extent in row:
+            image = _swatch(item, swatch)
+            right = min(width, cursor + image.shape[1])
+            strip[top : top + swatch, cursor:right] = image[:, : right - cursor]
+            text.draw(strip, item, cursor + image.shape[1] + pad // 2, top, TEXT_DARK)
+            cursor += extent + 2 * pad
+    return strip
+
+
+def frame_box(frame: np.ndarray, left: int, top: int, width: int, height: int) -> None:
+    """A two-pixel border just outside the rectangle (in place, clipped)."""
+    rows, columns = frame.shape[:2]
+    x0, x1 = max(0, left - 2), min(columns, left + width + 2)
+    y0, y1 = max(0, top - 2), min(rows, top + height + 2)
+    frame[y0 : min(rows, top), x0:x1] = INSET_BORDER_RGB
+    frame[max(0, top + height) : y1, x0:x1] = INSET_BORDER_RGB
+    frame[y0:y1, x0 : min(columns, left)] = INSET_BORDER_RGB
+    frame[y0:y1, max(0, left + width) : x1] = INSET_BORDER_RGB

@@ -21,11 +21,14 @@ import selectors
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from patrolnav_mj.scenarios.render_settings import RenderSettings
 from patrolnav_mj.support import signals
 from patrolnav_mj.video.encoder import video_writer
 from patrolnav_mj.video.frames import FrameRenderer, RecordedRun
@@ -42,7 +45,7 @@ class SegmentJob:
     run: RecordedRun
     steps: np.ndarray
     path: str
-    settings: object
+    settings: RenderSettings
 
 
 def default_workers() -> int:
@@ -59,12 +62,16 @@ def worker_count(requested: int | None, frames: int) -> int:
     return max(1, min(workers, frames // MIN_FRAMES_PER_WORKER))
 
 
-def render_segment(job: SegmentJob, report: object = None) -> None:
+def _print_count(count: int) -> None:
+    print(count, flush=True)
+
+
+def render_segment(job: SegmentJob, report: Callable[[int], object] | None = None) -> None:
     """Render and encode one range of frames, calling ``report(n)`` every 10 frames.
 
     The default report prints ``n`` on a line, which the parent of a worker reads.
     """
-    report = report or (lambda n: print(n, flush=True))
+    report = report or _print_count
     renderer = FrameRenderer(job.run, job.settings)
     try:
         with video_writer(Path(job.path), job.settings) as writer:
@@ -98,17 +105,17 @@ def concatenate(segments: list[Path], output: Path) -> None:
 
 
 def render_parallel(
-    run: object,
+    run: RecordedRun,
     steps: np.ndarray,
     output: Path,
-    settings: object,
+    settings: RenderSettings,
     workers: int,
     *,
     progress: bool = False,
 ) -> None:
-    """Render ``steps`` of ``run`` with ``workers`` processes into the path ``output``.
+    """Render ``steps`` ``(N,)`` (logged step per frame) of ``run`` with ``workers`` processes.
 
-    ``run`` is a :class:`~patrolnav_mj.video.frames.RecordedRun`.
+    The segments are joined into the path ``output``.
     """
     chunks = [c for c in np.array_split(np.asarray(steps), workers) if len(c)]
     environment = dict(os.environ, LP_NUM_THREADS=str(max(1, default_workers() // len(chunks))))
@@ -148,7 +155,7 @@ def render_parallel(
         concatenate([Path(job.path) for job in jobs], output)
 
 
-def _follow(processes: list, bar: object) -> None:
+def _follow(processes: list[subprocess.Popen[str]], bar: Any) -> None:
     """Wait for the workers, advancing the progress bar; raise if one failed."""
     selector = selectors.DefaultSelector()
     for process in processes:
@@ -156,7 +163,8 @@ def _follow(processes: list, bar: object) -> None:
     open_streams = len(processes)
     while open_streams:
         for key, _ in selector.select(timeout=1.0):
-            line = key.fileobj.readline()
+            stream: Any = key.fileobj
+            line = stream.readline()
             if not line:
                 selector.unregister(key.fileobj)
                 open_streams -= 1
@@ -170,7 +178,7 @@ def _follow(processes: list, bar: object) -> None:
             raise signals.translate(failure)
 
 
-def _bar(total: int, enabled: bool):  # noqa: ANN202
+def _bar(total: int, enabled: bool) -> Any:
     if not enabled:
         return None
     from tqdm import tqdm

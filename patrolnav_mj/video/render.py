@@ -12,6 +12,7 @@ import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,9 +40,9 @@ class RenderReport:
 
 
 def render_frames(
-    renderer: FrameRenderer, steps: Sequence[int], *, progress: bool, label: str
+    renderer: FrameRenderer, steps: Sequence[int] | np.ndarray, *, progress: bool, label: str
 ) -> Iterator[np.ndarray]:
-    """Yield the frames of ``steps`` with a progress bar (frames done, time left)."""
+    """Yield the frames ``(H, W, 3)`` uint8 of logged ``steps`` with a progress bar."""
     bar = None
     if progress:
         from tqdm import tqdm
@@ -70,7 +71,7 @@ def render_video(
     *,
     duration: float | None = None,
     progress: bool = False,
-    rollout_result: object | None = None,
+    rollout_result: Any | None = None,
     workers: int | None = 1,
 ) -> RenderReport:
     """Simulate a scenario in MuJoCo and write its video to ``output`` (atomically).
@@ -119,3 +120,36 @@ def render_video(
         fps=settings.fps,
         duration_s=len(steps) / settings.fps,
     )
+
+
+def render_still(
+    problem: ResolvedScenario,
+    output: str | Path,
+    time_s: float,
+    settings: RenderSettings | None = None,
+    *,
+    rollout_result: Any | None = None,
+) -> Path:
+    """Write the frame of simulated time ``time_s`` (s) as a PNG (atomically).
+
+    The frame is what the video shows at that time (the trail so far, the inset,
+    the caption and the legend). ``rollout_result``: a rollout with recorded states
+    (default: simulate up to ``time_s``).
+    """
+    from PIL import Image
+
+    from patrolnav_mj.mujoco.rollout import rollout
+
+    settings = settings or settings_from_scenario(problem)
+    result = rollout_result or rollout(problem, record_states=True)
+    run = RecordedRun.of(problem, result)
+    step = int(np.clip(np.searchsorted(result.t, time_s - 1e-9), 0, len(result.t) - 1))
+    renderer = FrameRenderer(run, settings)
+    try:
+        frame = renderer.render(step)
+    finally:
+        renderer.close()
+    target = Path(output)
+    with atomic_path(target) as temporary:
+        Image.fromarray(frame).save(temporary, format="PNG", optimize=True)
+    return target
