@@ -106,9 +106,9 @@ def simulate(problem: Any, spec: SweepSpec) -> Metrics:
         from controllers.sim.kinematic import kinematic_outcome_metrics
 
         return kinematic_outcome_metrics(problem, model=spec.model)
-    from patrolnav_mj.mujoco.rollout import rollout
+    from patrolnav_mj.sweeps.fast_rollout import fast_rollout
 
-    return rollout(problem).metrics
+    return fast_rollout(problem).metrics
 
 
 def run_chunk(runs: tuple[Run, ...], spec: SweepSpec) -> list[dict[str, Any]]:
