@@ -250,46 +250,56 @@ def mujoco_channels(result: RolloutResult) -> tuple[list[str], list[np.ndarray]]
 
 
 def figures(args: argparse.Namespace) -> int:
-    """``patrolnav figures``: the paper-style PNGs of a kinematic run."""
+    """``patrolnav figures``: the paper-style figures of a kinematic (and MuJoCo) run."""
     from controllers.sim.kinematic import run_kinematic
-    from patrolnav_mj.figures.plots import barrier_lyapunov_figure, trajectory_figure
+    from patrolnav_mj.figures.plots import (
+        FigureOptions,
+        barrier_lyapunov_figure,
+        kinematic_run,
+        mujoco_run,
+        trajectory_figure,
+    )
     from patrolnav_mj.scenarios.files import load_scenario
     from patrolnav_mj.scenarios.validation import validated_problem
+    from patrolnav_mj.support.atomic import check_output_target
 
+    options = FigureOptions(format=args.format, dpi=args.dpi)
     folder = Path(args.output)
     if folder.exists() and not folder.is_dir():
         raise InputError(f"{folder}: not a folder")
+    if args.duration is not None and not (0 < args.duration <= 3600):
+        raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
     scenario = load_scenario(args.scenario)
     problem = validated_problem(scenario, source=args.scenario)
+    targets = [
+        folder / f"{scenario.name}-{kind}.{options.format}" for kind in ("trajectory", "beta-V")
+    ]
     folder.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be good
-    result = run_kinematic(problem, duration=args.duration)
-    trajectory = result.trajectory
-    extra = []
+    for target in targets:
+        check_output_target(target, inputs=[args.scenario])
+    runs = [kinematic_run(run_kinematic(problem, duration=args.duration))]
     if args.mujoco:
         from patrolnav_mj.mujoco.rollout import rollout
 
-        physical = rollout(problem, duration=args.duration, progress=True)
-        extra.append(("MuJoCo robot (controlled point)", physical.positions))
-    written = [
-        trajectory_figure(
-            problem,
-            trajectory.t,
-            trajectory.positions,
-            trajectory.modes,
-            folder / f"{scenario.name}-trajectory.png",
-            title=f"{scenario.name}: trajectory of (17) from x0 = {problem.start_point}",
-            extra=extra,
-        ),
-        barrier_lyapunov_figure(
-            problem,
-            trajectory.t,
-            trajectory.positions,
-            folder / f"{scenario.name}-beta-V.png",
-            title=f"{scenario.name}: barrier beta and Lyapunov V along the run",
-        ),
-    ]
-    for path in written:
-        print(path)
+        runs.append(mujoco_run(rollout(problem, duration=args.duration, progress=True)))
+    start = problem.start_point
+    trajectory = trajectory_figure(
+        problem,
+        runs,
+        targets[0],
+        title=f"{scenario.name}: trajectory from x0 = ({start[0]:g}, {start[1]:g}) m",
+        options=options,
+    )
+    curves, check = barrier_lyapunov_figure(
+        problem,
+        runs,
+        targets[1],
+        title=f"{scenario.name}: barrier beta and Lyapunov V along the run",
+        options=options,
+    )
+    print(trajectory)
+    print(curves)
+    print(check.sentence())
     return 0
 
 

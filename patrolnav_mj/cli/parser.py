@@ -227,10 +227,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     figures = sub.add_parser(
         "figures",
-        help="PNG plots in the spirit of the paper's Figs. 1-7",
+        help="plots in the spirit of the paper's Figs. 1-7 (PNG, PDF or SVG)",
         description=(
-            "Write <scenario>-trajectory.png (path V, obstacles W_i, the set Lambda of (16), "
-            "the trajectory) and <scenario>-beta-V.png (beta and V = p^2/100 along the run)."
+            "Write <scenario>-trajectory.<fmt> (the path V, the C-space obstacles W_i with "
+            "the physical obstacles inside, the set Lambda of (16), the trajectory and its "
+            "sliding arcs; metres) and <scenario>-beta-V.<fmt> (beta and V = p^2/100 along "
+            "the run: the whole run on a linear time axis, the first instants on a log one; "
+            "V on a log axis clipped at the integrator's precision), and say whether V "
+            "decreases monotonically within that precision."
         ),
     )
     figures.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
@@ -241,7 +245,12 @@ def build_parser() -> argparse.ArgumentParser:
     figures.add_argument(
         "--mujoco",
         action="store_true",
-        help="also simulate in MuJoCo and draw the robot's controlled point beside the orbit",
+        help="also simulate in MuJoCo and draw the robot's controlled point beside the orbit, "
+        "and its beta and V beside the kinematic ones",
+    )
+    figures.add_argument("--format", default="png", metavar="FMT", help="png (default), pdf or svg")
+    figures.add_argument(
+        "--dpi", type=int, default=200, metavar="N", help="resolution of PNGs (50-1200; 200)"
     )
     figures.set_defaults(handler=commands.figures)
 

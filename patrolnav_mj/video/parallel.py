@@ -159,8 +159,9 @@ def _follow(processes: list[subprocess.Popen[str]], bar: Any) -> None:
     """Wait for the workers, advancing the progress bar; raise if one failed."""
     selector = selectors.DefaultSelector()
     for process in processes:
-        selector.register(process.stdout, selectors.EVENT_READ)
-    open_streams = len(processes)
+        if process.stdout is not None:  # started with stdout=PIPE: always
+            selector.register(process.stdout, selectors.EVENT_READ)
+    open_streams = len(selector.get_map())
     while open_streams:
         for key, _ in selector.select(timeout=1.0):
             stream: Any = key.fileobj
