@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import sympy as sp
 from sympy import QQ
@@ -235,7 +236,7 @@ def _leading_position(vector: Sequence[sp.Expr]) -> int:
 
 
 def _reduced_basis_with_relations(
-    ring: object, columns: list[Vector], s: int, n: int
+    ring: Any, columns: list[Vector], s: int, n: int
 ) -> tuple[list[Vector], list[Vector]]:
     """Reduced monic Groebner basis of ``<columns>`` with each element's coefficients.
 
@@ -300,7 +301,7 @@ def _tail_reduce(element, phantom, others, order, domain):  # noqa: ANN001, ANN2
 
 
 def _tangent_syzygies(
-    ring: object, jacobian: sp.Matrix, columns: list[Vector], s: int, n: int
+    ring: Any, jacobian: sp.Matrix, columns: list[Vector], s: int, n: int
 ) -> sp.Matrix:
     """Columns spanning ``Syz(dp/dx)``: reduced monic basis, oriented for curves."""
     syzygies = ring.free_module(s).submodule(*columns).syzygy_module(order="ilex", TOP=False)
@@ -336,15 +337,15 @@ def _typical_sign(expression: sp.Expr, symbols: set[sp.Symbol]) -> int:
     """
     if expression == 0:
         return 0
-    symbols = sorted(expression.free_symbols, key=str)
-    if not symbols:
+    ordered = sorted(expression.free_symbols, key=str)
+    if not ordered:
         return 1 if expression > 0 else -1
-    function = sp.lambdify(symbols, expression, modules="math")
+    function = sp.lambdify(ordered, expression, modules="math")
     total = 0.0
     for k in range(1, 200):
         point = [
             3.0 * (2.0 * ((k * (0.5 + 0.6180339887 * (m + 1))) % 1.0) - 1.0)
-            for m in range(len(symbols))
+            for m in range(len(ordered))
         ]
         total += 1.0 if function(*point) > 0 else -1.0
     return 1 if total >= 0 else -1

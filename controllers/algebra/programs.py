@@ -8,6 +8,14 @@ package built itself (from :mod:`controllers.algebra.expressions` or from sympy'
 algebra), never user text, so the generated code only contains numbers, the
 declared variable names and arithmetic.
 
+Besides arithmetic and ``sqrt``, the expressions of a star-shaped path
+(:mod:`controllers.algebra.star_paths`) hold ``atan2`` and *program functions*
+(:class:`ProgramFunction`: its radius ``r(theta)`` and derivatives, opaque to
+sympy, which differentiates them by ``fdiff``): each carries a Python, a numpy
+and a C implementation written as the same sequence of floating-point operations,
+so that the scalar program and the C still agree bit for bit (``atan2``, ``cos``,
+``sin`` are ``libm``'s in both).
+
 The scalar function is printed from the same sub-expression program as the C
 of :mod:`controllers.robots.c_controller` (:func:`cse_program`), with floats printed
 exactly (``repr``: 17 digits; sympy's Python printer keeps 15, which moves
@@ -51,8 +59,47 @@ def cse_program(
     return inputs, replacements, outputs
 
 
+class ProgramFunction(sp.Function):
+    """A function of one real argument that generated programs call by name.
+
+    Subclasses (made per use, e.g. :func:`controllers.algebra.star_paths.radius_function`)
+    set the class attributes below; sympy treats an application as an opaque
+    function (``fdiff`` gives its derivative) and common sub-expression elimination
+    shares it. The three implementations must perform the same floating-point
+    operations in the same order (the Python and C programs then agree bit for bit).
+
+    Attributes:
+      python: ``float -> float`` (the scalar program).
+      vector: ``ndarray -> ndarray`` elementwise (numpy programs).
+      c_source: the C definition ``static double NAME(double t) { ... }`` (``libm`` only).
+    """
+
+    python: Callable[[float], float]
+    vector: Callable[[np.ndarray], np.ndarray]
+    c_source: str = ""
+
+    @classmethod
+    def eval(cls, argument: sp.Expr) -> sp.Expr | None:
+        """Never evaluated symbolically (numbers are left to :meth:`_eval_evalf`)."""
+        return None
+
+
+def program_functions(expressions: Sequence[sp.Expr]) -> dict[str, type[ProgramFunction]]:
+    """The :class:`ProgramFunction` classes applied in ``expressions``, by name (sorted)."""
+    found: dict[str, type[ProgramFunction]] = {}
+    for expression in expressions:
+        for application in sp.sympify(expression).atoms(ProgramFunction):
+            found[type(application).__name__] = type(application)
+    return dict(sorted(found.items()))
+
+
 class _ExactPythonPrinter(PythonCodePrinter):
     """Python printer with exact floats and squares as products (see the module docstring)."""
+
+    def _print_Function(self, expr: sp.Expr) -> str:
+        if isinstance(expr, ProgramFunction):
+            return f"{type(expr).__name__}({self._print(expr.args[0])})"
+        return super()._print_Function(expr)
 
     def _print_Float(self, expr: sp.Float) -> str:
         return repr(float(expr))
@@ -74,7 +121,16 @@ def scalar_program(
     for symbol, expression in replacements:
         lines.append(f"    {symbol} = {printer.doprint(expression)}")
     lines.append("    return (" + "".join(f"{printer.doprint(e)}, " for e in outputs) + ")")
-    namespace: dict[str, object] = {"math": math, "sqrt": math.sqrt}
+    namespace: dict[str, object] = {
+        "math": math,
+        "sqrt": math.sqrt,
+        # star-shaped paths (controllers.algebra.star_paths): libm's, as the C program's
+        "atan2": math.atan2,
+        "cos": math.cos,
+        "sin": math.sin,
+    }
+    for name, function in program_functions(outputs + [e for _, e in replacements]).items():
+        namespace[name] = function.python
     code = compile("\n".join(lines), "<patrolnav scalar program>", "exec")
     exec(code, namespace)  # our own printed expression trees (numbers and arithmetic only)
     return namespace["scalar"]  # type: ignore[return-value]
@@ -102,7 +158,9 @@ class CompiledArray:
             flat = [array[index] for index in itertools.product(*map(range, self.shape))]
         self.variables = tuple(variables)
         self.expressions = tuple(flat)
-        self._vector = sp.lambdify(self.variables, flat, modules="numpy", cse=True)
+        functions = {name: f.vector for name, f in program_functions(flat).items()}
+        modules: object = [functions, "numpy"] if functions else "numpy"
+        self._vector = sp.lambdify(self.variables, flat, modules=modules, cse=True)
         self._scalar = scalar_program(flat, self.variables)
         self._jacobian: CompiledArray | None = None
 

@@ -22,6 +22,27 @@ printed (``delta = 1``, ``u_p = 1``) and ``f`` is eq. (12) for the circle.
 Along every branch ``dp/dt = dp/dx . F0 = -F_SCALE delta Lambda p`` because
 ``g`` is tangent: the switching never changes how fast the path is approached.
 
+Speed (``[control] speed = v``, ``docs/paths.md``): a state-dependent patrol
+parameter ``u_p(x)`` of eq. (6) that makes
+
+    F0 = delta f_n + v omega g / |g|,
+    f_n   = (dp/dx . f) grad p / |grad p|^2 = -Lambda p grad p / |grad p|^2   (f's normal part)
+    omega = |grad p|^2 / (|grad p|^2 + (p / SPEED_TAPER)^2)                   (1 on the path)
+
+i.e. ``u_p(x) = (v omega - delta f . g / |g|) / |g|`` (``f`` is only defined modulo
+``g``: the family (6) is the same). Along the path ``f = K = 0`` and ``omega = 1``: the
+controlled point runs at exactly ``|v|`` (along ``g`` for ``v > 0``), and near it the
+tangential speed is ``|v| omega``, whatever the representative ``f``. Since
+``dp/dx . g = 0`` and ``dp/dx . f_n = dp/dx . f``, the law ``dp/dt = -F_SCALE delta
+Lambda p`` is unchanged. Everywhere ``|F0 - delta f_n| = |v| omega <= |v|`` and
+``|f_n| <= |f|``; near a singular point ``x*`` off the path (``grad p = 0``, ``p != 0``)
+``|v| omega <= |v| SPEED_TAPER^2 |grad p|^2 / p^2 -> 0`` and ``f_n -> 0``, so the field
+is continuous there and ``x*`` stays an equilibrium.
+
+The path's fields come from a :class:`~controllers.algebra.path_synthesis.PathSynthesis`:
+Algorithm 1 for a polynomial, or the radial map of a star-shaped curve
+(:mod:`controllers.algebra.star_paths`).
+
 The scalar evaluator is generated once from the exact sympy expressions
 (``lambdify`` with common sub-expression elimination, ``math`` module) and is
 the fast path used at every control step.
@@ -36,8 +57,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from controllers.algebra.algorithm1 import Synthesis
 from controllers.algebra.expressions import parse_polynomial
+from controllers.algebra.path_synthesis import PathSynthesis
 from controllers.algebra.programs import CompiledArray
 from controllers.fields.switching_law import (
     DEFAULT_BUFFER_M,
@@ -51,6 +72,13 @@ from controllers.support.errors import InputError
 
 F_SCALE = 2
 """``f`` of the closed loop is ``F_SCALE`` times Algorithm 1's ``f`` (eq. (12) for the circle)."""
+
+SPEED_TAPER = 1.0
+"""``d_0`` (path units) of the speed law: the patrol term is ``v / (1 + (d / d_0)^2)`` at a
+first-order distance ``d = |p| / |grad p|`` from the path (exactly ``v`` on it)."""
+
+MAX_SPEED = 1e3
+"""Largest accepted ``|speed|`` (path units per time unit)."""
 
 FIELD_OUTPUTS = (
     "F0x",
@@ -105,6 +133,10 @@ class SupervisoryField:
       synthesis: Algorithm 1 output for a planar curve (``n = 2``, ``s = 1``, one ``g`` column).
       obstacles: the C-space ellipses.
       u_p: patrol speed parameter of eq. (6) (path units per time unit on the unit circle).
+      speed: ``None`` (default: the paper's constant ``u_p``), or the patrol speed ``v``
+        (path units per time unit; m/s in MuJoCo): ``u_p`` is replaced by
+        ``u_p(x) = v omega(x) / |g(x)|`` (module docstring) and the path is patrolled at
+        exactly ``|v|``, along ``g`` for ``v > 0``.
       delta: ``delta(x) > 0`` of eq. (6): a positive number or a polynomial expression text
         in the path variables (Remark 2); checked positive wherever it is evaluated.
       avoidance: ``False`` forces ``beta = 0`` (a negative control: the obstacles are
@@ -117,10 +149,11 @@ class SupervisoryField:
 
     def __init__(
         self,
-        synthesis: Synthesis,
+        synthesis: PathSynthesis,
         obstacles: Sequence[Ellipse],
         *,
         u_p: float = 1.0,
+        speed: float | None = None,
         delta: float | str = 1.0,
         avoidance: bool = True,
         rule: str = "robust",
@@ -136,6 +169,8 @@ class SupervisoryField:
             raise InputError("the path has no single tangent direction g (Syz(dp/dx) rank != 1)")
         if not np.isfinite(u_p):
             raise InputError(f"u_p must be finite (got {u_p})")
+        if speed is not None and not (math.isfinite(speed) and 0 < abs(speed) <= MAX_SPEED):
+            raise InputError(f"speed must be nonzero with |speed| <= {MAX_SPEED:g} (got {speed})")
         if rule not in RULES:
             raise InputError(f"rule must be one of {', '.join(RULES)} (got {rule!r})")
         if not (math.isfinite(safety_buffer) and 0 < safety_buffer <= 10):
@@ -145,6 +180,8 @@ class SupervisoryField:
         self.synthesis = synthesis
         self.obstacles = tuple(obstacles)
         self.u_p = float(u_p)
+        self.speed = None if speed is None else float(speed)
+        """The patrol speed ``v`` of the speed law, or ``None`` (the constant ``u_p``)."""
         self.avoidance = avoidance
         x, y = synthesis.variables
         self.delta_expression = self._delta_expression(delta, synthesis.variables)
@@ -157,7 +194,10 @@ class SupervisoryField:
         )
         grad_beta = [sp.diff(beta, x), sp.diff(beta, y)]
         phi = grad_beta[0] * g[0] + grad_beta[1] * g[1]
-        F0 = [self.delta_expression * f[k] + self.u_p * g[k] for k in range(2)]
+        if self.speed is None:
+            F0 = [self.delta_expression * f[k] + self.u_p * g[k] for k in range(2)]
+        else:
+            F0 = speed_field(p, f, g, self.delta_expression, synthesis.variables, self.speed)
         K = [beta * p**2 * g[k] for k in range(2)]
         avoiding = avoidance and bool(self.obstacles)
         shielding = SafetyFilter.for_obstacles(self.obstacles, safety_buffer, safety_rate)
@@ -202,7 +242,7 @@ class SupervisoryField:
         everywhere and there is no switching curve to locate."""
         self.has_switching = avoiding and not self.phi_vanishes
         self.rule = rule
-        self.commit_sign = commit_sign(self.u_p)
+        self.commit_sign = commit_sign(self.u_p if self.speed is None else self.speed)
 
     @staticmethod
     def _delta_expression(delta: float | str, variables: Sequence[sp.Symbol]) -> sp.Expr:
@@ -238,6 +278,37 @@ class SupervisoryField:
         """The right-hand side of (17) with the sign of rule (14) (no sliding, no filter)."""
         values = self.values(point)
         return values.field(values.rule_sigma if self.has_switching else 1)
+
+
+def speed_field(
+    p: sp.Expr,
+    f: Sequence[sp.Expr],
+    g: Sequence[sp.Expr],
+    delta: sp.Expr,
+    variables: Sequence[sp.Symbol],
+    speed: float,
+) -> list[sp.Expr]:
+    """``F0 = delta f_n + v omega g / |g|`` of the speed law (module docstring), 2 entries.
+
+    Args:
+      p: the path function.
+      f: the closed loop's ``f`` (``F_SCALE`` times the synthesis' ``f``).
+      g: the tangent field.
+      delta: ``delta(x) > 0``.
+      variables: ``(x, y)``.
+      speed: ``v`` (path units per time unit).
+
+    ``omega = |grad p|^2 / (|grad p|^2 + (p / SPEED_TAPER)^2)`` is 1 on the path and in
+    ``[0, 1]`` everywhere, so the patrol term has magnitude ``|v| omega <= |v|``.
+    """
+    x, y = variables
+    gradient = [sp.diff(p, x), sp.diff(p, y)]
+    gradient2 = gradient[0] ** 2 + gradient[1] ** 2
+    taper = sp.Float(1.0 / SPEED_TAPER**2) if SPEED_TAPER != 1.0 else sp.Integer(1)
+    length = sp.sqrt(g[0] ** 2 + g[1] ** 2)
+    patrol = sp.Float(speed) * gradient2 / (length * (gradient2 + taper * p**2))
+    normal = (gradient[0] * f[0] + gradient[1] * f[1]) / gradient2
+    return [delta * normal * gradient[k] + patrol * g[k] for k in range(2)]
 
 
 def _vanishes_identically(

@@ -12,16 +12,20 @@ import math
 
 import numpy as np
 
-from controllers.algebra.algorithm1 import Synthesis
+from controllers.algebra.path_synthesis import PathSynthesis
 from controllers.algebra.programs import CompiledArray
 
 _NEWTON_STEPS = 30
 
 
 class PathGeometry:
-    """Numeric geometry of a planar path ``p(x, y) = 0`` (``s = 1``, ``n = 2``)."""
+    """Numeric geometry of a planar path ``p(x, y) = 0`` (``s = 1``, ``n = 2``).
 
-    def __init__(self, synthesis: Synthesis) -> None:
+    ``synthesis``: Algorithm 1's, or a star-shaped path's (the same ``p`` and ``g`` the
+    closed loop uses).
+    """
+
+    def __init__(self, synthesis: PathSynthesis) -> None:
         self._p = CompiledArray(synthesis.p[0], synthesis.variables)
         self._grad = self._p.jacobian()
         self._g = CompiledArray(list(synthesis.g[:, 0]), synthesis.variables)

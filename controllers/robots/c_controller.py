@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 from sympy.printing.c import C99CodePrinter
 
-from controllers.algebra.programs import cse_program
+from controllers.algebra.programs import ProgramFunction, cse_program, program_functions
 from controllers.fields.supervisory import FIELD_OUTPUTS, SupervisoryField
 from controllers.fields.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION, NORMAL_RATE
 from controllers.robots.c_build import compile_library
@@ -225,19 +225,32 @@ LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
 """Columns of the trajectory log the callback fills (one row per physics step)."""
 
 
+class _FieldPrinter(C99CodePrinter):
+    """sympy's C99 printer; a :class:`~controllers.algebra.programs.ProgramFunction` by name."""
+
+    def _print_Function(self, expr: object) -> str:
+        if isinstance(expr, ProgramFunction):
+            return f"{type(expr).__name__}({self._print(expr.args[0])})"
+        return super()._print_Function(expr)
+
+
 def field_source(controller: PatrolController) -> str:
     """C source of ``static void field(double x, double y, double *out)`` (``FIELD_OUTPUTS``).
 
     Printed from :func:`controllers.algebra.programs.cse_program`, the program the Python
-    controller's scalar field is printed from too (bit-identical values).
+    controller's scalar field is printed from too (bit-identical values). The program
+    functions it calls (a star-shaped path's radius, :mod:`controllers.algebra.star_paths`)
+    are defined before it, from their own C sources.
     """
     field = controller.field
     inputs, replacements, reduced = cse_program(
         list(field._compiled.expressions), field.synthesis.variables
     )
-    printer = C99CodePrinter()
+    printer = _FieldPrinter()
     arguments = ", ".join(f"double {symbol}" for symbol in inputs)
-    lines = [f"static void field({arguments}, double *out) {{"]
+    functions = program_functions([*reduced, *(e for _, e in replacements)])
+    lines = [function.c_source for function in functions.values()]
+    lines.append(f"static void field({arguments}, double *out) {{")
     for symbol, expression in replacements:
         lines.append(f"  const double {symbol} = {printer.doprint(expression)};")
     for index, expression in enumerate(reduced):

@@ -16,13 +16,40 @@ from dataclasses import dataclass, field
 
 from controllers.fields.switching_law import DEFAULT_BUFFER_M, DEFAULT_SAFETY_RATE
 
+DEFAULT_PATH_EXPRESSIONS = ("x^2 + y^2 - 1",)
+"""The path when a scenario gives none: the paper's unit circle."""
+
 
 @dataclass(frozen=True)
 class PathConfig:
-    """The patrol path ``V = V(p_1, .., p_s)``: expressions and their variables (in order)."""
+    """The patrol path, in one of three forms (``docs/paths.md``).
 
-    expressions: tuple[str, ...] = ("x^2 + y^2 - 1",)
+    Attributes:
+      expressions: ``V = V(p_1, .., p_s)``: polynomial texts (Algorithm 1).
+      variables: the path variables, in order (also the variables of the obstacles'
+        ``w`` and of ``delta``).
+      waypoints: ``((x, y), ...)`` (path units), at least 4: the smooth star-shaped
+        closed curve through them in this order (either orientation), patrolled through
+        the radial map of Proposition 1; ``None`` for a polynomial path.
+      radius_fourier: ``(a0, a1, b1, a2, b2, ...)`` (path units): the star-shaped curve
+        ``|x - c| = a0 + sum_k a_k cos k theta + b_k sin k theta``; ``None`` otherwise.
+      center: ``c`` of the radial map (path units) for ``waypoints`` (default: the
+        polygon's area centroid) or ``radius_fourier`` (default ``(0, 0)``).
+
+    ``waypoints`` and ``radius_fourier`` exclude each other and ``expressions`` (which
+    then keeps its default).
+    """
+
+    expressions: tuple[str, ...] = DEFAULT_PATH_EXPRESSIONS
     variables: tuple[str, ...] = ("x", "y")
+    waypoints: tuple[tuple[float, float], ...] | None = None
+    radius_fourier: tuple[float, ...] | None = None
+    center: tuple[float, float] | None = None
+
+    @property
+    def star_shaped(self) -> bool:
+        """Whether the path is a star-shaped curve (waypoints or ``radius_fourier``)."""
+        return self.waypoints is not None or self.radius_fourier is not None
 
 
 @dataclass(frozen=True)
@@ -62,6 +89,11 @@ class ControlConfig:
 
     Attributes:
       u_p: patrol parameter of eq. (6).
+      speed: ``None`` (the paper's constant ``u_p``), or the patrol speed ``v`` (path units
+        per time unit: m/s in MuJoCo): the path is patrolled at exactly ``|v|`` (along
+        ``g``, counterclockwise, for ``v > 0``) with the state-dependent
+        ``u_p(x) = v omega(x) / |g(x)|`` (``docs/paths.md``). Excludes ``u_p``, which then
+        keeps its default.
       delta: ``delta > 0``: a number or a polynomial expression (Remark 2).
       avoidance: ``False`` sets ``beta = 0`` (negative control).
       speed_limit: kinematic mode only: scale the command to at most this speed
@@ -75,6 +107,7 @@ class ControlConfig:
     """
 
     u_p: float = 1.0
+    speed: float | None = None
     delta: float | str = 1.0
     avoidance: bool = True
     speed_limit: float | None = None

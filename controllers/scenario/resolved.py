@@ -1,8 +1,11 @@
 """A scenario resolved once into the objects every consumer shares.
 
-:func:`resolve` parses the path and the obstacles, runs Algorithm 1, builds the
-C-space and the physical ellipses, the supervisory closed loop (17) and the
-start checks, and returns one frozen :class:`ResolvedScenario`. Validation
+:func:`resolve` parses the path and the obstacles, runs Algorithm 1 (or, for a
+path given by waypoints or ``radius_fourier``, builds the star-shaped curve and
+its pulled-back circle fields: :mod:`controllers.geometry.closed_curves`,
+:mod:`controllers.algebra.star_paths`), builds the C-space and the physical
+ellipses, the supervisory closed loop (17) and the start checks, and returns one
+frozen :class:`ResolvedScenario`. Validation
 (:mod:`patrolnav_mj.scenarios.validation`) adds the certified path samples; the
 MuJoCo scene, the rollout, the dm_control environment, the kinematic simulator,
 the videos and the figures read it and recompute none of it.
@@ -21,9 +24,12 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from controllers.algebra.algorithm1 import Synthesis, synthesize
+from controllers.algebra.algorithm1 import synthesize
 from controllers.algebra.expressions import parse_polynomial, parse_variables
+from controllers.algebra.path_synthesis import PathSynthesis
+from controllers.algebra.star_paths import FourierRadius, star_synthesis
 from controllers.fields.supervisory import SupervisoryField
+from controllers.geometry.closed_curves import curve_from_fourier, curve_from_waypoints
 from controllers.geometry.footprint import (
     enclosing_cspace_ellipse,
     physical_obstacle,
@@ -31,7 +37,13 @@ from controllers.geometry.footprint import (
 )
 from controllers.geometry.obstacles import Ellipse
 from controllers.geometry.path import PathGeometry
-from controllers.scenario.config import ObstacleConfig, RobotConfig, Scenario
+from controllers.scenario.config import (
+    DEFAULT_PATH_EXPRESSIONS,
+    ObstacleConfig,
+    PathConfig,
+    RobotConfig,
+    Scenario,
+)
 from controllers.support.errors import InputError
 
 SINGULAR_START_DISTANCE = 0.01
@@ -45,8 +57,9 @@ class ResolvedScenario:
     Attributes:
       scenario: the configuration.
       variables: the path's symbols ``(x, y)``.
-      polynomials: the parsed path polynomials ``p_i`` (one for the closed loop).
-      synthesis: Algorithm 1's output for the path.
+      polynomials: the parsed path polynomials ``p_i`` (one for the closed loop); for a
+        star-shaped path, its (non-polynomial) ``p`` of :mod:`controllers.algebra.star_paths`.
+      synthesis: Algorithm 1's output for the path, or the star-shaped path's fields.
       obstacles: the C-space ellipses ``W_i`` (``space = "physical"`` ones already grown).
       field: the supervisory closed loop (17).
       geometry: distance/tangent helpers for metrics.
@@ -54,17 +67,21 @@ class ResolvedScenario:
         inside or too close to a ``W_i``, or next to the singular set.
       path_samples: points ``(M, 2)`` of the real path (m), certified by validation
         (:func:`patrolnav_mj.scenarios.path_checks.analyse_path`); ``None`` until then.
+      curve: the star-shaped curve ``|x - c| = r(theta)`` of a path given by waypoints or
+        ``radius_fourier`` (checked closed, simple, regular when built); ``None`` for a
+        polynomial path.
     """
 
     scenario: Scenario
     variables: tuple[sp.Symbol, ...]
     polynomials: tuple[sp.Expr, ...]
-    synthesis: Synthesis
+    synthesis: PathSynthesis
     obstacles: tuple[Ellipse, ...]
     field: SupervisoryField
     geometry: PathGeometry
     start_problems: tuple[str, ...] = ()
     path_samples: np.ndarray | None = None
+    curve: FourierRadius | None = None
 
     @property
     def start_point(self) -> tuple[float, float]:
@@ -126,6 +143,38 @@ def obstacle_ellipse(
     raise InputError(f"obstacle {config.name!r}: space must be 'cspace' or 'physical'")
 
 
+def path_variables(path: PathConfig) -> tuple[sp.Symbol, ...]:
+    """The path's variables, parsed (errors name the key)."""
+    try:
+        return parse_variables(path.variables)
+    except InputError as error:
+        raise InputError(f"path.variables: {error}") from None
+
+
+def check_path_form(path: PathConfig) -> None:
+    """One form of path: expressions, waypoints or ``radius_fourier`` (``center``: the last two).
+
+    Raises:
+      InputError: two forms given, or ``center`` without a star-shaped form.
+    """
+    if path.waypoints is not None and path.radius_fourier is not None:
+        raise InputError("path: give waypoints or radius_fourier, not both")
+    if path.star_shaped and tuple(path.expressions) != DEFAULT_PATH_EXPRESSIONS:
+        given = "waypoints" if path.waypoints is not None else "radius_fourier"
+        raise InputError(f"path: give expressions or {given}, not both")
+    if path.center is not None and not path.star_shaped:
+        raise InputError("path.center: only applies to waypoints and radius_fourier paths")
+
+
+def star_curve(path: PathConfig) -> FourierRadius:
+    """The star-shaped curve of a waypoints or ``radius_fourier`` path (checked, keys named)."""
+    if path.waypoints is not None:
+        return curve_from_waypoints(path.waypoints, path.center)
+    if path.radius_fourier is None:
+        raise InputError("path: not a star-shaped path (no waypoints or radius_fourier)")
+    return curve_from_fourier(path.radius_fourier, path.center)
+
+
 def closed_loop_path(scenario: Scenario) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Expr, ...]]:
     """The path's variables and polynomials, parsed once (errors name the key).
 
@@ -133,10 +182,7 @@ def closed_loop_path(scenario: Scenario) -> tuple[tuple[sp.Symbol, ...], tuple[s
     takes other inputs).
     """
     path = scenario.path
-    try:
-        variables = parse_variables(path.variables)
-    except InputError as error:
-        raise InputError(f"path.variables: {error}") from None
+    variables = path_variables(path)
     if len(variables) != 2 or len(path.expressions) != 1:
         raise InputError(
             f"path: the closed loop needs one expression in two variables "
@@ -167,14 +213,30 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedSce
     Raises:
       InputError: a path or obstacle that cannot be built, naming its key.
     """
-    variables, polynomials = closed_loop_path(scenario)
+    check_path_form(scenario.path)
+    curve: FourierRadius | None = None
+    synthesis: PathSynthesis
+    if scenario.path.star_shaped:
+        variables = path_variables(scenario.path)
+        if len(variables) != 2:
+            raise InputError(
+                f"path.variables: a waypoint or radius_fourier path lives in the plane: two "
+                f"variables (got {len(variables)})"
+            )
+        curve = star_curve(scenario.path)
+    else:
+        variables, polynomials = closed_loop_path(scenario)
     robot = scenario.robot
     if not robot_fits_footprint(robot):
         raise InputError(
             f"robot: the wheels (track_width {robot.track_width}, wheel_radius "
             f"{robot.wheel_radius}) stick out of footprint_radius {robot.footprint_radius}"
         )
-    synthesis = synthesize(list(polynomials), variables)
+    if curve is not None:
+        synthesis = star_synthesis(curve, variables)
+        polynomials = synthesis.p
+    else:
+        synthesis = synthesize(list(polynomials), variables)
     obstacles = []
     for index, config in enumerate(scenario.obstacles):
         try:
@@ -186,6 +248,7 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedSce
         synthesis,
         tuple(obstacles),
         u_p=scenario.control.u_p,
+        speed=scenario.control.speed,
         delta=scenario.control.delta,
         avoidance=use_avoidance,
         rule=scenario.control.rule,
@@ -200,6 +263,7 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedSce
         tuple(obstacles),
         closed_loop,
         PathGeometry(synthesis),
+        curve=curve,
     )
     return replace(resolved, start_problems=tuple(start_problems(resolved)))
 

@@ -14,6 +14,9 @@ Format (every section and key optional except ``name`` and ``path``)::
     [path]
     expressions = ["x^2/4 + y^2 - 1"]   # p_1 .. p_s; V = V(p)
     variables = ["x", "y"]
+    # or: waypoints = [[3, 0], [0, 2], [-3, 0], [0, -2]]   # a smooth closed curve through them
+    # or: radius_fourier = [2.0, 0.3, 0.0]                 # r(theta) = a0 + a1 cos + b1 sin ...
+    # center = [0.0, 0.0]               # of the radial map (waypoints / radius_fourier only)
 
     [[obstacles]]                       # the paper's quadratic form (C-space)
     name = "W1"
@@ -32,7 +35,7 @@ Format (every section and key optional except ``name`` and ``path``)::
     theta_deg = 90.0
 
     [control]
-    u_p = 1.0
+    u_p = 1.0                           # or: speed = 1.0 (m/s, exactly, on any path)
     delta = 1.0                         # or a polynomial, "1 + 0.1*x^2"
     avoidance = true
     # speed_limit = 2.0                 # kinematic: orbit-preserving scaling
@@ -83,6 +86,11 @@ from controllers.support.errors import InputError
 
 MAX_FILE_BYTES = 1_000_000
 MAX_OBSTACLES = 64
+MAX_WAYPOINTS = 256
+"""Most ``[path] waypoints`` (and ``radius_fourier`` coefficients: ``2 * 256 + 1``)."""
+
+_PATH_FORMS = ("expressions", "waypoints", "radius_fourier")
+"""The keys of ``[path]`` that each give the whole path: at most one."""
 
 SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 """What a scenario ``name`` may be: it names output files (``render``, ``figures``)."""
@@ -248,6 +256,7 @@ def scenario_from_document(document: dict[str, Any], *, source: str = "<scenario
             table = document[section]
             if not isinstance(table, dict):
                 raise ScenarioFileError(f"{source}: {section}: expected a [{section}] table")
+            _check_exclusive(table, section, source)
             values[section] = context.dataclass(config_type, table, section)
     if "obstacles" in document:
         items = document["obstacles"]
@@ -265,6 +274,25 @@ def scenario_from_document(document: dict[str, Any], *, source: str = "<scenario
             obstacles.append(context.dataclass(ObstacleConfig, item, where))
         values["obstacles"] = tuple(obstacles)
     return Scenario(**values)
+
+
+def _check_exclusive(table: dict[str, Any], section: str, source: str) -> None:
+    """Keys of one section that exclude each other, and list sizes, before type checking."""
+    if section == "path":
+        given = [key for key in _PATH_FORMS if key in table]
+        if len(given) > 1:
+            raise ScenarioFileError(
+                f"{source}: path: give one of {', '.join(_PATH_FORMS)} (got {' and '.join(given)})"
+            )
+        for key, limit in (("waypoints", MAX_WAYPOINTS), ("radius_fourier", 2 * MAX_WAYPOINTS + 1)):
+            if isinstance(table.get(key), list) and len(table[key]) > limit:
+                raise ScenarioFileError(
+                    f"{source}: path.{key}: too many ({len(table[key])} > {limit})"
+                )
+    if section == "control" and "u_p" in table and "speed" in table:
+        raise ScenarioFileError(
+            f"{source}: control: give u_p (the paper's gain) or speed (m/s), not both"
+        )
 
 
 def check_safe_name(name: str, where: str = "name") -> None:
@@ -421,8 +449,25 @@ def _table_lines(config: Any) -> list[str]:
         value = getattr(config, f.name)
         if value is None:
             continue  # TOML has no null: an absent key is the default None
+        if f.name in _SUPERSEDED.get(type(config), ()) and _superseded(config):
+            continue  # the form that replaces it is written instead (it keeps its default)
         lines.append(f"{f.name} = {_toml(value)}")
     return lines
+
+
+_SUPERSEDED: dict[type, tuple[str, ...]] = {
+    PathConfig: ("expressions",),
+    ControlConfig: ("u_p",),
+}
+"""Keys not written when the form that excludes them is given (waypoints, speed)."""
+
+
+def _superseded(config: Any) -> bool:
+    if isinstance(config, PathConfig):
+        return config.star_shaped
+    if isinstance(config, ControlConfig):
+        return config.speed is not None
+    return False
 
 
 def _toml(value: Any) -> str:

@@ -25,6 +25,14 @@ horizontal and vertical lines (:func:`controllers.algebra.polynomial_numerics.sa
 coarse pass over the search box, then a fine pass over the bounding box of what
 it found. All of it runs under one :class:`~controllers.support.budget.Deadline` of
 :data:`~controllers.support.budget.CERTIFY_SECONDS` and a box budget.
+
+A star-shaped path (``[path] waypoints`` or ``radius_fourier``) was checked closed,
+simple and regular when it was built (``r(theta) > 0`` certified:
+:mod:`controllers.geometry.closed_curves`); here it is sampled along its angle
+(:func:`star_path_analysis`) and Assumption 1 is certified against the curve
+itself by a branch and bound on intervals of angle
+(:func:`controllers.geometry.closed_curves.curve_clearance`), under the same
+deadline and budget.
 """
 
 from __future__ import annotations
@@ -43,6 +51,13 @@ from controllers.algebra.polynomial_numerics import (
     edge_point,
     obstacle_clearance,
     sample_curve,
+)
+from controllers.algebra.star_paths import FourierRadius
+from controllers.geometry.closed_curves import (
+    SAMPLES,
+    check_positive_radius,
+    curve_clearance,
+    waypoint_tolerance,
 )
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.budget import CERTIFY_SECONDS, Deadline, TooHardError
@@ -90,6 +105,41 @@ class PathAnalysis:
     radius: float | None
     unbounded_at: tuple[float, float] | None
     edge_half: float | None = None
+
+
+@dataclass(frozen=True)
+class StarPathAnalysis:
+    """What the checks found about a star-shaped path ``|x - c| = r(theta)``.
+
+    Attributes:
+      samples: ``(SAMPLES, 2)`` points of the curve at equally spaced angles (in order).
+      curve: the curve.
+      least_radius: the least ``r`` found by the certificate (> 0).
+      largest_radius: the largest ``r`` over the samples.
+      tolerance: how close the curve passes to its waypoints (path units).
+      key: the ``[path]`` key that gave it (``path.waypoints`` or ``path.radius_fourier``).
+    """
+
+    samples: np.ndarray
+    curve: FourierRadius
+    least_radius: float
+    largest_radius: float
+    tolerance: float
+    key: str
+
+
+def star_path_analysis(problem: ResolvedScenario) -> StarPathAnalysis:
+    """Samples and radii of a star-shaped path (``problem.curve`` must be set)."""
+    curve = problem.curve
+    if curve is None:
+        raise ValueError("star_path_analysis: not a star-shaped path")
+    key = "path.waypoints" if problem.scenario.path.waypoints is not None else "path.radius_fourier"
+    least = check_positive_radius(curve, key)
+    samples = curve.samples(SAMPLES)
+    radii = np.hypot(samples[:, 0] - curve.center[0], samples[:, 1] - curve.center[1])
+    return StarPathAnalysis(
+        samples, curve, least, float(radii.max()), waypoint_tolerance(curve), key
+    )
 
 
 def scene_half(problem: ResolvedScenario) -> float:
@@ -184,12 +234,17 @@ def _zoom(
     return (-L, L, -L, L), points
 
 
-def check_path(problem: ResolvedScenario, source: str, deadline: Deadline) -> PathAnalysis:
+def check_path(
+    problem: ResolvedScenario, source: str, deadline: Deadline
+) -> PathAnalysis | StarPathAnalysis:
     """The path checks of the module docstring, in that order; the analysis when they pass.
 
     Raises:
       InputError: one line naming the problem and a point.
     """
+    if problem.curve is not None:
+        deadline.check("sampling the star-shaped path")
+        return star_path_analysis(problem)
     expression = problem.scenario.path.expressions[0]
     where = f"{source}: path.expressions[0]: {expression!r}"
     try:
@@ -271,11 +326,20 @@ def check_obstacles(
 ) -> None:
     """Assumption 1 for every obstacle: refuse one that meets the path or is not certified clear.
 
+    For a star-shaped path the certificate runs on the curve's angle
+    (:func:`controllers.geometry.closed_curves.curve_clearance`), with the same
+    resolution and budget (intervals for boxes).
+
     Raises:
       InputError: naming the obstacle and a point.
     """
     synthesis = problem.synthesis
-    p = NumericPolynomial.from_expression(synthesis.p[0], synthesis.variables)
+    curve = problem.curve
+    p = (
+        NumericPolynomial.from_expression(synthesis.p[0], synthesis.variables)
+        if curve is None
+        else None
+    )
     for index, obstacle in enumerate(problem.obstacles):
         where = f"{source}: obstacles[{index}] ({obstacle.name}): Assumption 1"
         values = obstacle.w(samples)
@@ -285,25 +349,37 @@ def check_obstacles(
             raise InputError(
                 f"{where} violated: the obstacle meets the path near ({x:.4g}, {y:.4g})"
             )
+        what = "the certificate that the obstacle does not meet the path"
         try:
-            verdict = obstacle_clearance(
-                p,
-                obstacle.center,
-                obstacle.matrix,
-                obstacle.rho,
-                resolution=ASSUMPTION_RESOLUTION,
-                max_boxes=ASSUMPTION_MAX_BOXES,
-                deadline=deadline,
-                what="the certificate that the obstacle does not meet the path",
-            )
+            if p is not None:
+                verdict = obstacle_clearance(
+                    p,
+                    obstacle.center,
+                    obstacle.matrix,
+                    obstacle.rho,
+                    resolution=ASSUMPTION_RESOLUTION,
+                    max_boxes=ASSUMPTION_MAX_BOXES,
+                    deadline=deadline,
+                    what=what,
+                )
+            else:
+                assert curve is not None
+                verdict = curve_clearance(
+                    curve,
+                    obstacle,
+                    resolution=ASSUMPTION_RESOLUTION,
+                    max_intervals=ASSUMPTION_MAX_BOXES,
+                    deadline=deadline,
+                    what=what,
+                )
         except TooHardError as error:
             raise TooHardError(f"{where}: {error}") from None
-        if verdict.status == "meets":
+        if verdict.status == "meets" and verdict.point is not None:
             x, y = verdict.point
             raise InputError(
                 f"{where} violated: the obstacle meets the path near ({x:.4g}, {y:.4g})"
             )
-        if verdict.status == "close":
+        if verdict.status == "close" and verdict.point is not None:
             x, y = verdict.point
             raise InputError(
                 f"{where} not certified: the obstacle touches the path or comes within "

@@ -18,12 +18,18 @@ import math
 
 import numpy as np
 
+from controllers.fields.supervisory import MAX_SPEED, SPEED_TAPER
 from controllers.fields.switching_law import Out
-from controllers.scenario.config import Scenario
+from controllers.scenario.config import ControlConfig, Scenario
 from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.support.budget import CERTIFY_SECONDS, Deadline
 from controllers.support.errors import InputError
-from patrolnav_mj.scenarios.path_checks import analyse_path, check_obstacles, check_path
+from patrolnav_mj.scenarios.path_checks import (
+    analyse_path,
+    check_obstacles,
+    check_path,
+    star_path_analysis,
+)
 from patrolnav_mj.scenarios.render_settings import render_problem
 
 MAX_GAIN = 1e3
@@ -133,6 +139,16 @@ def _check_numbers(scenario: Scenario, source: str) -> None:
         raise InputError(
             f"{source}: control.delta: must be in (0, {MAX_GAIN:g}], got {control.delta}"
         )
+    if control.speed is not None:
+        if control.u_p != ControlConfig.u_p:
+            raise InputError(
+                f"{source}: control: give u_p (the paper's gain) or speed (m/s), not both"
+            )
+        if not (0 < abs(control.speed) <= MAX_SPEED):
+            raise InputError(
+                f"{source}: control.speed: must satisfy 0 < |speed| <= {MAX_SPEED:g}, "
+                f"got {control.speed}"
+            )
     if control.speed_limit is not None and not control.speed_limit > 0:
         raise InputError(f"{source}: control.speed_limit: must be > 0, got {control.speed_limit}")
     if control.control_rate_hz is not None and not (0 < control.control_rate_hz <= 10000):
@@ -196,8 +212,9 @@ def _check_obstacle_entries(scenario: Scenario, source: str) -> None:
             raise InputError(
                 f"{where}: space: expected 'cspace' or 'physical', got {obstacle.space!r}"
             )
-        if has_axes and not all(math.isfinite(v) and abs(v) <= 1e4 for v in obstacle.center):
-            raise InputError(f"{where}: center out of range, got {list(obstacle.center)}")
+        center = obstacle.center
+        if center is not None and not all(math.isfinite(v) and abs(v) <= 1e4 for v in center):
+            raise InputError(f"{where}: center out of range, got {list(center)}")
 
 
 def scene_box(problem: ResolvedScenario) -> tuple[float, float]:
@@ -218,6 +235,8 @@ def path_samples(problem: ResolvedScenario) -> np.ndarray:
     """
     if problem.path_samples is not None:
         return problem.path_samples
+    if problem.curve is not None:
+        return star_path_analysis(problem).samples
     return analyse_path(problem).samples
 
 
@@ -243,6 +262,20 @@ def _check_delta(problem: ResolvedScenario, samples: np.ndarray, source: str) ->
 
 def _path_checks_line(problem: ResolvedScenario) -> str:
     """What the path and Assumption 1 checks established (for ``describe``)."""
+    if problem.curve is not None:
+        star = star_path_analysis(problem)
+        centre = star.curve.center
+        through = (
+            f", passes its waypoints within {star.tolerance:.1g}"
+            if problem.scenario.path.waypoints is not None
+            else ""
+        )
+        return (
+            f"path star-shaped about ({centre[0]:.4g}, {centre[1]:.4g}): r(theta) in "
+            f"[{star.least_radius:.4g}, {star.largest_radius:.4g}], certified > 0 (closed, "
+            f"simple, regular; {len(star.samples)} samples){through}; Assumption 1 certified "
+            f"for {len(problem.obstacles)} obstacle(s) against the curve"
+        )
     analysis = analyse_path(problem)
     if analysis.radius is not None:
         bound = f"bounded (certified: p != 0 beyond radius {analysis.radius:.4g})"
@@ -251,6 +284,34 @@ def _path_checks_line(problem: ResolvedScenario) -> str:
     return (
         f"path smooth, {bound}, one component ({len(analysis.samples)} samples); "
         f"Assumption 1 certified for {len(problem.obstacles)} obstacle(s)"
+    )
+
+
+def _path_line(problem: ResolvedScenario) -> str:
+    """The path as given, for ``describe``."""
+    path = problem.scenario.path
+    curve = problem.curve
+    if curve is None:
+        return f"{', '.join(path.expressions)} = 0 in ({', '.join(path.variables)})"
+    cx, cy = curve.center
+    if path.waypoints is not None:
+        given = f"{len(path.waypoints)} waypoints -> the smooth closed curve r(theta) through them"
+    else:
+        given = "r(theta) = radius_fourier"
+    return (
+        f"{given} ({curve.harmonics} harmonics) about ({cx:.4g}, {cy:.4g}), patrolled through "
+        f"the radial map of Proposition 1, p = |x - c|^2 / r(theta)^2 - 1"
+    )
+
+
+def _patrol_line(problem: ResolvedScenario) -> str:
+    """The patrol term, for ``describe``: ``u_p = ...`` or the speed law."""
+    control = problem.scenario.control
+    if control.speed is None:
+        return f"u_p = {control.u_p:g}"
+    return (
+        f"speed = {control.speed:g} (u_p(x) = v omega / |g|, exactly |v| on the path; taper "
+        f"{SPEED_TAPER:g})"
     )
 
 
@@ -263,13 +324,12 @@ def describe(problem: ResolvedScenario, source: str) -> str:
         f"{source}: OK",
         f"  name:        {scenario.name}"
         + (f" - {scenario.description}" if scenario.description else ""),
-        f"  path:        {', '.join(scenario.path.expressions)} = 0 in "
-        f"({', '.join(scenario.path.variables)}); "
+        f"  path:        {_path_line(problem)}; "
         f"singular set: {problem.synthesis.singular.description}",
         f"  start:       ({scenario.start.x:g}, {scenario.start.y:g}), heading "
         f"{math.degrees(problem.start_heading):.1f} deg"
         + (" (along the initial field)" if scenario.start.theta_deg is None else ""),
-        f"  control:     u_p = {control.u_p:g}, delta = {control.delta}, avoidance "
+        f"  control:     {_patrol_line(problem)}, delta = {control.delta}, avoidance "
         f"{'on' if control.avoidance else 'off'}, speed limit "
         f"{control.speed_limit if control.speed_limit is not None else 'none'} (kinematic), "
         f"control rate {control.control_rate_hz or 'every physics step'}",
@@ -285,7 +345,7 @@ def describe(problem: ResolvedScenario, source: str) -> str:
         given = (
             f"w = {config.w}"
             if config.w
-            else (f"center {list(config.center)}, semi-axes {list(config.semi_axes)}")
+            else (f"center {list(config.center or ())}, semi-axes {list(config.semi_axes or ())}")
         )
         lines.append(
             f"    {ellipse.name}: {given} [{config.space}] -> C-space centre "
