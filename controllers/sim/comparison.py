@@ -54,6 +54,8 @@ class LawMetrics:
     stuck: bool
     contacts: int | None = None
     step_time_us: float | None = None
+    failure: str | None = None
+    """Why the run could not be completed (the integrator's budget, an invalid start)."""
 
     def to_json(self) -> dict[str, object]:
         """A JSON-ready dict (non-finite floats -> ``None``)."""
@@ -124,6 +126,26 @@ def law_metrics(
         stuck=stuck,
         contacts=contacts,
         step_time_us=step_time_us,
+    )
+
+
+def failed_law_metrics(law: str, scenario: str, mode: str, failure: str) -> LawMetrics:
+    """The record of a run that could not be completed: a failure, counted as such."""
+    return LawMetrics(
+        law=law,
+        scenario=scenario,
+        mode=mode,
+        success=False,
+        reached_path=False,
+        time_to_path_s=None,
+        entries=0,
+        min_clearance_m=None,
+        path_error_rms_m=None,
+        path_error_max_m=None,
+        speed_error=None,
+        control_effort=0.0,
+        stuck=False,
+        failure=failure,
     )
 
 

@@ -11,11 +11,12 @@ from controllers.robots.differential_drive import PatrolController
 from controllers.robots.kinematic_models import UnicycleLift
 from controllers.robots.law_controller import LawController
 from controllers.scenario.resolved import ResolvedScenario
-from controllers.sim.comparison import LawMetrics, law_metrics
-from controllers.sim.filippov import IntegratorOptions
+from controllers.sim.comparison import LawMetrics, failed_law_metrics, law_metrics
+from controllers.sim.filippov import IntegratorOptions, SimulationError
 from controllers.sim.kinematic import run_kinematic
 from controllers.sim.law_runs import SAMPLE_DT, SampledRun, simulate_law
 from controllers.sim.metrics import reach_tolerance
+from controllers.support.errors import InputError
 from patrolnav_mj.compare.laws import (
     PAPER_LAWS,
     baseline_law,
@@ -28,6 +29,9 @@ from patrolnav_mj.mujoco.controller_setup import python_controller
 from patrolnav_mj.mujoco.rollout import rollout
 
 MODES = ("kinematic", "mujoco")
+KINEMATIC_BUDGET_S = 20.0
+"""Wall-clock budget of one kinematic run of the paper's law (a collapse is a failure)."""
+
 STEP_TIMING_CALLS = 2000
 """Control steps timed to measure the compute time per step."""
 
@@ -55,11 +59,17 @@ def run_law(
     speed = requested_speed(problem)
     tolerance = reach_tolerance(problem.scenario.robot.footprint_radius)
     cap = speed_cap(problem)
-    if mode == "kinematic":
-        run = _kinematic_run(problem, name, duration, cap)
-        contacts = None
-    else:
-        run, contacts = _mujoco_run(problem, name, duration)
+    contacts: int | None = None
+    try:
+        if mode == "kinematic":
+            run = _kinematic_run(problem, name, duration, cap)
+        else:
+            run, contacts = _mujoco_run(problem, name, duration)
+    except (SimulationError, InputError) as error:
+        empty = SampledRun(
+            name, np.zeros(1), np.array([problem.start_point]), np.zeros((1, 2)), None
+        )
+        return LawResult(empty, failed_law_metrics(name, problem.scenario.name, mode, str(error)))
     metrics = law_metrics(
         problem,
         run,
@@ -77,9 +87,8 @@ def _kinematic_run(
 ) -> SampledRun:
     if name in PAPER_LAWS:
         paper = paper_problem(problem, name)
-        run = run_kinematic(
-            paper, duration=duration, model="unicycle", options=IntegratorOptions(speed_limit=cap)
-        )
+        options = IntegratorOptions(speed_limit=cap, max_seconds=KINEMATIC_BUDGET_S)
+        run = run_kinematic(paper, duration=duration, model="unicycle", options=options)
         trajectory = run.trajectory
         end = float(trajectory.t[-1])
         grid = np.arange(0.0, end + 0.5 * SAMPLE_DT, SAMPLE_DT)

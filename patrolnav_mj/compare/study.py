@@ -135,6 +135,7 @@ def summarise(metrics: Sequence[LawMetrics]) -> list[dict[str, Any]]:
                 "entries": sum(m.entries for m in group),
                 "contact_runs": sum(bool(m.contacts) for m in group) if mode == "mujoco" else None,
                 "deadlock_rate": stuck / n,
+                "not_completed": sum(m.failure is not None for m in group),
                 "min_clearance_m": min(
                     (m.min_clearance_m for m in group if m.min_clearance_m is not None),
                     default=None,
@@ -164,9 +165,9 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
     header = (
         "| mode | law | runs | success (95 % CI) | inside a W_i | deadlock | min clearance (m) "
         "| time to path (s) | RMS / max path error (m) | speed error | effort (m^2/s) "
-        "| step (us) |"
+        "| step (us) | not completed |"
     )
-    lines = [header, "|" + "---|" * 12]
+    lines = [header, "|" + "---|" * 13]
     for row in rows:
         low, high = row["success_ci"]
         lines.append(
@@ -176,7 +177,7 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
             f"| {_fmt(row['time_to_path_s'])} "
             f"| {_fmt(row['path_error_rms_m'])} / {_fmt(row['path_error_max_m'])} "
             f"| {_fmt(row['speed_error'])} | {_fmt(row['control_effort'])} "
-            f"| {_fmt(row['step_time_us'])} |"
+            f"| {_fmt(row['step_time_us'])} | {row['not_completed']} |"
         )
     return "\n".join(lines)
 
