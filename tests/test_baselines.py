@@ -20,9 +20,10 @@ from controllers.fields.baseline_laws import (
 from controllers.fields.cbf import barrier_filter
 from controllers.robots.differential_drive import DifferentialDrive
 from controllers.robots.law_controller import LawController
+from controllers.scenario.laws import patrol_direction
 from controllers.sim.law_runs import simulate_law
 from patrolnav_mj import api
-from patrolnav_mj.compare.laws import baseline_law, patrol_direction
+from patrolnav_mj.compare.laws import baseline_law
 from patrolnav_mj.compare.runner import run_law
 from patrolnav_mj.compare.study import wilson
 from patrolnav_mj.mujoco.rollout import rollout
@@ -179,3 +180,50 @@ def test_potential_field_repulsion_points_away_from_an_obstacle():
     for point, normal in zip(boundary + 0.05 * outward, outward, strict=True):
         ux, uy = law.command(*point)
         assert ux * normal[0] + uy * normal[1] > 0
+
+
+SCENE_WITH_LAW = """
+name = "law-select"
+duration_s = 20.0
+[path]
+expressions = ["x^2 + y^2 - 1"]
+[start]
+x = 5.0
+y = 0.0
+[control]
+law = "{law}"
+[[obstacles]]
+name = "W1"
+w = "0.5*(x-3.5)^2 + 0.25*y^2 - 1"
+"""
+
+
+@pytest.mark.parametrize("kinematic", [False, True])
+def test_a_scenario_selects_its_law_and_runs_through_the_same_pipeline(tmp_path, kinematic, capsys):
+    import json
+
+    from patrolnav_mj.cli import main
+
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SCENE_WITH_LAW.format(law="gvf-cbf"))
+    out = tmp_path / "m.json"
+    argv = ["run", str(scene), "-q", "--json", str(out)] + (["--kinematic"] if kinematic else [])
+    assert main(argv) == 0
+    metrics = json.loads(out.read_text())
+    assert metrics["reached_path"] and not metrics["collided"]
+    assert metrics["switches"] == 0  # no switching: a smooth law
+    assert metrics["min_clearance_m"] >= 0.05 - 1e-3  # the CBF keeps the buffer
+    # the same run as the comparison's (same law, same chain): the same arrival
+    problem = api.validate(str(scene))
+    mode = "kinematic" if kinematic else "mujoco"
+    if not kinematic:
+        compared = run_law(problem, "gvf-cbf", mode=mode).metrics
+        assert compared.time_to_path_s == pytest.approx(metrics["time_to_path_s"], abs=0.05)
+    # negative control: the bare GVF from the same file drives into W1 (exit 3 or 4)
+    scene.write_text(SCENE_WITH_LAW.format(law="gvf"))
+    assert main(argv) in (3, 4)
+    capsys.readouterr()
+    scene.write_text(SCENE_WITH_LAW.format(law="nonsense"))
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "control.law: unknown law 'nonsense'" in err

@@ -104,6 +104,9 @@ class ControlConfig:
         commitment, ``docs/safety.md``) or ``"paper"`` (rule (14) alone).
       safety_buffer: robust rule: the distance (m) kept from every C-space ellipse.
       safety_rate: robust rule: ``kappa`` (1/m) of ``grad h . u <= kappa (1 - h) |u|``.
+      law: the feedback law: ``"paper"`` (the closed loop (17) with ``rule``) or a
+        baseline of :data:`LAWS` (``docs/baselines.md``): ``"gvf"``, ``"gvf-cbf"``,
+        ``"potential"``; they drive the same robot chain.
     """
 
     u_p: float = 1.0
@@ -115,6 +118,11 @@ class ControlConfig:
     rule: str = "robust"
     safety_buffer: float = DEFAULT_BUFFER_M
     safety_rate: float = DEFAULT_SAFETY_RATE
+    law: str = "paper"
+
+
+LAWS = ("paper", "gvf", "gvf-cbf", "potential")
+"""The feedback laws a scenario can select (``[control] law``)."""
 
 
 @dataclass(frozen=True)

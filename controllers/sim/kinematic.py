@@ -62,6 +62,18 @@ def run_kinematic(
     duration = scenario.duration_s if duration is None else float(duration)
     if options is None:
         options = IntegratorOptions(speed_limit=scenario.control.speed_limit)
+    if scenario.control.law != "paper":
+        # a baseline law (smooth): adaptive Runge-Kutta, the same metrics and files
+        from controllers.scenario.laws import baseline_law
+        from controllers.sim.law_runs import law_trajectory
+
+        law = baseline_law(problem, scenario.control.law, options.speed_limit)
+        trajectory = law_trajectory(
+            problem, law, model=model, duration=duration, speed_cap=options.speed_limit
+        )
+        return KinematicRun(
+            problem, model, trajectory, kinematic_metrics(problem, trajectory, model=model)
+        )
     lift = PointLift() if model == "integrator" else UnicycleLift(scenario.robot.offset)
     x, y = problem.start_point
     initial = lift.initial_state(x, y, problem.start_heading)

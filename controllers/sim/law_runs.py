@@ -11,7 +11,9 @@ metrics (:mod:`controllers.sim.comparison`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -21,6 +23,7 @@ from controllers.fields.switching_law import capped
 from controllers.geometry.obstacles import Ellipse
 from controllers.robots.kinematic_models import PointLift, UnicycleLift
 from controllers.scenario.resolved import ResolvedScenario
+from controllers.sim.filippov import Event, HybridTrajectory, Segment, SimulationError
 from controllers.sim.kinematic import MODELS, run_kinematic
 from controllers.support.errors import InputError
 
@@ -50,25 +53,62 @@ class SampledRun:
     first_entry_s: float | None
 
 
-def simulate_law(
+def law_trajectory(
     problem: ResolvedScenario,
     law: VirtualLaw,
     *,
     model: str = "integrator",
     duration: float | None = None,
     speed_cap: float | None = None,
-) -> SampledRun:
-    """Integrate ``xdot = u(x)`` (integrator) or the unicycle driven by ``u`` from the start.
+) -> HybridTrajectory:
+    """A smooth law's run as a :class:`HybridTrajectory` (one segment, mode +1).
 
-    Args:
-      problem: the resolved scenario (start, obstacles, duration).
-      law: the feedback law.
-      model: ``"integrator"`` or ``"unicycle"`` (point-offset, offset ``robot.offset``).
-      duration: simulated seconds; default the scenario's.
-      speed_cap: largest ``|u|`` (m/s), as the MuJoCo chain caps it; ``None``: none.
+    What ``patrolnav run --kinematic`` does with ``[control] law`` set to a baseline:
+    the same metrics and trajectory files as the paper's law (no switching events;
+    entries into a ``W_i`` located as events).
     """
+    solution, lift, command = _integrate(problem, law, model, duration, speed_cap)
+    states = solution.y.T
+    positions = np.array([lift.position(s) for s in states])
+    velocities = np.array([command(s) for s in states])
+    if model == "unicycle":
+        headings = states[:, 2]
+    else:
+        headings = np.arctan2(velocities[:, 1], velocities[:, 0])
+    end = float(solution.t[-1])
+    segment = Segment(0.0, end, 1, solution.sol, np.asarray(solution.t))
+    events = [
+        Event(float(times[0]), "enter_obstacle", lift.position(points[0]), index)
+        for index, (times, points) in enumerate(
+            zip(solution.t_events or [], solution.y_events or [], strict=False)
+        )
+        if len(times)
+    ]
+    events.sort(key=lambda event: event.t)
+    return HybridTrajectory(
+        [segment],
+        events,
+        np.asarray(solution.t),
+        states,
+        positions,
+        np.ones(len(solution.t), dtype=int),
+        velocities,
+        headings,
+    )
+
+
+def _integrate(
+    problem: ResolvedScenario,
+    law: VirtualLaw,
+    model: str,
+    duration: float | None,
+    speed_cap: float | None,
+) -> tuple[Any, PointLift | UnicycleLift, Callable[[np.ndarray], tuple[float, float]]]:
+    """``solve_ivp`` of the law from the start: the result, the lift, the command function."""
     if model not in MODELS:
         raise InputError(f"unknown kinematic model {model!r} (choose from {', '.join(MODELS)})")
+    if problem.start_problems:
+        raise InputError("; ".join(problem.start_problems))
     duration = problem.scenario.duration_s if duration is None else float(duration)
     lift = PointLift() if model == "integrator" else UnicycleLift(problem.scenario.robot.offset)
     x0, y0 = problem.start_point
@@ -94,7 +134,31 @@ def simulate_law(
         atol=1e-10,
         max_step=MAX_STEP,
         events=events or None,
+        dense_output=True,
     )
+    if solution.status < 0:
+        raise SimulationError(f"{law.name}: the integrator failed ({solution.message})")
+    return solution, lift, command
+
+
+def simulate_law(
+    problem: ResolvedScenario,
+    law: VirtualLaw,
+    *,
+    model: str = "integrator",
+    duration: float | None = None,
+    speed_cap: float | None = None,
+) -> SampledRun:
+    """Integrate ``xdot = u(x)`` (integrator) or the unicycle driven by ``u`` from the start.
+
+    Args:
+      problem: the resolved scenario (start, obstacles, duration).
+      law: the feedback law.
+      model: ``"integrator"`` or ``"unicycle"`` (point-offset, offset ``robot.offset``).
+      duration: simulated seconds; default the scenario's.
+      speed_cap: largest ``|u|`` (m/s), as the MuJoCo chain caps it; ``None``: none.
+    """
+    solution, lift, command = _integrate(problem, law, model, duration, speed_cap)
     states = solution.y.T
     positions = np.array([lift.position(s) for s in states])
     velocities = np.array([command(s) for s in states])

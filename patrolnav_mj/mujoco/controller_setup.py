@@ -25,6 +25,7 @@ from controllers.robots.c_controller import NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
 from controllers.robots.law_controller import LawController
+from controllers.scenario.laws import baseline_law
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.scene import SceneModel
 
@@ -71,12 +72,29 @@ def control_decimation(problem: ResolvedScenario, model: mujoco.MjModel) -> int:
     return max(1, round(1.0 / (rate * model.opt.timestep)))
 
 
-def patrol_controller(problem: ResolvedScenario) -> PatrolController | NativeController:
-    """The compiled controller when a C compiler is available, else the Python one.
+def law_controller(problem: ResolvedScenario) -> LawController | None:
+    """The scenario's baseline law (``[control] law``) on the robot chain, or ``None`` (paper)."""
+    name = problem.scenario.control.law
+    if name == "paper":
+        return None
+    paper = python_controller(problem)
+    law = baseline_law(problem, name, paper.speed_cap)
+    return LawController(law, paper.drive, paper.offset, paper.speed_cap)
 
-    Both have ``wheel_command(x, y, theta)`` and ``reset()``; the compiled one also
-    runs as a MuJoCo control callback. They agree to 1e-12 (tested).
+
+def patrol_controller(
+    problem: ResolvedScenario,
+) -> PatrolController | NativeController | LawController:
+    """The scenario's controller: the paper's, compiled when a C compiler is available.
+
+    The paper's controllers (Python and compiled) have ``wheel_command(x, y, theta)``
+    and ``reset()``; the compiled one also runs as a MuJoCo control callback. They agree
+    to 1e-12 (tested). A scenario with a baseline ``[control] law`` gets its
+    :class:`LawController` (Python).
     """
+    baseline = law_controller(problem)
+    if baseline is not None:
+        return baseline
     python = python_controller(problem)
     return native_controller(python) or python
 

@@ -39,6 +39,7 @@ from patrolnav_mj.mujoco.contacts import robot_obstacle_contacts
 from patrolnav_mj.mujoco.controller_setup import (
     compiled_controller_installed,
     control_decimation,
+    law_controller,
     python_control_step,
     python_controller,
     set_initial_state,
@@ -133,9 +134,10 @@ def rollout(
       record_states: also keep ``qpos``/``qvel`` of every step (for rendering).
       native: force (``True``) or forbid (``False``) the compiled controller;
         default: compiled when a C compiler is available.
-      controller: drive the robot with this Python controller instead of the paper's
+      controller: drive the robot with this Python controller instead of the scenario's
         (e.g. a baseline law in a :class:`~controllers.robots.law_controller.LawController`,
         ``python -m bench compare``); it runs in Python, at the scenario's control rate.
+        Default: the scenario's ``[control] law`` (the paper's, or a baseline).
 
     The compiled controller runs inside ``mj_step`` from MuJoCo's control callback
     (the process-wide dispatcher of :mod:`controllers.robots.c_dispatch`, which runs
@@ -163,6 +165,8 @@ def rollout(
     if controller is not None and native is True:
         raise ValueError("a custom controller runs in Python: native=True does not apply")
     python: PatrolController | LawController
+    if controller is None:
+        controller = law_controller(problem)  # a baseline [control] law, or None
     if controller is None:
         paper = python_controller(problem)
         python, compiled = paper, None if native is False else native_controller(paper)

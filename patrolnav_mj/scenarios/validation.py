@@ -20,7 +20,7 @@ import numpy as np
 
 from controllers.fields.supervisory import MAX_SPEED, SPEED_TAPER
 from controllers.fields.switching_law import Out
-from controllers.scenario.config import ControlConfig, Scenario
+from controllers.scenario.config import LAWS, ControlConfig, Scenario
 from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.support.budget import CERTIFY_SECONDS, Deadline
 from controllers.support.errors import InputError
@@ -129,6 +129,10 @@ def _check_buffer_clear_of_path(
 
 def _check_numbers(scenario: Scenario, source: str) -> None:
     control = scenario.control
+    if control.law not in LAWS:
+        raise InputError(
+            f"{source}: control.law: unknown law {control.law!r} (choose from {', '.join(LAWS)})"
+        )
     if not (0 < scenario.duration_s <= 3600):
         raise InputError(f"{source}: duration_s: must be in (0, 3600], got {scenario.duration_s}")
     if not (abs(control.u_p) <= MAX_GAIN):

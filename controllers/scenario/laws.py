@@ -1,0 +1,75 @@
+"""The baseline feedback laws of a resolved scenario (``[control] law``, ``bench compare``).
+
+A baseline patrols in the paper's direction (the tangent ``g`` of Algorithm 1) at the
+speed the paper's law patrols the same path (``[control] speed`` when set, else the
+median of ``|u_p g|`` on the path), so a comparison asks the same of every law; the
+CBF keeps the robust rule's safety buffer (``docs/baselines.md``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.fields.baseline_laws import (
+    GuidingVectorField,
+    PotentialField,
+    VirtualLaw,
+    buffer_levels,
+)
+from controllers.fields.switching_law import Out
+from controllers.scenario.config import LAWS
+from controllers.scenario.resolved import ResolvedScenario
+from controllers.support.errors import InputError
+
+BASELINE_LAWS = tuple(name for name in LAWS if name != "paper")
+
+
+def path_points(problem: ResolvedScenario, count: int = 256) -> np.ndarray:
+    """Points on the path ``(M, 2)``: the certified samples, or Newton feet of a ring."""
+    if problem.path_samples is not None and len(problem.path_samples):
+        return problem.path_samples
+    x0, y0 = problem.start_point
+    angles = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
+    radius = max(1.0, float(np.hypot(x0, y0)))
+    ring = np.stack([radius * np.cos(angles), radius * np.sin(angles)], axis=1)
+    feet = problem.geometry.project(ring)
+    return feet[np.all(np.isfinite(feet), axis=1)]
+
+
+def requested_speed(problem: ResolvedScenario, cap: float | None = None) -> float:
+    """The patrol speed (m/s) the paper's law runs the path at (``K = 0`` on the path)."""
+    control = problem.scenario.control
+    if control.speed is not None:
+        speed = abs(float(control.speed))
+    else:
+        values = problem.field.batch(path_points(problem))
+        speed = float(np.median(np.hypot(values[:, Out.F0X], values[:, Out.F0Y])))
+    return speed if cap is None else min(speed, cap)
+
+
+def patrol_direction(problem: ResolvedScenario) -> int:
+    """``+1`` when ``(dp/dy, -dp/dx)`` points along the paper's ``g``, else ``-1``."""
+    samples = path_points(problem)
+    gradient = problem.geometry.gradient(samples)
+    tangent = problem.geometry.tangent(samples)
+    rotated = np.stack([gradient[:, 1], -gradient[:, 0]], axis=1)
+    return 1 if float(np.nanmean(np.sum(rotated * tangent, axis=1))) >= 0 else -1
+
+
+def baseline_law(problem: ResolvedScenario, name: str, cap: float | None = None) -> VirtualLaw:
+    """The baseline ``name`` (of :data:`BASELINE_LAWS`) for ``problem``; speed capped at ``cap``."""
+    common = {
+        "p": problem.polynomials[0],
+        "variables": problem.variables,
+        "obstacles": problem.obstacles,
+        "speed": requested_speed(problem, cap),
+        "direction": patrol_direction(problem),
+    }
+    if name == "gvf":
+        return GuidingVectorField(**common, alpha=None, name="gvf")
+    if name == "gvf-cbf":
+        levels = buffer_levels(problem.obstacles, problem.scenario.control.safety_buffer)
+        return GuidingVectorField(**common, levels=levels, name="gvf-cbf")
+    if name == "potential":
+        return PotentialField(**common)
+    raise InputError(f"unknown law {name!r} (choose from {', '.join(LAWS)})")
