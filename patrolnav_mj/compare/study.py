@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ from patrolnav_mj.scenarios.files import load_builtin
 from patrolnav_mj.scenarios.random_scenarios import random_scenario
 from patrolnav_mj.scenarios.validation import validated_problem
 from patrolnav_mj.support.atomic import atomic_path
+from patrolnav_mj.support.progress import progress_bar
 
 PAPER_SCENES = ("paper-fig1", "paper-fig2", "paper-fig3", "paper-fig4")
 WILSON_Z = 1.959963984540054
@@ -78,11 +78,7 @@ def run_study(
 ) -> list[LawResult]:
     """Every law on every scene in every mode (a progress bar on stderr)."""
     jobs = [(scene, law, mode) for mode in modes for scene in scenes for law in laws]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(jobs), unit="run", file=sys.stderr, disable=not sys.stderr.isatty())
+    bar = progress_bar(len(jobs), unit="run", label="compare", enabled=progress)
     results = []
     try:
         for scene, law, mode in jobs:

@@ -6,11 +6,12 @@ that stops records why (``status`` ``"unstable"`` or ``"stuck"``, docs/exit-stat
 
 from __future__ import annotations
 
-import sys
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+from patrolnav_mj.support.progress import progress_bar as shared_progress_bar
 
 if TYPE_CHECKING:
     from tqdm import tqdm
@@ -55,16 +56,7 @@ def stuck_message(log: np.ndarray, k: int, window: int, dt: float) -> str:
 
 
 def progress_bar(steps: int, dt: float, *, enabled: bool) -> tqdm | None:
-    """A tqdm bar over the physics steps on stderr (``None`` when disabled)."""
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(
-        total=steps,
-        unit="step",
-        desc=f"simulating {steps * dt:g} s",
-        file=sys.stderr,
-        leave=False,
-        disable=not sys.stderr.isatty(),
+    """A bar over the physics steps on stderr (``None`` when disabled)."""
+    return shared_progress_bar(
+        steps, unit="step", label=f"simulating {steps * dt:g} s", enabled=enabled, leave=False
     )
