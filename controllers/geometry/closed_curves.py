@@ -7,16 +7,20 @@ polygon through the points), patrolled through the radial map of Proposition 1
 (``docs/paths.md``). ``[path] radius_fourier = [a0, a1, b1, ...]`` gives
 ``r(theta)`` directly.
 
-**Construction.** The radius ``r_j = |x_j - c|`` at the angle ``theta_j`` of each
-waypoint is interpolated by the trigonometric polynomial of ``M`` harmonics that
-passes through every ``(theta_j, r_j)`` and has the least bending
-``int r''^2 dtheta = pi sum k^4 (a_k^2 + b_k^2)`` (the Fourier form of the periodic
-cubic spline, which it approaches as ``M`` grows; here ``M = max(12, N)`` for ``N``
-points). The coefficients solve the saddle-point system
-``[[K, 1], [1', 0]] [lambda; a_0] = [r; 0]`` with the kernel
-``K_ij = sum_k cos(k (theta_i - theta_j)) / k^4``; then
-``(a_k, b_k) = sum_j lambda_j (cos k theta_j, sin k theta_j) / k^4``. The curve
-passes within :func:`waypoint_tolerance` of every waypoint (checked after the solve).
+**Construction.** The waypoints (in their order) are joined by the periodic
+cubic spline of the plane with the centripetal parameter (``scipy``'s
+``CubicSpline``, ``bc_type = "periodic"``, knots at cumulative ``|x_{j+1} - x_j|^(1/2)``:
+no cusps or loops inside a segment), sampled densely; seen from ``c`` its angle
+must increase monotonically (else: not star-shaped, naming the segment). Its
+radius as a function of the angle, ``r_spline(theta)``, is then written as the
+series of ``M = min(256, max(24, 2 N))`` harmonics that passes *exactly* through
+every waypoint ``(theta_j, |x_j - c|)`` and minimises
+``int (r - r_spline)^2 dtheta + mu int r''^2 dtheta`` (``mu = SMOOTHING``; the
+bending term damps the harmonics above about ``mu^{-1/4}``, so the polar series
+does not ring where the spline turns sharply): a linear least-squares problem with
+equality constraints, solved through its KKT system. The curve is ``C^infinity``
+and passes within :func:`waypoint_tolerance` of every waypoint (checked after the
+solve).
 
 **What is checked** (each an :class:`~controllers.support.errors.InputError` naming
 the points, in this order):
@@ -25,10 +29,11 @@ the points, in this order):
 2. no duplicates (two points closer than ``DUPLICATE_DISTANCE`` relative to the size);
 3. the polygon through the points in order does not cross itself (every pair of
    non-adjacent edges, exactly in floating point orientation tests);
-4. the polygon encloses an area and the centre lies strictly inside it, and is not a waypoint;
+4. the centre is not a waypoint and the polygon encloses an area;
 5. star-shaped about the centre: seen from it the points turn one way, each step
-   by less than 180 degrees, once around (clockwise lists are reversed);
-6. the interpolant passes through the points (residual below the tolerance;
+   by less than 180 degrees, once around (clockwise lists are reversed), and so
+   does the spline between them;
+6. the curve passes through the points (residual below the tolerance;
    otherwise two points lie too close to one ray from the centre);
 7. ``r(theta) > 0`` for every angle, *certified*: on intervals of angle of width
    ``h``, ``r >= r(mid) - h/2 max|r'|`` (``max|r'| <= sum k (|a_k| + |b_k|)``), bisected
@@ -54,6 +59,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from controllers.algebra.polynomial_numerics import Clearance
 from controllers.algebra.star_paths import FourierRadius
@@ -64,11 +70,17 @@ from controllers.support.errors import InputError
 MIN_WAYPOINTS = 4
 """Fewest waypoints of a closed path."""
 
-MAX_WAYPOINTS = 256
-"""Most waypoints of a closed path (the interpolant has as many harmonics)."""
+MAX_WAYPOINTS = 128
+"""Most waypoints of a closed path."""
 
-MIN_HARMONICS = 12
-"""Fewest harmonics ``M`` of the waypoint interpolant (``M = max(MIN_HARMONICS, N)``)."""
+MIN_HARMONICS = 24
+"""Fewest harmonics ``M`` of a waypoint curve: ``M = min(MAX_WAYPOINT_HARMONICS, max(24, 2 N))``."""
+
+SMOOTHING = 2e-4
+"""``mu`` (rad^4) of the waypoint fit ``int (r - r_spline)^2 + mu int r''^2`` (module docstring)."""
+
+MAX_WAYPOINT_HARMONICS = 256
+"""Most harmonics of a waypoint curve (the radius costs ``O(M)`` per evaluation)."""
 
 MAX_HARMONICS = 256
 """Most harmonics of a ``radius_fourier`` path (``2 M + 1`` coefficients)."""
@@ -141,7 +153,7 @@ def curve_from_waypoints(
         if not (np.all(np.isfinite(point)) and np.all(np.abs(point) <= MAX_COORDINATE)):
             raise InputError(
                 f"{key}[{index}]: coordinates must be finite and within {MAX_COORDINATE:g}, "
-                f"got {list(point)}"
+                f"got [{point[0]:g}, {point[1]:g}]"
             )
     _check_duplicates(points, key)
     _check_simple_polygon(points, key)
@@ -153,7 +165,8 @@ def curve_from_waypoints(
         centre = np.asarray(center, dtype=float)
         if not (np.all(np.isfinite(centre)) and np.all(np.abs(centre) <= MAX_COORDINATE)):
             raise InputError(
-                f"path.center: must be finite and within {MAX_COORDINATE:g}, got {list(centre)}"
+                f"path.center: must be finite and within {MAX_COORDINATE:g}, "
+                f"got [{centre[0]:g}, {centre[1]:g}]"
             )
         centre_key = "path.center"
     # listed clockwise: the same curve, traversed counterclockwise
@@ -161,7 +174,7 @@ def curve_from_waypoints(
     _check_star_shaped(points, order, centre, centre_key, key)
     angles = np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0])
     radii = np.hypot(points[:, 0] - centre[0], points[:, 1] - centre[1])
-    radius = _interpolant(angles, radii, (float(centre[0]), float(centre[1])))
+    radius = _spline_radius(points, order, centre, centre_key, key)
     residual = np.abs(radius.radius(angles) - radii)
     worst = int(np.argmax(residual))
     if not residual[worst] <= waypoint_tolerance(radius):
@@ -220,8 +233,8 @@ def _check_duplicates(points: np.ndarray, key: str) -> None:
         low, high = sorted((int(first), int(second)))
         if (low, high) == (0, len(points) - 1):
             raise InputError(
-                f"{key}: duplicate waypoints: the last, {_named(key, high, points)}, repeats the "
-                "first: leave it out (the path closes by itself)"
+                f"{key}: the last waypoint, {_named(key, high, points)}, repeats the first: "
+                "leave it out (the path closes by itself)"
             )
         raise InputError(
             f"{key}: duplicate waypoints: {_named(key, low, points)} and "
@@ -335,32 +348,74 @@ def _check_star_shaped(
         )
 
 
-def _interpolant(
-    angles: np.ndarray, radii: np.ndarray, centre: tuple[float, float]
+def _spline_radius(
+    points: np.ndarray,
+    order: np.ndarray,
+    centre: np.ndarray,
+    centre_key: str,
+    key: str,
 ) -> FourierRadius:
-    """The least-bending trigonometric interpolant of ``(angles, radii)`` (module docstring)."""
-    count = len(angles)
-    harmonics = max(MIN_HARMONICS, count)
+    """The curve through the waypoints (module docstring, "Construction").
+
+    ``order``: the waypoints' indices counterclockwise around ``centre``.
+    """
+    ordered = points[order]
+    count = len(ordered)
+    closed = np.vstack([ordered, ordered[:1]])
+    steps = np.sqrt(np.hypot(*np.diff(closed, axis=0).T))  # centripetal parameter
+    knots = np.concatenate([[0.0], np.cumsum(steps)])
+    spline = CubicSpline(knots, closed, bc_type="periodic")
+    harmonics = min(MAX_WAYPOINT_HARMONICS, max(MIN_HARMONICS, 2 * count))
+    angles = np.arctan2(ordered[:, 1] - centre[1], ordered[:, 0] - centre[0])
+    spans = np.mod(np.roll(angles, -1) - angles, 2 * math.pi)
+    parameters, segments = [], []
+    for index in range(count):
+        # dense enough that the fit sees every harmonic: gaps of at most pi / (8 M)
+        many = max(16, math.ceil(8 * harmonics * spans[index] / math.pi))
+        parameters.append(np.linspace(knots[index], knots[index + 1], many, endpoint=False))
+        segments.append(np.full(many, index))
+    s = np.concatenate(parameters)
+    segment = np.concatenate(segments)
+    dense = spline(s)
+    theta = np.arctan2(dense[:, 1] - centre[1], dense[:, 0] - centre[0])
+    turn = np.mod(np.roll(theta, -1) - theta + math.pi, 2 * math.pi) - math.pi
+    backwards = np.flatnonzero(turn <= 0)
+    if len(backwards) or abs(float(np.sum(turn)) - 2 * math.pi) > 1e-6:
+        where = int(backwards[0]) if len(backwards) else int(np.argmin(turn))
+        first = int(order[segment[where]])
+        second = int(order[(segment[where] + 1) % count])
+        raise InputError(
+            f"{key}: the smooth curve through the waypoints is not star-shaped about "
+            f"{centre_key} {_point(centre)}: between {_named(key, first, points)} and "
+            f"{_named(key, second, points)}, at {_point(dense[where])}, it turns back around "
+            "the centre; add waypoints there or move path.center"
+        )
+    radii = np.hypot(dense[:, 0] - centre[0], dense[:, 1] - centre[1])
+    weights = 0.5 * (turn + np.roll(turn, 1))  # the angle each sample stands for
     k = np.arange(1, harmonics + 1, dtype=float)
-    weights = k**-4.0
-    phases = np.outer(angles, k)  # (N, M)
-    cosines, sines = np.cos(phases), np.sin(phases)
-    kernel = (cosines * weights) @ cosines.T + (sines * weights) @ sines.T
-    scale = float(np.max(np.abs(kernel)))
-    system = np.zeros((count + 1, count + 1))
-    system[:count, :count] = kernel / scale
-    system[:count, count] = 1.0
-    system[count, :count] = 1.0
-    right = np.concatenate([radii, [0.0]])
-    try:
-        solution = np.linalg.solve(system, right)
-    except np.linalg.LinAlgError:
-        solution = np.linalg.lstsq(system, right, rcond=None)[0]
-    multipliers = solution[:count] / scale
-    a0 = float(solution[count])
-    a = weights * (multipliers @ cosines)
-    b = weights * (multipliers @ sines)
-    return FourierRadius(centre, a0, tuple(float(v) for v in a), tuple(float(v) for v in b))
+
+    def design(at: np.ndarray) -> np.ndarray:
+        phases = np.outer(at, k)
+        return np.hstack([np.ones((len(at), 1)), np.cos(phases), np.sin(phases)])
+
+    A = design(theta)
+    B = design(angles)
+    H = A.T @ (weights[:, None] * A)
+    H += SMOOTHING * math.pi * np.diag(np.concatenate([[0.0], k**4, k**4]))
+    size = 2 * harmonics + 1
+    system = np.zeros((size + count, size + count))
+    system[:size, :size] = H
+    system[:size, size:] = B.T
+    system[size:, :size] = B
+    right = np.concatenate([A.T @ (weights * radii), np.hypot(*(ordered - centre).T)])
+    solution = np.linalg.lstsq(system, right, rcond=None)[0]
+    coefficients = solution[:size]
+    return FourierRadius(
+        (float(centre[0]), float(centre[1])),
+        float(coefficients[0]),
+        tuple(float(v) for v in coefficients[1 : harmonics + 1]),
+        tuple(float(v) for v in coefficients[harmonics + 1 :]),
+    )
 
 
 def check_positive_radius(

@@ -73,6 +73,7 @@ import unicodedata
 from pathlib import Path
 from typing import Any
 
+from controllers.geometry.closed_curves import MAX_HARMONICS, MAX_WAYPOINTS
 from controllers.scenario.config import (
     ControlConfig,
     ObstacleConfig,
@@ -86,8 +87,8 @@ from controllers.support.errors import InputError
 
 MAX_FILE_BYTES = 1_000_000
 MAX_OBSTACLES = 64
-MAX_WAYPOINTS = 256
-"""Most ``[path] waypoints`` (and ``radius_fourier`` coefficients: ``2 * 256 + 1``)."""
+MAX_PATH_LISTS = {"waypoints": MAX_WAYPOINTS, "radius_fourier": 2 * MAX_HARMONICS + 1}
+"""Longest ``[path] waypoints`` and ``radius_fourier`` lists (refused before type checking)."""
 
 _PATH_FORMS = ("expressions", "waypoints", "radius_fourier")
 """The keys of ``[path]`` that each give the whole path: at most one."""
@@ -284,7 +285,7 @@ def _check_exclusive(table: dict[str, Any], section: str, source: str) -> None:
             raise ScenarioFileError(
                 f"{source}: path: give one of {', '.join(_PATH_FORMS)} (got {' and '.join(given)})"
             )
-        for key, limit in (("waypoints", MAX_WAYPOINTS), ("radius_fourier", 2 * MAX_WAYPOINTS + 1)):
+        for key, limit in MAX_PATH_LISTS.items():
             if isinstance(table.get(key), list) and len(table[key]) > limit:
                 raise ScenarioFileError(
                     f"{source}: path.{key}: too many ({len(table[key])} > {limit})"
