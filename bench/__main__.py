@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bench import algorithm1, compare, kinematic, predict, render, rollout
+from bench import algorithm1, compare, kinematic, predict, render, rollout, sweep
 
 SECTIONS = {
     "rollout": rollout.run,
@@ -20,6 +20,7 @@ SECTIONS = {
     "kinematic": kinematic.run,
     "algorithm1": algorithm1.run,
     "compare": compare.run,
+    "sweep": sweep.run,
 }
 
 

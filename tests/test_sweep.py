@@ -176,7 +176,7 @@ def test_expansion_is_deterministic_and_the_seed_matters():
     import dataclasses
 
     renamed = dataclasses.replace(run.scenario, name="elsewhere")
-    assert canonical_hash(renamed, "kinematic") == run.scenario_hash
+    assert canonical_hash(renamed, "kinematic/integrator") == run.scenario_hash
     assert canonical_hash(run.scenario, "mujoco") != run.scenario_hash
 
 
@@ -360,6 +360,8 @@ def test_fast_rollout_equals_rollout_ok_colliding_and_stuck():
 
     if sweep_library() is None:
         pytest.skip("no C compiler: fast_rollout is rollout")
+    from patrolnav_mj.sweeps.lean_scene import lean_scene
+
     fig4 = load_builtin("paper-fig4")
     cases = [
         (validated_problem(fig4), 2.0),
@@ -367,9 +369,11 @@ def test_fast_rollout_equals_rollout_ok_colliding_and_stuck():
         (validated_problem(pocket_family(1, duration_s=8.0)[0]), None),  # stuck
     ]
     outcomes = []
-    for problem, duration in cases:
+    for number, (problem, duration) in enumerate(cases):
         expected = rollout(problem, duration=duration)
-        found = fast_rollout(problem, duration=duration)
+        # the lean scene (no visual-only geoms, no textures) has the same dynamics
+        scene = lean_scene(problem) if number != 0 else None
+        found = fast_rollout(problem, duration=duration, scene=scene)
         assert found.native and found.metrics == expected.metrics
         assert np.array_equal(found.positions, expected.positions)
         assert found.contacts == expected.contacts
@@ -400,3 +404,75 @@ def test_ray_gives_the_local_rows(tmp_path):
     finally:
         ray.shutdown()
     assert _rows(remote.folder) == local
+
+
+# -- the parametric controller ---------------------------------------------------------------
+
+
+def test_parametric_controller_is_the_field_to_rounding_and_compiled_once_per_path():
+    import dataclasses
+
+    from controllers.fields.switching_law import Out
+    from controllers.robots.c_controller import native_controller
+    from controllers.robots.c_parametric import parametric_controller
+    from patrolnav_mj.mujoco.controller_setup import python_controller
+    from patrolnav_mj.scenarios.files import load_builtin
+    from patrolnav_mj.scenarios.validation import validated_problem
+
+    fig4 = load_builtin("paper-fig4")
+    paper_rule = dataclasses.replace(fig4, control=dataclasses.replace(fig4.control, rule="paper"))
+    problems = [
+        validated_problem(load_builtin("paper-fig3")),
+        validated_problem(fig4),
+        validated_problem(paper_rule),
+        validated_problem(fig4, avoidance=False),
+    ]
+    controllers = [parametric_controller(python_controller(p)) for p in problems]
+    if controllers[0] is None:
+        pytest.skip("no C compiler")
+    # one library for the one path (the unit circle), whatever the obstacles and the rule
+    assert len({c.library._name for c in controllers}) == 1
+    rng = np.random.default_rng(1)
+    for problem, controller in zip(problems, controllers, strict=True):
+        points = rng.uniform(-5, 5, (200, 2))
+        points = points[np.min([o.w(points) for o in problem.obstacles], axis=0) > 0.05]
+        exact = native_controller(python_controller(problem))
+        idle = [Out.SHIELD, Out.DSHIELD_X, Out.DSHIELD_Y] if problem.field.safety is None else []
+        for x, y in points[:60]:
+            expected = np.array(problem.field.evaluate(x, y))
+            found = controller.field_values(x, y)
+            expected[idle] = found[idle] = 0.0  # the shield is idle under the paper rule
+            assert np.all(np.abs(found - expected) <= 1e-11 * (1 + np.abs(expected)))
+            commands = np.array(controller.wheel_command(x, y, 0.4))
+            assert np.allclose(commands, exact.wheel_command(x, y, 0.4), rtol=1e-9, atol=1e-9)
+    # negative controls: another path, another library; a polynomial delta is not covered
+    ellipse = validated_problem(load_builtin("paper-fig2"))
+    circle_name = controllers[0].library._name
+    delta = dataclasses.replace(fig4, control=dataclasses.replace(fig4.control, delta="1 + x^2/10"))
+    assert parametric_controller(python_controller(validated_problem(delta))) is None
+    other = parametric_controller(python_controller(ellipse))
+    same_path = ellipse.scenario.path == problems[0].scenario.path
+    assert other is not None and (other.library._name == circle_name) == same_path
+
+
+def test_a_parametric_sweep_has_the_exact_sweeps_outcomes(tmp_path):
+    text = (
+        'name = "par"\nbase = "paper-fig1"\nduration_s = 3.0\nseed = 4\nsamples = 3\n'
+        "chunk_size = 3\n[obstacles]\ncount = [1, 2]\nsemi_major = { uniform = [0.4, 0.6] }\n"
+        "semi_minor = 0.35\ndistance = { uniform = [2.2, 3.5] }\n"
+    )
+    exact = _spec_file(tmp_path, text)
+    parametric = _spec_file(
+        tmp_path,
+        text.replace("chunk_size = 3\n", 'chunk_size = 3\ncontroller = "parametric"\n'),
+        "parametric.toml",
+    )
+    rows_exact = _rows(run_sweep(exact, tmp_path / "exact", progress=False).folder)
+    rows_par = _rows(run_sweep(parametric, tmp_path / "par", progress=False).folder)
+    assert [r["outcome"] for r in rows_par] == [r["outcome"] for r in rows_exact]
+    assert [r["scenario_toml"] for r in rows_par] == [r["scenario_toml"] for r in rows_exact]
+    # the hash says what ran it: the parametric rows are not the exact ones
+    assert rows_par[0]["scenario_hash"] != rows_exact[0]["scenario_hash"]
+    for a, b in zip(rows_par, rows_exact, strict=True):
+        if a["outcome"] != "invalid":
+            assert a["final_state"] == pytest.approx(b["final_state"], abs=1e-3)

@@ -4,7 +4,9 @@
 and simulates it: MuJoCo with :func:`patrolnav_mj.sweeps.fast_rollout.fast_rollout`
 (the rollout of :func:`patrolnav_mj.mujoco.rollout.rollout`, with the same metrics
 bit for bit, stepped many physics steps per Python call so that threads run
-the physics in parallel), or the kinematic model
+the physics in parallel) on the scene without its visual-only parts
+(:func:`patrolnav_mj.sweeps.lean_scene.lean_scene`, the same dynamics bit for bit),
+or the kinematic model
 (:func:`controllers.sim.kinematic.kinematic_outcome_metrics`, as ``patrolnav run
 --kinematic``). A scenario the checks refuse is an ``invalid`` row carrying the
 message, as ``patrolnav run`` would print it.
@@ -107,8 +109,10 @@ def simulate(problem: Any, spec: SweepSpec) -> Metrics:
 
         return kinematic_outcome_metrics(problem, model=spec.model)
     from patrolnav_mj.sweeps.fast_rollout import fast_rollout
+    from patrolnav_mj.sweeps.lean_scene import lean_scene
 
-    return fast_rollout(problem).metrics
+    scene = lean_scene(problem)
+    return fast_rollout(problem, scene=scene, parametric=spec.controller == "parametric").metrics
 
 
 def run_chunk(runs: tuple[Run, ...], spec: SweepSpec) -> list[dict[str, Any]]:

@@ -9,7 +9,8 @@ obstacles are placed by rejection, like
 ``path_clearance`` from the base scenario's certified path samples, clear of the
 start and of each other. Each run's scenario gets a canonical hash: SHA-256 of
 its canonical TOML (:func:`patrolnav_mj.scenarios.files.dump_scenario`, name and
-description left out) and the mode.
+description left out) and what runs it (the mode, the kinematic model or MuJoCo's
+controller).
 """
 
 from __future__ import annotations
@@ -75,13 +76,16 @@ class Plan:
         return [self.runs[k : k + size] for k in range(0, len(self.runs), size)]
 
 
-def canonical_hash(scenario: Scenario, mode: str, model: str = "integrator") -> str:
-    """SHA-256 (hex) of the scenario's canonical TOML (name, description left out) and mode."""
+def canonical_hash(scenario: Scenario, variant: str = "mujoco") -> str:
+    """SHA-256 (hex) of the scenario's canonical TOML (name, description left out) and variant.
+
+    ``variant``: what runs it (:attr:`SweepSpec.variant`: ``mujoco``, ``mujoco/parametric``,
+    ``kinematic/integrator``, ``kinematic/unicycle``).
+    """
     from patrolnav_mj.scenarios.files import dump_scenario
 
     anonymous = dataclasses.replace(scenario, name="run", description="")
-    mode_line = mode if mode == "mujoco" else f"{mode}/{model}"
-    text = f"# mode {mode_line}\n" + dump_scenario(anonymous)
+    text = f"# mode {variant}\n" + dump_scenario(anonymous)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -195,8 +199,8 @@ def _make_run(
         scenario = dataclasses.replace(scenario, obstacles=(*kept, *obstacles))
     params["obstacles.count_placed"] = len(scenario.obstacles)
     if error:
-        return Run(index, None, params, canonical_hash(scenario, spec.mode, spec.model), error)
-    return Run(index, scenario, params, canonical_hash(scenario, spec.mode, spec.model))
+        return Run(index, None, params, canonical_hash(scenario, spec.variant), error)
+    return Run(index, scenario, params, canonical_hash(scenario, spec.variant))
 
 
 def _apply_axes(base: Scenario, params: dict[str, Any], spec: SweepSpec, index: int) -> Scenario:
@@ -316,5 +320,5 @@ def _expand_folder(spec: SweepSpec) -> Plan:
         if spec.duration_s is not None:
             scenario = dataclasses.replace(scenario, duration_s=spec.duration_s)
         params = {"source": path.name}
-        runs.append(Run(index, scenario, params, canonical_hash(scenario, spec.mode, spec.model)))
+        runs.append(Run(index, scenario, params, canonical_hash(scenario, spec.variant)))
     return Plan(spec, tuple(runs), ("source",))

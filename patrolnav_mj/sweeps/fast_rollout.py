@@ -37,8 +37,9 @@ import mujoco
 import numpy as np
 
 from controllers.robots.c_build import compile_library
-from controllers.robots.c_controller import LOG_COLUMNS, native_controller
+from controllers.robots.c_controller import LOG_COLUMNS, NativeController, native_controller
 from controllers.robots.c_dispatch import dispatcher
+from controllers.robots.c_parametric import parametric_controller
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.contacts import CLEARANCE_RANGE
 from patrolnav_mj.mujoco.contacts import clearance as clearance_of
@@ -214,6 +215,7 @@ def fast_rollout(
     *,
     duration: float | None = None,
     scene: SceneModel | None = None,
+    parametric: bool = False,
 ) -> RolloutResult:
     """:func:`patrolnav_mj.mujoco.rollout.rollout` (same arguments, same result), faster.
 
@@ -221,15 +223,22 @@ def fast_rollout(
       problem: the resolved scenario.
       duration: simulated seconds; default the scenario's ``duration_s``.
       scene: a prebuilt scene (default: built from ``problem``).
+      parametric: the controller compiled once per path, obstacles and gains as data
+        (:mod:`controllers.robots.c_parametric`; no compile per scenario, the field equal
+        to rounding, not bit for bit); the per-scenario compile where it does not apply.
 
     Returns:
       The :class:`RolloutResult` of ``rollout``: ``t (K,)`` s, ``positions (K, 2)`` m, ...,
-      the same metrics bit for bit.
+      the same metrics bit for bit (``parametric``: to rounding).
     """
     scene = scene or build_scene(problem)
     library = sweep_library()
     python = python_controller(problem)
-    compiled = native_controller(python) if library is not None else None
+    compiled: NativeController | None = None
+    if library is not None and parametric:
+        compiled = parametric_controller(python)
+    if library is not None and compiled is None:
+        compiled = native_controller(python)
     dispatch = dispatcher() if compiled is not None else None
     if problem.start_problems or library is None or compiled is None or dispatch is None:
         return rollout(problem, duration=duration, scene=scene)

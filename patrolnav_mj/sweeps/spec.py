@@ -12,6 +12,8 @@ it and exits 2 before anything is written). Format::
     duration_s = 20.0              # override the scenario's duration (optional)
     mode = "mujoco"                # or "kinematic" (the command line's --kinematic)
     model = "integrator"           # kinematic model: integrator or unicycle
+    controller = "exact"           # MuJoCo: "exact" (as patrolnav run, bit for bit) or
+                                   # "parametric" (compiled once per path, obstacles as data)
     chunk_size = 16                # runs per Parquet part file
 
     [axes]                         # a dotted scenario key per axis (AXIS_KEYS)
@@ -105,6 +107,7 @@ TOP_KEYS = {
     "duration_s",
     "mode",
     "model",
+    "controller",
     "chunk_size",
     "axes",
     "obstacles",
@@ -113,6 +116,7 @@ TOP_KEYS = {
 RULES = ("robust", "paper")
 MODES = ("mujoco", "kinematic")
 MODELS = ("integrator", "unicycle")
+CONTROLLERS = ("exact", "parametric")
 
 
 class SweepSpecError(InputError):
@@ -157,6 +161,9 @@ class SweepSpec:
       duration_s: duration override (s), or ``None``.
       mode: ``"mujoco"`` or ``"kinematic"``.
       model: the kinematic model.
+      controller: MuJoCo's compiled controller: ``"exact"`` (per scenario, bit for bit
+        ``patrolnav run``'s) or ``"parametric"`` (once per path, obstacles and gains as
+        data: :mod:`controllers.robots.c_parametric`).
       chunk_size: runs per part file.
       axes: dotted key -> value (scalar, grid tuple or distribution), in file order.
       obstacles: the obstacle generator, or ``None``.
@@ -173,6 +180,7 @@ class SweepSpec:
     duration_s: float | None = None
     mode: str = "mujoco"
     model: str = "integrator"
+    controller: str = "exact"
     chunk_size: int = 16
     description: str = ""
     axes: dict[str, AxisValue] = field(default_factory=dict)
@@ -183,6 +191,8 @@ class SweepSpec:
     def digest(self) -> str:
         """SHA-256 of what decides the rows: the spec's text and the mode (hex)."""
         document = {"text": self.text, "mode": self.mode, "model": self.model}
+        if self.controller != "exact":
+            document["controller"] = self.controller
         return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
 
     def grid_axes(self) -> list[tuple[str, tuple[Any, ...]]]:
@@ -195,6 +205,13 @@ class SweepSpec:
                 if isinstance(value, tuple)
             ]
         return grids
+
+    @property
+    def variant(self) -> str:
+        """What runs a scenario: ``mujoco``, ``mujoco/parametric`` or ``kinematic/<model>``."""
+        if self.mode == "kinematic":
+            return f"kinematic/{self.model}"
+        return "mujoco" if self.controller == "exact" else f"mujoco/{self.controller}"
 
     @property
     def grid_size(self) -> int:
@@ -390,6 +407,8 @@ class _Reader:
             values["mode"] = self.string(document["mode"], "mode", MODES)
         if "model" in document:
             values["model"] = self.string(document["model"], "model", MODELS)
+        if "controller" in document:
+            values["controller"] = self.string(document["controller"], "controller", CONTROLLERS)
         if "chunk_size" in document:
             values["chunk_size"] = self.integer(document["chunk_size"], "chunk_size", 1, 100_000)
         if "description" in document:

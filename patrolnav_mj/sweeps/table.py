@@ -134,8 +134,7 @@ class SweepFolder:
             "seed": plan.spec.seed,
             "runs": len(plan.runs),
             "chunk_size": plan.spec.chunk_size,
-            "mode": plan.spec.mode,
-            "model": plan.spec.model,
+            "variant": plan.spec.variant,
         }
 
     def check(self, *, resume: bool) -> list[int]:
