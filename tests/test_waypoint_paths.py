@@ -101,6 +101,16 @@ def test_the_pulled_back_fields_satisfy_the_identities_at_50_digits():
         assert abs(float(sp.N(p.subs(at_curve), 50))) < 1e-13
 
 
+def test_star_synthesis_pickles_by_its_curve():
+    """The radius functions are made at run time; expressions pickle through the curve."""
+    import pickle
+
+    x, y = sp.symbols("x y", real=True)
+    synthesis = star_synthesis(curve_from_waypoints(SEVEN), (x, y))
+    again = pickle.loads(pickle.dumps(synthesis))
+    assert again.p == synthesis.p and again.g == synthesis.g
+
+
 def test_compiled_gradient_matches_finite_differences():
     problem = problem_of({"waypoints": SEVEN})
     rng = np.random.default_rng(3)

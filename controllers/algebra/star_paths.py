@@ -192,6 +192,10 @@ def radius_function(radius: FourierRadius, order: int = 0) -> type[ProgramFuncti
                 total += mpmath.mpf(a) * mpmath.cos(k * t) + mpmath.mpf(b) * mpmath.sin(k * t)
             return sp.Float(total, precision=prec)
 
+    def reduce_ex(self: ProgramFunction, protocol: object) -> tuple[object, ...]:
+        # the class is made at run time: pickle the curve and the order, not the class
+        return (_applied, (radius, order, self.args))
+
     function = type(
         name,
         (ProgramFunction,),
@@ -201,12 +205,18 @@ def radius_function(radius: FourierRadius, order: int = 0) -> type[ProgramFuncti
             "c_source": source,
             "fdiff": fdiff,
             "_eval_evalf": _eval_evalf,
+            "__reduce_ex__": reduce_ex,
             "is_real": True,
             "__module__": __name__,
         },
     )
     _RADIUS_FUNCTIONS[key] = function
     return function
+
+
+def _applied(radius: FourierRadius, order: int, arguments: tuple[sp.Expr, ...]) -> sp.Expr:
+    """``r^(order)(arguments)``, rebuilt (unpickling an expression of a star-shaped path)."""
+    return radius_function(radius, order)(*arguments)
 
 
 def _python_sum(
