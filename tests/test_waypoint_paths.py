@@ -178,9 +178,16 @@ def test_bad_waypoints_on_the_command_line_one_line_exit_2(tmp_path, capsys):
         assert main(["validate", str(scenario)]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "Traceback" not in err and "path.waypoints" in err
-    scenario.write_text('name = "bad"\n[path]\nwaypoints = [[0, 0]]\nexpressions = ["x"]\n')
-    assert main(["validate", str(scenario)]) == 2
-    assert "give one of expressions, waypoints, radius_fourier" in capsys.readouterr().err
+    for text, fragment in (
+        ('waypoints = [[0, 0]]\nexpressions = ["x"]', "give one of expressions, waypoints"),
+        ('expressions = ["x^2 + y^2 - 4"]\ncenter = [0, 0]', "center: only applies to"),
+        ("waypoints = [[3, 0], [0, 2], [-3, 0], [0, -2]]\nvariables = ['x', 'y', 'z']", "plane"),
+        ("waypoints = [[3, 0], [0, 2], [-3, 0], [0, -2]]\ncenter = [0, 1e9]", "path.center"),
+    ):
+        scenario.write_text(f'name = "bad"\n[path]\n{text}\n')
+        assert main(["validate", str(scenario)]) == 2
+        err = capsys.readouterr().err
+        assert fragment in err and err.count("\n") == 1, text
 
 
 def test_radius_fourier_form_and_its_positivity_certificate():
