@@ -8,7 +8,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.patrolnav-installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test venv lint format bench videos clean constraints clone-check
+.PHONY: demo test venv lint format bench videos readme-images clean constraints clone-check
 
 $(STAMP): pyproject.toml constraints.txt
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "patrolnav needs Python >= 3.11 (set PYTHON=...)")'
@@ -41,6 +41,10 @@ bench: $(STAMP)
 
 videos: $(STAMP)
 	for k in 1 2 3 4; do $(BIN)/patrolnav render paper-fig$$k -o videos/paper-fig$$k.mp4 -q || exit 1; done
+
+# The pictures at the top of README.md: the four paper scenarios side by side and a still of the demo video.
+readme-images: $(STAMP)
+	$(BIN)/python -m patrolnav_mj.figures.readme docs/img
 
 # Clone HEAD into a temporary folder and run both quick-start commands there from nothing.
 clone-check:

@@ -46,8 +46,8 @@ from patrolnav_mj.video.trail import (
     Coverage,
     FixedTrail,
     MovingTrail,
+    Silhouette,
     blend,
-    convex_hull,
     project,
 )
 
@@ -61,11 +61,14 @@ CSPACE_RENDER_RGBA = (0.7, 0.6, 0.1, 0.4)
 """The C-space discs' colour in the videos (visual only, on the renderer's copy)."""
 
 ROBOT_TOP_M = 0.1
-"""Every part of the robot is below this height above its axle (m; the control-point
-marker's top is at 0.082 m for the default robot)."""
+"""The chassis' top plate, nose and control-point marker are below this height above the
+axle (m; the marker's top is at 0.082 m for the default robot)."""
 
 LABEL_DEPTH_TOLERANCE_M = 0.3
 """A label's box may see things this much nearer than its anchor (the prism's own top)."""
+
+RING_COLOURS = ((30, 30, 30), (255, 255, 255))
+"""The marker ring: a dark outline under a white line."""
 
 MARKED_BELOW_PX = 24.0
 """The overview rings the robot while its footprint is smaller than this (pixels)."""
@@ -239,21 +242,30 @@ class FrameRenderer:
         self.renderer = SceneRenderer(self.model, width, height, settings.preset, len(self.views))
         self._labels = TextPainter(max(8, size - 2))
         self._inset_label = TextPainter(max(8, size - 3))
-        self.pose(0)
+        self._rings: dict[tuple[int, int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
+        self._outlines: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._robot_parts()
         main = self.views[0]
         half_width = max(1.0, height / 320)
         coverage = self._coverage = Coverage(width, height)
         self._fixed_trail: FixedTrail | None = None
         self._moving_trail: MovingTrail | None = None
+        self._static_labels: list[tuple[np.ndarray, np.ndarray]] | None = None
         if self.overview is not None:
+            image, static = self._without_robot(main)
+            pose = self.camera_pose(self.camera)
             self._fixed_trail = FixedTrail(
                 self.positions,
-                self.camera_pose(self.camera),
+                pose,
                 main,
                 coverage,
                 half_width,
                 self.renderer.raw_depth,
+                static,
+                image if settings.preset == "cpu" else None,
             )
+            shown = self._labels_in_view(static, main, pose)
+            self._static_labels = self._label_layers(image, shown, main, pose)
         else:
             self._moving_trail = MovingTrail(
                 self.positions, main, coverage, TRAIL_HALF_WIDTH_M, self.renderer.raw_depth
@@ -267,6 +279,8 @@ class FrameRenderer:
                 TRAIL_HALF_WIDTH_M,
                 self.renderer.raw_depth,
             )
+        # what is read back of the depth buffer each frame: the moving views' only
+        self._depth_views = [view for view in self.views if view.camera != self._fixed_camera()]
 
     # -- set-up ---------------------------------------------------------------------
 
@@ -356,20 +370,21 @@ class FrameRenderer:
     def render(self, step: int) -> np.ndarray:
         """The frame ``(height, width, 3)`` uint8 of logged step ``step``."""
         self.pose(step)
-        frame, depth = self.renderer.render(self.data, self.views)
+        self._outlines = {}
+        frame, depth = self.renderer.render(self.data, self.views, depth=self._depth_views)
         main = self.views[0]
+        pose = self.camera_pose(self.camera)
         if self._fixed_trail is not None:
-            self._fixed_trail.draw(frame, depth, step, self.robot_outline(main))
+            self._fixed_trail.draw(frame, step, self.robot_outline(main))
         if self._moving_trail is not None:
-            pose = self.camera_pose(self.camera)
             self._moving_trail.draw(frame, depth, step, pose, self.robot_outline(main))
-        self._draw_labels(frame, depth, self.views[0], self.camera_pose(self.camera))
+        self._draw_labels(frame, depth, main, pose)
         if self.overview is not None:
-            self._mark_robot(frame, self.views[0])
+            self._mark_robot(frame, main)
         if self._inset_trail is not None:
             inset = self.views[1]
-            pose = self.camera_pose(inset.camera)
-            self._inset_trail.draw(frame, depth, step, pose, self.robot_outline(inset))
+            inset_pose = self.camera_pose(inset.camera)
+            self._inset_trail.draw(frame, depth, step, inset_pose, self.robot_outline(inset))
             frame_box(frame, inset.left, inset.top, inset.width, inset.height)
             self._inset_label.draw(
                 frame,
@@ -386,113 +401,253 @@ class FrameRenderer:
             self._legend.draw(frame)
         return frame
 
+    def _fixed_camera(self) -> int:
+        """The id of the main camera when it does not move (the overview), else -1."""
+        return self.camera if self.overview is not None else -1
+
+    def _without_robot(self, view: View) -> tuple[np.ndarray, np.ndarray]:
+        """The image ``(H, W, 3)`` and depth buffer ``(H, W)`` of ``view`` without the robot.
+
+        The robot is put 50 m under the floor (the floor hides it) and the view drawn;
+        then the state of step 0 is restored.
+        """
+        self.pose(0)
+        z = self.run.base_qpos + 2
+        self.data.qpos[z] -= 50.0
+        self._mujoco.mj_kinematics(self.model, self.data)
+        self._mujoco.mj_camlight(self.model, self.data)
+        image, depth = self.renderer.render(self.data, [view], depth=[view])
+        static = depth.copy()
+        self.pose(0)
+        return image, static
+
+    def _label_layers(
+        self, image: np.ndarray, shown: np.ndarray, view: View, pose: CameraPose
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per obstacle, the pixels its label changes and their colours (fixed camera).
+
+        Drawn once on the scene without the robot: nothing else moves in a fixed
+        camera's picture, so a frame copies them in (except a label the robot is under).
+        An obstacle whose label does not show has no pixels.
+        """
+        left, top, _, _, _, _ = self._label_boxes(view, pose)
+        layers = []
+        for index, name in enumerate(self.run.sketch.names):
+            if not shown[index]:
+                layers.append((np.empty(0, dtype=np.int64), np.empty((0, 3), dtype=np.uint8)))
+                continue
+            drawn = image.copy()
+            self._labels.draw(drawn, name, int(left[index]), int(top[index]), TEXT_DARK,
+                              halo=(255, 255, 255))  # fmt: skip
+            changed = np.flatnonzero(np.any(drawn != image, axis=2).ravel())
+            layers.append((changed, drawn.reshape(-1, 3)[changed]))
+        return layers
+
     def _caption_left(self, step: int, *, title: bool) -> str:
         speed = float(self.run.narration.speed[step])
         text = f"t = {self.t[step]:5.2f} s   {speed:4.2f} m/s"
         return f"{self.title}   {text}" if title else text
+
+    def _ring(self, gap: float, phase: tuple[int, int]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The marker ring's two layers (offsets ``(N, 2)``, coverage ``(N,)``), cached.
+
+        ``gap`` is its radius (pixels, in quarter pixels), ``phase`` the centre's
+        sub-pixel position (quarter pixels).
+        """
+        key = (round(gap * 4), *phase)
+        if key not in self._rings:
+            size = 2 * math.ceil(gap + 4) + 1
+            coverage = Coverage(size, size)
+            view = View(0, 0, 0, size, size)
+            centre = np.array([size // 2 + phase[0] / 4, size // 2 + phase[1] / 4])
+            angles = np.linspace(0.0, 2 * math.pi, 33)
+            circle = centre + key[0] / 4 * np.column_stack([np.cos(angles), np.sin(angles)])
+            valid = np.ones(len(circle), dtype=bool)
+            layers = []
+            for half_width in (1.6, 0.7):
+                flat, alpha = coverage.polyline(circle, valid, half_width, view)
+                rows, columns = np.divmod(flat, size)
+                offsets = np.column_stack([columns - size // 2, rows - size // 2])
+                layers.append((offsets, alpha))
+            self._rings[key] = layers
+        return self._rings[key]
 
     def _mark_robot(self, frame: np.ndarray, view: View) -> None:
         """A ring around the robot where it is small, so the eye finds it at once.
 
         Drawn outside the robot's projected footprint: it never covers the robot.
         """
-        pose = self.camera_pose(view.camera)
-        base = np.asarray(self.data.qpos[self.run.base_qpos : self.run.base_qpos + 3], float)
-        radius = self.run.sketch.footprint_radius
-        angles = np.linspace(0.0, 2 * math.pi, 33)
-        ring = base + radius * np.column_stack([np.cos(angles), np.sin(angles), 0 * angles])
-        pixels, front = project(ring, pose, view)
+        pixels, front = self._robot_extent(view)
         if not np.all(front):
             return
-        centre = pixels.mean(axis=0)
+        centre = pixels[:16].mean(axis=0)  # the chassis rim's bottom
         across = float(np.max(np.ptp(pixels, axis=0)))
         if across > MARKED_BELOW_PX:
             return
         gap = across / 2 + max(3.0, 0.25 * across) + 2.0
-        circle = centre + gap * np.column_stack([np.cos(angles), np.sin(angles)])
-        valid = np.ones(len(circle), dtype=bool)
-        for half_width, rgb in ((1.6, (30, 30, 30)), (0.7, (255, 255, 255))):
-            flat, alpha = self._coverage.polyline(circle, valid, half_width, view)
-            blend(frame, flat, alpha, rgb)
+        base = np.floor(centre).astype(int)
+        phase = (int((centre[0] - base[0]) * 4), int((centre[1] - base[1]) * 4))
+        height, width = frame.shape[:2]
+        for (offsets, alpha), rgb in zip(self._ring(gap, phase), RING_COLOURS, strict=True):
+            columns, rows = base[0] + offsets[:, 0], base[1] + offsets[:, 1]
+            inside = (columns >= 0) & (columns < width) & (rows >= 0) & (rows < height)
+            blend(frame, rows[inside] * width + columns[inside], alpha[inside], rgb)
 
-    def _robot_cylinder(self, view: View) -> tuple[np.ndarray, np.ndarray]:
-        """Pixels ``(48, 2)`` of the robot's footprint cylinder in ``view`` and which are in front.
+    def _robot_parts(self) -> None:
+        """What :meth:`_robot_extent` projects, read from the model once.
 
-        The cylinder of radius ``R`` (a little more) from the floor to
-        ``ROBOT_TOP_M`` above the axle holds every part of the robot.
+        The chassis is a cylinder (its rim, a little wider, at its bottom and at
+        ``ROBOT_TOP_M`` above the axle: the top plate, the nose and the control-point
+        marker are below); every other geom of the robot (wheels, casters) by the
+        corners of its bounding box in its own frame (``geom_aabb``).
         """
-        pose = self.camera_pose(view.camera)
-        base = np.asarray(self.data.qpos[self.run.base_qpos : self.run.base_qpos + 3], float)
-        radius = self.run.sketch.footprint_radius * 1.04 + 0.005
-        angles = np.linspace(0.0, 2 * math.pi, 24, endpoint=False)
-        ring = radius * np.column_stack([np.cos(angles), np.sin(angles), np.zeros(24)])
-        floor = base + ring - np.array([0.0, 0.0, base[2]])
-        top = floor + np.array([0.0, 0.0, base[2] + ROBOT_TOP_M])
-        return project(np.vstack([floor, top]), pose, view)
+        mujoco, model = self._mujoco, self.model
+        base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, names.BASE_BODY)
+        chassis = {
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+            for n in (names.CHASSIS_GEOM, names.CHASSIS_VISUAL)
+        }
+        self._base_body = base
+        parts = [
+            g
+            for g in range(model.ngeom)
+            if model.body_rootid[model.geom_bodyid[g]] == base and g not in chassis
+        ]
+        self._part_geoms = np.array(parts, dtype=np.int64)
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        aabb = model.geom_aabb[self._part_geoms]  # centre (3), half sizes (3), geom frame
+        self._part_corners = aabb[:, None, :3] + signs[None, :, :] * aabb[:, None, 3:]
+        geom = next(iter(chassis))
+        radius = max(float(model.geom_size[g][0]) for g in chassis) * 1.03 + 0.003
+        bottom = float(model.geom_pos[geom][2] - model.geom_size[geom][1])
+        angles = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+        ring = radius * np.column_stack([np.cos(angles), np.sin(angles), np.zeros(16)])
+        lift = np.array([[0.0, 0.0, bottom], [0.0, 0.0, ROBOT_TOP_M]])
+        self._rim = np.vstack([ring + lift[0], ring + lift[1]])
 
-    def robot_outline(self, view: View) -> np.ndarray | None:
-        """The robot's silhouette in ``view``: a convex polygon ``(P, 2)`` (pixels) holding it.
+    def _robot_extent(self, view: View) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels ``(N, 2)`` of points around every part of the robot, and which are in front.
+
+        The chassis rim and the corners of the other parts' boxes (:meth:`_robot_parts`)
+        at the current state; their convex hull holds the robot's image. Computed once
+        per frame and view.
+        """
+        key = view.camera * 100000 + view.left * 1000 + view.top
+        if key not in self._outlines:
+            data = self.data
+            pose = self.camera_pose(view.camera)
+            rotation = data.xmat[self._base_body].reshape(3, 3)
+            rim = data.xpos[self._base_body] + self._rim @ rotation.T
+            matrices = data.geom_xmat[self._part_geoms].reshape(-1, 3, 3)
+            corners = self._part_corners @ matrices.transpose(0, 2, 1)
+            corners += data.geom_xpos[self._part_geoms][:, None, :]
+            points = np.vstack([rim, corners.reshape(-1, 3)])
+            self._outlines[key] = project(points, pose, view)
+        return self._outlines[key]
+
+    def robot_outline(self, view: View) -> Silhouette | None:
+        """The robot's silhouette in ``view``: a convex region of the image holding it.
 
         ``None`` when part of the robot is behind the camera (then nothing is hidden).
         """
-        pixels, front = self._robot_cylinder(view)
+        pixels, front = self._robot_extent(view)
         if not np.all(front):
             return None
-        return convex_hull(pixels)
+        return Silhouette.of(pixels)
 
-    def _robot_box(self, view: View, pose: CameraPose) -> tuple[float, ...] | None:
+    def _robot_box(self, view: View) -> tuple[float, float, float, float] | None:
         """The robot's bounding box in ``view`` (left, top, right, bottom; pixels), 2 px wider."""
-        pixels, front = self._robot_cylinder(view)
+        pixels, front = self._robot_extent(view)
         if not np.any(front):
             return None
         low, high = pixels[front].min(axis=0) - 2, pixels[front].max(axis=0) + 2
         return float(low[0]), float(low[1]), float(high[0]), float(high[1])
+
+    def _label_boxes(self, view: View, pose: CameraPose) -> tuple[np.ndarray, ...]:
+        """Per obstacle: its label's box (left, top, width), its anchor and its distance.
+
+        Returns ``(left, top, width, anchor (n, 2), distance (n,), in front (n,))``.
+        """
+        from patrolnav_mj.mujoco.scene import OBSTACLE_HEIGHT
+
+        sketch = self.run.sketch
+        tops = np.column_stack([sketch.centres, np.full(len(sketch.names), OBSTACLE_HEIGHT)])
+        pixels, front = project(tops, pose, view)
+        distances = -((tops - pose.position) @ pose.rotation)[:, 2]
+        widths = np.array([self._labels.width(name) for name in sketch.names])
+        left = np.rint(pixels[:, 0] - widths / 2).astype(int)
+        top = np.rint(pixels[:, 1] - self._labels.line_height / 2).astype(int)
+        return left, top, widths, pixels, distances, front
+
+    def _labels_in_view(self, depth: np.ndarray, view: View, pose: CameraPose) -> np.ndarray:
+        """Which obstacles' labels ``(n,)`` fit in ``view`` with nothing in front of them.
+
+        At the label's centre and at the four corners of its box, the depth buffer
+        ``depth`` must see nothing nearer than the label's point (less
+        ``LABEL_DEPTH_TOLERANCE_M``, the prism's own top).
+        """
+        names_count = len(self.run.sketch.names)
+        shown = np.zeros(names_count, dtype=bool)
+        if names_count == 0:
+            return shown
+        left, top, widths, anchor, distances, front = self._label_boxes(view, pose)
+        lines = self._labels.line_height
+        height = depth.shape[0]
+        for index in range(names_count):
+            right, bottom = left[index] + widths[index] - 1, top[index] + lines - 1
+            columns = np.array(
+                [round(float(anchor[index, 0])), left[index], right, left[index], right]
+            )
+            rows = np.array(
+                [round(float(anchor[index, 1])), top[index], top[index], bottom, bottom]
+            )
+            if not front[index] or not np.all(view.contains(columns, rows)):
+                continue
+            seen = self.renderer.linear_depth(depth[height - 1 - rows, columns])
+            shown[index] = bool(np.all(seen >= distances[index] - LABEL_DEPTH_TOLERANCE_M))
+        return shown
 
     def _draw_labels(
         self, frame: np.ndarray, depth: np.ndarray, view: View, pose: CameraPose
     ) -> None:
         """The obstacles' names on top of their prisms, where nothing stands in front.
 
-        A label is drawn only if, at its centre and at the four corners of its box, the
-        depth buffer sees nothing nearer than the label's point: a name never covers
-        the robot (or another obstacle in front of its own).
+        A label needs its box in view with nothing nearer in front of it
+        (:meth:`_labels_in_view`: for the fixed overview decided once, on the scene
+        without the robot; for a moving camera at each frame) and its box clear of
+        the robot's: a name never covers the robot.
         """
-        from patrolnav_mj.mujoco.scene import OBSTACLE_HEIGHT
-
         sketch = self.run.sketch
         if not sketch.names:
             return
-        tops = np.column_stack([sketch.centres, np.full(len(sketch.names), OBSTACLE_HEIGHT)])
-        pixels, front = project(tops, pose, view)
-        distances = -((tops - pose.position) @ pose.rotation)[:, 2]
-        painter = self._labels
-        height = depth.shape[0]
-        for index, name in enumerate(sketch.names):
-            u, v = (float(x) for x in pixels[index])
-            if not front[index]:
-                continue
-            width = painter.width(name)
-            left = round(u - width / 2)
-            top = round(v - painter.line_height / 2)
-            columns = np.array([u, left, left + width - 1, left, left + width - 1])
-            rows = np.array(
-                [v, top, top, top + painter.line_height - 1, top + painter.line_height - 1]
-            )
-            columns, rows = np.rint(columns).astype(int), np.rint(rows).astype(int)
-            if not np.all(view.contains(columns, rows)):
-                continue
-            robot = self._robot_box(view, pose)
+        left, top, widths, _, _, _ = self._label_boxes(view, pose)
+        robot = self._robot_box(view)
+        lines = self._labels.line_height
+        if self._static_labels is not None:
+            pixels = frame.reshape(-1, 3)
+            for index, (flat, colours) in enumerate(self._static_labels):
+                x0, y0 = int(left[index]), int(top[index])
+                if len(flat) and (
+                    robot is None
+                    or robot[0] > x0 + widths[index]
+                    or robot[2] < x0
+                    or robot[1] > y0 + lines
+                    or robot[3] < y0
+                ):
+                    pixels[flat] = colours
+            return
+        shown = self._labels_in_view(depth, view, pose)
+        for index in (int(k) for k in np.flatnonzero(shown)):
+            x0, y0 = int(left[index]), int(top[index])
             if robot is not None and not (
-                left + width < robot[0]
-                or left > robot[2]
-                or top + painter.line_height < robot[1]
-                or top > robot[3]
+                x0 + widths[index] < robot[0]
+                or x0 > robot[2]
+                or y0 + lines < robot[1]
+                or y0 > robot[3]
             ):
                 continue  # never over the robot
-            seen = self.renderer.linear_depth(depth[height - 1 - rows, columns])
-            if np.any(seen < distances[index] - LABEL_DEPTH_TOLERANCE_M):
-                continue
-            painter.draw(frame, name, left, top, TEXT_DARK, halo=(255, 255, 255), cache=True)
+            name = sketch.names[index]
+            self._labels.draw(frame, name, x0, y0, TEXT_DARK, halo=(255, 255, 255), cache=True)
 
 
 def overview_box(renderer: FrameRenderer) -> Box | None:

@@ -124,11 +124,19 @@ class SceneRenderer:
             self._context = None
 
     def render(
-        self, data: Any, views: Sequence[View], *, depth: bool = True
+        self,
+        data: Any,
+        views: Sequence[View],
+        *,
+        depth: bool | Sequence[View] = True,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Draw ``views`` of ``data`` (kinematics and cameras already computed).
 
-        ``depth=False`` reads the colours only (the depth array returned is stale).
+        Args:
+          data: the ``MjData`` to draw.
+          views: the cameras and their rectangles, drawn in order.
+          depth: read the depth buffer of the whole image (``True``), of none
+            (``False``: the array returned is stale), or only of these views' rectangles.
 
         Returns:
           A fresh image ``(height, width, 3)`` uint8 (top row first) and the depth
@@ -146,12 +154,24 @@ class SceneRenderer:
             mujoco.mjv_updateScene(
                 self.model, data, self.option, None, self._camera, everything, scene
             )
-            bottom = self.height - view.top - view.height
-            rect = mujoco.MjrRect(view.left, bottom, view.width, view.height)
-            mujoco.mjr_render(rect, scene, self._mjr)
+            mujoco.mjr_render(self._rect(view), scene, self._mjr)
         full = mujoco.MjrRect(0, 0, self.width, self.height)
-        mujoco.mjr_readPixels(self._rgb, self._depth if depth else None, full, self._mjr)
+        whole = depth is True
+        mujoco.mjr_readPixels(self._rgb, self._depth if whole else None, full, self._mjr)
+        if not isinstance(depth, bool):
+            for view in depth:
+                part = np.empty((view.height, view.width), dtype=np.float32)
+                mujoco.mjr_readPixels(None, part, self._rect(view), self._mjr)
+                bottom = self.height - view.top - view.height
+                self._depth[bottom : bottom + view.height, view.left : view.left + view.width] = (
+                    part
+                )
         return self._rgb[::-1].copy(), self._depth
+
+    def _rect(self, view: View) -> Any:
+        """The OpenGL rectangle (bottom-left origin) of ``view``."""
+        bottom = self.height - view.top - view.height
+        return self._mujoco.MjrRect(view.left, bottom, view.width, view.height)
 
     def _coefficients(self) -> tuple[float, float]:
         far, near = np.float32(self.zfar), np.float32(self.znear)

@@ -20,6 +20,8 @@ LEGEND_RGB = (245, 246, 248)
 """Background of the legend strip."""
 
 TEXT_LIGHT = (250, 250, 250)
+WORDS_RGB = (255, 214, 102)
+"""The caption's description of what the controller does."""
 TEXT_DARK = (28, 30, 36)
 
 # what the scene looks like (models/scene.xml, patrolnav_mj.mujoco.scene, CPU preset)
@@ -153,18 +155,48 @@ class CaptionBar:
         self._blank = np.empty((self.height, width, 3), dtype=np.uint8)
         self._blank[:] = BAR_RGB
         self.width = width
+        self._tiles: dict[tuple[str, tuple[int, ...]], tuple[np.ndarray, int]] = {}
 
     def fits(self, texts: Sequence[str]) -> bool:
         """Whether every one of ``texts`` fits on the bar."""
         return all(self.text.width(t) + 2 * self.pad <= self.width for t in texts)
 
+    def _tile(self, text: str, rgb: tuple[int, ...]) -> tuple[np.ndarray, int]:
+        """``text`` in ``rgb`` on the bar's colour ``(line_height, w, 3)`` uint8, its advance."""
+        key = (text, rgb)
+        if key not in self._tiles:
+            alpha = self.text.mask(text)[:, :, None]
+            background = np.asarray(BAR_RGB, dtype=np.float32)
+            tile = background + (np.asarray(rgb, dtype=np.float32) - background) * alpha
+            advance = self.text.width(text) - 2
+            self._tiles[key] = ((tile + 0.5).astype(np.uint8), advance)
+        return self._tiles[key]
+
+    def _write(
+        self, bar: np.ndarray, text: str, left: int, rgb: tuple[int, ...], *, whole: bool
+    ) -> None:
+        """Compose ``text`` onto ``bar`` from cached tiles, one per character or whole.
+
+        The text is lighter than the bar in every channel, so overlapping glyph edges
+        combine by ``max``, as their coverage would.
+        """
+        pieces = [text] if whole else list(text)
+        cursor = left
+        for piece in pieces:
+            tile, advance = self._tile(piece, rgb)
+            width = min(tile.shape[1], self.width - cursor)
+            if width > 0:
+                region = bar[self.pad : self.pad + tile.shape[0], cursor : cursor + width]
+                np.maximum(region, tile[: region.shape[0], :width], out=region)
+            cursor += advance
+
     def draw(self, frame: np.ndarray, left_text: str, right_text: str) -> None:
         """The bar with ``left_text`` at the left and ``right_text`` flush right."""
-        bar = self._blank.copy()
-        self.text.draw(bar, left_text, self.pad, self.pad, TEXT_LIGHT)
+        bar = frame[: self.height]
+        bar[:] = self._blank
+        self._write(bar, left_text, self.pad, TEXT_LIGHT, whole=False)
         right = self.width - self.pad - self.text.width(right_text)
-        self.text.draw(bar, right_text, right, self.pad, (255, 214, 102), cache=True)
-        frame[: self.height] = bar
+        self._write(bar, right_text, right, WORDS_RGB, whole=True)
 
 
 LEGEND_ITEMS = ("path", "C-space W_i", "obstacle", "trail", "robot", "grid 1 m")

@@ -6,10 +6,11 @@ into the rendered frame only where the depth buffer says the camera sees the
 floor there (:func:`floor_thresholds`): the obstacles, anything taller than
 ``FLOOR_TOLERANCE_M`` hides the trail, as it would a painted line; and never
 inside the robot's silhouette (the convex hull of its footprint cylinder, which
-holds every part of it, casters included: :func:`outside_polygon`). For a fixed
-camera (:class:`FixedTrail`) the coverage is accumulated as the run goes on, so a
-frame only rasterises the last few segments; a moving camera
-(:class:`MovingTrail`) re-projects the trail.
+holds every part of it, casters included: :class:`Silhouette`). For a fixed
+camera (:class:`FixedTrail`) the coverage is accumulated as the run goes on and
+the obstacles' occlusion is decided once, against the scene drawn without the
+robot, so a frame only rasterises the last few segments and blends; a moving
+camera (:class:`MovingTrail`) re-projects the trail and reads the depth buffer.
 
 Both give the same picture whatever frame they start from: the trail is the
 polyline through the logged positions at every ``TRAIL_STRIDE``-th step (an
@@ -39,6 +40,13 @@ FLOOR_TOLERANCE_M = 0.01
 """A pixel shows the floor when what the camera sees there is at most this far above
 the trail's height (m); the robot's chassis starts 4 cm up."""
 
+MOVING_RANGE_M = 15.0
+"""A moving camera draws the trail within this distance (m, along x and y): beyond,
+it is a pixel thin at the horizon."""
+
+MIN_SEGMENT_PX = 8.0
+"""A moving camera's trail is simplified to vertices about this far apart (pixels)."""
+
 TRAIL_STRIDE = 5
 """The trail's vertices are the logged positions at every ``TRAIL_STRIDE``-th step
 (10 ms at MuJoCo's 2 ms step: at most 1.5 cm apart at the 1.5 m/s speed cap)."""
@@ -65,7 +73,13 @@ class Coverage:
         self._owner = np.zeros(width * height, dtype=np.int64)
 
     def polyline(
-        self, pixels: np.ndarray, valid: np.ndarray, half_width: float, view: View
+        self,
+        pixels: np.ndarray,
+        valid: np.ndarray,
+        half_width: float,
+        view: View,
+        *,
+        joined: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Pixels covered by the polyline through ``pixels``.
 
@@ -75,6 +89,11 @@ class Coverage:
             needs both ends.
           half_width: half the line's width (pixels).
           view: the rectangle the line is clipped to.
+          joined: the polyline turns gently (a trail's), so each segment is scanned only
+            over its own extent along its major axis (plus a pixel), leaving its round
+            caps to its neighbours, except at the two ends: about a third less work.
+            The default scans every segment with its caps, whatever the batches
+            (what incremental drawing needs to be batch-independent).
 
         Returns:
           Flat pixel indices ``(N,)`` int64 (unique, ``row * width + column``) and their
@@ -92,18 +111,19 @@ class Coverage:
         keep &= ~((starts[:, 0] > high_x) & (ends[:, 0] > high_x))
         keep &= ~((starts[:, 1] < low_y) & (ends[:, 1] < low_y))
         keep &= ~((starts[:, 1] > high_y) & (ends[:, 1] > high_y))
-        starts, delta = starts[keep], (ends - starts)[keep]
+        reach = np.full(len(starts), half_width + 1.0)
+        if joined:
+            interior = np.ones(len(starts), dtype=bool)
+            interior[[0, -1]] = False
+            interior[1:] &= keep[:-1]  # a neighbour on each side
+            interior[:-1] &= keep[1:]
+            reach[interior] = 1.0
+        starts, delta, reach = starts[keep], (ends - starts)[keep], reach[keep]
         sane = np.abs(delta).max(axis=1) < 2.0 * (view.width + view.height)
-        starts, delta = starts[sane], delta[sane]  # a vertex next to the lens: dropped
+        starts, delta, reach = starts[sane], delta[sane], reach[sane]  # next to the lens
         if len(starts) == 0:
             return empty
-        horizontal = np.abs(delta[:, 0]) >= np.abs(delta[:, 1])
-        parts = [
-            self._scan(starts[horizontal], delta[horizontal], half_width, 0, view),
-            self._scan(starts[~horizontal], delta[~horizontal], half_width, 1, view),
-        ]
-        flat = np.concatenate([p[0] for p in parts])
-        alpha = np.concatenate([p[1] for p in parts])
+        flat, alpha = self._scan(starts, delta, half_width, reach, view)
         if len(flat) == 0:
             return empty
         best, owner = self._best, self._owner
@@ -116,41 +136,54 @@ class Coverage:
         return unique, values
 
     def _scan(
-        self, a: np.ndarray, d: np.ndarray, half_width: float, axis: int, view: View
+        self,
+        a: np.ndarray,
+        d: np.ndarray,
+        half_width: float,
+        ends: np.ndarray,
+        view: View,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Segments ``a + s d`` (``s`` in [0, 1]) whose major axis is ``axis`` (0: x)."""
-        if len(a) == 0:
-            return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.float32)
-        other = 1 - axis
+        """Coverage of the segments ``a + s d`` (``s`` in [0, 1]), ``a, d`` ``(S, 2)``.
+
+        Each segment is scanned along its major axis, ``ends`` ``(S,)`` pixels beyond its
+        two ends: its coordinates are swapped (``u`` along the major axis, ``v``
+        across) for the scan and back at the end.
+        """
+        swapped = np.abs(d[:, 1]) > np.abs(d[:, 0])
+        a = np.where(swapped[:, None], a[:, ::-1], a)
+        d = np.where(swapped[:, None], d[:, ::-1], d)
         length_sq = np.maximum((d**2).sum(axis=1), 1e-12)
         reach = half_width + 1.0
-        begin = np.minimum(a[:, axis], a[:, axis] + d[:, axis])
-        finish = np.maximum(a[:, axis], a[:, axis] + d[:, axis])
-        low = np.floor(begin - reach).astype(np.int64)
-        steps = np.ceil(finish + reach).astype(np.int64) - low + 1
-        major = np.where(np.abs(d[:, axis]) > 1e-12, d[:, axis], 1.0)
-        slope = np.where(np.abs(d[:, axis]) > 1e-12, d[:, other] / major, 0.0)
+        begin = np.minimum(a[:, 0], a[:, 0] + d[:, 0])
+        finish = np.maximum(a[:, 0], a[:, 0] + d[:, 0])
+        low = np.floor(begin - ends).astype(np.int64)
+        steps = np.ceil(finish + ends).astype(np.int64) - low + 1
+        flat_run = np.abs(d[:, 0]) > 1e-12
+        slope = np.where(flat_run, d[:, 1] / np.where(flat_run, d[:, 0], 1.0), 0.0)
         extent = reach * np.sqrt(1.0 + slope**2) + 1.0  # half the pixels across a step
         span = np.ceil(2 * extent).astype(np.int64) + 1
         # one entry per step along the major axis
         owner = np.repeat(np.arange(len(a)), steps)
         line = low[owner] + np.arange(int(steps.sum())) - np.repeat(np.cumsum(steps) - steps, steps)
-        along = np.clip(line + 0.5, begin[owner], finish[owner]) - a[owner, axis]
-        middle = a[owner, other] + slope[owner] * along
+        along = np.clip(line + 0.5, begin[owner], finish[owner]) - a[owner, 0]
+        start = np.floor(a[owner, 1] + slope[owner] * along - extent[owner]).astype(np.int64)
         # one entry per pixel across each step
         counts = span[owner]
         cell = np.repeat(np.arange(len(line)), counts)
-        offset = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-        across = np.floor(middle - extent[owner]).astype(np.int64)[cell] + offset
+        across = (
+            start[cell]
+            + np.arange(int(counts.sum()))
+            - np.repeat(np.cumsum(counts) - counts, counts)
+        )
         segment = owner[cell]
-        point = np.empty((len(across), 2))
-        point[:, axis] = line[cell] + 0.5
-        point[:, other] = across + 0.5
-        relative = point - a[segment]
-        s = np.clip((relative * d[segment]).sum(axis=1) / length_sq[segment], 0.0, 1.0)
-        gap = relative - s[:, None] * d[segment]
-        alpha = np.clip(half_width + 0.5 - np.sqrt((gap**2).sum(axis=1)), 0.0, 1.0)
-        column, row = (line[cell], across) if axis == 0 else (across, line[cell])
+        u = line[cell] + 0.5 - a[segment, 0]
+        v = across + 0.5 - a[segment, 1]
+        du, dv = d[segment, 0], d[segment, 1]
+        s = np.clip((u * du + v * dv) / length_sq[segment], 0.0, 1.0)
+        alpha = np.clip(half_width + 0.5 - np.hypot(u - s * du, v - s * dv), 0.0, 1.0)
+        flip = swapped[segment]
+        column = np.where(flip, across, line[cell])
+        row = np.where(flip, line[cell], across)
         inside = (alpha > 0) & view.contains(column, row)
         return row[inside] * self.width + column[inside], alpha[inside].astype(np.float32)
 
@@ -200,48 +233,80 @@ def floor_thresholds(
     return (image_height - 1 - rows) * image_width + columns, limit
 
 
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """The convex hull ``(P, 2)`` of 2-D points ``(N, 2)``, counterclockwise (monotone chain)."""
-    ordered = sorted({(float(x), float(y)) for x, y in points})
-    if len(ordered) < 3:
-        return np.array(ordered)
-
-    def half(sequence: list[tuple[float, float]]) -> list[tuple[float, float]]:
-        chain: list[tuple[float, float]] = []
-        for point in sequence:
-            while len(chain) >= 2:
-                (ax, ay), (bx, by) = chain[-2], chain[-1]
-                if (bx - ax) * (point[1] - ay) - (by - ay) * (point[0] - ax) > 0:
-                    break
-                chain.pop()
-            chain.append(point)
-        return chain
-
-    lower, upper = half(ordered), half(ordered[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+SILHOUETTE_DIRECTIONS = 16
+"""Half-planes of a :class:`Silhouette` (its sides are within 2 % of the points' hull)."""
 
 
-def outside_polygon(flat: np.ndarray, polygon: np.ndarray | None, image_width: int) -> np.ndarray:
-    """Which pixels ``flat`` have their centre outside the convex ``polygon`` ``(P, 2)``.
+@dataclass(frozen=True)
+class Silhouette:
+    """A convex region of the image holding given points: the intersection of half-planes.
 
-    ``polygon`` counterclockwise in (column, row) coordinates as :func:`convex_hull` gives;
-    ``None`` or a degenerate one hides nothing.
+    ``normals`` ``(D, 2)`` are unit directions, ``support`` ``(D,)`` the largest
+    ``normal . point`` over the points: a pixel is inside when ``normal . pixel <=
+    support`` for every direction. With 16 directions the region exceeds the points'
+    convex hull by at most 2 % of its size; it always contains it.
     """
-    keep = np.ones(len(flat), dtype=bool)
-    if polygon is None or len(polygon) < 3 or len(flat) == 0:
+
+    normals: np.ndarray
+    support: np.ndarray
+
+    @classmethod
+    def of(cls, points: np.ndarray, directions: int = SILHOUETTE_DIRECTIONS) -> Silhouette:
+        """The silhouette of points ``(N, 2)`` (pixels)."""
+        angles = np.linspace(0.0, 2 * math.pi, directions, endpoint=False)
+        normals = np.column_stack([np.cos(angles), np.sin(angles)])
+        return cls(normals, (points @ normals.T).max(axis=0))
+
+    def box(self) -> tuple[float, float, float, float]:
+        """``(left, top, right, bottom)`` (pixels) around it (the axis directions)."""
+        quarter = len(self.support) // 4
+        right, bottom = self.support[0], self.support[quarter]
+        left, top = -self.support[2 * quarter], -self.support[3 * quarter]
+        return float(left), float(top), float(right), float(bottom)
+
+    def outside(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Which points ``(x, y)`` ``(N,)`` (pixels) are outside the region."""
+        left, top, right, bottom = self.box()
+        keep = (x < left) | (x > right) | (y < top) | (y > bottom)
+        near = np.flatnonzero(~keep)
+        if len(near):
+            values = np.column_stack([x[near], y[near]]) @ self.normals.T
+            keep[near] = np.any(values > self.support, axis=1)
         return keep
+
+
+def outside_silhouette(
+    flat: np.ndarray, silhouette: Silhouette | None, image_width: int
+) -> np.ndarray:
+    """Which pixels ``flat`` ``(N,)`` have their centre outside ``silhouette`` (``None``: all)."""
+    if silhouette is None:
+        return np.ones(len(flat), dtype=bool)
     rows, columns = np.divmod(flat, image_width)
-    x, y = columns + 0.5, rows + 0.5
-    low, high = polygon.min(axis=0), polygon.max(axis=0)
-    near = (x >= low[0]) & (x <= high[0]) & (y >= low[1]) & (y <= high[1])
-    if not np.any(near):
-        return keep
-    inside = np.ones(int(near.sum()), dtype=bool)
-    px, py = x[near], y[near]
-    for (ax, ay), (bx, by) in zip(polygon, np.roll(polygon, -1, axis=0), strict=True):
-        inside &= (bx - ax) * (py - ay) - (by - ay) * (px - ax) >= 0
-    keep[np.flatnonzero(near)[inside]] = False
-    return keep
+    return silhouette.outside(columns + 0.5, rows + 0.5)
+
+
+def simplified(
+    pixels: np.ndarray, valid: np.ndarray, spacing: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """A polyline ``(M, 2)`` with vertices dropped until they are about ``spacing`` px apart.
+
+    A vertex is kept where the polyline's length in pixels crosses a multiple of
+    ``spacing``, and on both sides of wherever validity changes (so no segment
+    crosses the camera plane); the first and last are kept. The dropped vertices lie
+    within a fraction of a pixel of the chords that replace them (a trail curves
+    slowly at that scale).
+    """
+    if len(pixels) < 3:
+        return pixels, valid
+    steps = np.hypot(*np.diff(pixels, axis=0).T)
+    steps = np.where(valid[1:] & valid[:-1], np.minimum(steps, 1e6), 0.0)
+    bucket = np.floor(np.concatenate([[0.0], np.cumsum(steps)]) / spacing)
+    keep = np.zeros(len(pixels), dtype=bool)
+    keep[[0, -1]] = True
+    keep[1:] |= bucket[1:] != bucket[:-1]
+    keep[1:] |= valid[1:] != valid[:-1]
+    keep[:-1] |= valid[1:] != valid[:-1]
+    return pixels[keep], valid[keep]
 
 
 def blend(
@@ -296,9 +361,12 @@ def project(points: np.ndarray, pose: CameraPose, view: View) -> tuple[np.ndarra
 class FixedTrail:
     """The trail seen by a camera that does not move: coverage accumulated frame by frame.
 
-    Each pixel the trail covers keeps its coverage, where to read the depth buffer and
-    the floor's limit there (:func:`floor_thresholds`), computed once: a frame costs a
-    gather, a comparison and a blend over the trail's pixels.
+    With a fixed camera only the robot moves, so what hides the trail is known in
+    advance: the depth buffer of the scene *without the robot* (``static_depth``)
+    decides once, when a pixel joins the trail, whether the floor shows there
+    (:func:`floor_thresholds`); at each frame the pixels under the robot's
+    silhouette are left out (:class:`Silhouette`). A frame costs one blend over
+    the trail's pixels, no depth read.
 
     Args:
       positions: the controlled point at every logged step ``(K, 2)`` (m).
@@ -308,6 +376,12 @@ class FixedTrail:
       half_width: half the trail's width (pixels).
       raw_depth: distance along the view axis (m) to depth-buffer value
         (:meth:`SceneRenderer.raw_depth`).
+      static_depth: the depth buffer ``(H, W)`` (bottom row first) of the scene drawn
+        without the robot.
+      static_image: that scene's image ``(H, W, 3)`` uint8, or ``None``. With the CPU
+        preset nothing but the robot changes a fixed camera's picture (no shadows, no
+        reflections), so the blended colour of each trail pixel is computed once from
+        it and a frame only copies those colours in; ``None`` blends at every frame.
     """
 
     def __init__(
@@ -318,21 +392,28 @@ class FixedTrail:
         coverage: Coverage,
         half_width: float,
         raw_depth: Callable[[np.ndarray], np.ndarray],
+        static_depth: np.ndarray,
+        static_image: np.ndarray | None = None,
     ) -> None:
         world, self._steps = trail_points(positions)
         self._pixels, self._front = project(world, pose, view)
         self._pose, self._view = pose, view
         self._coverage, self._half_width = coverage, half_width
         self._raw_depth = raw_depth
+        self._static = static_depth.reshape(-1).copy()
+        self._background = (
+            None if static_image is None else static_image.reshape(-1, 3).astype(np.float32)
+        )
         self._reset()
 
     def _reset(self) -> None:
         size = self._coverage.width * self._coverage.height
-        self._slot = np.full(size, -1, dtype=np.int64)  # pixel -> entry
+        self._slot = np.full(size, -1, dtype=np.int64)  # pixel -> entry (-2: hidden)
         self._flat = np.empty(0, dtype=np.int64)
         self._values = np.empty(0, dtype=np.float32)
-        self._depth_index = np.empty(0, dtype=np.int64)
-        self._limit = np.empty(0, dtype=np.float32)
+        self._x = np.empty(0, dtype=np.float64)
+        self._y = np.empty(0, dtype=np.float64)
+        self._colours = np.empty((0, 3), dtype=np.uint8)
         self._upto = 0  # vertices [0, upto) are in the coverage
 
     def _extend(self, upto: int) -> None:
@@ -343,37 +424,58 @@ class FixedTrail:
         self._upto = upto
         slots = self._slot[flat]
         known = slots >= 0
+        grown = slots[known][alpha[known] > self._values[slots[known]]]
         self._values[slots[known]] = np.maximum(self._values[slots[known]], alpha[known])
-        fresh, alpha = flat[~known], alpha[~known]
-        if len(fresh):
-            self._slot[fresh] = np.arange(len(self._flat), len(self._flat) + len(fresh))
-            index, limit = floor_thresholds(
-                fresh,
-                self._view,
-                self._coverage.width,
-                self._coverage.height,
-                self._pose,
-                self._raw_depth,
-            )
-            self._flat = np.concatenate([self._flat, fresh])
-            self._values = np.concatenate([self._values, alpha])
-            self._depth_index = np.concatenate([self._depth_index, index])
-            self._limit = np.concatenate([self._limit, limit])
+        if self._background is not None and len(grown):
+            self._colours[grown] = self._mixed(self._flat[grown], self._values[grown])
+        fresh, alpha = flat[slots == -1], alpha[slots == -1]
+        if len(fresh) == 0:
+            return
+        width, height = self._coverage.width, self._coverage.height
+        index, limit = floor_thresholds(
+            fresh, self._view, width, height, self._pose, self._raw_depth
+        )
+        shows = self._static[index] <= limit
+        self._slot[fresh[~shows]] = -2  # behind an obstacle for good
+        fresh, alpha = fresh[shows], alpha[shows]
+        self._slot[fresh] = np.arange(len(self._flat), len(self._flat) + len(fresh))
+        rows, columns = np.divmod(fresh, width)
+        self._flat = np.concatenate([self._flat, fresh])
+        self._values = np.concatenate([self._values, alpha])
+        self._x = np.concatenate([self._x, columns + 0.5])
+        self._y = np.concatenate([self._y, rows + 0.5])
+        if self._background is not None:
+            self._colours = np.concatenate([self._colours, self._mixed(fresh, alpha)])
 
-    def draw(
-        self,
-        frame: np.ndarray,
-        depth: np.ndarray,
-        step: int,
-        hide: np.ndarray | None = None,
-    ) -> None:
+    def _mixed(self, flat: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """The trail blended over the static scene at pixels ``flat`` ``(N, 3)`` uint8."""
+        assert self._background is not None
+        a = (alpha * np.float32(TRAIL_OPACITY))[:, None]
+        return (self._background[flat] * (1.0 - a) + TRAIL_RGB * a + 0.5).astype(np.uint8)
+
+    def _hidden(self, silhouette: Silhouette | None) -> np.ndarray:
+        """Entries ``(M,)`` of the trail's pixels inside ``silhouette`` (the robot)."""
+        if silhouette is None or len(self._flat) == 0:
+            return np.empty(0, dtype=np.int64)
+        width, height = self._coverage.width, self._coverage.height
+        left, top, right, bottom = silhouette.box()
+        x0, x1 = max(0, math.floor(left)), min(width, math.ceil(right) + 1)
+        y0, y1 = max(0, math.floor(top)), min(height, math.ceil(bottom) + 1)
+        if x1 <= x0 or y1 <= y0:
+            return np.empty(0, dtype=np.int64)
+        region = self._slot.reshape(height, width)[y0:y1, x0:x1]
+        entries = region[region >= 0]
+        if len(entries) == 0:
+            return entries
+        return entries[~silhouette.outside(self._x[entries], self._y[entries])]
+
+    def draw(self, frame: np.ndarray, step: int, hide: Silhouette | None = None) -> None:
         """Blend the trail up to logged step ``step`` into ``frame`` where the floor shows.
 
         Args:
           frame: the image ``(H, W, 3)`` uint8 (in place).
-          depth: its depth buffer ``(H, W)`` (bottom row first).
           step: the logged step shown.
-          hide: a convex polygon ``(P, 2)`` (pixels) the trail stays out of: the robot.
+          hide: where the trail stays out of: the robot's silhouette.
         """
         upto = int(np.searchsorted(self._steps, step, side="right"))
         if upto < self._upto:
@@ -382,10 +484,21 @@ class FixedTrail:
             self._extend(upto)
         if len(self._flat) == 0:
             return
-        visible = depth.reshape(-1)[self._depth_index] <= self._limit
-        flat, values = self._flat[visible], self._values[visible]
-        keep = outside_polygon(flat, hide, self._coverage.width)
-        blend(frame, flat[keep], values[keep], opacity=TRAIL_OPACITY)
+        hidden = self._hidden(hide)
+        flat = self._flat
+        if len(hidden):
+            keep = np.ones(len(flat), dtype=bool)
+            keep[hidden] = False
+        if self._background is not None:
+            colours = self._colours
+            if len(hidden):
+                flat, colours = flat[keep], colours[keep]
+            frame.reshape(-1, 3)[flat] = colours
+            return
+        values = self._values
+        if len(hidden):
+            flat, values = flat[keep], values[keep]
+        blend(frame, flat, values, opacity=TRAIL_OPACITY)
 
 
 class MovingTrail:
@@ -411,6 +524,7 @@ class MovingTrail:
         self._view, self._coverage = view, coverage
         self._half_width_m = half_width_m
         self._raw_depth = raw_depth
+        self._range_m = MOVING_RANGE_M
 
     def draw(
         self,
@@ -418,7 +532,7 @@ class MovingTrail:
         depth: np.ndarray,
         step: int,
         pose: CameraPose,
-        hide: np.ndarray | None = None,
+        hide: Silhouette | None = None,
     ) -> None:
         """Blend the trail up to logged step ``step`` as ``pose`` sees it into ``frame``.
 
@@ -427,21 +541,26 @@ class MovingTrail:
           depth: its depth buffer ``(H, W)`` (bottom row first).
           step: the logged step shown.
           pose: the camera, at this frame.
-          hide: a convex polygon ``(P, 2)`` (pixels) the trail stays out of: the robot.
+          hide: where the trail stays out of: the robot's silhouette.
         """
         upto = int(np.searchsorted(self._steps, step, side="right"))
         if upto < 2:
             return
-        pixels, front = project(self._world[:upto], pose, self._view)
+        world = self._world[:upto]
+        pixels, front = project(world, pose, self._view)
+        near = np.abs(world[:, :2] - pose.position[:2]).max(axis=1) < self._range_m
+        pixels, front = simplified(pixels, front & near, MIN_SEGMENT_PX)
         focal = 0.5 * self._view.height / math.tan(math.radians(pose.fovy_deg) / 2)
         distance = float(np.linalg.norm(self._world[upto - 1] - pose.position))
         half_width = float(np.clip(focal * self._half_width_m / max(distance, 1e-6), 1.0, 3.0))
-        flat, alpha = self._coverage.polyline(pixels, front, half_width, self._view)
+        flat, alpha = self._coverage.polyline(pixels, front, half_width, self._view, joined=True)
         if len(flat) == 0:
             return
         coverage = self._coverage
         index, limit = floor_thresholds(
             flat, self._view, coverage.width, coverage.height, pose, self._raw_depth
         )
-        visible = (depth.reshape(-1)[index] <= limit) & outside_polygon(flat, hide, coverage.width)
+        visible = (depth.reshape(-1)[index] <= limit) & outside_silhouette(
+            flat, hide, coverage.width
+        )
         blend(frame, flat[visible], alpha[visible], opacity=TRAIL_OPACITY)
