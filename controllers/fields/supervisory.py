@@ -134,9 +134,10 @@ class SupervisoryField:
       obstacles: the C-space ellipses.
       u_p: patrol speed parameter of eq. (6) (path units per time unit on the unit circle).
       speed: ``None`` (default: the paper's constant ``u_p``), or the patrol speed ``v``
-        (path units per time unit; m/s in MuJoCo): ``u_p`` is replaced by
-        ``u_p(x) = v omega(x) / |g(x)|`` (module docstring) and the path is patrolled at
-        exactly ``|v|``, along ``g`` for ``v > 0``.
+        (path units per time unit; m/s in MuJoCo): ``u_p`` is replaced by the
+        state-dependent ``u_p(x) = (v omega - delta f . g / |g|) / |g|``, i.e.
+        ``F0 = delta f_n + v omega g / |g|`` (module docstring, :func:`speed_field`), and
+        the path is patrolled at exactly ``|v|``, along ``g`` for ``v > 0``.
       delta: ``delta(x) > 0`` of eq. (6): a positive number or a polynomial expression text
         in the path variables (Remark 2); checked positive wherever it is evaluated.
       avoidance: ``False`` forces ``beta = 0`` (a negative control: the obstacles are

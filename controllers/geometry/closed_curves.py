@@ -59,7 +59,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from controllers.algebra.polynomial_numerics import Clearance
 from controllers.algebra.star_paths import FourierRadius
@@ -359,6 +358,8 @@ def _spline_radius(
 
     ``order``: the waypoints' indices counterclockwise around ``centre``.
     """
+    from scipy.interpolate import CubicSpline  # here: 0.3 s to import, for waypoint paths only
+
     ordered = points[order]
     count = len(ordered)
     closed = np.vstack([ordered, ordered[:1]])

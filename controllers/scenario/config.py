@@ -91,9 +91,9 @@ class ControlConfig:
       u_p: patrol parameter of eq. (6).
       speed: ``None`` (the paper's constant ``u_p``), or the patrol speed ``v`` (path units
         per time unit: m/s in MuJoCo): the path is patrolled at exactly ``|v|`` (along
-        ``g``, counterclockwise, for ``v > 0``) with the state-dependent
-        ``u_p(x) = v omega(x) / |g(x)|`` (``docs/paths.md``). Excludes ``u_p``, which then
-        keeps its default.
+        ``g``, counterclockwise, for ``v > 0``) with a state-dependent ``u_p(x)``:
+        ``F0 = delta f_n + v omega g / |g|`` (``docs/paths.md``). Excludes ``u_p``, which
+        then keeps its default.
       delta: ``delta > 0``: a number or a polynomial expression (Remark 2).
       avoidance: ``False`` sets ``beta = 0`` (negative control).
       speed_limit: kinematic mode only: scale the command to at most this speed

@@ -314,8 +314,8 @@ def _patrol_line(problem: ResolvedScenario) -> str:
     if control.speed is None:
         return f"u_p = {control.u_p:g}"
     return (
-        f"speed = {control.speed:g} (u_p(x) = v omega / |g|, exactly |v| on the path; taper "
-        f"{SPEED_TAPER:g})"
+        f"speed = {control.speed:g} (state-dependent u_p: F0 = delta f_n + v omega g/|g|, "
+        f"exactly |v| on the path; taper {SPEED_TAPER:g})"
     )
 
 
