@@ -340,3 +340,16 @@ def test_fourier_radius_bounds_are_bounds():
                 radius.radius(theta + h, order - 1) - radius.radius(theta - h, order - 1)
             ) / (2 * h)
             np.testing.assert_allclose(radius.radius(theta, order), difference, atol=1e-6)
+
+
+def test_a_video_of_a_waypoint_path():
+    import patrolnav_mj as pn
+
+    document = {
+        "name": "wp-video",
+        "path": {"waypoints": SEVEN},
+        "control": {"speed": 1.0},
+        "start": {"x": 5.0, "y": 0.0},
+    }
+    frames = pn.render(document, duration=1.0, width=160, height=120, fps=4)
+    assert frames.shape == (4, 120, 160, 3) and frames.std() > 5
