@@ -326,3 +326,45 @@ def test_the_trail_never_covers_the_robot(runs):
     finally:
         segmenter.close()
         renderer.close()
+
+
+def image_fractions(points, camera, rotation, aspect, fovy_deg=45.0):
+    """Where points land in an image, as fractions of its width and height (pinhole)."""
+    local = (points - camera) @ rotation
+    depth = -local[:, 2]
+    focal = 0.5 / math.tan(math.radians(fovy_deg) / 2)  # per unit of image height
+    return 0.5 + focal * local[:, 0] / depth / aspect, 0.5 - focal * local[:, 1] / depth
+
+
+def test_fit_camera_is_exact_and_tight():
+    """Every point lands in the window, and 1 % closer some point would not."""
+    from patrolnav_mj.scenarios.render_settings import Window, fit_camera, overview_rotation
+
+    rng = np.random.default_rng(3)
+    rotation = overview_rotation()
+    window = Window(0.1, 0.9, 0.2, 0.95)
+    for aspect, scale in ((4 / 3, 1.0), (16 / 9, 12.0), (0.5, 40.0)):
+        points = rng.normal(size=(300, 3)) * [scale, scale / 3, 0.2] + [2.0, -1.0, 0.2]
+        position = fit_camera(points, rotation, 45.0, aspect, window)
+        u, v = image_fractions(points, position, rotation, aspect)
+        eps = 1e-9
+        assert np.all((u >= 0.1 - eps) & (u <= 0.9 + eps) & (v >= 0.2 - eps) & (v <= 0.95 + eps))
+        forward = -rotation[:, 2]
+        distance = float(np.min((points - position) @ forward))
+        closer = position + 0.01 * distance * forward
+        u, v = image_fractions(points, closer, rotation, aspect)
+        assert not np.all((u >= 0.1) & (u <= 0.9) & (v >= 0.2) & (v <= 0.95))
+
+
+@needs_gl
+def test_render_command_without_inset_and_legend(tmp_path, capsys):
+    from patrolnav_mj.cli import main
+    from tests.test_render import decode
+
+    target = tmp_path / "plain.mp4"
+    argv = ["render", "paper-fig2", "-o", str(target), "--duration", "1", "--fps", "10"]
+    argv += ["--width", "160", "--height", "120", "--no-inset", "--no-legend", "-q"]
+    assert main([*argv, "--exit-zero"]) == 0
+    _, frames = decode(target)
+    assert frames.shape == (10, 120, 160, 3)
+    assert "wrote" in capsys.readouterr().out

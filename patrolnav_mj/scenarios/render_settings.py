@@ -206,26 +206,3 @@ def fit_camera(
         high = float(np.min(values - lo * (depth + distance)))
         lateral.append((low + high) / 2)
     return rotation @ np.array([lateral[0], lateral[1], distance])
-
-
-def project_points(
-    points: np.ndarray,
-    position: np.ndarray,
-    rotation: np.ndarray,
-    fovy_deg: float,
-    width: int,
-    height: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel coordinates ``(N, 2)`` (column, row; continuous) of world points ``(N, 3)``.
-
-    MuJoCo's pinhole model: the focal length is ``(height / 2) / tan(fovy / 2)`` pixels
-    on both axes. Returns the pixels and the depths ``(N,)`` (m, along the view axis;
-    a point behind the camera has depth <= 0 and meaningless pixels).
-    """
-    local = (np.asarray(points, dtype=float).reshape(-1, 3) - position) @ rotation
-    depth = -local[:, 2]
-    focal = 0.5 * height / math.tan(math.radians(fovy_deg) / 2)
-    safe = np.where(depth > 1e-9, depth, 1e-9)
-    u = 0.5 * width + focal * local[:, 0] / safe
-    v = 0.5 * height - focal * local[:, 1] / safe
-    return np.stack([u, v], axis=1), depth

@@ -29,7 +29,7 @@ import numpy as np
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco import names
 from patrolnav_mj.scenarios.render_settings import RenderSettings
-from patrolnav_mj.video.framing import Box, OverviewFrame, content_points, frame_overview
+from patrolnav_mj.video.framing import OverviewFrame, content_points, frame_overview
 from patrolnav_mj.video.glview import SceneRenderer, View
 from patrolnav_mj.video.narration import Narration, narrate
 from patrolnav_mj.video.overlay import (
@@ -42,12 +42,14 @@ from patrolnav_mj.video.overlay import (
     legend_strip,
 )
 from patrolnav_mj.video.trail import (
+    RGB,
     CameraPose,
     Coverage,
     FixedTrail,
     MovingTrail,
     Silhouette,
     blend,
+    pixels_of,
     project,
 )
 
@@ -424,7 +426,7 @@ class FrameRenderer:
     def _label_layers(
         self, image: np.ndarray, shown: np.ndarray, view: View, pose: CameraPose
     ) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Per obstacle, the pixels its label changes and their colours (fixed camera).
+        """Per obstacle, the pixels its label changes and their colours (:data:`RGB`).
 
         Drawn once on the scene without the robot: nothing else moves in a fixed
         camera's picture, so a frame copies them in (except a label the robot is under).
@@ -434,13 +436,13 @@ class FrameRenderer:
         layers = []
         for index, name in enumerate(self.run.sketch.names):
             if not shown[index]:
-                layers.append((np.empty(0, dtype=np.int64), np.empty((0, 3), dtype=np.uint8)))
+                layers.append((np.empty(0, dtype=np.int64), np.empty(0, dtype=RGB)))
                 continue
             drawn = image.copy()
             self._labels.draw(drawn, name, int(left[index]), int(top[index]), TEXT_DARK,
                               halo=(255, 255, 255))  # fmt: skip
             changed = np.flatnonzero(np.any(drawn != image, axis=2).ravel())
-            layers.append((changed, drawn.reshape(-1, 3)[changed]))
+            layers.append((changed, pixels_of(drawn)[changed]))
         return layers
 
     def _caption_left(self, step: int, *, title: bool) -> str:
@@ -624,7 +626,7 @@ class FrameRenderer:
         robot = self._robot_box(view)
         lines = self._labels.line_height
         if self._static_labels is not None:
-            pixels = frame.reshape(-1, 3)
+            pixels = pixels_of(frame)
             for index, (flat, colours) in enumerate(self._static_labels):
                 x0, y0 = int(left[index]), int(top[index])
                 if len(flat) and (
@@ -648,30 +650,3 @@ class FrameRenderer:
                 continue  # never over the robot
             name = sketch.names[index]
             self._labels.draw(frame, name, x0, y0, TEXT_DARK, halo=(255, 255, 255), cache=True)
-
-
-def overview_box(renderer: FrameRenderer) -> Box | None:
-    """Where the close-up inset is in the frames of ``renderer`` (``None``: no inset)."""
-    return renderer.overview.inset if renderer.overview is not None else None
-
-
-def project_robot(renderer: FrameRenderer, view: View) -> tuple[np.ndarray, bool]:
-    """Pixel ``(2,)`` of the robot's axle centre in ``view``, and whether it is in front.
-
-    For the overlays' own use; tests project independently.
-    """
-    pose = renderer.camera_pose(view.camera)
-    base = renderer.data.qpos[renderer.run.base_qpos : renderer.run.base_qpos + 3]
-    pixels, front = project(np.asarray(base, dtype=float)[None, :], pose, view)
-    return pixels[0], bool(front[0])
-
-
-def robot_pixels_across(renderer: FrameRenderer, view: View) -> float:
-    """The robot's footprint diameter in pixels at the current state, seen in ``view``."""
-    pose = renderer.camera_pose(view.camera)
-    base = np.asarray(renderer.data.qpos[renderer.run.base_qpos : renderer.run.base_qpos + 3])
-    radius = renderer.run.sketch.footprint_radius
-    angles = np.linspace(0, 2 * math.pi, 16, endpoint=False)
-    ring = base + radius * np.column_stack([np.cos(angles), np.sin(angles), np.zeros(16)])
-    pixels, _ = project(ring, pose, view)
-    return float(np.max(np.ptp(pixels, axis=0)))

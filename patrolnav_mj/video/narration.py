@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.fields.switching_law import Out
+
 HEADING, AVOIDING, SLIDING, PATROLLING = 0, 1, 2, 3
 """State codes of :attr:`Narration.state`."""
 
@@ -122,8 +124,8 @@ def narrate(
     """The caption's states of a recorded run.
 
     Args:
-      field_values: the closed loop's outputs at ``positions`` ``(K, 17)``
-        (:meth:`SupervisoryField.batch`: ``F0x, F0y, Kx, Ky`` first).
+      field_values: the closed loop's outputs at ``positions`` ``(K, len(Out))``
+        (:meth:`SupervisoryField.batch`, indexed by :class:`Out`).
       t: logged times ``(K,)`` (s).
       positions: the controlled point ``(K, 2)`` (m).
       sigma: the branch in force ``(K,)`` (``|sigma| < 1`` while sliding).
@@ -135,8 +137,8 @@ def narrate(
     """
     count = len(t)
     speed = speeds(t, positions)
-    f0 = np.hypot(field_values[:, 0], field_values[:, 1])
-    k = np.hypot(field_values[:, 2], field_values[:, 3])
+    f0 = np.hypot(field_values[:, Out.F0X], field_values[:, Out.F0Y])
+    k = np.hypot(field_values[:, Out.KX], field_values[:, Out.KY])
     state = np.full(count, HEADING, dtype=np.int64)
     obstacle = np.full(count, -1, dtype=np.int64)
     turn = np.zeros(count, dtype=np.int64)

@@ -309,6 +309,24 @@ def simplified(
     return pixels[keep], valid[keep]
 
 
+RGB = np.dtype((np.void, 3))
+"""One pixel of an ``(H, W, 3)`` uint8 image as a single item: fancy indexing moves
+whole pixels at once, about three times faster than rows of three bytes."""
+
+
+def pixels_of(frame: np.ndarray) -> np.ndarray:
+    """The pixels of ``frame`` ``(H, W, 3)`` uint8 as a flat ``(H W,)`` array of :data:`RGB`.
+
+    A view: writing to it writes the frame.
+    """
+    return frame.reshape(-1, 3).view(RGB).reshape(-1)
+
+
+def as_pixels(colours: np.ndarray) -> np.ndarray:
+    """Colours ``(N, 3)`` uint8 as ``(N,)`` :data:`RGB` items (for :func:`pixels_of`)."""
+    return np.ascontiguousarray(colours, dtype=np.uint8).view(RGB).reshape(-1)
+
+
 def blend(
     frame: np.ndarray,
     flat: np.ndarray,
@@ -322,10 +340,11 @@ def blend(
     """
     if len(flat) == 0:
         return
-    pixels = frame.reshape(-1, 3)
+    pixels = pixels_of(frame)
+    under = pixels[flat].view(np.uint8).reshape(-1, 3)
     a = (alpha * np.float32(opacity))[:, None]
     colour = np.asarray(rgb, dtype=np.float32)
-    pixels[flat] = (pixels[flat] * (1.0 - a) + colour * a + 0.5).astype(np.uint8)
+    pixels[flat] = as_pixels((under * (1.0 - a) + colour * a + 0.5).astype(np.uint8))
 
 
 @dataclass
@@ -413,7 +432,7 @@ class FixedTrail:
         self._values = np.empty(0, dtype=np.float32)
         self._x = np.empty(0, dtype=np.float64)
         self._y = np.empty(0, dtype=np.float64)
-        self._colours = np.empty((0, 3), dtype=np.uint8)
+        self._colours = np.empty(0, dtype=RGB)
         self._upto = 0  # vertices [0, upto) are in the coverage
 
     def _extend(self, upto: int) -> None:
@@ -448,10 +467,12 @@ class FixedTrail:
             self._colours = np.concatenate([self._colours, self._mixed(fresh, alpha)])
 
     def _mixed(self, flat: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-        """The trail blended over the static scene at pixels ``flat`` ``(N, 3)`` uint8."""
+        """The trail blended over the static scene at pixels ``flat`` (``(N,)`` :data:`RGB`)."""
         assert self._background is not None
         a = (alpha * np.float32(TRAIL_OPACITY))[:, None]
-        return (self._background[flat] * (1.0 - a) + TRAIL_RGB * a + 0.5).astype(np.uint8)
+        return as_pixels(
+            (self._background[flat] * (1.0 - a) + TRAIL_RGB * a + 0.5).astype(np.uint8)
+        )
 
     def _hidden(self, silhouette: Silhouette | None) -> np.ndarray:
         """Entries ``(M,)`` of the trail's pixels inside ``silhouette`` (the robot)."""
@@ -493,7 +514,7 @@ class FixedTrail:
             colours = self._colours
             if len(hidden):
                 flat, colours = flat[keep], colours[keep]
-            frame.reshape(-1, 3)[flat] = colours
+            pixels_of(frame)[flat] = colours
             return
         values = self._values
         if len(hidden):
