@@ -64,6 +64,7 @@ from controllers.fields.switching_law import (
     DEFAULT_BUFFER_M,
     DEFAULT_SAFETY_RATE,
     RULES,
+    Out,
     SafetyFilter,
     commit_sign,
 )
@@ -328,8 +329,10 @@ def _vanishes_identically(
     if len(points) == 0:
         return False
     values = compiled(points)
-    phi_values = np.abs(values[:, 4])
-    scale = np.hypot(values[:, 10], values[:, 11]) * (np.hypot(values[:, 2], values[:, 3]) + 1.0)
+    phi_values = np.abs(values[:, Out.PHI])
+    scale = np.hypot(values[:, Out.DBETA_X], values[:, Out.DBETA_Y]) * (
+        np.hypot(values[:, Out.KX], values[:, Out.KY]) + 1.0
+    )
     if np.any(phi_values > 1e-9 * (scale + 1e-300)):
         return False
     numerator, _ = sp.fraction(sp.together(phi))

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from controllers.fields.switching_law import Out
 from controllers.geometry.obstacles import Ellipse, min_w
 from controllers.geometry.path import PathGeometry
 
@@ -233,7 +234,8 @@ def expected_patrol_speed(field_values: np.ndarray, cap: float | None) -> float 
     if len(field_values) == 0:
         return None
     speed = np.hypot(
-        field_values[:, 0] + field_values[:, 2], field_values[:, 1] + field_values[:, 3]
+        field_values[:, Out.F0X] + field_values[:, Out.KX],
+        field_values[:, Out.F0Y] + field_values[:, Out.KY],
     )
     if cap is not None:
         speed = np.minimum(speed, cap)
