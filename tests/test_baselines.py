@@ -227,3 +227,28 @@ def test_a_scenario_selects_its_law_and_runs_through_the_same_pipeline(tmp_path,
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "control.law: unknown law 'nonsense'" in err
+
+
+def test_a_sweep_varies_the_law_and_its_rows_agree_with_single_runs(tmp_path, capsys):
+    import pyarrow.parquet as pq
+
+    from patrolnav_mj.cli import main
+
+    spec = tmp_path / "laws.toml"
+    spec.write_text(
+        'name = "laws"\nbase = "paper-fig2"\nseed = 1\nsamples = 1\nduration_s = 20.0\n'
+        '[axes]\n"control.law" = ["paper", "gvf", "gvf-cbf", "potential"]\n'
+    )
+    assert main(["sweep", str(spec), "-o", str(tmp_path / "out"), "-q"]) == 0
+    rows = pq.read_table(tmp_path / "out" / "part-00000.parquet").to_pylist()
+    by_law = {row["param.control.law"]: row for row in rows}
+    assert set(by_law) == {"paper", "gvf", "gvf-cbf", "potential"}
+    # each row is what a single run of the same scenario gives (exit statuses 0 / 3)
+    for law, status in (("paper", 0), ("gvf", 3), ("gvf-cbf", 0)):
+        scene = tmp_path / f"{law}.toml"
+        scene.write_text(
+            SCENE_WITH_LAW.format(law=law).replace('name = "law-select"', f'name = "{law}"')
+        )
+        assert main(["run", str(scene), "-q"]) == status
+        assert by_law[law]["exit_status"] == status
+    capsys.readouterr()

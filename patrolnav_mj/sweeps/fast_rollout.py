@@ -233,6 +233,8 @@ def fast_rollout(
     """
     scene = scene or build_scene(problem)
     library = sweep_library()
+    if problem.scenario.control.law != "paper":  # a baseline law runs in Python
+        return rollout(problem, duration=duration, scene=scene)
     python = python_controller(problem)
     compiled: NativeController | None = None
     if library is not None and parametric:

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from controllers.scenario.config import LAWS
 from controllers.support.errors import InputError
 
 MAX_RUNS = 1_000_000
@@ -69,6 +70,8 @@ AXIS_KEYS: dict[str, str] = {
     "control.delta": "number",
     "control.avoidance": "bool",
     "control.rule": "rule",
+    "control.law": "law",
+    "control.speed": "number",
     "control.safety_buffer": "number",
     "control.safety_rate": "number",
     "control.control_rate_hz": "number",
@@ -296,6 +299,8 @@ class _Reader:
             return raw
         if kind == "rule":
             return self.string(raw, key, RULES)
+        if kind == "law":
+            return self.string(raw, key, LAWS)
         if kind == "count":
             return self.integer(raw, key, 0, MAX_OBSTACLES)
         value = self.number(raw, key)
@@ -333,7 +338,7 @@ class _Reader:
             return Distribution(
                 name, tuple(self.scalar(v, kind, f"{where}[{i}]") for i, v in enumerate(values))
             )
-        if kind in ("bool", "rule"):
+        if kind in ("bool", "rule", "law"):
             raise self.fail(where, f"{key} takes grid values or choice, not {name}")
         if len(values) != 2:
             raise self.fail(where, f"expected 2 values, got {len(values)}")

@@ -95,7 +95,8 @@ def param_kind(key: str) -> str:
         return "int64"
     if key.startswith("obstacles."):
         return "float64"
-    return {"bool": "bool", "rule": "string"}.get(AXIS_KEYS.get(key, "number"), "float64")
+    kinds = {"bool": "bool", "rule": "string", "law": "string"}
+    return kinds.get(AXIS_KEYS.get(key, "number"), "float64")
 
 
 def columns(plan: Plan) -> list[tuple[str, str]]:
