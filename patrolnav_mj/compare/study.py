@@ -2,9 +2,10 @@
 
 The family is the paper's four scenarios plus generated scenes: the sliding-trap
 family (:func:`patrolnav_mj.scenarios.families.sliding_trap_family`, built to break
-switching laws) and seeded random scenes
-(:func:`patrolnav_mj.scenarios.random_scenarios.random_scenario`); the same scenes
-for every law. Rates come with Wilson 95 % intervals.
+switching laws) and seeded random scenes drawn through the sweep machinery
+(:data:`RANDOM_SPEC`, expanded by :func:`patrolnav_mj.sweeps.expand.expand`: random
+starts and one to four generated obstacles around the paper's circle); the same
+scenes for every law. Rates come with Wilson 95 % intervals.
 """
 
 from __future__ import annotations
@@ -25,12 +26,33 @@ from patrolnav_mj.compare.laws import LAWS
 from patrolnav_mj.compare.runner import MODES, LawResult, run_law
 from patrolnav_mj.scenarios.families import sliding_trap_family
 from patrolnav_mj.scenarios.files import load_builtin
-from patrolnav_mj.scenarios.random_scenarios import random_scenario
 from patrolnav_mj.scenarios.validation import validated_problem
 from patrolnav_mj.support.atomic import atomic_path
 from patrolnav_mj.support.progress import progress_bar
+from patrolnav_mj.sweeps.expand import expand
+from patrolnav_mj.sweeps.spec import parse_spec
 
 PAPER_SCENES = ("paper-fig1", "paper-fig2", "paper-fig3", "paper-fig4")
+
+RANDOM_SPEC = """
+name = "compare-random"
+base = "paper-fig1"
+seed = 11
+samples = {samples}
+duration_s = {duration}
+
+[axes]
+"start.radius" = {{ uniform = [3.0, 5.0] }}
+"start.bearing_deg" = {{ uniform = [0, 360] }}
+
+[obstacles]
+count = {{ integers = [1, 4] }}
+semi_major = {{ uniform = [0.4, 0.8] }}
+semi_minor = {{ uniform = [0.35, 0.6] }}
+distance = {{ uniform = [2.0, 3.5] }}
+angle_deg = {{ uniform = [0, 180] }}
+"""
+"""The sweep spec of the random part of the family (``samples`` and ``duration`` filled in)."""
 WILSON_Z = 1.959963984540054
 """The 97.5 % normal quantile: two-sided 95 % intervals."""
 
@@ -44,8 +66,9 @@ def family(
 ) -> list[ResolvedScenario]:
     """The paper's four scenarios, ``generated`` sliding-trap scenes, ``random_count`` random ones.
 
-    The sliding-trap scenes are taken evenly from the 48 of the family; random scenes
-    use seeds 0, 1, ... and are skipped when validation refuses them (deterministic).
+    The sliding-trap scenes are taken evenly from the 48 of the family; the random
+    scenes are the first ``random_count`` runs of :data:`RANDOM_SPEC` that validation
+    accepts (deterministic).
     """
     scenes = []
     for name in paper:
@@ -56,16 +79,22 @@ def family(
         step = max(1, len(traps) // generated)
         for scene in traps[::step][:generated]:
             scenes.append(validated_problem(scene))
-    seed = 0
-    added = 0
-    while added < random_count and seed < 10 * random_count + 10:
-        scene = dataclasses.replace(random_scenario(seed), duration_s=duration_s)
-        seed += 1
-        try:
-            scenes.append(validated_problem(scene))
-        except InputError:
-            continue
-        added += 1
+    if random_count:
+        spec = parse_spec(
+            RANDOM_SPEC.format(samples=2 * random_count, duration=duration_s),
+            source="compare-random",
+        )
+        added = 0
+        for run in expand(spec).runs:
+            if added >= random_count:
+                break
+            if run.scenario is None:
+                continue
+            try:
+                scenes.append(validated_problem(run.scenario))
+            except InputError:
+                continue  # e.g. a start inside the safety buffer: skipped, deterministically
+            added += 1
     return scenes
 
 
