@@ -2,14 +2,14 @@
 
 Pipeline = the physics (the recorded rollout, per frame of video) + scene update
 from the recorded state + MuJoCo drawing every view of the frame (the overview and
-its close-up inset) + reading colour *and depth* + the trail composited under the
-robot + labels, caption and legend + h264 encoding (one long-lived encoder as in a
-real render), per frame. Bare = scene update + MuJoCo drawing the same views +
-reading the colours, nothing else (what ``mujoco.Renderer.update_scene`` +
-``render()`` do, once per view). Both at 640x480 (quick: 160x120), interleaved in
-blocks, medians; the ratio is frames/s of the pipeline over the bare loop. Two more
-rows put the cost of the inset (a bare loop of the overview alone) and of MuJoCo's
-default visuals in proportion.
+its close-up inset) + reading the colours + the trail composited under the robot
+and behind the obstacles + the obstacles' names, the ring, caption and legend +
+h264 encoding (one long-lived encoder as in a real render), per frame. Bare = scene
+update + MuJoCo drawing the same views + reading the colours, nothing else (what
+``mujoco.Renderer.update_scene`` + ``render()`` do, once per view). Both at
+640x480 (quick: 160x120), interleaved in blocks, medians; the ratio is frames/s of
+the pipeline over the bare loop. Two more rows put the cost of the inset (a bare
+loop of the overview alone) and of MuJoCo's default visuals in proportion.
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def run(quick: bool) -> str:
     rows = [
         (f"bare MuJoCo loop, same views ({views})", f"{1 / bare_s:.1f}", "1.00"),
         (
-            "render pipeline (depth, trail, labels, caption, encoding, physics)",
+            "render pipeline (trail, labels, caption, legend, encoding, physics)",
             f"{1 / pipeline_s:.1f}",
             f"{bare_s / pipeline_s:.2f}",
         ),

@@ -368,3 +368,34 @@ def test_render_command_without_inset_and_legend(tmp_path, capsys):
     _, frames = decode(target)
     assert frames.shape == (10, 120, 160, 3)
     assert "wrote" in capsys.readouterr().out
+
+
+def test_prisms_hide_exactly_what_stands_in_the_way():
+    """Against sampling each segment: inside an ellipse and below the prisms' height."""
+    from controllers.geometry.obstacles import Ellipse
+    from patrolnav_mj.video.trail import Prisms
+
+    ellipses = [
+        Ellipse.from_axes("a", (1.0, 0.5), (0.8, 0.3), 0.4),
+        Ellipse.from_axes("b", (-1.5, -0.5), (0.5, 0.5)),
+    ]
+    prisms = Prisms(
+        np.array([e.center for e in ellipses]),
+        np.array([e.matrix for e in ellipses]),
+        np.array([e.rho for e in ellipses]),
+        0.4,
+    )
+    rng = np.random.default_rng(5)
+    origin = np.array([0.2, -3.0, 0.9])
+    points = np.column_stack([rng.uniform(-4, 4, 2000), rng.uniform(-2, 4, 2000), np.zeros(2000)])
+    t = np.linspace(0, 1, 4001)[None, :, None]
+    path = origin + t * (points[:, None, :] - origin)  # (N, T, 3)
+    blocked = np.zeros(len(points), dtype=bool)
+    for e in ellipses:
+        inside = e.w(path[..., :2].reshape(-1, 2)).reshape(path.shape[:2]) <= 0
+        blocked |= np.any(inside & (path[..., 2] <= 0.4), axis=1)
+    hidden = prisms.hide(origin, points)
+    assert 50 < hidden.sum() < 1950  # some hidden, some not
+    assert np.mean(hidden == blocked) > 0.998  # the sampling's own resolution
+    prepared = prisms.prepare(points)
+    assert np.array_equal(prisms.hide_prepared(origin, prepared), hidden)

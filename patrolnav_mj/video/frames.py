@@ -47,6 +47,7 @@ from patrolnav_mj.video.trail import (
     Coverage,
     FixedTrail,
     MovingTrail,
+    Prisms,
     Silhouette,
     blend,
     pixels_of,
@@ -98,6 +99,7 @@ class SceneSketch:
       names: the obstacles' names.
       centres: their centres ``(n, 2)``.
       footprint_radius: the robot's footprint radius ``R``.
+      prisms: the physical obstacles as elliptic prisms (what hides the trail).
     """
 
     path: np.ndarray
@@ -106,6 +108,7 @@ class SceneSketch:
     names: tuple[str, ...]
     centres: np.ndarray
     footprint_radius: float
+    prisms: Prisms
 
 
 @dataclass(frozen=True)
@@ -139,8 +142,17 @@ class RecordedRun:
 
         if result.qpos is None:
             raise ValueError("rendering needs a rollout with record_states=True")
+        from patrolnav_mj.mujoco.scene import OBSTACLE_HEIGHT
+
         obstacles = problem.obstacles
         samples = path_samples(problem)
+        physical = result.scene.physical
+        prisms = Prisms(
+            np.array([e.center for e in physical], dtype=float).reshape(-1, 2),
+            np.array([e.matrix for e in physical], dtype=float).reshape(-1, 2, 2),
+            np.array([e.rho for e in physical], dtype=float),
+            OBSTACLE_HEIGHT,
+        )
         sketch = SceneSketch(
             path=np.asarray(samples, dtype=float),
             cspace=tuple(w.boundary(64) for w in obstacles),
@@ -148,6 +160,7 @@ class RecordedRun:
             names=tuple(w.name for w in obstacles),
             centres=np.array([w.center for w in obstacles], dtype=float).reshape(-1, 2),
             footprint_radius=float(problem.scenario.robot.footprint_radius),
+            prisms=prisms,
         )
         positions = result.positions
         if obstacles:
@@ -270,19 +283,13 @@ class FrameRenderer:
             self._static_labels = self._label_layers(image, shown, main, pose)
         else:
             self._moving_trail = MovingTrail(
-                self.positions, main, coverage, TRAIL_HALF_WIDTH_M, self.renderer.raw_depth
+                self.positions, main, coverage, TRAIL_HALF_WIDTH_M, run.sketch.prisms
             )
         self._inset_trail: MovingTrail | None = None
         if len(self.views) > 1:
             self._inset_trail = MovingTrail(
-                self.positions,
-                self.views[1],
-                coverage,
-                TRAIL_HALF_WIDTH_M,
-                self.renderer.raw_depth,
+                self.positions, self.views[1], coverage, TRAIL_HALF_WIDTH_M, run.sketch.prisms
             )
-        # what is read back of the depth buffer each frame: the moving views' only
-        self._depth_views = [view for view in self.views if view.camera != self._fixed_camera()]
 
     # -- set-up ---------------------------------------------------------------------
 
@@ -373,20 +380,20 @@ class FrameRenderer:
         """The frame ``(height, width, 3)`` uint8 of logged step ``step``."""
         self.pose(step)
         self._outlines = {}
-        frame, depth = self.renderer.render(self.data, self.views, depth=self._depth_views)
+        frame, _ = self.renderer.render(self.data, self.views, depth=False)
         main = self.views[0]
         pose = self.camera_pose(self.camera)
         if self._fixed_trail is not None:
             self._fixed_trail.draw(frame, step, self.robot_outline(main))
         if self._moving_trail is not None:
-            self._moving_trail.draw(frame, depth, step, pose, self.robot_outline(main))
-        self._draw_labels(frame, depth, main, pose)
+            self._moving_trail.draw(frame, step, pose, self.robot_outline(main))
+        self._draw_labels(frame, main, pose)
         if self.overview is not None:
             self._mark_robot(frame, main)
         if self._inset_trail is not None:
             inset = self.views[1]
             inset_pose = self.camera_pose(inset.camera)
-            self._inset_trail.draw(frame, depth, step, inset_pose, self.robot_outline(inset))
+            self._inset_trail.draw(frame, step, inset_pose, self.robot_outline(inset))
             frame_box(frame, inset.left, inset.top, inset.width, inset.height)
             self._inset_label.draw(
                 frame,
@@ -402,10 +409,6 @@ class FrameRenderer:
             self._caption.draw(frame, left, self.run.narration.words(step))
             self._legend.draw(frame)
         return frame
-
-    def _fixed_camera(self) -> int:
-        """The id of the main camera when it does not move (the overview), else -1."""
-        return self.camera if self.overview is not None else -1
 
     def _without_robot(self, view: View) -> tuple[np.ndarray, np.ndarray]:
         """The image ``(H, W, 3)`` and depth buffer ``(H, W)`` of ``view`` without the robot.
@@ -609,15 +612,39 @@ class FrameRenderer:
             shown[index] = bool(np.all(seen >= distances[index] - LABEL_DEPTH_TOLERANCE_M))
         return shown
 
-    def _draw_labels(
-        self, frame: np.ndarray, depth: np.ndarray, view: View, pose: CameraPose
-    ) -> None:
+    def _labels_unhidden(self, view: View, pose: CameraPose) -> np.ndarray:
+        """Which labels ``(n,)`` a moving camera sees.
+
+        In view, on a prism top it looks down on, and not behind another prism.
+        """
+        sketch = self.run.sketch
+        prisms = sketch.prisms
+        left, top, widths, _, _, front = self._label_boxes(view, pose)
+        lines = self._labels.line_height
+        inside = (
+            front
+            & (left >= view.left)
+            & (left + widths <= view.left + view.width)
+            & (top >= view.top)
+            & (top + lines <= view.top + view.height)
+            & (pose.position[2] > prisms.height)
+        )
+        for index in np.flatnonzero(inside):
+            others = np.arange(len(sketch.names)) != index
+            anchor = np.array([[*sketch.centres[index], prisms.height]])
+            rest = Prisms(prisms.centres[others], prisms.matrices[others], prisms.rho[others],
+                          prisms.height)  # fmt: skip
+            inside[index] = not rest.hide(pose.position, anchor)[0]
+        return inside
+
+    def _draw_labels(self, frame: np.ndarray, view: View, pose: CameraPose) -> None:
         """The obstacles' names on top of their prisms, where nothing stands in front.
 
-        A label needs its box in view with nothing nearer in front of it
-        (:meth:`_labels_in_view`: for the fixed overview decided once, on the scene
-        without the robot; for a moving camera at each frame) and its box clear of
-        the robot's: a name never covers the robot.
+        A label needs its box in view with nothing in front of it (for the fixed
+        overview decided once, on the depth of the scene without the robot:
+        :meth:`_labels_in_view`; for a moving camera at each frame, from the prisms:
+        :meth:`_labels_unhidden`) and its box clear of the robot's: a name never
+        covers the robot.
         """
         sketch = self.run.sketch
         if not sketch.names:
@@ -638,7 +665,7 @@ class FrameRenderer:
                 ):
                     pixels[flat] = colours
             return
-        shown = self._labels_in_view(depth, view, pose)
+        shown = self._labels_unhidden(view, pose)
         for index in (int(k) for k in np.flatnonzero(shown)):
             x0, y0 = int(left[index]), int(top[index])
             if robot is not None and not (

@@ -2,15 +2,16 @@
 
 The trail is a polyline on the floor. Its pixels are found in image space
 (:class:`Coverage`: the exact coverage of a line of given width) and blended
-into the rendered frame only where the depth buffer says the camera sees the
-floor there (:func:`floor_thresholds`): the obstacles, anything taller than
-``FLOOR_TOLERANCE_M`` hides the trail, as it would a painted line; and never
-inside the robot's silhouette (the convex hull of its footprint cylinder, which
-holds every part of it, casters included: :class:`Silhouette`). For a fixed
-camera (:class:`FixedTrail`) the coverage is accumulated as the run goes on and
-the obstacles' occlusion is decided once, against the scene drawn without the
-robot, so a frame only rasterises the last few segments and blends; a moving
-camera (:class:`MovingTrail`) re-projects the trail and reads the depth buffer.
+into the rendered frame only where the camera sees the floor: the obstacles hide
+it, as they would a painted line, and it is never drawn inside the robot's
+silhouette (a convex region around every part of the robot, casters included:
+:class:`Silhouette`). For a fixed camera (:class:`FixedTrail`) the coverage is
+accumulated as the run goes on and the obstacles' occlusion is decided once,
+against the depth buffer of the scene drawn without the robot
+(:func:`floor_thresholds`), so a frame only copies in precomputed colours; a
+moving camera (:class:`MovingTrail`) re-projects a sparser trail and computes what
+the obstacles hide (:class:`Prisms`: the only things on the floor besides the
+robot), so no depth buffer is read at all.
 
 Both give the same picture whatever frame they start from: the trail is the
 polyline through the logged positions at every ``TRAIL_STRIDE``-th step (an
@@ -44,8 +45,17 @@ MOVING_RANGE_M = 15.0
 """A moving camera draws the trail within this distance (m, along x and y): beyond,
 it is a pixel thin at the horizon."""
 
-MIN_SEGMENT_PX = 8.0
-"""A moving camera's trail is simplified to vertices about this far apart (pixels)."""
+CUT_PARTS = 8
+"""Where an obstacle starts to hide a moving camera's trail, the segment is cut to an
+eighth of its length (6 mm)."""
+
+MOVING_STRIDE = 15
+"""A moving camera's trail takes every 15th logged step (30 ms, at most 4.5 cm: 8 px
+at a metre in the close-up), so a frame projects a few hundred vertices."""
+
+EXTEND_EVERY = 8
+"""A fixed camera's trail grows by 8 vertices (80 ms, at most 12 cm) at a time: its
+newest part is under the robot's body (18 cm behind the controlled point) anyway."""
 
 TRAIL_STRIDE = 5
 """The trail's vertices are the logged positions at every ``TRAIL_STRIDE``-th step
@@ -233,6 +243,81 @@ def floor_thresholds(
     return (image_height - 1 - rows) * image_width + columns, limit
 
 
+ALL = slice(None)
+"""Every point (the default selection of :meth:`Prisms.hide_prepared`)."""
+
+
+@dataclass(frozen=True)
+class Prisms:
+    """The physical obstacles as vertical elliptic prisms ``(x - c)' E (x - c) <= rho^2``.
+
+    Attributes:
+      centres: ``(n, 2)`` (m).
+      matrices: ``E`` ``(n, 2, 2)``.
+      rho: ``(n,)`` (m).
+      height: the prisms' height (m); they stand on the floor.
+    """
+
+    centres: np.ndarray
+    matrices: np.ndarray
+    rho: np.ndarray
+    height: float
+
+    def hide(self, origin: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Which of ``points`` ``(N, 3)`` (m) a prism hides from ``origin`` ``(3,)`` (m).
+
+        The segment from ``origin`` to a point crosses prism ``i``'s ellipse for the
+        ``t`` in ``[t1, t2]`` where a quadratic in ``t`` is negative; the segment's
+        height falls along it, so it passes through the prism exactly when that
+        interval meets ``[0, 1]`` and the height at ``min(t2, 1)`` is at most the
+        prism's. Exact for the ellipse (the meshes are polygons inscribed in it).
+        """
+        return self.hide_prepared(origin, self.prepare(points))
+
+    def prepare(self, points: np.ndarray) -> PreparedPoints:
+        """The parts of :meth:`hide`'s quadratics that do not depend on the camera.
+
+        With ``q = P - c_i`` and ``s = C - c_i`` (camera ``C``) the quadratic's
+        coefficients are ``a = q'Eq - 2 (Eq).s + s'Es``, ``b = 2 (Eq).s - 2 s'Es``,
+        ``c = s'Es - rho^2``: ``q'Eq`` and ``Eq`` are computed once per point.
+        """
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        relative = points[None, :, :2] - self.centres[:, None, :]  # (n, N, 2)
+        turned = relative @ self.matrices.transpose(0, 2, 1)  # E q (E symmetric)
+        return PreparedPoints(points, (turned * relative).sum(axis=2), turned)
+
+    def hide_prepared(
+        self, origin: np.ndarray, prepared: PreparedPoints, keep: slice | np.ndarray = ALL
+    ) -> np.ndarray:
+        """:meth:`hide` for prepared points (``keep``: which of them), from ``origin``."""
+        points = prepared.points[keep]
+        if len(self.rho) == 0 or len(points) == 0:
+            return np.zeros(len(points), dtype=bool)
+        s = origin[:2] - self.centres  # (n, 2)
+        es = (self.matrices @ s[:, :, None])[:, :, 0]  # (n, 2)
+        ses = (es * s).sum(axis=1)[:, None]  # (n, 1)
+        cross = (prepared.turned[:, keep] @ s[:, :, None])[:, :, 0]  # (Eq).s, (n, N)
+        a = prepared.quadratic[:, keep] - 2.0 * cross + ses
+        b = 2.0 * cross - 2.0 * ses
+        c = ses - (self.rho**2)[:, None]
+        disc = b * b - 4.0 * a * c
+        crosses = (disc >= 0) & (a > 1e-12)
+        root = np.sqrt(np.where(crosses, disc, 0.0))
+        safe = 2.0 * np.where(crosses, a, 1.0)
+        t1, t2 = (-b - root) / safe, (-b + root) / safe
+        z = origin[2] + np.clip(t2, 0.0, 1.0) * (points[:, 2] - origin[2])
+        return np.any(crosses & (t2 >= 0) & (t1 <= 1) & (z <= self.height), axis=0)
+
+
+@dataclass(frozen=True)
+class PreparedPoints:
+    """Points ``(N, 3)`` and, per prism, ``q'Eq`` ``(n, N)`` and ``Eq`` ``(n, N, 2)``."""
+
+    points: np.ndarray
+    quadratic: np.ndarray
+    turned: np.ndarray
+
+
 SILHOUETTE_DIRECTIONS = 16
 """Half-planes of a :class:`Silhouette` (its sides are within 2 % of the points' hull)."""
 
@@ -285,30 +370,6 @@ def outside_silhouette(
     return silhouette.outside(columns + 0.5, rows + 0.5)
 
 
-def simplified(
-    pixels: np.ndarray, valid: np.ndarray, spacing: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """A polyline ``(M, 2)`` with vertices dropped until they are about ``spacing`` px apart.
-
-    A vertex is kept where the polyline's length in pixels crosses a multiple of
-    ``spacing``, and on both sides of wherever validity changes (so no segment
-    crosses the camera plane); the first and last are kept. The dropped vertices lie
-    within a fraction of a pixel of the chords that replace them (a trail curves
-    slowly at that scale).
-    """
-    if len(pixels) < 3:
-        return pixels, valid
-    steps = np.hypot(*np.diff(pixels, axis=0).T)
-    steps = np.where(valid[1:] & valid[:-1], np.minimum(steps, 1e6), 0.0)
-    bucket = np.floor(np.concatenate([[0.0], np.cumsum(steps)]) / spacing)
-    keep = np.zeros(len(pixels), dtype=bool)
-    keep[[0, -1]] = True
-    keep[1:] |= bucket[1:] != bucket[:-1]
-    keep[1:] |= valid[1:] != valid[:-1]
-    keep[:-1] |= valid[1:] != valid[:-1]
-    return pixels[keep], valid[keep]
-
-
 RGB = np.dtype((np.void, 3))
 """One pixel of an ``(H, W, 3)`` uint8 image as a single item: fancy indexing moves
 whole pixels at once, about three times faster than rows of three bytes."""
@@ -356,9 +417,11 @@ class CameraPose:
     fovy_deg: float
 
 
-def trail_points(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The trail's vertices ``(G, 3)`` (m) and their logged steps ``(G,)``."""
-    steps = np.arange(0, len(positions), TRAIL_STRIDE)
+def trail_points(
+    positions: np.ndarray, stride: int = TRAIL_STRIDE
+) -> tuple[np.ndarray, np.ndarray]:
+    """The trail's vertices ``(G, 3)`` (m) and their logged steps ``(G,)``: every ``stride``-th."""
+    steps = np.arange(0, len(positions), stride)
     world = np.column_stack([positions[steps], np.full(len(steps), TRAIL_HEIGHT_M)])
     return world, steps
 
@@ -499,6 +562,7 @@ class FixedTrail:
           hide: where the trail stays out of: the robot's silhouette.
         """
         upto = int(np.searchsorted(self._steps, step, side="right"))
+        upto = max(min(upto, 1), upto // EXTEND_EVERY * EXTEND_EVERY)  # under the robot
         if upto < self._upto:
             self._reset()
         if upto > self._upto:
@@ -530,7 +594,8 @@ class MovingTrail:
       view: where it is drawn in the image.
       coverage: the rasteriser (and the image's size).
       half_width_m: half the trail's width on the floor (m): it narrows with distance.
-      raw_depth: distance along the view axis (m) to depth-buffer value.
+      prisms: the obstacles that may hide it (the only things besides the robot that
+        stand on the floor): occlusion is computed, not read from the depth buffer.
     """
 
     def __init__(
@@ -539,27 +604,31 @@ class MovingTrail:
         view: View,
         coverage: Coverage,
         half_width_m: float,
-        raw_depth: Callable[[np.ndarray], np.ndarray],
+        prisms: Prisms,
     ) -> None:
-        self._world, self._steps = trail_points(positions)
+        self._world, self._steps = trail_points(positions, MOVING_STRIDE)
         self._view, self._coverage = view, coverage
         self._half_width_m = half_width_m
-        self._raw_depth = raw_depth
+        self._prisms = prisms
+        self._prepared = prisms.prepare(self._world)
         self._range_m = MOVING_RANGE_M
 
     def draw(
         self,
         frame: np.ndarray,
-        depth: np.ndarray,
         step: int,
         pose: CameraPose,
         hide: Silhouette | None = None,
     ) -> None:
         """Blend the trail up to logged step ``step`` as ``pose`` sees it into ``frame``.
 
+        The vertices a prism hides from the camera (:meth:`Prisms.hide`) break the
+        polyline; a segment with one end hidden is cut where its visible part ends
+        (to ``1 / CUT_PARTS`` of its length); the robot's silhouette holds back the
+        pixels under it.
+
         Args:
           frame: the image ``(H, W, 3)`` uint8 (in place).
-          depth: its depth buffer ``(H, W)`` (bottom row first).
           step: the logged step shown.
           pose: the camera, at this frame.
           hide: where the trail stays out of: the robot's silhouette.
@@ -568,20 +637,44 @@ class MovingTrail:
         if upto < 2:
             return
         world = self._world[:upto]
-        pixels, front = project(world, pose, self._view)
         near = np.abs(world[:, :2] - pose.position[:2]).max(axis=1) < self._range_m
-        pixels, front = simplified(pixels, front & near, MIN_SEGMENT_PX)
+        seen = np.zeros(upto, dtype=bool)
+        index = np.flatnonzero(near)
+        seen[index] = ~self._prisms.hide_prepared(pose.position, self._prepared, index)
+        world, seen = _cut_where_hidden(world, seen, near, self._prisms, pose.position)
+        pixels, front = project(world, pose, self._view)
+        front &= seen
         focal = 0.5 * self._view.height / math.tan(math.radians(pose.fovy_deg) / 2)
         distance = float(np.linalg.norm(self._world[upto - 1] - pose.position))
         half_width = float(np.clip(focal * self._half_width_m / max(distance, 1e-6), 1.0, 3.0))
         flat, alpha = self._coverage.polyline(pixels, front, half_width, self._view, joined=True)
         if len(flat) == 0:
             return
-        coverage = self._coverage
-        index, limit = floor_thresholds(
-            flat, self._view, coverage.width, coverage.height, pose, self._raw_depth
-        )
-        visible = (depth.reshape(-1)[index] <= limit) & outside_silhouette(
-            flat, hide, coverage.width
-        )
+        visible = outside_silhouette(flat, hide, self._coverage.width)
         blend(frame, flat[visible], alpha[visible], opacity=TRAIL_OPACITY)
+
+
+def _cut_where_hidden(
+    world: np.ndarray,
+    seen: np.ndarray,
+    near: np.ndarray,
+    prisms: Prisms,
+    origin: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A polyline ``(M, 3)`` refined where a prism starts to hide it, and its visibility.
+
+    ``CUT_PARTS - 1`` points are inserted in each segment (both ends ``near``) whose
+    ends differ in being ``seen``; a point is visible when seen and near.
+    """
+    seen = seen & near
+    changes = np.flatnonzero((seen[1:] != seen[:-1]) & near[1:] & near[:-1])
+    if len(changes) == 0:
+        return world, seen
+    fractions = np.arange(1, CUT_PARTS) / CUT_PARTS
+    inner = world[changes, None, :] + fractions[None, :, None] * (
+        world[changes + 1, None, :] - world[changes, None, :]
+    )
+    inner = inner.reshape(-1, 3)
+    inner_seen = ~prisms.hide(origin, inner)
+    at = np.repeat(changes + 1, CUT_PARTS - 1)
+    return np.insert(world, at, inner, axis=0), np.insert(seen, at, inner_seen)
