@@ -227,7 +227,7 @@ def marker_boxes(
 
 
 def _add_mesh_geom(
-    body: object,
+    body: mujoco.MjsBody,
     spec: mujoco.MjSpec,
     name: str,
     vertices: np.ndarray,
