@@ -30,6 +30,7 @@ import numpy as np
 
 from patrolnav_mj.scenarios.render_settings import RenderSettings
 from patrolnav_mj.support import signals
+from patrolnav_mj.support.progress import progress_bar
 from patrolnav_mj.video.encoder import video_writer
 from patrolnav_mj.video.frames import FrameRenderer, RecordedRun
 from patrolnav_mj.video.gl import RenderError
@@ -119,7 +120,7 @@ def render_parallel(
     """
     chunks = [c for c in np.array_split(np.asarray(steps), workers) if len(c)]
     environment = dict(os.environ, LP_NUM_THREADS=str(max(1, default_workers() // len(chunks))))
-    bar = _bar(len(steps), progress)
+    bar = progress_bar(len(steps), unit="frame", label="rendering", enabled=progress)
     with tempfile.TemporaryDirectory(prefix="patrolnav-render-") as folder:
         jobs = [
             SegmentJob(run, chunk, str(Path(folder) / f"segment{index:03d}.mp4"), settings)
@@ -177,20 +178,6 @@ def _follow(processes: list[subprocess.Popen[str]], bar: Any) -> None:
             last = (error or "").strip().splitlines()[-1:] or ["no message"]
             failure = RenderError(f"a render worker failed (exit {process.returncode}): {last[0]}")
             raise signals.translate(failure)
-
-
-def _bar(total: int, enabled: bool) -> Any:
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(
-        total=total,
-        unit="frame",
-        desc="rendering",
-        file=sys.stderr,
-        disable=not sys.stderr.isatty(),
-    )
 
 
 def main(argv: list[str]) -> int:

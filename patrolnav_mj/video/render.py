@@ -8,7 +8,6 @@ written to a temporary name in the target folder and renamed when complete.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from patrolnav_mj.scenarios.render_settings import (
     video_target,
 )
 from patrolnav_mj.support.atomic import atomic_path
+from patrolnav_mj.support.progress import progress_bar
 from patrolnav_mj.video.encoder import video_writer
 from patrolnav_mj.video.frames import FrameRenderer, RecordedRun, frame_steps
 
@@ -43,17 +43,7 @@ def render_frames(
     renderer: FrameRenderer, steps: Sequence[int] | np.ndarray, *, progress: bool, label: str
 ) -> Iterator[np.ndarray]:
     """Yield the frames ``(H, W, 3)`` uint8 of logged ``steps`` with a progress bar."""
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=len(steps),
-            unit="frame",
-            desc=label,
-            file=sys.stderr,
-            disable=not sys.stderr.isatty(),
-        )
+    bar = progress_bar(len(steps), unit="frame", label=label, enabled=progress)
     try:
         for step in steps:
             yield renderer.render(int(step))
