@@ -207,12 +207,13 @@ def test_generated_obstacles_keep_clear_of_the_path_and_each_other():
 # -- running -------------------------------------------------------------------------------
 
 
-def test_same_spec_and_seed_give_the_same_rows_whatever_the_workers(tmp_path):
+def test_same_spec_and_seed_give_the_same_rows_whatever_the_engine(tmp_path):
     spec = _spec_file(tmp_path, KINEMATIC_SPEC.format(seed=3, chunk=3))
     one = run_sweep(spec, tmp_path / "a", workers=1, progress=False)
     two = run_sweep(spec, tmp_path / "b", workers=2, progress=False)
+    processes = run_sweep(spec, tmp_path / "p", workers=2, backend="processes", progress=False)
     rows_a, rows_b = _rows(one.folder), _rows(two.folder)
-    assert rows_a == rows_b
+    assert rows_a == rows_b == _rows(processes.folder)
     assert [row["run_index"] for row in rows_a] == [0, 1, 2, 3]
     assert sorted(p.name for p in one.folder.glob("part-*")) == [
         "part-00000.parquet",
@@ -253,7 +254,10 @@ def test_mujoco_rows_agree_with_single_run_json(tmp_path, capsys):
     capsys.readouterr()
 
 
-def test_sigint_leaves_complete_parts_and_resume_has_no_duplicate_or_missing_row(tmp_path):
+@pytest.mark.parametrize(("backend", "workers"), [("threads", "1"), ("processes", "2")])
+def test_sigint_leaves_complete_parts_and_resume_has_no_duplicate_or_missing_row(
+    tmp_path, backend, workers
+):
     text = KINEMATIC_SPEC.format(seed=11, chunk=1).replace("samples = 2", "samples = 5")
     spec = _spec_file(tmp_path, text)
     output = tmp_path / "out"
@@ -268,7 +272,9 @@ def test_sigint_leaves_complete_parts_and_resume_has_no_duplicate_or_missing_row
             str(output),
             "-q",
             "--workers",
-            "1",
+            workers,
+            "--backend",
+            backend,
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

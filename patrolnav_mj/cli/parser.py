@@ -293,10 +293,11 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--kinematic", action="store_true", help="kinematic model instead of MuJoCo")
     sweep.add_argument(
         "--backend",
-        choices=("threads", "processes", "ray"),
-        default="threads",
-        help="threads (default: the physics runs without the GIL), processes, or ray "
-        "(chunks as Ray tasks; pip install 'patrolnav[ray]')",
+        choices=("auto", "threads", "processes", "ray"),
+        default="auto",
+        help="auto (default: processes for a sweep of at least 4 runs per worker, else "
+        "threads), threads (the physics runs without the GIL; the validation holds it), "
+        "processes, or ray (chunks as Ray tasks; pip install 'patrolnav[ray]')",
     )
     sweep.add_argument(
         "--address", metavar="ADDR", help="with --backend ray: the cluster (ray.init address)"

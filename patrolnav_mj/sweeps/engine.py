@@ -35,7 +35,7 @@ from controllers.support.errors import InputError
 from patrolnav_mj.sweeps.expand import Plan, Run
 from patrolnav_mj.sweeps.spec import SweepSpec
 
-BACKENDS = ("threads", "processes", "ray")
+BACKENDS = ("auto", "threads", "processes", "ray")
 INVALID = "invalid"
 """The outcome of a run whose scenario the checks refused (exit status 2 for ``run``)."""
 ERROR = "error"
@@ -252,16 +252,39 @@ def _run_processes(
 
     chunks = plan.chunks()
     context = multiprocessing.get_context("forkserver")
-    executor = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    executor = ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_ignore_interrupts
+    )
     with _pool(executor) as pool:
         futures = {pool.submit(run_chunk, chunks[chunk], plan.spec): chunk for chunk in pending}
         remaining = set(futures)
-        while remaining:
-            finished, remaining = wait(remaining, return_when=FIRST_COMPLETED)
-            for future in finished:
-                chunk = futures[future]
-                write(chunk, future.result())
-                _count(state, bar, len(chunks[chunk]))
+        try:
+            while remaining:
+                finished, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    chunk = futures[future]
+                    write(chunk, future.result())
+                    _count(state, bar, len(chunks[chunk]))
+        except KeyboardInterrupt:
+            # the chunks not started are cancelled; the running ones finish and are kept
+            for future in remaining:
+                future.cancel()
+            running = [future for future in remaining if not future.cancelled()]
+            for future in wait(running).done:
+                if future.exception() is None:
+                    write(futures[future], future.result())
+            raise
+
+
+def _ignore_interrupts() -> None:
+    """In a worker process: leave Ctrl-C to the parent (a terminal sends it to the group).
+
+    The parent cancels the chunks not started and waits for the running ones, so the
+    part files stay whole.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _count(state: Progress, bar: Any, runs: int) -> None:

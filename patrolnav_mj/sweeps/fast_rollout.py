@@ -32,6 +32,7 @@ import math
 import os
 import threading
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -232,9 +233,9 @@ def fast_rollout(
       the same metrics bit for bit (``parametric``: to rounding).
     """
     scene = scene or build_scene(problem)
-    library = sweep_library()
     if problem.scenario.control.law != "paper":  # a baseline law runs in Python
         return rollout(problem, duration=duration, scene=scene)
+    library = sweep_library()
     python = python_controller(problem)
     compiled: NativeController | None = None
     if library is not None and parametric:
@@ -258,7 +259,7 @@ def fast_rollout(
     robot = np.ascontiguousarray(scene.robot_geoms, dtype=np.intc)
     obstacles = np.ascontiguousarray(scene.obstacle_geoms, dtype=np.intc)
     capacity = 4 * (steps + 1)
-    pairs = np.zeros((capacity, PAIR_COLUMNS))
+    pairs = np.empty((capacity, PAIR_COLUMNS))  # only the rows the C step fills are read
     context = np.zeros(-(-library.context_size // 8))
     context_address = int(context.ctypes.data)
     library.library.sweep_bind(
@@ -282,14 +283,18 @@ def fast_rollout(
     status, message = "ok", ""
     done = 0
     installed = _Installed(library.step_address, context_address)
-    with compiled_controller_installed(dispatch, data, installed):  # type: ignore[arg-type]
+    warnings, qpos, qvel = data.warning.number, data.qpos, data.qvel  # views, read each check
+    # the dispatcher needs only the step and its context: the sweep step, which runs the controller
+    with compiled_controller_installed(dispatch, data, cast(NativeController, installed)):
         while done < steps:
             # the next step that rollout's loop checks after: 0, 50, 100, ... or the last
             target = min(steps - 1, -(-done // WARNING_CHECK_EVERY) * WARNING_CHECK_EVERY)
             mujoco.mj_step(model, data, nstep=target - done + 1)
             done = target + 1
             if target % WARNING_CHECK_EVERY == 0:
-                problem_text = instability(model, data)
+                # rollout's instability check, its message only when something is wrong
+                healthy = not warnings.any() and np.isfinite(qpos).all() and np.isfinite(qvel).all()
+                problem_text = "" if healthy else instability(model, data)
                 if problem_text:
                     status, message = "unstable", f"t = {target * dt:.3f} s: {problem_text}"
                     break

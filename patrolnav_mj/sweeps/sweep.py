@@ -39,7 +39,7 @@ def prepared(
     *,
     resume: bool = False,
     kinematic: bool = False,
-    backend: str = "threads",
+    backend: str = "auto",
 ) -> tuple[Plan, SweepFolder, list[int]]:
     """Check the spec, the backend and the folder, and expand the runs; nothing is written."""
     if backend not in BACKENDS:
@@ -59,6 +59,17 @@ def prepared(
     return plan, folder, done
 
 
+AUTO_PROCESSES_RUNS = 4
+"""``auto`` takes processes from this many runs per worker (bench/sweep.py: a MuJoCo
+sweep is bound by each scenario's validation, in sympy, which holds the GIL; worker
+processes cost about 2 s to start)."""
+
+
+def choose_backend(runs: int, workers: int) -> str:
+    """The local engine ``auto`` picks for ``runs`` runs on ``workers`` workers."""
+    return "processes" if workers > 1 and runs >= AUTO_PROCESSES_RUNS * workers else "threads"
+
+
 def _placeholder_plan(spec: SweepSpec) -> Plan:
     return Plan(spec, (), ())
 
@@ -69,7 +80,7 @@ def run_sweep(
     *,
     resume: bool = False,
     kinematic: bool = False,
-    backend: str = "threads",
+    backend: str = "auto",
     workers: int | None = None,
     address: str | None = None,
     progress: bool = True,
@@ -81,7 +92,8 @@ def run_sweep(
       output: the dataset folder (new or empty; with ``resume``, a folder of this sweep).
       resume: skip the chunks whose part files are there (each checked).
       kinematic: the kinematic model instead of MuJoCo.
-      backend: ``"threads"`` (default), ``"processes"`` or ``"ray"``.
+      backend: ``"auto"`` (default: processes when there are at least ``AUTO_PROCESSES_RUNS``
+        runs per worker to run, else threads), ``"threads"``, ``"processes"`` or ``"ray"``.
       workers: threads or processes (default: one per core); Ray: tasks in flight.
       address: the Ray cluster (``ray.init(address=...)``; default a local Ray).
       progress: a progress bar on stderr.
@@ -97,6 +109,8 @@ def run_sweep(
     chunks = plan.chunks()
     pending = [chunk for chunk in range(len(chunks)) if chunk not in set(done)]
     skipped = sum(len(chunks[c]) for c in done)
+    if backend == "auto":
+        backend = choose_backend(len(plan.runs) - skipped, workers)
     folder.prepare()
     begin = time.perf_counter()
     if backend == "ray":
