@@ -35,6 +35,30 @@ from bench.timing import table
 FULL_COUNT = 256
 QUICK_COUNT = 2
 
+FAMILY = """
+name = "bench"
+base = "paper-fig1"
+seed = 2026
+samples = {samples}
+duration_s = {duration}
+chunk_size = 8
+
+[axes]
+"start.radius" = {{ uniform = [3.5, 5.0] }}
+"start.bearing_deg" = {{ uniform = [0, 360] }}
+"control.u_p" = {{ choice = [0.5, 1.0, -1.0] }}
+"control.rule" = {{ choice = ["robust", "paper"] }}
+"robot.footprint_radius" = {{ choice = [0.12, 0.14] }}
+
+[obstacles]
+count = {{ integers = [1, 4] }}
+semi_major = {{ uniform = [0.4, 0.8] }}
+semi_minor = {{ uniform = [0.35, 0.6] }}
+distance = {{ uniform = [2.0, 3.5] }}
+angle_deg = {{ uniform = [0, 180] }}
+"""
+"""The benchmark's family: generated obstacles, starts, gains, robots and rules on one path."""
+
 
 @contextlib.contextmanager
 def fresh_cache() -> Iterator[None]:
@@ -51,36 +75,30 @@ def fresh_cache() -> Iterator[None]:
                 os.environ["XDG_CACHE_HOME"] = previous
 
 
-def _scenarios(count: int, duration: float) -> list[Any]:
-    from controllers.support.errors import InputError
-    from patrolnav_mj.scenarios.random_scenarios import random_scenario
-    from patrolnav_mj.scenarios.validation import validated_problem
+def _family(count: int, duration: float, controller: str = "exact") -> tuple[Any, list[Any]]:
+    """The first ``count`` runs of :data:`FAMILY` that validate: their plan and problems."""
+    import dataclasses
 
-    scenes, problems = [], []
-    seed = 0
-    while len(scenes) < count:
-        scene = random_scenario(seed, duration_s=duration)
-        seed += 1
+    from controllers.support.errors import InputError
+    from patrolnav_mj.scenarios.validation import validated_problem
+    from patrolnav_mj.sweeps.expand import Plan, canonical_hash, expand
+    from patrolnav_mj.sweeps.spec import parse_spec
+
+    spec = parse_spec(FAMILY.format(samples=3 * count, duration=duration))
+    spec = dataclasses.replace(spec, controller=controller)
+    runs, problems = [], []
+    for run in expand(spec).runs:
+        if len(runs) == count:
+            break
+        if run.scenario is None:
+            continue
         try:
-            problems.append(validated_problem(scene))
+            problems.append(validated_problem(run.scenario, source=run.scenario.name))
         except InputError:
             continue
-        scenes.append(scene)
-    return list(zip(scenes, problems, strict=True))
-
-
-def _plan(scenes: list[Any]) -> Any:
-    from patrolnav_mj.sweeps.expand import Plan, Run, canonical_hash
-    from patrolnav_mj.sweeps.spec import SweepSpec
-
-    spec = SweepSpec(
-        name="bench", source="<bench>", folder=__import__("pathlib").Path("."), base=None,
-        scenarios=None, chunk_size=8,
-    )  # fmt: skip
-    runs = tuple(
-        Run(index, scene, {}, canonical_hash(scene, "mujoco")) for index, scene in enumerate(scenes)
-    )
-    return Plan(spec, runs, ())
+        hashed = canonical_hash(run.scenario, spec.variant)
+        runs.append(dataclasses.replace(run, index=len(runs), scenario_hash=hashed))
+    return Plan(spec, tuple(runs), ()), problems
 
 
 def _timed(function: Callable[[], int]) -> tuple[float, int]:
@@ -92,30 +110,37 @@ def _timed(function: Callable[[], int]) -> tuple[float, int]:
 
 def run(quick: bool) -> str:
     """Steps/s of each way to run the sweep, their ratios, and the per-scenario overhead."""
+    import dataclasses
+
+    import mujoco
+
     from controllers.robots.c_controller import native_controller
+    from controllers.robots.c_parametric import parametric_controller
     from patrolnav_mj.mujoco.controller_setup import python_controller
     from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.mujoco.scene import build_scene
     from patrolnav_mj.scenarios.validation import validated_problem
     from patrolnav_mj.sweeps.engine import run_local
     from patrolnav_mj.sweeps.fast_rollout import fast_rollout, sweep_library
+    from patrolnav_mj.sweeps.lean_scene import lean_scene
     from patrolnav_mj.sweeps.ray_engine import ray_available, run_ray
 
     count = QUICK_COUNT if quick else FULL_COUNT
     duration = 0.5 if quick else 20.0
-    cases = _scenarios(count, duration)
-    scenes = [scene for scene, _ in cases]
-    plan = _plan(scenes)
+    plan, problems = _family(count, duration)
+    scenes = [run.scenario for run in plan.runs]
     sweep_library()  # built once per machine, outside the timings
-    rows: list[tuple[str, ...]] = []
-    results: dict[str, float] = {}
+    rows: list[tuple[str, str, str, str]] = []
+    today_rate: list[float] = []
 
     def steps_of(row: dict[str, Any]) -> int:
         return round(float(row.get("duration_s") or 0.0) / 0.002)
 
-    def record(label: str, seconds: float, steps: int) -> None:
-        results[label] = steps / seconds
-        rows.append((label, f"{steps / seconds:,.0f}", f"{seconds:.1f}"))
+    def record(label: str, seconds: float, steps: int) -> float:
+        rate = steps / seconds
+        base = today_rate[0] if today_rate else rate
+        rows.append((label, f"{rate:,.0f}", f"{seconds:.1f}", f"{rate / base:.2f}"))
+        return rate
 
     def today() -> int:
         total = 0
@@ -125,15 +150,14 @@ def run(quick: bool) -> str:
         return total
 
     seconds, steps = _timed(today)
-    record("today: validate + rollout, one after the other", seconds, steps)
+    today_rate.append(record("today: validate + rollout, one after the other", seconds, steps))
 
-    def engine(workers: int, backend: str) -> Callable[[], int]:
+    def engine(workers: int, backend: str, which: Any = plan) -> Callable[[], int]:
         def go() -> int:
             collected: list[dict[str, Any]] = []
-            pending = list(range(len(plan.chunks())))
             run_local(
-                plan,
-                pending,
+                which,
+                list(range(len(which.chunks()))),
                 lambda _, chunk_rows: collected.extend(chunk_rows),
                 workers=workers,
                 backend=backend,
@@ -143,10 +167,21 @@ def run(quick: bool) -> str:
 
         return go
 
-    configurations = [(1, "threads"), (2, "threads")] + ([] if quick else [(2, "processes")])
-    for workers, backend in configurations:
-        seconds, steps = _timed(engine(workers, backend))
-        record(f"sweep engine, {workers} {backend}", seconds, steps)
+    rates: dict[str, float] = {}
+    parametric_plan = dataclasses.replace(
+        plan, spec=dataclasses.replace(plan.spec, controller="parametric")
+    )
+    configurations = [
+        ("sweep engine, 1 thread", 1, "threads", plan),
+        ("sweep engine, 2 threads", 2, "threads", plan),
+        ("sweep engine, 2 threads, parametric controller", 2, "threads", parametric_plan),
+    ]
+    if not quick:
+        configurations.append(("sweep engine, 2 processes", 2, "processes", plan))
+    for label, workers, backend, which in configurations:
+        seconds, steps = _timed(engine(workers, backend, which))
+        rates[label] = record(label, seconds, steps)
+    ray_label = "Ray local engine (2 CPUs; its start included)"
     if ray_available() and not quick:
         import ray
 
@@ -165,13 +200,13 @@ def run(quick: bool) -> str:
             return sum(steps_of(row) for row in collected)
 
         seconds, steps = _timed(on_ray)
-        record("sweep engine, Ray local (2 CPUs, start included)", seconds, steps)
+        rates[ray_label] = record(ray_label, seconds, steps)
 
     # physics alone: validated problems, built scenes, compiled controllers (warm cache)
-    problems = [problem for _, problem in cases]
-    built = [build_scene(problem) for problem in problems]
+    built = [lean_scene(problem) for problem in problems]
     for problem in problems:
         native_controller(python_controller(problem))
+    physics_rows: list[tuple[str, str, str]] = []
     physics: dict[str, float] = {}
     for name, function in (("rollout", rollout), ("fast_rollout", fast_rollout)):
         for workers in (1, 2):
@@ -184,76 +219,90 @@ def run(quick: bool) -> str:
                 steps = sum(pool.map(simulate, range(len(problems))))
             seconds = time.perf_counter() - begin
             physics[f"{name} x{workers}"] = steps / seconds
-            rows.append(
-                (
-                    f"physics only: {name}, {workers} thread(s)",
-                    f"{steps / seconds:,.0f}",
-                    f"{seconds:.1f}",
-                )
+            physics_rows.append(
+                (f"{name}, {workers} thread(s)", f"{steps / seconds:,.0f}", f"{seconds:.1f}")
             )
+    # the share of fast_rollout's time spent inside mj_step(nstep), where the GIL is free
+    stepping = [0.0]
+    original = mujoco.mj_step
 
-    # per-scenario overhead after the first: scene build + controller set-up (fresh cache)
-    scene_ms, controller_ms, validation_ms = [], [], []
-    with fresh_cache():
-        for scene in scenes:
-            begin = time.perf_counter()
-            problem = validated_problem(scene, source=scene.name)
-            middle = time.perf_counter()
-            build_scene(problem)
-            built_at = time.perf_counter()
-            native_controller(python_controller(problem))
-            end = time.perf_counter()
-            validation_ms.append((middle - begin) * 1e3)
-            scene_ms.append((built_at - middle) * 1e3)
-            controller_ms.append((end - built_at) * 1e3)
-    later = slice(1, None) if len(scenes) > 1 else slice(None)
-    overhead = [s + c for s, c in zip(scene_ms[later], controller_ms[later], strict=True)]
+    def timed_step(*args: Any, **kwargs: Any) -> None:
+        begin = time.perf_counter()
+        original(*args, **kwargs)
+        stepping[0] += time.perf_counter() - begin
 
-    base = results["today: validate + rollout, one after the other"]
+    begin = time.perf_counter()
+    mujoco.mj_step = timed_step
+    try:
+        for problem, scene in zip(problems, built, strict=True):
+            fast_rollout(problem, scene=scene)
+    finally:
+        mujoco.mj_step = original
+    free = stepping[0] / (time.perf_counter() - begin)
+
+    # per-scenario overhead after the first scenario (fresh controller cache)
+    def overhead(build: Callable[[Any], Any], setup: Callable[[Any], Any]) -> tuple[float, ...]:
+        scene_ms, controller_ms = [], []
+        with fresh_cache():
+            for scene in scenes:
+                problem = validated_problem(scene, source=scene.name)  # a new field: no reuse
+                begin = time.perf_counter()
+                build(problem)
+                middle = time.perf_counter()
+                setup(python_controller(problem))
+                end = time.perf_counter()
+                scene_ms.append((middle - begin) * 1e3)
+                controller_ms.append((end - middle) * 1e3)
+        later = slice(1, None) if len(problems) > 1 else slice(None)
+        total = [a + b for a, b in zip(scene_ms[later], controller_ms[later], strict=True)]
+        return (
+            statistics.median(total),
+            statistics.median(scene_ms[later]),
+            statistics.median(controller_ms[later]),
+        )
+
+    validation_ms = []
+    for scene in scenes:
+        begin = time.perf_counter()
+        validated_problem(scene, source=scene.name)
+        validation_ms.append((time.perf_counter() - begin) * 1e3)
+    today_overhead = overhead(build_scene, native_controller)
+    sweep_overhead = overhead(lean_scene, native_controller)
+    parametric_overhead = overhead(lean_scene, parametric_controller)
+
     lines = [
-        f"Sweep of {len(scenes)} different MuJoCo scenarios, {duration:g} s each "
-        "(physics steps/s; ratio to today's loop)",
-        table(
-            [
-                (label, rate, wall, f"{results.get(label, 0) / base:.2f}")
-                for label, rate, wall in rows[: len(results)]
-            ],
-            ("configuration", "steps/s", "wall s", "ratio"),
-        ),
+        f"Sweep of {len(scenes)} different MuJoCo scenarios on one path, {duration:g} s each "
+        "(physics steps/s of wall time; ratio to today's loop; fresh controller cache each)",
+        table(rows, ("configuration", "steps/s", "wall s", "ratio")),
+    ]
+    if ray_label in rates:
+        lines.append(
+            f"Ray local / local engine (2 threads): "
+            f"{rates[ray_label] / rates['sweep engine, 2 threads']:.2f}"
+        )
+    lines += [
         "",
-        "Physics alone (validated, scenes built): threads and the GIL",
-        table(
-            [(label, rate, wall) for label, rate, wall in rows[len(results) :]],
-            ("configuration", "steps/s", "wall s"),
-        ),
+        "Physics alone (validated, scenes built, controllers compiled): threads and the GIL",
+        table(physics_rows, ("configuration", "steps/s", "wall s")),
         f"2 threads / 1 thread: rollout {physics['rollout x2'] / physics['rollout x1']:.2f}, "
-        f"fast_rollout {physics['fast_rollout x2'] / physics['fast_rollout x1']:.2f}",
+        f"fast_rollout {physics['fast_rollout x2'] / physics['fast_rollout x1']:.2f}; "
+        f"fast_rollout spends {free:.0%} of its time in mj_step(nstep), without the GIL "
+        f"(Amdahl bound on 2 cores {1 / ((1 - free) + free / 2):.2f}x)",
         "",
         "Per-scenario overhead after the first scenario (median ms; fresh controller cache)",
         table(
             [
-                ("scene build + controller set-up", f"{statistics.median(overhead):.1f}"),
-                (
-                    "  scene build (MJCF, meshes, compile)",
-                    f"{statistics.median(scene_ms[later]):.1f}",
-                ),
-                (
-                    "  controller set-up (code generation + cc)",
-                    f"{statistics.median(controller_ms[later]):.1f}",
-                ),
-                (
-                    "validation + resolution (sympy; not in the target)",
-                    f"{statistics.median(validation_ms[later]):.1f}",
-                ),
+                ("today: build_scene + per-scenario controller compile", *map(_ms, today_overhead)),
+                ("sweep: lean scene + per-scenario controller compile", *map(_ms, sweep_overhead)),
+                ("sweep: lean scene + parametric controller", *map(_ms, parametric_overhead)),
             ],
-            ("step", "median ms"),
+            ("scene + controller", "total", "scene", "controller"),
         ),
+        f"validation + resolution (sympy, every mode, not in the overhead): median "
+        f"{statistics.median(validation_ms):.0f} ms",
     ]
-    ray_label = "sweep engine, Ray local (2 CPUs, start included)"
-    if ray_label in results:
-        lines.append(
-            "Ray local / local engine: "
-            f"{results[ray_label] / results['sweep engine, 2 threads']:.2f} (2 threads), "
-            f"{results[ray_label] / results['sweep engine, 2 processes']:.2f} (2 processes)"
-        )
     return "\n".join(lines)
+
+
+def _ms(value: float) -> str:
+    return f"{value:.1f}"
