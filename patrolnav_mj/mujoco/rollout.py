@@ -233,7 +233,57 @@ def rollout(
         finally:
             if bar is not None:
                 bar.close()
-    # the state after the last step: kinematics without the callback
+    return finished_rollout(
+        problem,
+        scene,
+        data,
+        log,
+        done,
+        RunEnd(contacts, contact_steps, clearance, status, message),
+        qpos_log=qpos_log,
+        qvel_log=qvel_log,
+        native=compiled is not None,
+    )
+
+
+@dataclass(frozen=True)
+class RunEnd:
+    """What the stepping loop established, for :func:`finished_rollout`.
+
+    Contacts ``(t, geom, geom, dist)``, the contact steps, the smallest clearance so far
+    (m, ``inf`` if none), the status and its message.
+    """
+
+    contacts: list[tuple[float, str, str, float]]
+    contact_steps: int
+    clearance: float
+    status: str
+    message: str
+
+
+def finished_rollout(
+    problem: ResolvedScenario,
+    scene: SceneModel,
+    data: mujoco.MjData,
+    log: np.ndarray,
+    done: int,
+    end: RunEnd,
+    *,
+    qpos_log: np.ndarray | None = None,
+    qvel_log: np.ndarray | None = None,
+    native: bool,
+) -> RolloutResult:
+    """The :class:`RolloutResult` of a stepped run (shared by :func:`rollout` and the sweeps').
+
+    Logs the state after the last of the ``done`` steps (kinematics without the
+    callback), checks it for instability, takes the final clearance and builds the
+    metrics. ``log`` is ``(steps + 1, len(LOG_COLUMNS))``; rows ``0..done`` are kept.
+    """
+    model = scene.model
+    site = data.site_xpos[scene.control_site]
+    xmat = data.xmat[scene.base_body]
+    dt = model.opt.timestep
+    status, message, clearance = end.status, end.message, end.clearance
     mujoco.mj_kinematics(model, data)
     log[done, :3] = site[0], site[1], math.atan2(xmat[3], xmat[0])
     log[done, 3:] = log[done - 1, 3:]
@@ -245,7 +295,6 @@ def rollout(
         status, message = "unstable", f"t = {done * dt:.3f} s: {problem_text}"
     if scene.obstacle_geoms:
         clearance = min(clearance, clearance_of(model, data, scene))
-
     count = done + 1
     log = log[:count]
     t = np.arange(count) * dt
@@ -255,8 +304,8 @@ def rollout(
         log[:, :2],
         log[:, 2],
         log[:, 3],
-        contacts,
-        contact_steps,
+        end.contacts,
+        end.contact_steps,
         clearance if math.isfinite(clearance) else None,
         status,
         message,
@@ -267,12 +316,12 @@ def rollout(
         headings=log[:, 2].copy(),
         sigma=log[:, 3].copy(),
         wheel_commands=log[:, 4:6].copy(),
-        contacts=contacts,
+        contacts=end.contacts,
         metrics=metrics,
         scene=scene,
         qpos=None if qpos_log is None else qpos_log[:count],
         qvel=None if qvel_log is None else qvel_log[:count],
-        native=compiled is not None,
+        native=native,
         problem=problem,
     )
 

@@ -28,7 +28,6 @@ is ``rollout``.
 from __future__ import annotations
 
 import ctypes
-import math
 import os
 import threading
 from pathlib import Path
@@ -43,15 +42,19 @@ from controllers.robots.c_dispatch import dispatcher
 from controllers.robots.c_parametric import parametric_controller
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.contacts import CLEARANCE_RANGE
-from patrolnav_mj.mujoco.contacts import clearance as clearance_of
 from patrolnav_mj.mujoco.controller_setup import (
     compiled_controller_installed,
     control_decimation,
     python_controller,
     set_initial_state,
 )
-from patrolnav_mj.mujoco.rollout import CLEARANCE_EVERY, RolloutResult, rollout
-from patrolnav_mj.mujoco.rollout_metrics import rollout_metrics
+from patrolnav_mj.mujoco.rollout import (
+    CLEARANCE_EVERY,
+    RolloutResult,
+    RunEnd,
+    finished_rollout,
+    rollout,
+)
 from patrolnav_mj.mujoco.run_checks import (
     STUCK_TIME_S,
     WARNING_CHECK_EVERY,
@@ -310,42 +313,8 @@ def fast_rollout(
     contact_steps = int(counts[1])
     clearance = best.value
     contacts = _contacts(model, pairs[: min(int(counts[2]), capacity)], dt)
-    # the state after the last step: kinematics without the callback (as rollout)
-    mujoco.mj_kinematics(model, data)
-    log[done, :3] = site[0], site[1], math.atan2(xmat[3], xmat[0])
-    log[done, 3:] = log[done - 1, 3:]
-    problem_text = instability(model, data)
-    if status == "ok" and problem_text:
-        status, message = "unstable", f"t = {done * dt:.3f} s: {problem_text}"
-    if scene.obstacle_geoms:
-        clearance = min(clearance, clearance_of(model, data, scene))
-    count = done + 1
-    log = log[:count]
-    t = np.arange(count) * dt
-    metrics = rollout_metrics(
-        problem,
-        t,
-        log[:, :2],
-        log[:, 2],
-        log[:, 3],
-        contacts,
-        contact_steps,
-        clearance if math.isfinite(clearance) else None,
-        status,
-        message,
-    )
-    return RolloutResult(
-        t=t,
-        positions=log[:, :2].copy(),
-        headings=log[:, 2].copy(),
-        sigma=log[:, 3].copy(),
-        wheel_commands=log[:, 4:6].copy(),
-        contacts=contacts,
-        metrics=metrics,
-        scene=scene,
-        native=True,
-        problem=problem,
-    )
+    end = RunEnd(contacts, contact_steps, clearance, status, message)
+    return finished_rollout(problem, scene, data, log, done, end, native=True)
 
 
 def _contacts(
