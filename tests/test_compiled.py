@@ -62,3 +62,15 @@ def test_bad_point_shapes_are_rejected(syntheses):
         fields.f(np.zeros(3))
     with pytest.raises(ValueError, match=r"\(N, 2\)"):
         fields.f(np.zeros((4, 3)))
+
+
+def test_program_functions_never_parse_text():
+    """A string is refused, not handed to sympify (which would evaluate it as code)."""
+    import pytest
+
+    from controllers.algebra.programs import program_functions
+
+    x = sp.Symbol("x")
+    assert program_functions([x**2 + 1, 3, 2.5]) == {}
+    with pytest.raises(TypeError):
+        program_functions(["__import__('os').system('echo hacked')"])

@@ -85,10 +85,18 @@ class ProgramFunction(sp.Function):
 
 
 def program_functions(expressions: Sequence[sp.Expr]) -> dict[str, type[ProgramFunction]]:
-    """The :class:`ProgramFunction` classes applied in ``expressions``, by name (sorted)."""
+    """The :class:`ProgramFunction` classes applied in ``expressions``, by name (sorted).
+
+    Only sympy objects and plain numbers are accepted: nothing is parsed (a string
+    would be code to ``sympify``), so a text can never reach an evaluator here.
+    """
     found: dict[str, type[ProgramFunction]] = {}
     for expression in expressions:
-        for application in sp.sympify(expression).atoms(ProgramFunction):
+        if isinstance(expression, bool) or not isinstance(expression, sp.Basic | int | float):
+            raise TypeError(f"expected a sympy expression, got {type(expression).__name__}")
+        if not isinstance(expression, sp.Basic):
+            continue  # a number applies no function
+        for application in expression.atoms(ProgramFunction):
             found[type(application).__name__] = type(application)
     return dict(sorted(found.items()))
 
