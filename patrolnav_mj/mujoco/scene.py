@@ -258,9 +258,14 @@ def _add_mesh_geom(
         geom.contype, geom.conaffinity, geom.group, geom.density = 0, 0, 1, 0
 
 
-def build_scene(problem: ResolvedScenario) -> SceneModel:
-    """Compile the MuJoCo model of a resolved scenario."""
-    spec, physical = scene_spec_of(problem)
+def build_scene(problem: ResolvedScenario, *, visuals: bool = True) -> SceneModel:
+    """Compile the MuJoCo model of a resolved scenario.
+
+    ``visuals=False``: the physics only (sweeps): no visual-only geoms (the ``W_i``
+    discs, the path dots), no floor and skybox textures (most of a compile), the
+    overview camera not placed; the same dynamics bit for bit (tested).
+    """
+    spec, physical = scene_spec_of(problem, visuals=visuals)
     return _scene_model(spec.compile(), problem, physical)
 
 
@@ -275,10 +280,20 @@ def scene_xml(problem: ResolvedScenario) -> str:
     return spec.to_xml()
 
 
-def scene_spec_of(problem: ResolvedScenario) -> tuple[mujoco.MjSpec, tuple]:
-    """The ``MjSpec`` of a resolved scenario (not compiled) and its physical obstacles."""
+def scene_spec_of(
+    problem: ResolvedScenario, *, visuals: bool = True
+) -> tuple[mujoco.MjSpec, tuple]:
+    """The ``MjSpec`` of a resolved scenario (not compiled) and its physical obstacles.
+
+    ``visuals=False`` leaves out what only a person sees (see :func:`build_scene`).
+    """
     robot = problem.scenario.robot
     spec = scene_spec()
+    if not visuals:
+        for texture in list(spec.textures):
+            spec.delete(texture)
+        for material in spec.materials:
+            material.textures = [""] * len(material.textures)
     apply_robot(spec, robot)
     physical = problem.physical_obstacles
     obstacles_body = spec.body(names.OBSTACLES_BODY)
@@ -292,6 +307,8 @@ def scene_spec_of(problem: ResolvedScenario) -> tuple[mujoco.MjSpec, tuple]:
             rgba=(0.82, 0.42, 0.32, 1.0),
             collides=True,
         )
+        if not visuals:
+            continue
         _add_mesh_geom(
             spec.worldbody,
             spec,
@@ -301,6 +318,8 @@ def scene_spec_of(problem: ResolvedScenario) -> tuple[mujoco.MjSpec, tuple]:
             rgba=(0.95, 0.55, 0.3, 0.35),
             collides=False,
         )
+    if not visuals:
+        return spec, physical
     markers = _path_markers(problem)
     if len(markers):
         vertices, faces = marker_boxes(markers, PATH_MARKER_HALF_SIZE, PATH_MARKER_HEIGHT)
