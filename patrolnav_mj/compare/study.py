@@ -31,6 +31,7 @@ from patrolnav_mj.support.atomic import atomic_path
 from patrolnav_mj.support.progress import progress_bar
 from patrolnav_mj.sweeps.expand import expand
 from patrolnav_mj.sweeps.spec import parse_spec
+from patrolnav_mj.sweeps.summary import wilson
 
 PAPER_SCENES = ("paper-fig1", "paper-fig2", "paper-fig3", "paper-fig4")
 
@@ -53,8 +54,6 @@ distance = {{ uniform = [2.0, 3.5] }}
 angle_deg = {{ uniform = [0, 180] }}
 """
 """The sweep spec of the random part of the family (``samples`` and ``duration`` filled in)."""
-WILSON_Z = 1.959963984540054
-"""The 97.5 % normal quantile: two-sided 95 % intervals."""
 
 
 def family(
@@ -118,17 +117,6 @@ def run_study(
         if bar is not None:
             bar.close()
     return results
-
-
-def wilson(successes: int, total: int) -> tuple[float, float]:
-    """Wilson score 95 % interval of a binomial rate."""
-    if total == 0:
-        return 0.0, 1.0
-    p = successes / total
-    z2 = WILSON_Z**2
-    centre = (p + z2 / (2 * total)) / (1 + z2 / total)
-    half = WILSON_Z * math.sqrt(p * (1 - p) / total + z2 / (4 * total**2)) / (1 + z2 / total)
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def _median(values: list[float | None]) -> float | None:
