@@ -15,10 +15,12 @@ from patrolnav_mj.scenarios.files import builtin_names
 
 def _reference_field(problem, point):
     """Every field output at ``point`` from the exact expressions, in 40-digit arithmetic."""
+    from controllers.fields.symbolic_field import reference_outputs
+
     field = problem.field
     x, y = field.synthesis.variables
     values = {x: sp.Float(point[0], 40), y: sp.Float(point[1], 40)}
-    return np.array([float(sp.N(e.subs(values), 40)) for e in field._compiled.expressions])
+    return np.array([float(sp.N(e.subs(values), 40)) for e in reference_outputs(field)])
 
 
 def _points(problem, count, seed):
@@ -143,7 +145,9 @@ def test_compiled_and_python_rollouts_are_bit_identical(index):
     points = rng.uniform(-3, 6, size=(300, 2))
     exact = [np.array_equal(np.array(field.evaluate(*q)), native.field_values(*q)) for q in points]
     assert all(exact)
-    lambdified = sp.lambdify(field.synthesis.variables, field._compiled.expressions, "math")
+    from controllers.fields.symbolic_field import reference_outputs
+
+    lambdified = sp.lambdify(field.synthesis.variables, reference_outputs(field), "math")
     assert not all(
         np.array_equal(np.array(lambdified(*q)), native.field_values(*q)) for q in points
     )

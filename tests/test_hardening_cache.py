@@ -20,7 +20,6 @@ import stat
 import subprocess
 import tempfile
 import time
-import weakref
 from pathlib import Path
 
 import pytest
@@ -251,7 +250,7 @@ def test_the_real_controller_rejects_a_planted_library(
     (folder / name).with_suffix(".json").write_text(
         json.dumps({"source_sha256": "forged", "library_sha256": "0" * 64})
     )
-    monkeypatch.setattr(native, "_LIBRARIES", weakref.WeakKeyDictionary())  # no memo
+    monkeypatch.setattr(native, "_LIBRARIES", {})  # no memo
     monkeypatch.setenv("PATROLNAV_NATIVE", "1")
     compiled = native.native_controller(controller)
     assert compiled is not None

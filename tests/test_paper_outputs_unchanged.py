@@ -1,10 +1,17 @@
 """The four paper scenarios' trajectory files are byte-identical to the reference release.
 
 The SHA-256 digests below are of ``patrolnav run paper-figK --csv`` (MuJoCo),
-``--kinematic`` and ``--kinematic --model unicycle`` as written before the layered
-restructuring (issue 12), on this project's reference machine (x86-64, the
-versions of ``constraints.txt``). Refactoring must not change a byte; a change
-to the physics or the law must change the digests on purpose, in the same commit.
+``--kinematic`` and ``--kinematic --model unicycle`` on this project's reference
+machine (x86-64, the versions of ``constraints.txt``). Refactoring must not change a
+byte; a change to the physics or the law must change the digests on purpose, in
+the same commit, saying why.
+
+History: first taken before the layered restructuring (issue 12), unchanged through
+it. Changed on purpose in 0.2.0 (issue 15): the field is the path program composed
+with the obstacles as data (``controllers/fields/field_composition.py``), which
+rounds differently from the per-scenario sympy program; the twelve runs' metrics
+agree with 0.1.0's to 1e-8 relative (reach times, clearances, switch counts and
+final states equal as printed), and the MuJoCo trajectories to 1e-7 m.
 
 Floating-point results can differ in the last bit on another CPU or libm, so this
 is an opt-in check (``-m slow``), not part of the default suite.
@@ -19,30 +26,30 @@ import pytest
 from patrolnav_mj.cli import main
 
 DIGESTS = {
-    ("paper-fig1", "mujoco"): "6c2d7af8eab284da703c7c22e6f3c5904f36ae90edb8accc76e0f984da899e11",
-    ("paper-fig2", "mujoco"): "dac63d624cf724b41307f3b29b55adbc8958d69fa7b487a006cf76754d25a67d",
-    ("paper-fig3", "mujoco"): "24b268826efacbcd939c675f1eec71024530eee7bfce26a0b231dee1a9233271",
-    ("paper-fig4", "mujoco"): "32128b7ca2049b390cb7f4dea88fdf7e293f9c81e923bc4b3aa84acda532f835",
+    ("paper-fig1", "mujoco"): "a21f7df3497a4153ef2582b68825d88903c6e4884862e123b425159ed89d57e1",
+    ("paper-fig2", "mujoco"): "457f73094227a712decf75156cdb6495f64e0cc0a9c90f8f843bbb31dd4ed643",
+    ("paper-fig3", "mujoco"): "89a161cbd3186ba5eb696f9d61ad9c692a3e9dbd6bf906ec9256159f8d18140a",
+    ("paper-fig4", "mujoco"): "fe0516981f1d6906c9f650637bc3dd024287c4cf0c34ea32d5a1e5a64595e39d",
     (
         "paper-fig1",
         "integrator",
-    ): "71f5c397d76d1b0b71cf97409403dded4e6dc022f9958e354866a36119f181ea",
+    ): "7dd4a3bc12729a7ffac40fe527a8f307abb8cbc07b97fbe7afc4b72f0cca07a0",
     (
         "paper-fig2",
         "integrator",
-    ): "7562f26876f5a32da8ac15f226022e66fe9732a02b29ef5ebcdd68a6e7d4fb37",
+    ): "342f1866d7f87bd6155301815e662ba508bdd4c50d6679132e0e094bf9f023ec",
     (
         "paper-fig3",
         "integrator",
-    ): "585b9349433d88ba9949388cc0bc1955ad8c9a928b21ca85808cc3871a1fce3b",
+    ): "c24710709e824a5b7b122fc72414706d6c9776cf613a8ea7e99945146ab8b85e",
     (
         "paper-fig4",
         "integrator",
-    ): "15991bdf7553f76801bab64135eae596e618d69eacedf8a9e76b3a7a29ded061",
-    ("paper-fig1", "unicycle"): "ea759e018f396632f3477ebdd64dc82c139a833540a6f7de0781739d0d7aef65",
-    ("paper-fig2", "unicycle"): "c5bdfe86e569d79c243e4b1edbbcb8d084f1161d4ae6e76a458a1b6f9e615fce",
-    ("paper-fig3", "unicycle"): "a6e1b79e8e16ecf61f5231178923ef01b564677bc42befa8d2f636ce19d979bd",
-    ("paper-fig4", "unicycle"): "b136821cf19e3db0483f51a991a1ea1d85fccb4bdaf93da0f0c8bc67e8b509c0",
+    ): "abb74bba7616ab15b37e8326d7bd6ab8256a166bf4dfd53807bef35e300a2ef4",
+    ("paper-fig1", "unicycle"): "b88a40d104090fde64b2b24d0b3bb0157f16e3dde474e1d04824b5be5faf9a6f",
+    ("paper-fig2", "unicycle"): "5cc011fe63322d58676cdf5e27867cbeb422db4a6a6d52c2f396dc61b9c4c4d0",
+    ("paper-fig3", "unicycle"): "26f48184324ed1589c811f0431397a2ec81a3812342f68f48c50690282c00d0e",
+    ("paper-fig4", "unicycle"): "52802e16dd55c6aace598aac48a94d1005937bc7af1124bb4173230affb454ee",
 }
 
 ARGUMENTS = {

@@ -163,13 +163,17 @@ def test_patrol_term_is_bounded_and_vanishes_at_the_singular_set():
 
 
 def test_without_speed_the_field_is_todays():
-    """No ``speed``: the same expressions as the paper's form (one program)."""
+    """No ``speed``: the same program and data as the paper's form; the speed law: other data."""
     a = problem_of(ELLIPSE, {})
     b = problem_of(ELLIPSE, {"u_p": 1.0})
-    assert a.field._compiled.expressions == b.field._compiled.expressions
+    assert a.field.program is b.field.program
+    assert np.array_equal(a.field.data, b.field.data)
     assert a.field.speed is None
     c = problem_of(ELLIPSE, {"speed": 1.0})
-    assert c.field._compiled.expressions != a.field._compiled.expressions
+    assert c.field.program is a.field.program  # the speed law is data, not another program
+    assert not np.array_equal(c.field.data, a.field.data)
+    point = (1.3, -0.4)
+    assert c.field.evaluate(*point)[:2] != a.field.evaluate(*point)[:2]
 
 
 def test_compiled_controller_equals_python_with_speed_and_waypoints():

@@ -43,15 +43,20 @@ The path's fields come from a :class:`~controllers.algebra.path_synthesis.PathSy
 Algorithm 1 for a polynomial, or the radial map of a star-shaped curve
 (:mod:`controllers.algebra.star_paths`).
 
-The scalar evaluator is generated once from the exact sympy expressions
-(``lambdify`` with common sub-expression elimination, ``math`` module) and is
-the fast path used at every control step.
+Evaluation: the path's share (``f``, ``g``, ``J_g``, ``p``, ``grad p``, ``delta(x)``) is
+one sub-expression program compiled once per path
+(:mod:`controllers.fields.path_program`); the obstacles, ``u_p``, the speed law and
+the shield are data, composed with it in closed form
+(:mod:`controllers.fields.field_composition`). A new set of obstacles or gains on a
+known path therefore costs no sympy work, and the compiled controller reads the
+same data (one library per path). :mod:`controllers.fields.symbolic_field` writes
+the same field exactly, the reference of the tests.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,7 +64,14 @@ import sympy as sp
 
 from controllers.algebra.expressions import parse_polynomial
 from controllers.algebra.path_synthesis import PathSynthesis
-from controllers.algebra.programs import CompiledArray
+from controllers.fields.field_composition import (
+    FIELD_OUTPUTS,
+    ScalarField,
+    field_data,
+    scalar_field,
+    vector_field,
+)
+from controllers.fields.path_program import F_SCALE, PathProgram, path_program
 from controllers.fields.switching_law import (
     DEFAULT_BUFFER_M,
     DEFAULT_SAFETY_RATE,
@@ -68,11 +80,18 @@ from controllers.fields.switching_law import (
     SafetyFilter,
     commit_sign,
 )
-from controllers.geometry.obstacles import Ellipse, barrier_expression
+from controllers.fields.symbolic_field import symbolic_phi
+from controllers.geometry.obstacles import Ellipse
 from controllers.support.errors import InputError
 
-F_SCALE = 2
-"""``f`` of the closed loop is ``F_SCALE`` times Algorithm 1's ``f`` (eq. (12) for the circle)."""
+__all__ = [
+    "FIELD_OUTPUTS",
+    "F_SCALE",
+    "MAX_SPEED",
+    "SPEED_TAPER",
+    "FieldValues",
+    "SupervisoryField",
+]
 
 SPEED_TAPER = 1.0
 """``d_0`` (path units) of the speed law: the patrol term is ``v / (1 + (d / d_0)^2)`` at a
@@ -80,28 +99,6 @@ first-order distance ``d = |p| / |grad p|`` from the path (exactly ``v`` on it).
 
 MAX_SPEED = 1e3
 """Largest accepted ``|speed|`` (path units per time unit)."""
-
-FIELD_OUTPUTS = (
-    "F0x",
-    "F0y",
-    "Kx",
-    "Ky",
-    "phi",
-    "dphi_x",
-    "dphi_y",
-    "beta",
-    "p",
-    "delta",
-    "dbeta_x",
-    "dbeta_y",
-    "dp_x",
-    "dp_y",
-    "shield",
-    "dshield_x",
-    "dshield_y",
-)
-"""Names of the entries returned by :attr:`SupervisoryField.evaluate`, in order
-(:class:`controllers.fields.switching_law.Out` names the indices)."""
 
 
 @dataclass(frozen=True)
@@ -137,8 +134,9 @@ class SupervisoryField:
       speed: ``None`` (default: the paper's constant ``u_p``), or the patrol speed ``v``
         (path units per time unit; m/s in MuJoCo): ``u_p`` is replaced by the
         state-dependent ``u_p(x) = (v omega - delta f . g / |g|) / |g|``, i.e.
-        ``F0 = delta f_n + v omega g / |g|`` (module docstring, :func:`speed_field`), and
-        the path is patrolled at exactly ``|v|``, along ``g`` for ``v > 0``.
+        ``F0 = delta f_n + v omega g / |g|`` (module docstring,
+        :func:`controllers.fields.symbolic_field.speed_field`), and the path is
+        patrolled at exactly ``|v|``, along ``g`` for ``v > 0``.
       delta: ``delta(x) > 0`` of eq. (6): a positive number or a polynomial expression text
         in the path variables (Remark 2); checked positive wherever it is evaluated.
       avoidance: ``False`` forces ``beta = 0`` (a negative control: the obstacles are
@@ -185,60 +183,40 @@ class SupervisoryField:
         self.speed = None if speed is None else float(speed)
         """The patrol speed ``v`` of the speed law, or ``None`` (the constant ``u_p``)."""
         self.avoidance = avoidance
-        x, y = synthesis.variables
         self.delta_expression = self._delta_expression(delta, synthesis.variables)
         self.delta = delta
-        p = synthesis.p[0]
-        f = F_SCALE * synthesis.f
-        g = synthesis.g[:, 0]
-        beta = (
-            barrier_expression(self.obstacles, synthesis.variables) if avoidance else sp.Integer(0)
+        numeric_delta = bool(self.delta_expression.is_number)
+        delta_value = 1.0
+        if numeric_delta:
+            delta_value = (
+                float(delta) if not isinstance(delta, str) else float(self.delta_expression)
+            )
+            if not (math.isfinite(delta_value) and delta_value > 0):
+                raise InputError(f"control.delta: must be positive (got {delta!r})")
+        self.program: PathProgram = path_program(
+            synthesis, None if numeric_delta else self.delta_expression
         )
-        grad_beta = [sp.diff(beta, x), sp.diff(beta, y)]
-        phi = grad_beta[0] * g[0] + grad_beta[1] * g[1]
-        if self.speed is None:
-            F0 = [self.delta_expression * f[k] + self.u_p * g[k] for k in range(2)]
-        else:
-            F0 = speed_field(p, f, g, self.delta_expression, synthesis.variables, self.speed)
-        K = [beta * p**2 * g[k] for k in range(2)]
+        """The path's compiled share of the field (shared by every field on this path)."""
         avoiding = avoidance and bool(self.obstacles)
         shielding = SafetyFilter.for_obstacles(self.obstacles, safety_buffer, safety_rate)
         self.safety: SafetyFilter | None = shielding if rule == "robust" and avoiding else None
         """The robust rule's barrier constraint (``None``: paper rule, or nothing to avoid)."""
-        # the shield is an output under both rules, so that both evaluate one and the
-        # same program (sub-expressions shared with beta): bit-identical where it is idle
-        shield = sp.Integer(0)
-        if avoiding:
-            shield = sum(
-                (
-                    sp.Float(weight) / obstacle.expression(synthesis.variables)
-                    for weight, obstacle in zip(shielding.weights, self.obstacles, strict=True)
-                ),
-                sp.Integer(0),
-            )
-        outputs = [
-            F0[0],
-            F0[1],
-            K[0],
-            K[1],
-            phi,
-            sp.diff(phi, x),
-            sp.diff(phi, y),
-            beta,
-            p,
-            self.delta_expression,
-            grad_beta[0],
-            grad_beta[1],
-            sp.diff(p, x),
-            sp.diff(p, y),
-            shield,
-            sp.diff(shield, x),
-            sp.diff(shield, y),
-        ]
-        self._compiled = CompiledArray(outputs, synthesis.variables)
-        self.evaluate: Callable[[float, float], tuple[float, ...]] = self._compiled.scalar
+        self.shield_weights: tuple[float, ...] = tuple(shielding.weights) if avoiding else ()
+        """The shield weights ``c_i`` of the obstacles avoided (``()``: no avoidance)."""
+        # the shield is an output under both rules (idle under the paper rule)
+        self.data: np.ndarray = field_data(
+            self.u_p,
+            delta_value if numeric_delta else 1.0,
+            self.speed,
+            1.0 / SPEED_TAPER**2,
+            self.obstacles if avoiding else (),
+            self.shield_weights,
+        )
+        """The scenario's data of the field (:mod:`controllers.fields.field_composition`)."""
+        self.data.setflags(write=False)
+        self.evaluate: ScalarField = scalar_field(self.program, self.data)
         """Fast scalar path: ``evaluate(x, y)`` -> the tuple named by ``FIELD_OUTPUTS``."""
-        self.phi_vanishes = avoiding and _vanishes_identically(phi, self._compiled, self.obstacles)
+        self.phi_vanishes = avoiding and self._phi_vanishes_identically()
         """``phi = 0`` everywhere (e.g. a circle path around a concentric circular obstacle:
         ``g`` is tangent to every level set of ``beta``). Rule (14) then takes ``sigma = +1``
         everywhere and there is no switching curve to locate."""
@@ -258,6 +236,29 @@ class SupervisoryField:
             raise InputError(f"delta must be a positive number or expression (got {delta!r})")
         return sp.Integer(int(value)) if value == int(value) else sp.Float(value)
 
+    def _phi_vanishes_identically(self) -> bool:
+        """Whether ``phi`` is identically zero: a numeric screen, then an exact check.
+
+        At 40 random points outside the obstacles ``|phi|`` is compared with
+        ``|grad beta| |g|`` (its natural size); only if it is round-off everywhere is the
+        numerator of ``phi`` expanded exactly (rare: the screen rejects any real switching).
+        """
+        rng = np.random.default_rng(0)
+        points = rng.uniform(-10.0, 10.0, size=(400, 2))
+        outside = np.all([o.w(points) > 1e-3 for o in self.obstacles], axis=0)
+        points = points[outside][:40]
+        if len(points) == 0:
+            return False
+        values = self.batch(points)
+        phi_values = np.abs(values[:, Out.PHI])
+        scale = np.hypot(values[:, Out.DBETA_X], values[:, Out.DBETA_Y]) * (
+            np.hypot(values[:, Out.KX], values[:, Out.KY]) + 1.0
+        )
+        if np.any(phi_values > 1e-9 * (scale + 1e-300)):
+            return False
+        numerator, _ = sp.fraction(sp.together(symbolic_phi(self.synthesis, self.obstacles)))
+        return sp.expand(numerator) == 0
+
     def values(self, point: Sequence[float]) -> FieldValues:
         """All closed-loop quantities at one point."""
         out = self.evaluate(float(point[0]), float(point[1]))
@@ -274,66 +275,9 @@ class SupervisoryField:
 
     def batch(self, points: np.ndarray) -> np.ndarray:
         """Vectorised evaluation at ``(N, 2)`` points -> ``(N, len(FIELD_OUTPUTS))``."""
-        return self._compiled(points)
+        return vector_field(self.program, self.data, points)
 
     def rule_field(self, point: Sequence[float]) -> np.ndarray:
         """The right-hand side of (17) with the sign of rule (14) (no sliding, no filter)."""
         values = self.values(point)
         return values.field(values.rule_sigma if self.has_switching else 1)
-
-
-def speed_field(
-    p: sp.Expr,
-    f: Sequence[sp.Expr],
-    g: Sequence[sp.Expr],
-    delta: sp.Expr,
-    variables: Sequence[sp.Symbol],
-    speed: float,
-) -> list[sp.Expr]:
-    """``F0 = delta f_n + v omega g / |g|`` of the speed law (module docstring), 2 entries.
-
-    Args:
-      p: the path function.
-      f: the closed loop's ``f`` (``F_SCALE`` times the synthesis' ``f``).
-      g: the tangent field.
-      delta: ``delta(x) > 0``.
-      variables: ``(x, y)``.
-      speed: ``v`` (path units per time unit).
-
-    ``omega = |grad p|^2 / (|grad p|^2 + (p / SPEED_TAPER)^2)`` is 1 on the path and in
-    ``[0, 1]`` everywhere, so the patrol term has magnitude ``|v| omega <= |v|``.
-    """
-    x, y = variables
-    gradient = [sp.diff(p, x), sp.diff(p, y)]
-    gradient2 = gradient[0] ** 2 + gradient[1] ** 2
-    taper = sp.Float(1.0 / SPEED_TAPER**2) if SPEED_TAPER != 1.0 else sp.Integer(1)
-    length = sp.sqrt(g[0] ** 2 + g[1] ** 2)
-    patrol = sp.Float(speed) * gradient2 / (length * (gradient2 + taper * p**2))
-    normal = (gradient[0] * f[0] + gradient[1] * f[1]) / gradient2
-    return [delta * normal * gradient[k] + patrol * g[k] for k in range(2)]
-
-
-def _vanishes_identically(
-    phi: sp.Expr, compiled: CompiledArray, obstacles: Sequence[Ellipse]
-) -> bool:
-    """Whether ``phi`` is identically zero: a numeric screen, then an exact check.
-
-    At 40 random points outside the obstacles ``|phi|`` is compared with
-    ``|grad beta| |g|`` (its natural size); only if it is round-off everywhere is the
-    numerator of ``phi`` expanded exactly (rare: the screen rejects any real switching).
-    """
-    rng = np.random.default_rng(0)
-    points = rng.uniform(-10.0, 10.0, size=(400, 2))
-    outside = np.all([o.w(points) > 1e-3 for o in obstacles], axis=0)
-    points = points[outside][:40]
-    if len(points) == 0:
-        return False
-    values = compiled(points)
-    phi_values = np.abs(values[:, Out.PHI])
-    scale = np.hypot(values[:, Out.DBETA_X], values[:, Out.DBETA_Y]) * (
-        np.hypot(values[:, Out.KX], values[:, Out.KY]) + 1.0
-    )
-    if np.any(phi_values > 1e-9 * (scale + 1e-300)):
-        return False
-    numerator, _ = sp.fraction(sp.together(phi))
-    return sp.expand(numerator) == 0

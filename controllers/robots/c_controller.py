@@ -1,10 +1,14 @@
 """The paper's controller compiled to native code (C, through the system compiler) for speed.
 
-The closed-loop field (17) of a scenario is exported from its exact sympy
-expressions with common sub-expression elimination and sympy's C99 printer;
-the controller chain of :mod:`controllers.robots.differential_drive` (sampled sliding, hysteresis,
-speed cap, point-offset feedback linearization, wheel kinematics and
-saturation) is written once in C below, line for line the Python one. The
+The closed-loop field (17) is :mod:`controllers.robots.c_field`'s: the path program
+printed from its exact sympy expressions (common sub-expression elimination, sympy's
+C99 printer) and the composition with the scenario's data (obstacles, gains, the
+speed law), which the controller's parameters carry after its own. One library
+therefore serves every scenario on a path: a sweep over obstacles, gains, robots
+and starts compiles once per path. The controller chain of
+:mod:`controllers.robots.differential_drive` (sampled sliding, hysteresis, speed
+cap, point-offset feedback linearization, wheel kinematics and saturation) is
+written once in C below, line for line the Python one. The
 source contains only numbers, arithmetic and ``libm`` calls: nothing a user
 typed. It is compiled with ``cc -O2 -ffp-contract=off`` into a shared library
 kept in a private cache (:mod:`controllers.robots.c_build`: a 0700 folder of the
@@ -33,24 +37,42 @@ from __future__ import annotations
 
 import ctypes
 import os
-import weakref
+import threading
 from pathlib import Path
 
 import numpy as np
-from sympy.printing.c import C99CodePrinter
 
-from controllers.algebra.programs import ProgramFunction, cse_program, program_functions
-from controllers.fields.supervisory import FIELD_OUTPUTS, SupervisoryField
+from controllers.fields.supervisory import FIELD_OUTPUTS
 from controllers.fields.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION, NORMAL_RATE
 from controllers.robots.c_build import compile_library
+from controllers.robots.c_field import field_source
 from controllers.robots.differential_drive import PatrolController
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
+CHAIN_PARAMETERS = (
+    "CAP",
+    "GAIN",
+    "BAND",
+    "HYST",
+    "OFFSET",
+    "RADIUS",
+    "HALF_TRACK",
+    "WMAX",
+    "SWITCHING",
+    "SAFETY",
+    "LEVEL",
+    "KAPPA",
+    "COMMIT",
+)
+"""The chain's own parameters, in order; the field's data follows them."""
+
+NPARAM_CHAIN = len(CHAIN_PARAMETERS)
+"""Index of the field's data in the controller's parameters (``NPARAM`` of the C)."""
+
 _CHAIN = r"""
 /* the chain of controllers.robots.differential_drive, in the same order of operations */
-enum { CAP, GAIN, BAND, HYST, OFFSET, RADIUS, HALF_TRACK, WMAX, SWITCHING,
-       SAFETY, LEVEL, KAPPA, COMMIT, NPARAM };
+enum { @PARAMETERS@, NPARAM };
 enum { F0X, F0Y, KX, KY, PHI, DPHI_X, DPHI_Y, BETA, P, DELTA, DBETA_X, DBETA_Y, DP_X, DP_Y,
        SHIELD, DSHIELD_X, DSHIELD_Y, NFIELD };
 
@@ -112,7 +134,7 @@ static void guarded(double *ux, double *uy, double *cap, double shield, double d
 void patrol_command(const double *prm, double x, double y, double theta,
                     double *state, double *out) {
   double v[NFIELD];
-  field(x, y, v);
+  field(prm + NPARAM, x, y, v);
   double F0x = v[F0X], F0y = v[F0Y], Kx = v[KX], Ky = v[KY], phi = v[PHI];
   normal_limited(&F0x, &F0y, v[P], v[DP_X], v[DP_Y]);
   double dpx = v[DPHI_X], dpy = v[DPHI_Y];
@@ -198,7 +220,9 @@ void patrol_bind(struct patrol_ctx *ctx, const double *prm, const double *site,
 long patrol_calls(const struct patrol_ctx *ctx) { return ctx->calls; }
 
 /* the field alone: the outputs of controllers.fields.supervisory.FIELD_OUTPUTS (for the tests) */
-void patrol_field(double x, double y, double *out) { field(x, y, out); }
+void patrol_field(const double *prm, double x, double y, double *out) {
+  field(prm + NPARAM, x, y, out);
+}
 
 /* One control step of one rollout: MuJoCo's control callback (through the dispatcher of
    controllers.robots.c_dispatch) calls it inside mj_step, after the kinematics of the
@@ -221,42 +245,10 @@ void patrol_step(void *opaque) {
 }
 """
 
+_CHAIN = _CHAIN.replace("@PARAMETERS@", ", ".join(CHAIN_PARAMETERS))
+
 LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
 """Columns of the trajectory log the callback fills (one row per physics step)."""
-
-
-class _FieldPrinter(C99CodePrinter):
-    """sympy's C99 printer; a :class:`~controllers.algebra.programs.ProgramFunction` by name."""
-
-    def _print_Function(self, expr: object) -> str:
-        if isinstance(expr, ProgramFunction):
-            return f"{type(expr).__name__}({self._print(expr.args[0])})"
-        return super()._print_Function(expr)
-
-
-def field_source(controller: PatrolController) -> str:
-    """C source of ``static void field(double x, double y, double *out)`` (``FIELD_OUTPUTS``).
-
-    Printed from :func:`controllers.algebra.programs.cse_program`, the program the Python
-    controller's scalar field is printed from too (bit-identical values). The program
-    functions it calls (a star-shaped path's radius, :mod:`controllers.algebra.star_paths`)
-    are defined before it, from their own C sources.
-    """
-    field = controller.field
-    inputs, replacements, reduced = cse_program(
-        list(field._compiled.expressions), field.synthesis.variables
-    )
-    printer = _FieldPrinter()
-    arguments = ", ".join(f"double {symbol}" for symbol in inputs)
-    functions = program_functions([*reduced, *(e for _, e in replacements)])
-    lines = [function.c_source for function in functions.values()]
-    lines.append(f"static void field({arguments}, double *out) {{")
-    for symbol, expression in replacements:
-        lines.append(f"  const double {symbol} = {printer.doprint(expression)};")
-    for index, expression in enumerate(reduced):
-        lines.append(f"  out[{index}] = {printer.doprint(expression)};")
-    lines.append("}")
-    return "\n".join(lines)
 
 
 def controller_source(controller: PatrolController) -> str:
@@ -266,7 +258,8 @@ def controller_source(controller: PatrolController) -> str:
         f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}\n"
         f"#define NORMAL_RATE {NORMAL_RATE!r}\n"
     )
-    return "#include <math.h>\n" + constants + "\n" + field_source(controller) + "\n" + _CHAIN
+    program = controller.field.program
+    return "#include <math.h>\n" + constants + "\n" + field_source(program) + "\n" + _CHAIN
 
 
 class NativeController:
@@ -298,8 +291,11 @@ class NativeController:
                 0.0 if safety is None else safety.level,
                 0.0 if safety is None else safety.rate,
                 controller.field.commit_sign,
+                *controller.field.data,
             ]
         )
+        if len(self.params) != NPARAM_CHAIN + len(controller.field.data):
+            raise RuntimeError("the controller's parameters do not match CHAIN_PARAMETERS")
         self._state = np.zeros(2)
         self._out = np.zeros(3)
         command = self.library.patrol_command
@@ -381,10 +377,15 @@ class NativeController:
         """The compiled field (the entries of ``FIELD_OUTPUTS``) at one point."""
         out = np.zeros(len(FIELD_OUTPUTS))
         function = self.library.patrol_field
-        function.argtypes = [ctypes.c_double, ctypes.c_double, _DOUBLE_P]
+        function.argtypes = [_DOUBLE_P, ctypes.c_double, ctypes.c_double, _DOUBLE_P]
         function.restype = None
-        function(x, y, out.ctypes.data_as(_DOUBLE_P))
+        function(self._params_p, x, y, out.ctypes.data_as(_DOUBLE_P))
         return out
+
+    @property
+    def rollout_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arrays a control step changes: its context and the branch state (to roll back)."""
+        return self._context, self._state
 
     @property
     def calls(self) -> int:
@@ -397,17 +398,20 @@ def native_enabled() -> bool:
     return os.environ.get("PATROLNAV_NATIVE", "1") != "0"
 
 
-_LIBRARIES: weakref.WeakKeyDictionary[SupervisoryField, Path | None] = weakref.WeakKeyDictionary()
-"""Compiled library per closed-loop field object (code generation costs ~0.1 s)."""
+_LOCK = threading.Lock()
+_LIBRARIES: dict[str, Path | None] = {}
+"""Compiled library per path program (its key): one per path, whatever the obstacles and gains."""
 
 
 def native_controller(controller: PatrolController) -> NativeController | None:
     """The compiled twin of ``controller``, or ``None`` (no compiler, or disabled)."""
     if not native_enabled():
         return None
-    if controller.field not in _LIBRARIES:
-        _LIBRARIES[controller.field] = compile_library(controller_source(controller))
-    library = _LIBRARIES[controller.field]
+    key = controller.field.program.key
+    with _LOCK:
+        if key not in _LIBRARIES:
+            _LIBRARIES[key] = compile_library(controller_source(controller))
+        library = _LIBRARIES[key]
     if library is None:
         return None
     return NativeController(controller, library)

@@ -18,6 +18,9 @@ prefixes the source file.
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -48,6 +51,34 @@ from controllers.support.errors import InputError
 
 SINGULAR_START_DISTANCE = 0.01
 """A start closer than this (path units) to the singular set is rejected."""
+
+PATH_CACHE_SIZE = 32
+"""Paths whose synthesis and geometry are kept in memory (least recently used first out)."""
+
+_PATH_LOCK = threading.Lock()
+_PATHS: OrderedDict[str, tuple[PathSynthesis, PathGeometry]] = OrderedDict()
+
+
+def path_fields(key: str, build: Callable[[], PathSynthesis]) -> tuple[PathSynthesis, PathGeometry]:
+    """The path's synthesis and geometry, built once per path (``key``: the path's text).
+
+    A sweep resolves thousands of scenarios on a few paths: Algorithm 1 (a forked,
+    budgeted sympy computation), the star-shaped construction and the compiled
+    geometry run once per path, and every scenario on it shares the objects (they
+    are read-only). Errors are not cached: a path that fails fails again.
+    """
+    with _PATH_LOCK:
+        known = _PATHS.get(key)
+        if known is not None:
+            _PATHS.move_to_end(key)
+            return known
+    synthesis = build()
+    fields = (synthesis, PathGeometry(synthesis))
+    with _PATH_LOCK:
+        _PATHS[key] = fields
+        while len(_PATHS) > PATH_CACHE_SIZE:
+            _PATHS.popitem(last=False)
+    return fields
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,10 +264,13 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedSce
             f"{robot.wheel_radius}) stick out of footprint_radius {robot.footprint_radius}"
         )
     if curve is not None:
-        synthesis = star_synthesis(curve, variables)
+        star = curve
+        key = "star|" + repr(star) + "|" + sp.srepr(variables)
+        synthesis, geometry = path_fields(key, lambda: star_synthesis(star, variables))
         polynomials = synthesis.p
     else:
-        synthesis = synthesize(list(polynomials), variables)
+        key = "polynomial|" + sp.srepr((tuple(polynomials), variables))
+        synthesis, geometry = path_fields(key, lambda: synthesize(list(polynomials), variables))
     obstacles = []
     for index, config in enumerate(scenario.obstacles):
         try:
@@ -262,7 +296,7 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedSce
         synthesis,
         tuple(obstacles),
         closed_loop,
-        PathGeometry(synthesis),
+        geometry,
         curve=curve,
     )
     return replace(resolved, start_problems=tuple(start_problems(resolved)))

@@ -9,8 +9,8 @@ obstacles are placed by rejection, like
 ``path_clearance`` from the base scenario's certified path samples, clear of the
 start and of each other. Each run's scenario gets a canonical hash: SHA-256 of
 its canonical TOML (:func:`patrolnav_mj.scenarios.files.dump_scenario`, name and
-description left out) and what runs it (the mode, the kinematic model or MuJoCo's
-controller).
+description left out) and what runs it (the mode and the kinematic
+model).
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ class Plan:
 def canonical_hash(scenario: Scenario, variant: str = "mujoco") -> str:
     """SHA-256 (hex) of the scenario's canonical TOML (name, description left out) and variant.
 
-    ``variant``: what runs it (:attr:`SweepSpec.variant`: ``mujoco``, ``mujoco/parametric``,
+    ``variant``: what runs it (:attr:`SweepSpec.variant`: ``mujoco``,
     ``kinematic/integrator``, ``kinematic/unicycle``).
     """
     from patrolnav_mj.scenarios.files import dump_scenario

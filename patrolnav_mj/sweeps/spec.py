@@ -12,8 +12,6 @@ it and exits 2 before anything is written). Format::
     duration_s = 20.0              # override the scenario's duration (optional)
     mode = "mujoco"                # or "kinematic" (the command line's --kinematic)
     model = "integrator"           # kinematic model: integrator or unicycle
-    controller = "exact"           # MuJoCo: "exact" (as patrolnav run, bit for bit) or
-                                   # "parametric" (compiled once per path, obstacles as data)
     chunk_size = 16                # runs per Parquet part file
 
     [axes]                         # a dotted scenario key per axis (AXIS_KEYS)
@@ -119,7 +117,6 @@ TOP_KEYS = {
 RULES = ("robust", "paper")
 MODES = ("mujoco", "kinematic")
 MODELS = ("integrator", "unicycle")
-CONTROLLERS = ("exact", "parametric")
 
 
 class SweepSpecError(InputError):
@@ -164,9 +161,6 @@ class SweepSpec:
       duration_s: duration override (s), or ``None``.
       mode: ``"mujoco"`` or ``"kinematic"``.
       model: the kinematic model.
-      controller: MuJoCo's compiled controller: ``"exact"`` (per scenario, bit for bit
-        ``patrolnav run``'s) or ``"parametric"`` (once per path, obstacles and gains as
-        data: :mod:`controllers.robots.c_parametric`).
       chunk_size: runs per part file.
       axes: dotted key -> value (scalar, grid tuple or distribution), in file order.
       obstacles: the obstacle generator, or ``None``.
@@ -183,7 +177,6 @@ class SweepSpec:
     duration_s: float | None = None
     mode: str = "mujoco"
     model: str = "integrator"
-    controller: str = "exact"
     chunk_size: int = 16
     description: str = ""
     axes: dict[str, AxisValue] = field(default_factory=dict)
@@ -194,8 +187,6 @@ class SweepSpec:
     def digest(self) -> str:
         """SHA-256 of what decides the rows: the spec's text and the mode (hex)."""
         document = {"text": self.text, "mode": self.mode, "model": self.model}
-        if self.controller != "exact":
-            document["controller"] = self.controller
         return hashlib.sha256(json.dumps(document, sort_keys=True).encode()).hexdigest()
 
     def grid_axes(self) -> list[tuple[str, tuple[Any, ...]]]:
@@ -211,10 +202,10 @@ class SweepSpec:
 
     @property
     def variant(self) -> str:
-        """What runs a scenario: ``mujoco``, ``mujoco/parametric`` or ``kinematic/<model>``."""
+        """What runs a scenario: ``mujoco`` or ``kinematic/<model>``."""
         if self.mode == "kinematic":
             return f"kinematic/{self.model}"
-        return "mujoco" if self.controller == "exact" else f"mujoco/{self.controller}"
+        return "mujoco"
 
     @property
     def grid_size(self) -> int:
@@ -413,7 +404,11 @@ class _Reader:
         if "model" in document:
             values["model"] = self.string(document["model"], "model", MODELS)
         if "controller" in document:
-            values["controller"] = self.string(document["controller"], "controller", CONTROLLERS)
+            raise self.fail(
+                "controller",
+                "no longer a choice: every run compiles one controller per path, with the "
+                "obstacles and gains as data (delete the key)",
+            )
         if "chunk_size" in document:
             values["chunk_size"] = self.integer(document["chunk_size"], "chunk_size", 1, 100_000)
         if "description" in document:

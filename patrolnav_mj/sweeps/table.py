@@ -203,11 +203,20 @@ class SweepFolder:
     def _check_part(self, path: Path, runs: Iterable[Any]) -> None:
         import pyarrow.parquet as pq
 
+        from patrolnav_mj import __version__
+
         expected = [(run.index, run.scenario_hash) for run in runs]
         try:
-            table = pq.read_table(path, columns=["run_index", "scenario_hash"])
+            table = pq.read_table(path, columns=["run_index", "scenario_hash", "version"])
         except Exception as error:  # pyarrow raises several kinds for a broken file
             raise InputError(f"{path}: unreadable part file ({type(error).__name__})") from None
+        versions = set(table.column("version").to_pylist())
+        if versions - {__version__}:
+            other = ", ".join(sorted(str(v) for v in versions - {__version__}))
+            raise InputError(
+                f"{path}: written by patrolnav {other}, this is {__version__}: the dataset would "
+                "mix the results of two versions; resume with that version, or name a new folder"
+            )
         found = list(
             zip(
                 table.column("run_index").to_pylist(),

@@ -1,0 +1,238 @@
+"""The closed loop (17) from the path program and the scenario's data.
+
+The path program (:mod:`controllers.fields.path_program`) gives, at a point, ``f``,
+``g``, ``J_g``, ``p``, ``grad p`` and ``delta(x)``; this module adds what depends
+on the scenario, as numbers:
+
+* each ``W_i = {w_i <= 0}``, ``w_i = (x - m_i)' E_i (x - m_i) - rho_i^2``, with
+  ``grad w_i = 2 E_i (x - m_i)`` and ``H w_i = 2 E_i``;
+* the barrier ``beta = sum 1/w_i`` (Problem 2), ``grad beta = -sum grad w_i / w_i^2``,
+  ``H beta = sum (2 grad w_i grad w_i' / w_i^3 - H w_i / w_i^2)``;
+* the shield ``h = sum c_i / w_i`` of the robust rule and its gradient;
+* ``F0 = delta f + u_p g`` (eq. (6)), or under the speed law ``F0 = delta f_n + v omega
+  g / |g|`` with ``f_n = (grad p . f) grad p / |grad p|^2`` and ``omega = |grad p|^2 /
+  (|grad p|^2 + taper p^2)`` (``docs/paths.md``);
+* ``K = beta p^2 g`` (Theorem 2), ``phi = grad beta . g`` (rule (14)) and
+  ``grad phi = H_beta g + J_g' grad beta``.
+
+The outputs are :data:`FIELD_OUTPUTS` (named by
+:class:`controllers.fields.switching_law.Out`). The scalar composition here and the
+C one of :mod:`controllers.robots.c_field` perform the same floating-point
+operations in the same order, so the Python and compiled controllers agree bit for
+bit (tested); the vector composition uses the same formulas on arrays. The exact
+sympy form of the same field (:mod:`controllers.fields.symbolic_field`) is the
+independent reference the tests compare with.
+
+Data layout (``(len(FIELD_HEADER) + len(OBSTACLE_DATA) n,)`` floats, the compiled
+controller reads the same array): the header, then one row per obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from controllers.fields.path_program import PathProgram
+from controllers.geometry.obstacles import Ellipse
+
+FIELD_OUTPUTS = (
+    "F0x",
+    "F0y",
+    "Kx",
+    "Ky",
+    "phi",
+    "dphi_x",
+    "dphi_y",
+    "beta",
+    "p",
+    "delta",
+    "dbeta_x",
+    "dbeta_y",
+    "dp_x",
+    "dp_y",
+    "shield",
+    "dshield_x",
+    "dshield_y",
+)
+"""The field's outputs, in order (:class:`controllers.fields.switching_law.Out` names them)."""
+
+FIELD_HEADER = ("u_p", "delta", "speed_law", "speed", "taper", "count")
+"""The data before the obstacles: ``u_p``, the numeric ``delta`` (1 when ``delta`` is a
+polynomial of the path program), the speed law on (1/0), its ``v``, its ``1/d_0^2``,
+the number of obstacles the controller avoids (0 without avoidance)."""
+
+OBSTACLE_DATA = ("mx", "my", "e00", "e01", "e11", "rho2", "weight")
+"""The data of each obstacle: centre, ``E`` (upper triangle), ``rho^2``, the shield weight."""
+
+ScalarField = Callable[[float, float], tuple[float, ...]]
+
+
+def field_data(
+    u_p: float,
+    delta: float,
+    speed: float | None,
+    taper: float,
+    obstacles: Sequence[Ellipse],
+    weights: Sequence[float],
+) -> np.ndarray:
+    """The data array of one scenario's field.
+
+    Args:
+      u_p: the patrol parameter of eq. (6) (ignored under the speed law).
+      delta: the numeric ``delta > 0`` (1 for a polynomial ``delta(x)``).
+      speed: the speed law's ``v`` (path units per time unit), or ``None``.
+      taper: ``1 / d_0^2`` of the speed law.
+      obstacles: the ellipses the controller avoids (empty: no avoidance).
+      weights: the shield weight ``c_i`` of each (same length).
+
+    Returns:
+      ``(6 + 7 n,)`` floats: :data:`FIELD_HEADER`, then :data:`OBSTACLE_DATA` per obstacle.
+    """
+    if len(weights) != len(obstacles):
+        raise ValueError("one shield weight per obstacle")
+    header = [
+        float(u_p),
+        float(delta),
+        0.0 if speed is None else 1.0,
+        0.0 if speed is None else float(speed),
+        float(taper),
+        float(len(obstacles)),
+    ]
+    rows = []
+    for obstacle, weight in zip(obstacles, weights, strict=True):
+        (e00, e01), (_, e11) = obstacle.E
+        mx, my = obstacle.center
+        rows += [mx, my, e00, e01, e11, obstacle.rho * obstacle.rho, float(weight)]
+    return np.asarray(header + rows, dtype=float)
+
+
+def scalar_field(program: PathProgram, data: np.ndarray) -> ScalarField:
+    """``evaluate(x, y) -> tuple`` of :data:`FIELD_OUTPUTS` (the order of operations of the C)."""
+    path = program.compiled.scalar
+    u_p, delta_scale, speed_law, speed, taper = (float(v) for v in data[:5])
+    count = int(data[5])
+    rows = tuple(tuple(float(v) for v in data[6 + 7 * i : 13 + 7 * i]) for i in range(count))
+    sqrt = math.sqrt
+
+    def evaluate(x: float, y: float) -> tuple[float, ...]:
+        fx, fy, gx, gy, gxx, gxy, gyx, gyy, p, dpx, dpy, dl = path(x, y)
+        delta = delta_scale * dl
+        beta = bx = by = hxx = hxy = hyy = sh = shx = shy = 0.0
+        for mx, my, e00, e01, e11, rho2, c in rows:
+            dx = x - mx
+            dy = y - my
+            w = e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - rho2
+            wx = 2.0 * (e00 * dx + e01 * dy)
+            wy = 2.0 * (e01 * dx + e11 * dy)
+            inv = 1.0 / w
+            inv2 = inv * inv
+            inv3 = inv2 * inv
+            beta += inv
+            bx -= wx * inv2
+            by -= wy * inv2
+            hxx += 2.0 * wx * wx * inv3 - 2.0 * e00 * inv2
+            hxy += 2.0 * wx * wy * inv3 - 2.0 * e01 * inv2
+            hyy += 2.0 * wy * wy * inv3 - 2.0 * e11 * inv2
+            sh += c * inv
+            shx -= c * wx * inv2
+            shy -= c * wy * inv2
+        if speed_law != 0.0:
+            grad2 = dpx * dpx + dpy * dpy
+            length = sqrt(gx * gx + gy * gy)
+            patrol = speed * grad2 / (length * (grad2 + taper * p * p))
+            normal = delta * (dpx * fx + dpy * fy) / grad2
+            f0x = normal * dpx + patrol * gx
+            f0y = normal * dpy + patrol * gy
+        else:
+            f0x = delta * fx + u_p * gx
+            f0y = delta * fy + u_p * gy
+        k = beta * p * p
+        return (
+            f0x,
+            f0y,
+            k * gx,
+            k * gy,
+            bx * gx + by * gy,
+            hxx * gx + hxy * gy + bx * gxx + by * gyx,
+            hxy * gx + hyy * gy + bx * gxy + by * gyy,
+            beta,
+            p,
+            delta,
+            bx,
+            by,
+            dpx,
+            dpy,
+            sh,
+            shx,
+            shy,
+        )
+
+    return evaluate
+
+
+def vector_field(program: PathProgram, data: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The outputs at points ``(N, 2)`` -> ``(N, len(FIELD_OUTPUTS))`` (same formulas, numpy)."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise ValueError(f"expected points of shape (N, 2), got {points.shape}")
+    values = program.compiled(points)
+    fx, fy, gx, gy, gxx, gxy, gyx, gyy, p, dpx, dpy, dl = values.T
+    x, y = points[:, 0], points[:, 1]
+    u_p, delta_scale, speed_law, speed, taper = (float(v) for v in data[:5])
+    count = int(data[5])
+    zero = np.zeros(len(points))
+    beta, bx, by, hxx, hxy, hyy, sh, shx, shy = (zero.copy() for _ in range(9))
+    delta = delta_scale * dl
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for i in range(count):
+            mx, my, e00, e01, e11, rho2, c = (float(v) for v in data[6 + 7 * i : 13 + 7 * i])
+            dx = x - mx
+            dy = y - my
+            w = e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - rho2
+            wx = 2.0 * (e00 * dx + e01 * dy)
+            wy = 2.0 * (e01 * dx + e11 * dy)
+            inv = 1.0 / w
+            inv2 = inv * inv
+            inv3 = inv2 * inv
+            beta = beta + inv
+            bx = bx - wx * inv2
+            by = by - wy * inv2
+            hxx = hxx + (2.0 * wx * wx * inv3 - 2.0 * e00 * inv2)
+            hxy = hxy + (2.0 * wx * wy * inv3 - 2.0 * e01 * inv2)
+            hyy = hyy + (2.0 * wy * wy * inv3 - 2.0 * e11 * inv2)
+            sh = sh + c * inv
+            shx = shx - c * wx * inv2
+            shy = shy - c * wy * inv2
+        if speed_law != 0.0:
+            grad2 = dpx * dpx + dpy * dpy
+            length = np.sqrt(gx * gx + gy * gy)
+            patrol = speed * grad2 / (length * (grad2 + taper * p * p))
+            normal = delta * (dpx * fx + dpy * fy) / grad2
+            f0x = normal * dpx + patrol * gx
+            f0y = normal * dpy + patrol * gy
+        else:
+            f0x = delta * fx + u_p * gx
+            f0y = delta * fy + u_p * gy
+        k = beta * p * p
+        columns = [
+            f0x,
+            f0y,
+            k * gx,
+            k * gy,
+            bx * gx + by * gy,
+            hxx * gx + hxy * gy + bx * gxx + by * gyx,
+            hxy * gx + hyy * gy + bx * gxy + by * gyy,
+            beta,
+            p,
+            delta,
+            bx,
+            by,
+            dpx,
+            dpy,
+            sh,
+            shx,
+            shy,
+        ]
+    return np.stack([np.broadcast_to(column, x.shape) for column in columns], axis=1)
