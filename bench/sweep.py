@@ -10,7 +10,8 @@ fresh ``XDG_CACHE_HOME``), as a first sweep does:
 * the local engine (:func:`patrolnav_mj.sweeps.engine.run_local`), 1 and 2 threads,
   2 processes; the Ray engine on a local Ray with 2 CPUs (when Ray is installed);
 * physics alone: the same scenarios validated and their scenes built beforehand,
-  ``rollout`` and ``fast_rollout`` in 1 and 2 threads (what the GIL allows);
+  ``rollout`` with its step-by-step Python loop (``loop="python"``) and with its
+  chunked C loop (the default) in 1 and 2 threads (what the GIL allows);
 * the per-scenario overhead after the first scenario: the scene build and the
   controller set-up (code generation and C compile), and the validation apart.
 
@@ -75,7 +76,7 @@ def fresh_cache() -> Iterator[None]:
                 os.environ["XDG_CACHE_HOME"] = previous
 
 
-def _family(count: int, duration: float, controller: str = "exact") -> tuple[Any, list[Any]]:
+def _family(count: int, duration: float) -> tuple[Any, list[Any]]:
     """The first ``count`` runs of :data:`FAMILY` that validate: their plan and problems."""
     import dataclasses
 
@@ -85,7 +86,6 @@ def _family(count: int, duration: float, controller: str = "exact") -> tuple[Any
     from patrolnav_mj.sweeps.spec import parse_spec
 
     spec = parse_spec(FAMILY.format(samples=3 * count, duration=duration))
-    spec = dataclasses.replace(spec, controller=controller)
     runs, problems = [], []
     for run in expand(spec).runs:
         if len(runs) == count:
@@ -110,18 +110,15 @@ def _timed(function: Callable[[], int]) -> tuple[float, int]:
 
 def run(quick: bool) -> str:
     """Steps/s of each way to run the sweep, their ratios, and the per-scenario overhead."""
-    import dataclasses
-
     import mujoco
 
     from controllers.robots.c_controller import native_controller
-    from controllers.robots.c_parametric import parametric_controller
+    from patrolnav_mj.mujoco.c_step import step_library
     from patrolnav_mj.mujoco.controller_setup import python_controller
     from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.mujoco.scene import build_scene
     from patrolnav_mj.scenarios.validation import validated_problem
     from patrolnav_mj.sweeps.engine import run_local
-    from patrolnav_mj.sweeps.fast_rollout import fast_rollout, sweep_library
     from patrolnav_mj.sweeps.lean_scene import lean_scene
     from patrolnav_mj.sweeps.ray_engine import ray_available, run_ray
 
@@ -129,7 +126,7 @@ def run(quick: bool) -> str:
     duration = 0.5 if quick else 20.0
     plan, problems = _family(count, duration)
     scenes = [run.scenario for run in plan.runs]
-    sweep_library()  # built once per machine, outside the timings
+    step_library()  # built once per machine, outside the timings
     rows: list[tuple[str, str, str, str]] = []
     today_rate: list[float] = []
 
@@ -168,13 +165,9 @@ def run(quick: bool) -> str:
         return go
 
     rates: dict[str, float] = {}
-    parametric_plan = dataclasses.replace(
-        plan, spec=dataclasses.replace(plan.spec, controller="parametric")
-    )
     configurations = [
         ("sweep engine, 1 thread", 1, "threads", plan),
         ("sweep engine, 2 threads", 2, "threads", plan),
-        ("sweep engine, 2 threads, parametric controller", 2, "threads", parametric_plan),
     ]
     if not quick:
         configurations.append(("sweep engine, 2 processes", 2, "processes", plan))
@@ -208,21 +201,22 @@ def run(quick: bool) -> str:
         native_controller(python_controller(problem))
     physics_rows: list[tuple[str, str, str]] = []
     physics: dict[str, float] = {}
-    for name, function in (("rollout", rollout), ("fast_rollout", fast_rollout)):
+    loops = (("rollout, step-by-step loop", "python"), ("rollout, chunked C loop", "auto"))
+    for name, loop in loops:
         for workers in (1, 2):
 
-            def simulate(index: int, function: Any = function) -> int:
-                return len(function(problems[index], scene=built[index]).t) - 1
+            def simulate(index: int, loop: str = loop) -> int:
+                return len(rollout(problems[index], scene=built[index], loop=loop).t) - 1
 
             begin = time.perf_counter()
             with ThreadPoolExecutor(workers) as pool:
                 steps = sum(pool.map(simulate, range(len(problems))))
             seconds = time.perf_counter() - begin
-            physics[f"{name} x{workers}"] = steps / seconds
+            physics[f"{loop} x{workers}"] = steps / seconds
             physics_rows.append(
                 (f"{name}, {workers} thread(s)", f"{steps / seconds:,.0f}", f"{seconds:.1f}")
             )
-    # the share of fast_rollout's time spent inside mj_step(nstep), where the GIL is free
+    # the share of rollout's time spent inside mj_step(nstep), where the GIL is free
     stepping = [0.0]
     original = mujoco.mj_step
 
@@ -235,7 +229,7 @@ def run(quick: bool) -> str:
     mujoco.mj_step = timed_step
     try:
         for problem, scene in zip(problems, built, strict=True):
-            fast_rollout(problem, scene=scene)
+            rollout(problem, scene=scene)
     finally:
         mujoco.mj_step = original
     free = stepping[0] / (time.perf_counter() - begin)
@@ -268,7 +262,6 @@ def run(quick: bool) -> str:
         validation_ms.append((time.perf_counter() - begin) * 1e3)
     today_overhead = overhead(build_scene, native_controller)
     sweep_overhead = overhead(lean_scene, native_controller)
-    parametric_overhead = overhead(lean_scene, parametric_controller)
 
     lines = [
         f"Sweep of {len(scenes)} different MuJoCo scenarios on one path, {duration:g} s each "
@@ -284,17 +277,17 @@ def run(quick: bool) -> str:
         "",
         "Physics alone (validated, scenes built, controllers compiled): threads and the GIL",
         table(physics_rows, ("configuration", "steps/s", "wall s")),
-        f"2 threads / 1 thread: rollout {physics['rollout x2'] / physics['rollout x1']:.2f}, "
-        f"fast_rollout {physics['fast_rollout x2'] / physics['fast_rollout x1']:.2f}; "
-        f"fast_rollout spends {free:.0%} of its time in mj_step(nstep), without the GIL "
+        f"2 threads / 1 thread: step-by-step loop "
+        f"{physics['python x2'] / physics['python x1']:.2f}, chunked C loop "
+        f"{physics['auto x2'] / physics['auto x1']:.2f}; the chunked loop spends "
+        f"{free:.0%} of its time in mj_step(nstep), without the GIL "
         f"(Amdahl bound on 2 cores {1 / ((1 - free) + free / 2):.2f}x)",
         "",
         "Per-scenario overhead after the first scenario (median ms; fresh controller cache)",
         table(
             [
-                ("today: build_scene + per-scenario controller compile", *map(_ms, today_overhead)),
-                ("sweep: lean scene + per-scenario controller compile", *map(_ms, sweep_overhead)),
-                ("sweep: lean scene + parametric controller", *map(_ms, parametric_overhead)),
+                ("build_scene + controller set-up", *map(_ms, today_overhead)),
+                ("sweep: lean scene + controller set-up", *map(_ms, sweep_overhead)),
             ],
             ("scene + controller", "total", "scene", "controller"),
         ),

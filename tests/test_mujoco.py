@@ -123,8 +123,10 @@ def test_stuck_robot_is_reported(paper_problems):
     assert result.t[-1] < 6.0  # stopped early
 
 
-def test_unstable_simulation_is_reported(paper_problems, monkeypatch):
+def test_unstable_simulation_is_reported(paper_problems, monkeypatch, tmp_path):
     from controllers.robots.differential_drive import PatrolController
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT here
 
     def broken(self, x, y, theta):
         return float("nan"), float("nan"), 1.0

@@ -328,6 +328,24 @@ def test_resume_refuses_a_duplicated_or_foreign_part(tmp_path, capsys):
     assert "another sweep" in capsys.readouterr().err
 
 
+def test_resume_refuses_parts_of_another_version(tmp_path, capsys, monkeypatch):
+    """Results change between versions (e.g. the field's rounding): no mixed dataset."""
+    import patrolnav_mj
+
+    spec = _spec_file(tmp_path, KINEMATIC_SPEC.format(seed=2, chunk=1))
+    monkeypatch.setattr(patrolnav_mj, "__version__", "0.0.9")
+    output = run_sweep(spec, tmp_path / "out", progress=False).folder
+    (output / "part-00001.parquet").unlink()
+    monkeypatch.undo()
+    assert main(["sweep", str(spec), "-o", str(output), "--resume", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "written by patrolnav 0.0.9" in err and err.count("\n") == 1
+    assert not (output / "part-00001.parquet").exists()  # nothing written
+    # control: the same version resumes
+    monkeypatch.setattr(patrolnav_mj, "__version__", "0.0.9")
+    assert run_sweep(spec, output, resume=True, progress=False).ran > 0
+
+
 def test_a_folder_of_scenario_files(tmp_path):
     scenes = tmp_path / "scenes"
     scenes.mkdir()
@@ -357,34 +375,87 @@ def test_an_invalid_generated_scenario_is_an_invalid_row(tmp_path):
 # -- the fast MuJoCo rollout ------------------------------------------------------------------
 
 
-def test_fast_rollout_equals_rollout_ok_colliding_and_stuck():
+def _nan_controller(monkeypatch):
+    """The compiled controller with a NaN ``u_p`` in its data: wheel commands NaN, unstable."""
+    from controllers.robots.c_controller import NPARAM_CHAIN
+    from patrolnav_mj.mujoco import rollout as rollout_module
+
+    original = rollout_module.native_controller
+
+    def broken(controller):
+        compiled = original(controller)
+        if compiled is not None:
+            compiled.params[NPARAM_CHAIN] = float("nan")
+        return compiled
+
+    monkeypatch.setattr(rollout_module, "native_controller", broken)
+
+
+@pytest.mark.parametrize("case", ["ok", "collision", "stuck", "unstable", "states"])
+def test_the_chunked_c_loop_is_the_stepwise_loop(case, monkeypatch, tmp_path):
+    """``rollout``'s C loop (long mj_step chunks, snapshots, replays) is the Python loop."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT here
+    from patrolnav_mj.mujoco.c_step import step_library
     from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.scenarios.families import pocket_family
     from patrolnav_mj.scenarios.files import load_builtin
     from patrolnav_mj.scenarios.validation import validated_problem
-    from patrolnav_mj.sweeps.fast_rollout import fast_rollout, sweep_library
-
-    if sweep_library() is None:
-        pytest.skip("no C compiler: fast_rollout is rollout")
     from patrolnav_mj.sweeps.lean_scene import lean_scene
 
+    if step_library() is None:
+        pytest.skip("no C compiler: rollout steps in Python")
     fig4 = load_builtin("paper-fig4")
-    cases = [
-        (validated_problem(fig4), 2.0),
-        (validated_problem(fig4, avoidance=False), 4.0),  # collides
-        (validated_problem(pocket_family(1, duration_s=8.0)[0]), None),  # stuck
-    ]
-    outcomes = []
-    for number, (problem, duration) in enumerate(cases):
-        expected = rollout(problem, duration=duration)
-        # the lean scene (no visual-only geoms, no textures) has the same dynamics
-        scene = lean_scene(problem) if number != 0 else None
-        found = fast_rollout(problem, duration=duration, scene=scene)
-        assert found.native and found.metrics == expected.metrics
-        assert np.array_equal(found.positions, expected.positions)
-        assert found.contacts == expected.contacts
-        outcomes.append(expected.outcome.name)
-    assert outcomes[1] == "collision" and outcomes[2] == "stuck"
+    problem, duration = {
+        "ok": (validated_problem(fig4), 5.0),
+        "collision": (validated_problem(fig4, avoidance=False), 4.0),
+        "stuck": (validated_problem(pocket_family(1, duration_s=8.0)[0]), None),
+        "unstable": (validated_problem(fig4), 2.0),
+        "states": (validated_problem(fig4), 1.0),
+    }[case]
+    if case == "unstable":
+        _nan_controller(monkeypatch)
+    states = case == "states"
+    expected = rollout(problem, duration=duration, loop="python", record_states=states)
+    # the lean scene (no visual-only geoms, no textures) has the same dynamics
+    scene = lean_scene(problem) if case != "ok" else None
+    found = rollout(problem, duration=duration, scene=scene, record_states=states)
+    assert found.native and expected.native
+    assert found.metrics == expected.metrics
+    assert np.array_equal(found.positions, expected.positions)
+    assert np.array_equal(found.wheel_commands, expected.wheel_commands, equal_nan=True)
+    assert found.contacts == expected.contacts
+    if states:
+        assert np.array_equal(found.qpos, expected.qpos)
+        assert np.array_equal(found.qvel, expected.qvel)
+    status = {"ok": "ok", "stuck": "stuck", "unstable": "unstable", "states": "ok"}
+    if case in status:
+        assert expected.metrics.status == status[case]
+    if case == "collision":
+        assert expected.outcome.name == "collision" and expected.contacts
+    if case in ("stuck", "unstable"):
+        assert len(expected.t) < round((duration or 8.0) / 0.002)  # stopped early, mid-chunk
+
+
+def test_a_chunk_that_raises_a_warning_is_replayed(monkeypatch, tmp_path):
+    """Negative control of the snapshots: without the rollback, the unstable run differs."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT here
+    from patrolnav_mj.mujoco import c_step
+    from patrolnav_mj.mujoco.rollout import rollout
+    from patrolnav_mj.scenarios.files import load_builtin
+    from patrolnav_mj.scenarios.validation import validated_problem
+
+    if c_step.step_library() is None:
+        pytest.skip("no C compiler: rollout steps in Python")
+    problem = validated_problem(load_builtin("paper-fig4"))
+    _nan_controller(monkeypatch)
+    expected = rollout(problem, duration=2.0, loop="python")
+    monkeypatch.setattr(c_step.Snapshot, "restore", lambda self: None)
+    try:
+        broken = rollout(problem, duration=2.0)
+    except RuntimeError as error:  # the step count no longer matches: caught
+        assert "the C step ran" in str(error)
+    else:
+        assert broken.metrics != expected.metrics
 
 
 # -- Ray ---------------------------------------------------------------------------------------
@@ -412,73 +483,57 @@ def test_ray_gives_the_local_rows(tmp_path):
     assert _rows(remote.folder) == local
 
 
-# -- the parametric controller ---------------------------------------------------------------
+# -- one compiled controller per path ------------------------------------------------------
 
 
-def test_parametric_controller_is_the_field_to_rounding_and_compiled_once_per_path():
-    import dataclasses
+def test_a_sweep_over_obstacles_compiles_one_controller(tmp_path, monkeypatch):
+    """Obstacles, gains and starts are data: a sweep on one path builds one library."""
+    from controllers.robots import c_build, c_controller
 
-    from controllers.fields.switching_law import Out
-    from controllers.robots.c_controller import native_controller
-    from controllers.robots.c_parametric import parametric_controller
-    from patrolnav_mj.mujoco.controller_setup import python_controller
-    from patrolnav_mj.scenarios.files import load_builtin
-    from patrolnav_mj.scenarios.validation import validated_problem
+    built = []
+    original = c_build.compile_library
 
-    fig4 = load_builtin("paper-fig4")
-    paper_rule = dataclasses.replace(fig4, control=dataclasses.replace(fig4.control, rule="paper"))
-    problems = [
-        validated_problem(load_builtin("paper-fig3")),
-        validated_problem(fig4),
-        validated_problem(paper_rule),
-        validated_problem(fig4, avoidance=False),
-    ]
-    controllers = [parametric_controller(python_controller(p)) for p in problems]
-    if controllers[0] is None:
-        pytest.skip("no C compiler")
-    # one library for the one path (the unit circle), whatever the obstacles and the rule
-    assert len({c.library._name for c in controllers}) == 1
-    rng = np.random.default_rng(1)
-    for problem, controller in zip(problems, controllers, strict=True):
-        points = rng.uniform(-5, 5, (200, 2))
-        points = points[np.min([o.w(points) for o in problem.obstacles], axis=0) > 0.05]
-        exact = native_controller(python_controller(problem))
-        idle = [Out.SHIELD, Out.DSHIELD_X, Out.DSHIELD_Y] if problem.field.safety is None else []
-        for x, y in points[:60]:
-            expected = np.array(problem.field.evaluate(x, y))
-            found = controller.field_values(x, y)
-            expected[idle] = found[idle] = 0.0  # the shield is idle under the paper rule
-            assert np.all(np.abs(found - expected) <= 1e-11 * (1 + np.abs(expected)))
-            commands = np.array(controller.wheel_command(x, y, 0.4))
-            assert np.allclose(commands, exact.wheel_command(x, y, 0.4), rtol=1e-9, atol=1e-9)
-    # negative controls: another path, another library; a polynomial delta is not covered
-    ellipse = validated_problem(load_builtin("paper-fig2"))
-    circle_name = controllers[0].library._name
-    delta = dataclasses.replace(fig4, control=dataclasses.replace(fig4.control, delta="1 + x^2/10"))
-    assert parametric_controller(python_controller(validated_problem(delta))) is None
-    other = parametric_controller(python_controller(ellipse))
-    same_path = ellipse.scenario.path == problems[0].scenario.path
-    assert other is not None and (other.library._name == circle_name) == same_path
+    def counted(source, *args, **kwargs):
+        built.append(source)
+        return original(source, *args, **kwargs)
 
-
-def test_a_parametric_sweep_has_the_exact_sweeps_outcomes(tmp_path):
+    monkeypatch.setattr(c_controller, "compile_library", counted)
+    monkeypatch.setattr(c_controller, "_LIBRARIES", {})
     text = (
-        'name = "par"\nbase = "paper-fig1"\nduration_s = 3.0\nseed = 4\nsamples = 3\n'
-        "chunk_size = 3\n[obstacles]\ncount = [1, 2]\nsemi_major = { uniform = [0.4, 0.6] }\n"
+        'name = "one"\nbase = "paper-fig1"\nduration_s = 1.0\nseed = 4\nsamples = 4\n'
+        '[axes]\n"control.u_p" = { uniform = [0.5, 1.5] }\n'
+        "[obstacles]\ncount = [1, 2]\nsemi_major = { uniform = [0.4, 0.6] }\n"
         "semi_minor = 0.35\ndistance = { uniform = [2.2, 3.5] }\n"
     )
-    exact = _spec_file(tmp_path, text)
-    parametric = _spec_file(
-        tmp_path,
-        text.replace("chunk_size = 3\n", 'chunk_size = 3\ncontroller = "parametric"\n'),
-        "parametric.toml",
+    if not c_controller.native_enabled():
+        pytest.skip("the compiled controller is off (PATROLNAV_NATIVE=0)")
+    spec = _spec_file(tmp_path, text)
+    report = run_sweep(spec, tmp_path / "out", backend="threads", workers=1, progress=False)
+    rows = _rows(report.folder)
+    ran = [r for r in rows if r["outcome"] != "invalid"]
+    assert len(ran) >= 4
+    assert len({r["scenario_hash"] for r in ran}) == len(ran)  # different scenarios
+    assert len(built) == 1  # negative control below: another path builds another
+    import dataclasses
+
+    from patrolnav_mj.scenarios.files import dump_scenario, load_builtin
+
+    fig1 = load_builtin("paper-fig1")
+    ellipse = dataclasses.replace(
+        fig1, path=dataclasses.replace(fig1.path, expressions=("x^2/4 + y^2 - 1",))
     )
-    rows_exact = _rows(run_sweep(exact, tmp_path / "exact", progress=False).folder)
-    rows_par = _rows(run_sweep(parametric, tmp_path / "par", progress=False).folder)
-    assert [r["outcome"] for r in rows_par] == [r["outcome"] for r in rows_exact]
-    assert [r["scenario_toml"] for r in rows_par] == [r["scenario_toml"] for r in rows_exact]
-    # the hash says what ran it: the parametric rows are not the exact ones
-    assert rows_par[0]["scenario_hash"] != rows_exact[0]["scenario_hash"]
-    for a, b in zip(rows_par, rows_exact, strict=True):
-        if a["outcome"] != "invalid":
-            assert a["final_state"] == pytest.approx(b["final_state"], abs=1e-3)
+    (tmp_path / "ellipse.toml").write_text(dump_scenario(ellipse))
+    other = text.replace('base = "paper-fig1"', 'base = "ellipse.toml"')
+    other_spec = _spec_file(tmp_path, other, "other.toml")
+    run_sweep(other_spec, tmp_path / "other", backend="threads", workers=1, progress=False)
+    assert len(built) == 2 and built[0] != built[1]
+
+
+def test_the_old_controller_key_is_refused_in_one_line(tmp_path, capsys):
+    from patrolnav_mj.cli import main
+
+    spec = _spec_file(tmp_path, 'name = "old"\nbase = "paper-fig1"\ncontroller = "parametric"\n')
+    assert main(["sweep", str(spec), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "controller" in err[0] and "delete the key" in err[0]
+    assert not (tmp_path / "out").exists()

@@ -17,6 +17,7 @@ import math
 import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -148,11 +149,28 @@ _INSTALL_LOCK = threading.Lock()
 _INSTALLED = _Installation()
 
 
+class CompiledStep(Protocol):
+    """A C step for the dispatcher: ``step(context)`` at these addresses."""
+
+    @property
+    def step_address(self) -> int:
+        """Address of ``void step(void *context)``."""
+        ...
+
+    @property
+    def context_address(self) -> int:
+        """Address of its context."""
+        ...
+
+
 @contextlib.contextmanager
 def compiled_controller_installed(
-    dispatch: Dispatcher | None, data: mujoco.MjData, compiled: NativeController | None
+    dispatch: Dispatcher | None, data: mujoco.MjData, compiled: CompiledStep | None
 ) -> Iterator[None]:
-    """Register this rollout's compiled controller with the process-wide dispatcher.
+    """Register this rollout's compiled step with the process-wide dispatcher.
+
+    ``compiled``: a :class:`~controllers.robots.c_controller.NativeController`, or the
+    rollout's C step (:mod:`patrolnav_mj.mujoco.c_step`), which runs the controller.
 
     MuJoCo's control callback is global to the process; the dispatcher of
     :mod:`controllers.robots.c_dispatch` is installed while at least one compiled

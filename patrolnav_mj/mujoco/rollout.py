@@ -21,21 +21,30 @@ no progress for ``STUCK_TIME_S`` (``status = "stuck"``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from controllers.geometry.obstacles import min_w
-from controllers.robots.c_controller import LOG_COLUMNS, native_controller
-from controllers.robots.c_dispatch import dispatcher
+from controllers.robots.c_controller import LOG_COLUMNS, NativeController, native_controller
+from controllers.robots.c_dispatch import Dispatcher, dispatcher
 from controllers.robots.differential_drive import PatrolController
 from controllers.robots.law_controller import LawController
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.metrics import Metrics, failed_run_metrics
 from controllers.sim.outcome import Outcome, outcome
+from patrolnav_mj.mujoco.c_step import (
+    STUCK_MARGIN,
+    BoundStep,
+    StepLibrary,
+    run_chunks,
+    step_library,
+)
+from patrolnav_mj.mujoco.contacts import CLEARANCE_RANGE, robot_obstacle_contacts
 from patrolnav_mj.mujoco.contacts import clearance as clearance_of
-from patrolnav_mj.mujoco.contacts import robot_obstacle_contacts
 from patrolnav_mj.mujoco.controller_setup import (
     compiled_controller_installed,
     control_decimation,
@@ -46,6 +55,7 @@ from patrolnav_mj.mujoco.controller_setup import (
 )
 from patrolnav_mj.mujoco.rollout_metrics import rollout_metrics
 from patrolnav_mj.mujoco.run_checks import (
+    STUCK_DISTANCE,
     STUCK_TIME_S,
     WARNING_CHECK_EVERY,
     instability,
@@ -53,6 +63,9 @@ from patrolnav_mj.mujoco.run_checks import (
     stuck_message,
 )
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 CLEARANCE_EVERY = 10
 """Physics steps between two clearance (``mj_geomDistance``) evaluations."""
@@ -123,6 +136,7 @@ def rollout(
     record_states: bool = False,
     native: bool | None = None,
     controller: PatrolController | LawController | None = None,
+    loop: str = "auto",
 ) -> RolloutResult:
     """Simulate a resolved scenario in MuJoCo.
 
@@ -138,6 +152,10 @@ def rollout(
         (e.g. a baseline law in a :class:`~controllers.robots.law_controller.LawController`,
         ``python -m bench compare``); it runs in Python, at the scenario's control rate.
         Default: the scenario's ``[control] law`` (the paper's, or a baseline).
+      loop: ``"auto"`` (default): with the compiled controller, the loop's per-step work
+        runs in C too (:mod:`patrolnav_mj.mujoco.c_step`: long ``mj_step`` chunks
+        without the GIL, so rollouts in threads run in parallel); ``"python"``: the
+        step-by-step loop in Python. Both give the same run bit for bit (tested).
 
     The compiled controller runs inside ``mj_step`` from MuJoCo's control callback
     (the process-wide dispatcher of :mod:`controllers.robots.c_dispatch`, which runs
@@ -162,6 +180,8 @@ def rollout(
     steps = max(1, round(duration / dt))
     decimation = control_decimation(problem, model)
 
+    if loop not in ("auto", "python"):
+        raise ValueError(f"loop must be 'auto' or 'python' (got {loop!r})")
     if controller is not None and native is True:
         raise ValueError("a custom controller runs in Python: native=True does not apply")
     python: PatrolController | LawController
@@ -187,63 +207,167 @@ def rollout(
         python_step = None
     else:
         python_step = python_control_step(python, scene, site, xmat, data.ctrl, log, decimation)
-    contact_sensor = int(model.sensor_adr[scene.contact_sensor])
-    sensordata = data.sensordata
     qpos_log = np.empty((steps + 1, model.nq)) if record_states else None
     qvel_log = np.empty((steps + 1, model.nv)) if record_states else None
-
-    contacts: list[tuple[float, str, str, float]] = []
-    contact_steps = 0
-    clearance = math.inf
-    status, message = "ok", ""
-    stuck_window = max(1, round(STUCK_TIME_S / dt))
+    library = step_library() if compiled is not None and loop == "auto" else None
     bar = progress_bar(steps, dt, enabled=progress)
-    done = 0
-    with compiled_controller_installed(dispatch, data, compiled):
-        try:
-            for k in range(steps):
-                if qpos_log is not None and qvel_log is not None:
-                    qpos_log[k] = data.qpos
-                    qvel_log[k] = data.qvel
-                if python_step is None:
-                    mujoco.mj_step(model, data)  # the dispatcher runs this rollout's controller
-                else:
-                    mujoco.mj_step1(model, data)
-                    python_step()
-                    mujoco.mj_step2(model, data)
-                done = k + 1
-                if sensordata[contact_sensor]:
-                    contact_steps += 1
-                    contacts.extend(
-                        (k * dt, *pair) for pair in robot_obstacle_contacts(model, data, scene)
-                    )
-                if k % CLEARANCE_EVERY == 0 and scene.obstacle_geoms:
-                    clearance = min(clearance, clearance_of(model, data, scene))
-                if k % WARNING_CHECK_EVERY == 0:
-                    problem_text = instability(model, data)
-                    if problem_text:
-                        status, message = "unstable", f"t = {k * dt:.3f} s: {problem_text}"
-                        break
-                    message = stuck_message(log, k, stuck_window, dt)
-                    if message:
-                        status = "stuck"
-                        break
-                if bar is not None and k % 500 == 0:
-                    bar.update(min(500, steps - k))
-        finally:
-            if bar is not None:
-                bar.close()
+    try:
+        if compiled is not None and dispatch is not None and library is not None:
+            end, done = _chunked_loop(
+                library, compiled, dispatch, scene, data, log, steps, qpos_log, qvel_log, bar
+            )
+        else:
+            end, done = _stepwise_loop(
+                compiled, dispatch, python_step, scene, data, log, steps, qpos_log, qvel_log, bar
+            )
+    finally:
+        if bar is not None:
+            bar.close()
     return finished_rollout(
         problem,
         scene,
         data,
         log,
         done,
-        RunEnd(contacts, contact_steps, clearance, status, message),
+        end,
         qpos_log=qpos_log,
         qvel_log=qvel_log,
         native=compiled is not None,
     )
+
+
+def _stepwise_loop(
+    compiled: NativeController | None,
+    dispatch: Dispatcher | None,
+    python_step: Callable[[], None] | None,
+    scene: SceneModel,
+    data: mujoco.MjData,
+    log: np.ndarray,
+    steps: int,
+    qpos_log: np.ndarray | None,
+    qvel_log: np.ndarray | None,
+    bar: tqdm | None,
+) -> tuple[RunEnd, int]:
+    """The loop in Python: ``mj_step`` (or ``mj_step1``, the controller, ``mj_step2``) per step.
+
+    Returns the run's end and the number of steps taken.
+    """
+    model = scene.model
+    dt = model.opt.timestep
+    contact_sensor = int(model.sensor_adr[scene.contact_sensor])
+    sensordata = data.sensordata
+    contacts: list[tuple[float, str, str, float]] = []
+    contact_steps = 0
+    clearance = math.inf
+    status, message = "ok", ""
+    stuck_window = max(1, round(STUCK_TIME_S / dt))
+    done = 0
+    with compiled_controller_installed(dispatch, data, compiled):
+        for k in range(steps):
+            if qpos_log is not None and qvel_log is not None:
+                qpos_log[k] = data.qpos
+                qvel_log[k] = data.qvel
+            if python_step is None:
+                mujoco.mj_step(model, data)  # the dispatcher runs this rollout's controller
+            else:
+                mujoco.mj_step1(model, data)
+                python_step()
+                mujoco.mj_step2(model, data)
+            done = k + 1
+            if sensordata[contact_sensor]:
+                contact_steps += 1
+                contacts.extend(
+                    (k * dt, *pair) for pair in robot_obstacle_contacts(model, data, scene)
+                )
+            if k % CLEARANCE_EVERY == 0 and scene.obstacle_geoms:
+                clearance = min(clearance, clearance_of(model, data, scene))
+            if k % WARNING_CHECK_EVERY == 0:
+                status, message = _checks(model, data, log, k, stuck_window)
+                if status != "ok":
+                    break
+            if bar is not None and k % 500 == 0:
+                bar.update(min(500, steps - k))
+    return RunEnd(contacts, contact_steps, clearance, status, message), done
+
+
+def _checks(
+    model: mujoco.MjModel, data: mujoco.MjData, log: np.ndarray, k: int, stuck_window: int
+) -> tuple[str, str]:
+    """The loop's check after step ``k``: ``(status, message)``, ``("ok", "")`` when it passes."""
+    dt = model.opt.timestep
+    problem_text = instability(model, data)
+    if problem_text:
+        return "unstable", f"t = {k * dt:.3f} s: {problem_text}"
+    message = stuck_message(log, k, stuck_window, dt)
+    if message:
+        return "stuck", message
+    return "ok", ""
+
+
+def _chunked_loop(
+    library: StepLibrary,
+    compiled: NativeController,
+    dispatch: Dispatcher,
+    scene: SceneModel,
+    data: mujoco.MjData,
+    log: np.ndarray,
+    steps: int,
+    qpos_log: np.ndarray | None,
+    qvel_log: np.ndarray | None,
+    bar: tqdm | None,
+) -> tuple[RunEnd, int]:
+    """The same loop with its per-step work in C (:mod:`patrolnav_mj.mujoco.c_step`).
+
+    Long ``mj_step(nstep)`` chunks without the GIL; the same run and end bit for bit.
+    """
+    model = scene.model
+    dt = model.opt.timestep
+    step = BoundStep(
+        library,
+        compiled,
+        model,
+        data,
+        scene.robot_geoms,
+        scene.obstacle_geoms,
+        int(model.sensor_adr[scene.contact_sensor]),
+        CLEARANCE_EVERY,
+        CLEARANCE_RANGE,
+        steps,
+    )
+    if qpos_log is not None and qvel_log is not None:
+        step.record_states(qpos_log, qvel_log)
+    stuck_window = max(1, round(STUCK_TIME_S / dt))
+    step.screen_stuck(log, WARNING_CHECK_EVERY, stuck_window, STUCK_DISTANCE * STUCK_MARGIN)
+    ended = ["ok", ""]
+
+    def check(k: int) -> bool:
+        ended[:] = _checks(model, data, log, k, stuck_window)
+        return ended[0] != "ok"
+
+    shown = [0]
+
+    def on_progress(done: int) -> None:
+        if bar is not None:
+            bar.update(done - shown[0])
+            shown[0] = done
+
+    # the dispatcher runs the C step, which runs the controller
+    with compiled_controller_installed(dispatch, data, step):
+        done = run_chunks(model, data, step, steps, check, WARNING_CHECK_EVERY, on_progress)
+    calls, contact_steps, pairs_seen, _, clearance = step.results()
+    if calls != done:
+        raise RuntimeError(f"the C step ran {calls} times for {done} physics steps")
+    pairs = step.pairs[: min(pairs_seen, len(step.pairs))]
+    contacts = [
+        (int(k) * dt, _geom_name(model, int(g1)), _geom_name(model, int(g2)), float(dist))
+        for k, g1, g2, dist in pairs
+    ]
+    return RunEnd(contacts, contact_steps, clearance, ended[0], ended[1]), done
+
+
+def _geom_name(model: mujoco.MjModel, geom: int) -> str:
+    """A geom's name as the contact list of the step-by-step loop names it."""
+    return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, geom) or str(geom)
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,9 @@
 """Run a sweep's scenarios and turn each into one plain row.
 
 :func:`run_one` validates a run's scenario (every check of ``patrolnav validate``)
-and simulates it: MuJoCo with :func:`patrolnav_mj.sweeps.fast_rollout.fast_rollout`
-(the rollout of :func:`patrolnav_mj.mujoco.rollout.rollout`, with the same metrics
-bit for bit, stepped many physics steps per Python call so that threads run
-the physics in parallel) on the scene without its visual-only parts
+and simulates it: MuJoCo with :func:`patrolnav_mj.mujoco.rollout.rollout` (the run
+of ``patrolnav run``, stepped many physics steps per Python call with its per-step
+work in C, so that threads run the physics in parallel) on the scene without its visual-only parts
 (:func:`patrolnav_mj.sweeps.lean_scene.lean_scene`, the same dynamics bit for bit),
 or the kinematic model
 (:func:`controllers.sim.kinematic.kinematic_outcome_metrics`, as ``patrolnav run
@@ -108,11 +107,10 @@ def simulate(problem: Any, spec: SweepSpec) -> Metrics:
         from controllers.sim.kinematic import kinematic_outcome_metrics
 
         return kinematic_outcome_metrics(problem, model=spec.model)
-    from patrolnav_mj.sweeps.fast_rollout import fast_rollout
+    from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.sweeps.lean_scene import lean_scene
 
-    scene = lean_scene(problem)
-    return fast_rollout(problem, scene=scene, parametric=spec.controller == "parametric").metrics
+    return rollout(problem, scene=lean_scene(problem)).metrics
 
 
 def run_chunk(runs: tuple[Run, ...], spec: SweepSpec) -> list[dict[str, Any]]:
