@@ -36,6 +36,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -210,8 +211,19 @@ class CurveSample:
         Grid cells are joined through each crossing (the two cells beside it);
         the curve between consecutive crossings stays in one cell, so every
         component of ``V`` that crosses a line is one group. Two components
-        closer than a cell may be counted as one.
+        closer than a cell may be counted as one. Computed once per sample (a
+        sweep validates many scenarios on one cached path sample).
         """
+        return list(self._components)
+
+    @cached_property
+    def _components(self) -> tuple[np.ndarray, ...]:
+        found = tuple(self._find_components())
+        for indices in found:
+            indices.setflags(write=False)
+        return found
+
+    def _find_components(self) -> list[np.ndarray]:
         nx, ny = len(self.xs) - 1, len(self.ys) - 1
         parent = list(range(nx * ny))
 

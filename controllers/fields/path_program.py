@@ -91,7 +91,7 @@ def path_expressions(synthesis: PathSynthesis, delta: sp.Expr) -> list[sp.Expr]:
         p,
         sp.diff(p, x),
         sp.diff(p, y),
-        sp.sympify(delta),
+        delta,
     ]
 
 
@@ -115,8 +115,8 @@ def path_program(synthesis: PathSynthesis, delta: sp.Expr | None = None) -> Path
       delta: a polynomial ``delta(x)`` (Remark 2); ``None`` or a number: ``1`` (the
         numeric ``delta`` is the composition's data).
     """
-    if delta is None or sp.sympify(delta).is_number:
-        delta = sp.Integer(1)
+    if delta is None or not isinstance(delta, sp.Expr) or delta.is_number:
+        delta = sp.Integer(1)  # a number is the composition's data (never text: no sympify)
     handle = (id(synthesis), sp.srepr(delta))
     with _LOCK:
         known = _BY_OBJECT.get(handle)

@@ -69,7 +69,7 @@ def symbolic_outputs(
     p = synthesis.p[0]
     f = F_SCALE * synthesis.f
     g = synthesis.g[:, 0]
-    delta = sp.sympify(delta)
+    delta = delta if isinstance(delta, sp.Basic) else sp.Float(float(delta))
     beta = barrier_expression(obstacles, synthesis.variables)
     grad_beta = [sp.diff(beta, x), sp.diff(beta, y)]
     phi = grad_beta[0] * g[0] + grad_beta[1] * g[1]

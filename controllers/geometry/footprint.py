@@ -23,6 +23,7 @@ For circles ``e = 0`` and both are exact.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Protocol
 
@@ -76,19 +77,35 @@ def robot_fits_footprint(robot: RobotShape) -> bool:
     return wheel_corner <= robot.footprint_radius and caster <= robot.footprint_radius
 
 
-def parallel_curve(a: float, b: float, r: float, count: int = PARALLEL_SAMPLES) -> np.ndarray:
-    """Outer parallel curve at distance ``r`` of ellipse ``(a, b)``: ``(count, 2)``."""
+@functools.cache
+def _angles(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(cos t, sin t)`` of ``count`` equally spaced angles from 0 (read-only, made once)."""
     t = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
     c, s = np.cos(t), np.sin(t)
-    normal = np.stack([b * c, a * s], axis=-1)
-    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    return np.stack([a * c, b * s], axis=-1) + r * normal
+    c.setflags(write=False)
+    s.setflags(write=False)
+    return c, s
+
+
+def _parallel_coordinates(
+    a: float, b: float, r: float, count: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` and ``y`` of :func:`parallel_curve`, ``(count,)`` each (the same arithmetic)."""
+    c, s = _angles(count)
+    nx, ny = b * c, a * s
+    norm = np.sqrt(nx * nx + ny * ny)
+    return a * c + r * (nx / norm), b * s + r * (ny / norm)
+
+
+def parallel_curve(a: float, b: float, r: float, count: int = PARALLEL_SAMPLES) -> np.ndarray:
+    """Outer parallel curve at distance ``r`` of ellipse ``(a, b)``: ``(count, 2)``."""
+    return np.stack(_parallel_coordinates(a, b, r, count), axis=-1)
 
 
 def _inside(a_outer: float, b_outer: float, a: float, b: float, r: float) -> bool:
     """Whether the r-parallel curve of ``(a, b)`` is strictly inside ``(a_outer, b_outer)``."""
-    curve = parallel_curve(a, b, r)
-    value = (curve[:, 0] / a_outer) ** 2 + (curve[:, 1] / b_outer) ** 2
+    x, y = _parallel_coordinates(a, b, r, PARALLEL_SAMPLES)
+    value = (x / a_outer) ** 2 + (y / b_outer) ** 2
     return bool(np.max(value) <= 1.0 - SAFETY)
 
 
