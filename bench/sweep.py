@@ -1,19 +1,22 @@
 """Benchmark: a sweep of different MuJoCo scenarios, today's loop against the sweep engines.
 
-The sweep: ``random_scenario(seed)`` for 256 seeds (1 to 5 obstacles on a circle,
-ellipse or superellipse; 20 s each, 10 000 physics steps), the scenarios that
-pass validation. Each configuration starts from an empty controller cache (a
-fresh ``XDG_CACHE_HOME``), as a first sweep does:
+The sweep: the first 256 runs of :data:`FAMILY` that validate (1 to 4 generated
+obstacles, polar starts, ``u_p``, the rule and the footprint on the unit circle;
+20 s each, 10 000 physics steps). Each configuration starts as a first sweep
+does: an empty compiled-controller cache (a fresh ``XDG_CACHE_HOME``) and empty
+in-process caches (Algorithm 1, the path program, the path's samples):
 
 * today: one scenario after the other, ``validated_problem`` then ``rollout`` (the
-  single-rollout loop of ``patrolnav run``, without its process start);
+  single-rollout loop of ``patrolnav run``, without its process start; with this
+  release's ``rollout``, so the ratios below are against today's code, not 0.1.0's);
 * the local engine (:func:`patrolnav_mj.sweeps.engine.run_local`), 1 and 2 threads,
   2 processes; the Ray engine on a local Ray with 2 CPUs (when Ray is installed);
 * physics alone: the same scenarios validated and their scenes built beforehand,
   ``rollout`` with its step-by-step Python loop (``loop="python"``) and with its
   chunked C loop (the default) in 1 and 2 threads (what the GIL allows);
 * the per-scenario overhead after the first scenario: the scene build and the
-  controller set-up (code generation and C compile), and the validation apart.
+  controller set-up (the library is compiled once per path, so after the first
+  scenario this is its loading and the data), and the validation apart.
 
 Throughput is physics steps per second of wall time (``steps`` = simulated steps
 of every run). The machine is shared: absolute numbers are for context, the
@@ -61,9 +64,30 @@ angle_deg = {{ uniform = [0, 180] }}
 """The benchmark's family: generated obstacles, starts, gains, robots and rules on one path."""
 
 
+def clear_memory_caches() -> None:
+    """Empty the in-process caches a first sweep starts without.
+
+    Per path: Algorithm 1, the path program, the compiled library, the path's samples.
+    """
+    from controllers.fields import path_program
+    from controllers.robots import c_controller
+    from controllers.scenario import resolved
+    from patrolnav_mj.scenarios import path_checks
+
+    for cache in (
+        resolved._PATHS,
+        path_program._CACHE,
+        path_program._BY_OBJECT,
+        c_controller._LIBRARIES,
+        path_checks._CACHE,
+    ):
+        cache.clear()
+
+
 @contextlib.contextmanager
 def fresh_cache() -> Iterator[None]:
-    """A new, empty compiled-controller cache for the block (``XDG_CACHE_HOME``)."""
+    """A first sweep's start: empty caches, on disk (``XDG_CACHE_HOME``) and in memory."""
+    clear_memory_caches()
     previous = os.environ.get("XDG_CACHE_HOME")
     with tempfile.TemporaryDirectory(prefix="patrolnav-bench-") as folder:
         os.environ["XDG_CACHE_HOME"] = folder
@@ -175,25 +199,37 @@ def run(quick: bool) -> str:
         seconds, steps = _timed(engine(workers, backend, which))
         rates[label] = record(label, seconds, steps)
     ray_label = "Ray local engine (2 CPUs; its start included)"
+    warm_label = "Ray local engine (2 CPUs, started beforehand, as a cluster)"
     if ray_available() and not quick:
         import ray
 
-        def on_ray() -> int:
-            collected: list[dict[str, Any]] = []
-            ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-            try:
-                run_ray(
-                    plan,
-                    list(range(len(plan.chunks()))),
-                    lambda _, chunk_rows: collected.extend(chunk_rows),
-                    progress=False,
-                )
-            finally:
-                ray.shutdown()
-            return sum(steps_of(row) for row in collected)
+        def on_ray(start: bool) -> Callable[[], int]:
+            def go() -> int:
+                collected: list[dict[str, Any]] = []
+                if start:
+                    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+                try:
+                    run_ray(
+                        plan,
+                        list(range(len(plan.chunks()))),
+                        lambda _, chunk_rows: collected.extend(chunk_rows),
+                        progress=False,
+                    )
+                finally:
+                    if start:
+                        ray.shutdown()
+                return sum(steps_of(row) for row in collected)
 
-        seconds, steps = _timed(on_ray)
+            return go
+
+        seconds, steps = _timed(on_ray(True))
         rates[ray_label] = record(ray_label, seconds, steps)
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        try:
+            seconds, steps = _timed(on_ray(False))
+        finally:
+            ray.shutdown()
+        rates[warm_label] = record(warm_label, seconds, steps)
 
     # physics alone: validated problems, built scenes, compiled controllers (warm cache)
     built = [lean_scene(problem) for problem in problems]
@@ -269,10 +305,12 @@ def run(quick: bool) -> str:
         table(rows, ("configuration", "steps/s", "wall s", "ratio")),
     ]
     if ray_label in rates:
-        lines.append(
-            f"Ray local / local engine (2 threads): "
-            f"{rates[ray_label] / rates['sweep engine, 2 threads']:.2f}"
-        )
+        for label, name in ((ray_label, "its start included"), (warm_label, "started before")):
+            lines.append(
+                f"Ray local ({name}) / local engine: "
+                f"{rates[label] / rates['sweep engine, 2 threads']:.2f} of 2 threads, "
+                f"{rates[label] / rates['sweep engine, 2 processes']:.2f} of 2 processes"
+            )
     lines += [
         "",
         "Physics alone (validated, scenes built, controllers compiled): threads and the GIL",

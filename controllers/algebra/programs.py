@@ -17,7 +17,7 @@ so that the scalar program and the C still agree bit for bit (``atan2``, ``cos``
 ``sin`` are ``libm``'s in both).
 
 The scalar function is printed from the same sub-expression program as the C
-of :mod:`controllers.robots.c_controller` (:func:`cse_program`), with floats printed
+of :mod:`controllers.robots.c_field` (:func:`cse_program`), with floats printed
 exactly (``repr``: 17 digits; sympy's Python printer keeps 15, which moves
 constants by an ulp) and squares as products (``pow(x, 2)`` is not always the
 correctly rounded ``x * x`` in libm; the C compiler emits the product): the

@@ -63,7 +63,7 @@ class PathProgram:
       expressions: the exact sympy expressions of :data:`PATH_OUTPUTS` (12 entries).
       compiled: their numeric program: ``compiled(points (N, 2)) -> (N, 12)`` and the
         scalar ``compiled.scalar(x, y) -> tuple of 12 floats`` (the same
-        sub-expression program as the C of :mod:`controllers.robots.c_controller`).
+        sub-expression program as the C of :mod:`controllers.robots.c_field`).
       key: SHA-256 of the expressions' text (the compiled library's cache key).
     """
 

@@ -4,8 +4,9 @@ MuJoCo has a single, process-global control callback (``mjcb_control``). To let
 any number of rollouts run at once (in threads: ``mj_step`` releases the GIL),
 the callback is this small C dispatcher: a table, guarded by a mutex, from an
 ``MjData`` address to ``(step function, context)``; for the ``MjData`` being
-stepped it calls ``step(context)`` (``controllers.robots.c_controller``'s ``patrol_step``),
-and for any other ``MjData`` it does nothing. The table holds
+stepped it calls ``step(context)`` (``controllers.robots.c_controller``'s
+``patrol_step``, or the rollout's C step of ``patrolnav_mj.mujoco.c_step``, which
+calls it), and for any other ``MjData`` it does nothing. The table holds
 ``DISPATCH_SLOTS`` rollouts at once.
 
 The library is compiled once (:func:`controllers.robots.c_build.compile_library`,

@@ -45,7 +45,10 @@ from controllers.robots.c_build import compile_library
 from controllers.robots.c_controller import NativeController
 
 PAIR_COLUMNS = 4
-"""Columns of the contact-pair log: ``(step, robot-side geom, other geom, dist)``."""
+"""Columns of the contact-pair log: ``(step, geom 1, geom 2, dist)`` in the contact's order."""
+
+PAIRS_PER_STEP = 4
+"""Room in the contact-pair log per physics step (a run that needs more is rerun in Python)."""
 
 CHUNK_STEPS = 2000
 """Physics steps per ``mj_step(nstep)`` call between two snapshots."""
@@ -257,7 +260,7 @@ class BoundStep:
         self.compiled = compiled
         self._robot = np.ascontiguousarray(robot_geoms, dtype=np.intc)
         self._obstacles = np.ascontiguousarray(obstacle_geoms, dtype=np.intc)
-        capacity = 4 * (steps + 1)
+        capacity = PAIRS_PER_STEP * (steps + 1)
         self.pairs = np.empty((capacity, PAIR_COLUMNS))  # only the filled rows are read
         self.context = np.zeros(-(-library.context_size // 8))
         """This rollout's C context (8-byte words)."""
@@ -319,27 +322,35 @@ class BoundStep:
 
 
 class Snapshot:
-    """What a chunk changes, to roll it back: MuJoCo's integration state and the C contexts."""
+    """What a chunk changes, to roll it back.
+
+    MuJoCo's integration state, its warning counters (not part of the state), the C
+    step's and the controller's contexts and the branch state.
+    """
 
     SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, step: BoundStep) -> None:
         self._model, self._data, self._step = model, data, step
         self._state = np.empty(mujoco.mj_stateSize(model, self.SPEC))
-        self._arrays = (step.context, *step.compiled.rollout_state)
+        warning = data.warning
+        self._arrays = (
+            warning.number,
+            warning.lastinfo,
+            step.context,
+            *step.compiled.rollout_state,
+        )
         self._saved = tuple(np.empty_like(array) for array in self._arrays)
 
     def take(self) -> None:
-        """Remember the present (taken only while no warning has been raised)."""
+        """Remember the present."""
         mujoco.mj_getState(self._model, self._data, self._state, self.SPEC)
         for saved, array in zip(self._saved, self._arrays, strict=True):
             saved[:] = array
 
     def restore(self) -> None:
-        """Return to the remembered present (warnings cleared: there were none then)."""
+        """Return to the remembered present."""
         mujoco.mj_setState(self._model, self._data, self._state, self.SPEC)
-        self._data.warning.number[:] = 0
-        self._data.warning.lastinfo[:] = 0
         for saved, array in zip(self._saved, self._arrays, strict=True):
             array[:] = saved
 
@@ -355,15 +366,20 @@ def run_chunks(
 ) -> int:
     """Step ``steps`` times in chunks; returns how many steps ran (fewer: a check stopped it).
 
-    ``check(k)`` is the step-by-step loop's check after step ``k`` (``True``: stop). A chunk
-    that ends with a warning, a non-finite state or the stuck flag is replayed from its
-    snapshot one check interval at a time, calling ``check`` at each check step.
+    ``check(k)`` is the step-by-step loop's check after step ``k`` (``True``: stop). Every
+    chunk but the last ends on a check step, so a chunk whose checks all pass ends
+    clean (no warning: they are cumulative) and the next one starts from a state the
+    loop would also have continued from. A chunk that ends with a warning, a
+    non-finite state or the stuck flag is replayed from its snapshot one check
+    interval at a time, calling ``check`` at each check step.
     """
     snapshot = Snapshot(model, data, step)
     warnings, qpos, qvel = data.warning.number, data.qpos, data.qvel
     done = 0
     while done < steps:
-        end = min(steps, done + CHUNK_STEPS)
+        # the chunk's last step is the first check step at least CHUNK_STEPS on
+        last = ((done + CHUNK_STEPS) // check_every) * check_every
+        end = min(steps, last + 1)
         snapshot.take()
         mujoco.mj_step(model, data, nstep=end - done)
         flagged = step.results()[3]

@@ -1,10 +1,13 @@
 """MuJoCo rollouts of the paper's controller on the differential-drive robot.
 
-One loop, written for speed (plain ``mujoco.mj_step`` on one ``MjData``; no
-per-step allocation): the controller runs at the control rate on the
-measured pose of the controlled point, contacts are checked at every physics
-step, the trajectory is logged at every step, the clearance between robot and
-obstacle geoms (``mujoco.mj_geomDistance``) every ``CLEARANCE_EVERY`` steps.
+One loop, in two implementations with the same results bit for bit (tested): the
+controller runs at the control rate on the measured pose of the controlled point,
+contacts are checked at every physics step, the trajectory is logged at every
+step, the clearance between robot and obstacle geoms (``mujoco.mj_geomDistance``)
+every ``CLEARANCE_EVERY`` steps. With the compiled controller this per-step work
+runs in C inside ``mj_step`` and Python steps long chunks without the GIL
+(:mod:`patrolnav_mj.mujoco.c_step`, the default); the step-by-step Python loop
+(``loop="python"``; always with the Python controller) calls ``mj_step`` once a step.
 
 The controller runs inside each step, after MuJoCo has computed the positions
 of the current state (``mj_step1``, or the control callback of ``mj_step``)
@@ -213,9 +216,20 @@ def rollout(
     bar = progress_bar(steps, dt, enabled=progress)
     try:
         if compiled is not None and dispatch is not None and library is not None:
-            end, done = _chunked_loop(
-                library, compiled, dispatch, scene, data, log, steps, qpos_log, qvel_log, bar
-            )
+            try:
+                end, done = _chunked_loop(
+                    library, compiled, dispatch, scene, data, log, steps, qpos_log, qvel_log, bar
+                )
+            except _PairLogFullError:  # a run in heavy contact: every pair kept, in Python
+                return rollout(
+                    problem,
+                    duration=duration,
+                    scene=scene,
+                    progress=progress,
+                    record_states=record_states,
+                    native=native,
+                    loop="python",
+                )
         else:
             end, done = _stepwise_loop(
                 compiled, dispatch, python_step, scene, data, log, steps, qpos_log, qvel_log, bar
@@ -357,12 +371,18 @@ def _chunked_loop(
     calls, contact_steps, pairs_seen, _, clearance = step.results()
     if calls != done:
         raise RuntimeError(f"the C step ran {calls} times for {done} physics steps")
+    if pairs_seen > len(step.pairs):
+        raise _PairLogFullError(pairs_seen)
     pairs = step.pairs[: min(pairs_seen, len(step.pairs))]
     contacts = [
         (int(k) * dt, _geom_name(model, int(g1)), _geom_name(model, int(g2)), float(dist))
         for k, g1, g2, dist in pairs
     ]
     return RunEnd(contacts, contact_steps, clearance, ended[0], ended[1]), done
+
+
+class _PairLogFullError(Exception):
+    """More robot-obstacle contact pairs than the C step's log holds (the run is redone)."""
 
 
 def _geom_name(model: mujoco.MjModel, geom: int) -> str:
