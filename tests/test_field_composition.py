@@ -223,3 +223,71 @@ def test_a_sweep_on_one_path_runs_algorithm1_once(monkeypatch):
     path = dataclasses.replace(base.path, expressions=("x^2/4 + y^2 - 1",))
     resolved.resolve(dataclasses.replace(base, path=path, obstacles=()))
     assert len(calls) == 2
+
+
+def test_long_coefficients_read_the_same_double_in_python_and_c():
+    """A coefficient of 19 digits is a rational beyond 2^53: both programs read one double.
+
+    (An adversarial probe found the C printer's ``p.0/q.0`` rounding p, q and the quotient
+    while Python divides the integers exactly: 2000 of 2000 points differed.)
+    """
+    from controllers.algebra.programs import number_literal
+    from controllers.robots.c_controller import native_controller
+    from patrolnav_mj.mujoco.controller_setup import python_controller
+    from patrolnav_mj.scenarios.files import scenario_from_document
+    from patrolnav_mj.scenarios.validation import validated_problem
+
+    p, q = 3333333333333333333, 10**19  # 0.3333333333333333333 in lowest terms
+    # negative control: dividing the rounded integers is not the rounded quotient
+    assert float(p) / float(q) != float(sp.Rational(p, q))
+    assert float(number_literal(sp.Rational(p, q))) == float(sp.Rational(p, q))
+    assert number_literal(sp.Rational(1, 3)) == repr(1 / 3)
+    assert number_literal(sp.Integer(7)) is None  # small integers print as themselves
+    document = {
+        "name": "long",
+        "path": {"expressions": ["0.1234567890123456789*x^2 + 0.3333333333333333333*y^2 - 1"]},
+        "control": {"u_p": 1.0},
+        "start": {"x": 5.0, "y": 0.0},
+    }
+    problem = validated_problem(scenario_from_document(document))
+    native = native_controller(python_controller(problem))
+    if native is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(0)
+    for x, y in rng.uniform(-8, 8, (500, 2)):
+        assert np.array_equal(np.array(problem.field.evaluate(x, y)), native.field_values(x, y))
+
+
+@pytest.mark.parametrize(
+    ("where", "point", "options"),
+    [
+        ("on the boundary of W1 (w = 0)", (3.0, 0.0), {}),
+        ("far away", (1e154, 0.0), {}),
+        ("at the singular point, speed law", (0.0, 0.0), {"speed": 1.0}),
+    ],
+)
+def test_special_points_give_ieee_values_not_exceptions(where, point, options):
+    """Python raised ZeroDivisionError/OverflowError where the C gives inf or nan."""
+    from controllers.robots.c_controller import native_controller
+    from patrolnav_mj.mujoco.controller_setup import python_controller
+    from patrolnav_mj.scenarios.files import scenario_from_document
+    from patrolnav_mj.scenarios.validation import validated_problem
+
+    document = {
+        "name": "special",
+        "path": {"expressions": ["x^2 + y^2 - 1"]},
+        "control": options or {"u_p": 1.0},
+        "start": {"x": 2.0, "y": 2.0},
+        "obstacles": [{"name": "W1", "w": "(x-3.5)^2 + y^2 - 0.25"}],
+    }
+    problem = validated_problem(scenario_from_document(document))
+    values = np.array(problem.field.evaluate(*point))  # no exception
+    assert not np.isfinite(values).all(), where
+    controller = python_controller(problem)
+    controller.wheel_command(point[0], point[1], 0.0)  # no exception either
+    native = native_controller(python_controller(problem))
+    if native is not None:
+        compiled = native.field_values(*point)
+        assert np.array_equal(np.isfinite(values), np.isfinite(compiled)), where
+        finite = np.isfinite(values)
+        np.testing.assert_allclose(values[finite], compiled[finite], rtol=1e-12)

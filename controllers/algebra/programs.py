@@ -101,8 +101,41 @@ def program_functions(expressions: Sequence[sp.Expr]) -> dict[str, type[ProgramF
     return dict(sorted(found.items()))
 
 
+SAFE_INTEGER = 2**53
+"""Integers up to this size are doubles exactly; larger ones are printed as their double."""
+
+
+def number_literal(expression: sp.Expr) -> str | None:
+    """The double a rational (or large integer) constant denotes, as a literal; else ``None``.
+
+    A rational ``p/q`` is printed as the correctly rounded double of ``p/q`` (``float`` of
+    a sympy ``Rational`` rounds once), not as a division: the Python ``p/q`` of integers
+    rounds once but C's ``p.0/q.0`` rounds ``p``, ``q`` and the quotient, so with ``p`` or
+    ``q`` above 2^53 (a coefficient of 17 or more digits) the two programs would differ.
+    Printed this way, the C and the Python programs read the same double. Parenthesised
+    when negative.
+    """
+    if isinstance(expression, sp.Integer):
+        if abs(int(expression)) <= SAFE_INTEGER:
+            return None
+    elif not isinstance(expression, sp.Rational):
+        return None
+    try:
+        value = float(expression)
+    except OverflowError:
+        return None  # beyond the doubles: left to the printer (the C will not compile)
+    text = repr(value)
+    return f"({text})" if value < 0 else text
+
+
 class _ExactPythonPrinter(PythonCodePrinter):
     """Python printer with exact floats and squares as products (see the module docstring)."""
+
+    def _print_Rational(self, expr: sp.Rational) -> str:
+        return number_literal(expr) or super()._print_Rational(expr)
+
+    def _print_Integer(self, expr: sp.Integer) -> str:
+        return number_literal(expr) or super()._print_Integer(expr)
 
     def _print_Function(self, expr: sp.Expr) -> str:
         if isinstance(expr, ProgramFunction):

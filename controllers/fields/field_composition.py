@@ -117,6 +117,14 @@ def scalar_field(program: PathProgram, data: np.ndarray) -> ScalarField:
     sqrt = math.sqrt
 
     def evaluate(x: float, y: float) -> tuple[float, ...]:
+        try:
+            return exact(x, y)
+        except (ZeroDivisionError, OverflowError, ValueError):
+            # on a boundary w_i = 0, at a singular point under the speed law, or far out:
+            # Python raises where IEEE arithmetic (the C) gives inf or nan; so does this
+            return tuple(float(v) for v in vector_field(program, data, np.array([[x, y]]))[0])
+
+    def exact(x: float, y: float) -> tuple[float, ...]:
         fx, fy, gx, gy, gxx, gxy, gyx, gyy, p, dpx, dpy, dl = path(x, y)
         delta = delta_scale * dl
         beta = bx = by = hxx = hxy = hyy = sh = shx = shy = 0.0
@@ -177,15 +185,16 @@ def vector_field(program: PathProgram, data: np.ndarray, points: np.ndarray) -> 
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 2:
         raise ValueError(f"expected points of shape (N, 2), got {points.shape}")
-    values = program.compiled(points)
+    with np.errstate(all="ignore"):  # IEEE results (inf, nan) where Python would raise
+        values = program.compiled(points)
     fx, fy, gx, gy, gxx, gxy, gyx, gyy, p, dpx, dpy, dl = values.T
     x, y = points[:, 0], points[:, 1]
     u_p, delta_scale, speed_law, speed, taper = (float(v) for v in data[:5])
     count = int(data[5])
     zero = np.zeros(len(points))
     beta, bx, by, hxx, hxy, hyy, sh, shx, shy = (zero.copy() for _ in range(9))
-    delta = delta_scale * dl
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):
+        delta = delta_scale * dl
         for i in range(count):
             mx, my, e00, e01, e11, rho2, c = (float(v) for v in data[6 + 7 * i : 13 + 7 * i])
             dx = x - mx

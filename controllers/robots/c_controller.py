@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.fields.field_composition import FIELD_HEADER, OBSTACLE_DATA
 from controllers.fields.supervisory import FIELD_OUTPUTS
 from controllers.fields.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION, NORMAL_RATE
 from controllers.robots.c_build import compile_library
@@ -294,8 +295,12 @@ class NativeController:
                 *controller.field.data,
             ]
         )
-        if len(self.params) != NPARAM_CHAIN + len(controller.field.data):
-            raise RuntimeError("the controller's parameters do not match CHAIN_PARAMETERS")
+        data = controller.field.data
+        if len(self.params) != NPARAM_CHAIN + len(data) or len(data) != len(FIELD_HEADER) + len(
+            OBSTACLE_DATA
+        ) * int(data[len(FIELD_HEADER) - 1]):
+            # the C reads exactly this layout (its obstacle count is the header's last entry)
+            raise RuntimeError("the controller's parameters do not have the C's layout")
         self._state = np.zeros(2)
         self._out = np.zeros(3)
         command = self.library.patrol_command

@@ -18,7 +18,12 @@ from __future__ import annotations
 
 from sympy.printing.c import C99CodePrinter
 
-from controllers.algebra.programs import ProgramFunction, cse_program, program_functions
+from controllers.algebra.programs import (
+    ProgramFunction,
+    cse_program,
+    number_literal,
+    program_functions,
+)
 from controllers.fields.field_composition import FIELD_HEADER, OBSTACLE_DATA
 from controllers.fields.path_program import PATH_OUTPUTS, PathProgram
 
@@ -77,7 +82,17 @@ if FIELD_HEADER[-1] != "count" or len(FIELD_HEADER) != 6 or len(OBSTACLE_DATA) !
 
 
 class _FieldPrinter(C99CodePrinter):
-    """sympy's C99 printer; a :class:`~controllers.algebra.programs.ProgramFunction` by name."""
+    """sympy's C99 printer; a :class:`~controllers.algebra.programs.ProgramFunction` by name.
+
+    Rational and large integer constants are printed as the double the Python program
+    reads (:func:`~controllers.algebra.programs.number_literal`).
+    """
+
+    def _print_Rational(self, expr: object) -> str:
+        return number_literal(expr) or super()._print_Rational(expr)
+
+    def _print_Integer(self, expr: object) -> str:
+        return number_literal(expr) or super()._print_Integer(expr)
 
     def _print_Function(self, expr: object) -> str:
         if isinstance(expr, ProgramFunction):
