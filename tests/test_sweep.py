@@ -258,7 +258,9 @@ def test_mujoco_rows_agree_with_single_run_json(tmp_path, capsys):
 def test_sigint_leaves_complete_parts_and_resume_has_no_duplicate_or_missing_row(
     tmp_path, backend, workers
 ):
-    text = KINEMATIC_SPEC.format(seed=11, chunk=1).replace("samples = 2", "samples = 5")
+    # 60 runs: enough that the interrupt lands mid-sweep however fast the runs are
+    text = KINEMATIC_SPEC.format(seed=11, chunk=1).replace("samples = 2", "samples = 30")
+    total = 60
     spec = _spec_file(tmp_path, text)
     output = tmp_path / "out"
     process = subprocess.Popen(
@@ -290,7 +292,7 @@ def test_sigint_leaves_complete_parts_and_resume_has_no_duplicate_or_missing_row
     assert process.returncode == 130, err
     assert err.strip().count("\n") == 0 and "interrupted" in err
     parts = sorted(output.glob("part-*.parquet"))
-    assert 2 <= len(parts) < 10
+    assert 2 <= len(parts) < total
     assert not [p for p in output.iterdir() if p.name.startswith(".")]  # no temporary left
     import pyarrow.parquet as pq
 
@@ -299,9 +301,9 @@ def test_sigint_leaves_complete_parts_and_resume_has_no_duplicate_or_missing_row
     # without --resume the folder is refused (nothing written)
     assert main(["sweep", str(spec), "-o", str(output), "-q"]) == 2
     resumed = run_sweep(spec, output, resume=True, progress=False)
-    assert resumed.skipped == len(parts) and resumed.ran == 10 - len(parts)
+    assert resumed.skipped == len(parts) and resumed.ran == total - len(parts)
     rows = _rows(output)
-    assert [row["run_index"] for row in rows] == list(range(10))
+    assert [row["run_index"] for row in rows] == list(range(total))
     fresh = _rows(run_sweep(spec, tmp_path / "fresh", progress=False).folder)
     assert rows == fresh
 

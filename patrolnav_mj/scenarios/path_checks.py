@@ -152,22 +152,37 @@ def scene_half(problem: ResolvedScenario) -> float:
 
 
 def analyse_path(problem: ResolvedScenario, deadline: Deadline | None = None) -> PathAnalysis:
-    """Sample and bound the planar path of ``problem`` (cached per path and scene size)."""
+    """Sample and bound the planar path of ``problem`` (cached per path).
+
+    A path with a certified bounding radius ``R`` lies in the square of half-width
+    ``1.05 R``, whatever the scene, so it is sampled there and once per path (a sweep
+    of many scenes on one path analyses it once); a path without one is searched in
+    the scene's square (:func:`scene_half`), so its analysis depends on the scene.
+    """
     synthesis = problem.synthesis
     singular = synthesis.singular
     # the critical points of p (its singular set, for one polynomial in the plane)
     critical = tuple(singular.real_points or ()) if singular.zero_dimensional else ()
-    key = (synthesis.p[0], tuple(synthesis.variables), _nice(scene_half(problem)), critical)
+    expression, variables = synthesis.p[0], tuple(synthesis.variables)
+    deadline = deadline or Deadline(CERTIFY_SECONDS, "sampling and bounding the path")
+    radius_key = (expression, variables)
+    if radius_key not in _RADII:
+        if len(_RADII) >= _CACHE_SIZE:
+            _RADII.pop(next(iter(_RADII)))
+        _RADII[radius_key] = bounding_radius(expression, variables, deadline)
+    radius = _RADII[radius_key]
+    bounded = radius is not None and radius <= MAX_HALF
+    half = _nice(1.05 * radius + 1e-3) if radius is not None and bounded else None
+    key = (expression, variables, half or _nice(scene_half(problem)), critical)
     if key not in _CACHE:
         if len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[key] = _compute(
-            *key, deadline or Deadline(CERTIFY_SECONDS, "sampling and bounding the path")
-        )
+        _CACHE[key] = _compute(*key, deadline, radius if bounded else None)
     return _CACHE[key]
 
 
 _CACHE: dict[tuple, PathAnalysis] = {}
+_RADII: dict[tuple, float | None] = {}
 _CACHE_SIZE = 16
 
 
@@ -179,16 +194,18 @@ def _nice(value: float) -> Fraction:
 
 
 def _compute(
-    expression: sp.Expr, variables: tuple, half: Fraction, critical: tuple, deadline: Deadline
+    expression: sp.Expr,
+    variables: tuple,
+    half: Fraction,
+    critical: tuple,
+    deadline: Deadline,
+    radius: float | None,
 ) -> PathAnalysis:
+    """The analysis in ``[-half, half]^2`` (``radius``: the certified bound, or ``None``)."""
     p = NumericPolynomial.from_expression(expression, variables)
-    radius = bounding_radius(expression, variables, deadline)
     unbounded_at = None
     edge_half = None
-    if radius is not None and radius <= MAX_HALF:
-        half = max(half, _nice(1.05 * radius + 1e-3))
-    else:
-        radius = None
+    if radius is None:
         search = half
         while True:
             unbounded_at = edge_point(expression, variables, search, deadline)
