@@ -206,8 +206,6 @@ def run(quick: bool) -> str:
         def on_ray(start: bool) -> Callable[[], int]:
             def go() -> int:
                 collected: list[dict[str, Any]] = []
-                if start:
-                    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
                 try:
                     run_ray(
                         plan,
@@ -216,7 +214,7 @@ def run(quick: bool) -> str:
                         progress=False,
                     )
                 finally:
-                    if start:
+                    if start and ray.is_initialized():
                         ray.shutdown()
                 return sum(steps_of(row) for row in collected)
 

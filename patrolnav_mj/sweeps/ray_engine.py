@@ -24,6 +24,11 @@ from controllers.support.errors import InputError
 from patrolnav_mj.sweeps.engine import Progress, WriteChunk, progress_bar, run_chunk
 from patrolnav_mj.sweeps.expand import Plan
 
+LOCAL_OBJECT_STORE_BYTES = 256 * 2**20
+"""Object store of a local Ray that the sweep starts: the spec and each chunk's rows (a few kB)
+pass through it, and a small store starts about a second faster than Ray's default (30 % of
+the memory)."""
+
 
 def ray_available() -> bool:
     """Whether Ray can be imported."""
@@ -73,6 +78,7 @@ def run_ray(
         options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
         if address is None:
             options["num_cpus"] = workers
+            options["object_store_memory"] = LOCAL_OBJECT_STORE_BYTES
         try:
             ray.init(address=address, **options)
         except (ConnectionError, ValueError, RuntimeError) as error:
