@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -108,74 +109,106 @@ def field_data(
     return np.asarray(header + rows, dtype=float)
 
 
+Number = Any
+"""A float, or a numpy array of them (the composition is written once for both)."""
+
+
+def _layout(data: np.ndarray) -> tuple[tuple[float, ...], tuple[tuple[float, ...], ...]]:
+    """The header's first five entries and the obstacle rows, as Python floats."""
+    header = tuple(float(v) for v in data[:5])
+    count = int(data[5])
+    rows = tuple(tuple(float(v) for v in data[6 + 7 * i : 13 + 7 * i]) for i in range(count))
+    return header, rows
+
+
+def compose(
+    x: Number,
+    y: Number,
+    path: Sequence[Number],
+    header: tuple[float, ...],
+    rows: tuple[tuple[float, ...], ...],
+    sqrt: Callable[[Number], Number],
+) -> tuple[Number, ...]:
+    """The outputs of :data:`FIELD_OUTPUTS` at ``(x, y)`` from the path program's values.
+
+    Written once for floats (the scalar field: the C's order of operations, bit for
+    bit; ``math.sqrt``) and for arrays ``(N,)`` (the vector field; ``numpy.sqrt``).
+
+    Args:
+      x: the point's first coordinate (path units; a float or an array ``(N,)``).
+      y: its second coordinate (the same kind).
+      path: the 12 values of :data:`~controllers.fields.path_program.PATH_OUTPUTS`.
+      header: ``(u_p, delta, speed_law, speed, taper)`` (:data:`FIELD_HEADER`).
+      rows: per obstacle, :data:`OBSTACLE_DATA`.
+      sqrt: the square root for the kind of number.
+    """
+    fx, fy, gx, gy, gxx, gxy, gyx, gyy, p, dpx, dpy, dl = path
+    u_p, delta_scale, speed_law, speed, taper = header
+    delta = delta_scale * dl
+    beta = bx = by = hxx = hxy = hyy = sh = shx = shy = 0.0
+    for mx, my, e00, e01, e11, rho2, c in rows:
+        dx = x - mx
+        dy = y - my
+        w = e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - rho2
+        wx = 2.0 * (e00 * dx + e01 * dy)
+        wy = 2.0 * (e01 * dx + e11 * dy)
+        inv = 1.0 / w
+        inv2 = inv * inv
+        inv3 = inv2 * inv
+        beta = beta + inv
+        bx = bx - wx * inv2
+        by = by - wy * inv2
+        hxx = hxx + (2.0 * wx * wx * inv3 - 2.0 * e00 * inv2)
+        hxy = hxy + (2.0 * wx * wy * inv3 - 2.0 * e01 * inv2)
+        hyy = hyy + (2.0 * wy * wy * inv3 - 2.0 * e11 * inv2)
+        sh = sh + c * inv
+        shx = shx - c * wx * inv2
+        shy = shy - c * wy * inv2
+    if speed_law != 0.0:
+        grad2 = dpx * dpx + dpy * dpy
+        length = sqrt(gx * gx + gy * gy)
+        patrol = speed * grad2 / (length * (grad2 + taper * p * p))
+        normal = delta * (dpx * fx + dpy * fy) / grad2
+        f0x = normal * dpx + patrol * gx
+        f0y = normal * dpy + patrol * gy
+    else:
+        f0x = delta * fx + u_p * gx
+        f0y = delta * fy + u_p * gy
+    k = beta * p * p
+    return (
+        f0x,
+        f0y,
+        k * gx,
+        k * gy,
+        bx * gx + by * gy,
+        hxx * gx + hxy * gy + bx * gxx + by * gyx,
+        hxy * gx + hyy * gy + bx * gxy + by * gyy,
+        beta,
+        p,
+        delta,
+        bx,
+        by,
+        dpx,
+        dpy,
+        sh,
+        shx,
+        shy,
+    )
+
+
 def scalar_field(program: PathProgram, data: np.ndarray) -> ScalarField:
     """``evaluate(x, y) -> tuple`` of :data:`FIELD_OUTPUTS` (the order of operations of the C)."""
     path = program.compiled.scalar
-    u_p, delta_scale, speed_law, speed, taper = (float(v) for v in data[:5])
-    count = int(data[5])
-    rows = tuple(tuple(float(v) for v in data[6 + 7 * i : 13 + 7 * i]) for i in range(count))
+    header, rows = _layout(data)
     sqrt = math.sqrt
 
     def evaluate(x: float, y: float) -> tuple[float, ...]:
         try:
-            return exact(x, y)
+            return compose(x, y, path(x, y), header, rows, sqrt)
         except (ZeroDivisionError, OverflowError, ValueError):
             # on a boundary w_i = 0, at a singular point under the speed law, or far out:
             # Python raises where IEEE arithmetic (the C) gives inf or nan; so does this
             return tuple(float(v) for v in vector_field(program, data, np.array([[x, y]]))[0])
-
-    def exact(x: float, y: float) -> tuple[float, ...]:
-        fx, fy, gx, gy, gxx, gxy, gyx, gyy, p, dpx, dpy, dl = path(x, y)
-        delta = delta_scale * dl
-        beta = bx = by = hxx = hxy = hyy = sh = shx = shy = 0.0
-        for mx, my, e00, e01, e11, rho2, c in rows:
-            dx = x - mx
-            dy = y - my
-            w = e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - rho2
-            wx = 2.0 * (e00 * dx + e01 * dy)
-            wy = 2.0 * (e01 * dx + e11 * dy)
-            inv = 1.0 / w
-            inv2 = inv * inv
-            inv3 = inv2 * inv
-            beta += inv
-            bx -= wx * inv2
-            by -= wy * inv2
-            hxx += 2.0 * wx * wx * inv3 - 2.0 * e00 * inv2
-            hxy += 2.0 * wx * wy * inv3 - 2.0 * e01 * inv2
-            hyy += 2.0 * wy * wy * inv3 - 2.0 * e11 * inv2
-            sh += c * inv
-            shx -= c * wx * inv2
-            shy -= c * wy * inv2
-        if speed_law != 0.0:
-            grad2 = dpx * dpx + dpy * dpy
-            length = sqrt(gx * gx + gy * gy)
-            patrol = speed * grad2 / (length * (grad2 + taper * p * p))
-            normal = delta * (dpx * fx + dpy * fy) / grad2
-            f0x = normal * dpx + patrol * gx
-            f0y = normal * dpy + patrol * gy
-        else:
-            f0x = delta * fx + u_p * gx
-            f0y = delta * fy + u_p * gy
-        k = beta * p * p
-        return (
-            f0x,
-            f0y,
-            k * gx,
-            k * gy,
-            bx * gx + by * gy,
-            hxx * gx + hxy * gy + bx * gxx + by * gyx,
-            hxy * gx + hyy * gy + bx * gxy + by * gyy,
-            beta,
-            p,
-            delta,
-            bx,
-            by,
-            dpx,
-            dpy,
-            sh,
-            shx,
-            shy,
-        )
 
     return evaluate
 
@@ -185,63 +218,9 @@ def vector_field(program: PathProgram, data: np.ndarray, points: np.ndarray) -> 
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 2:
         raise ValueError(f"expected points of shape (N, 2), got {points.shape}")
+    header, rows = _layout(data)
+    x, y = points[:, 0], points[:, 1]
     with np.errstate(all="ignore"):  # IEEE results (inf, nan) where Python would raise
         values = program.compiled(points)
-    fx, fy, gx, gy, gxx, gxy, gyx, gyy, p, dpx, dpy, dl = values.T
-    x, y = points[:, 0], points[:, 1]
-    u_p, delta_scale, speed_law, speed, taper = (float(v) for v in data[:5])
-    count = int(data[5])
-    zero = np.zeros(len(points))
-    beta, bx, by, hxx, hxy, hyy, sh, shx, shy = (zero.copy() for _ in range(9))
-    with np.errstate(all="ignore"):
-        delta = delta_scale * dl
-        for i in range(count):
-            mx, my, e00, e01, e11, rho2, c = (float(v) for v in data[6 + 7 * i : 13 + 7 * i])
-            dx = x - mx
-            dy = y - my
-            w = e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - rho2
-            wx = 2.0 * (e00 * dx + e01 * dy)
-            wy = 2.0 * (e01 * dx + e11 * dy)
-            inv = 1.0 / w
-            inv2 = inv * inv
-            inv3 = inv2 * inv
-            beta = beta + inv
-            bx = bx - wx * inv2
-            by = by - wy * inv2
-            hxx = hxx + (2.0 * wx * wx * inv3 - 2.0 * e00 * inv2)
-            hxy = hxy + (2.0 * wx * wy * inv3 - 2.0 * e01 * inv2)
-            hyy = hyy + (2.0 * wy * wy * inv3 - 2.0 * e11 * inv2)
-            sh = sh + c * inv
-            shx = shx - c * wx * inv2
-            shy = shy - c * wy * inv2
-        if speed_law != 0.0:
-            grad2 = dpx * dpx + dpy * dpy
-            length = np.sqrt(gx * gx + gy * gy)
-            patrol = speed * grad2 / (length * (grad2 + taper * p * p))
-            normal = delta * (dpx * fx + dpy * fy) / grad2
-            f0x = normal * dpx + patrol * gx
-            f0y = normal * dpy + patrol * gy
-        else:
-            f0x = delta * fx + u_p * gx
-            f0y = delta * fy + u_p * gy
-        k = beta * p * p
-        columns = [
-            f0x,
-            f0y,
-            k * gx,
-            k * gy,
-            bx * gx + by * gy,
-            hxx * gx + hxy * gy + bx * gxx + by * gyx,
-            hxy * gx + hyy * gy + bx * gxy + by * gyy,
-            beta,
-            p,
-            delta,
-            bx,
-            by,
-            dpx,
-            dpy,
-            sh,
-            shx,
-            shy,
-        ]
+        columns = compose(x, y, tuple(values.T), header, rows, np.sqrt)
     return np.stack([np.broadcast_to(column, x.shape) for column in columns], axis=1)

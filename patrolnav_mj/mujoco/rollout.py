@@ -214,12 +214,11 @@ def rollout(
     qvel_log = np.empty((steps + 1, model.nv)) if record_states else None
     library = step_library() if compiled is not None and loop == "auto" else None
     bar = progress_bar(steps, dt, enabled=progress)
+    arrays = _Run(scene, data, log, steps, qpos_log, qvel_log, bar)
     try:
         if compiled is not None and dispatch is not None and library is not None:
             try:
-                end, done = _chunked_loop(
-                    library, compiled, dispatch, scene, data, log, steps, qpos_log, qvel_log, bar
-                )
+                end, done = _chunked_loop(library, compiled, dispatch, arrays)
             except _PairLogFullError:  # a run in heavy contact: every pair kept, in Python
                 return rollout(
                     problem,
@@ -231,9 +230,7 @@ def rollout(
                     loop="python",
                 )
         else:
-            end, done = _stepwise_loop(
-                compiled, dispatch, python_step, scene, data, log, steps, qpos_log, qvel_log, bar
-            )
+            end, done = _stepwise_loop(compiled, dispatch, python_step, arrays)
     finally:
         if bar is not None:
             bar.close()
@@ -250,22 +247,35 @@ def rollout(
     )
 
 
+@dataclass(frozen=True)
+class _Run:
+    """What a stepping loop works on: the scene and its ``MjData``, the logs, the bar.
+
+    ``log`` is ``(steps + 1, len(LOG_COLUMNS))``; ``qpos_log``/``qvel_log`` ``(steps + 1,
+    nq/nv)`` when the states are recorded.
+    """
+
+    scene: SceneModel
+    data: mujoco.MjData
+    log: np.ndarray
+    steps: int
+    qpos_log: np.ndarray | None
+    qvel_log: np.ndarray | None
+    bar: tqdm | None
+
+
 def _stepwise_loop(
     compiled: NativeController | None,
     dispatch: Dispatcher | None,
     python_step: Callable[[], None] | None,
-    scene: SceneModel,
-    data: mujoco.MjData,
-    log: np.ndarray,
-    steps: int,
-    qpos_log: np.ndarray | None,
-    qvel_log: np.ndarray | None,
-    bar: tqdm | None,
+    run: _Run,
 ) -> tuple[RunEnd, int]:
     """The loop in Python: ``mj_step`` (or ``mj_step1``, the controller, ``mj_step2``) per step.
 
     Returns the run's end and the number of steps taken.
     """
+    scene, data, log, steps, bar = run.scene, run.data, run.log, run.steps, run.bar
+    qpos_log, qvel_log = run.qpos_log, run.qvel_log
     model = scene.model
     dt = model.opt.timestep
     contact_sensor = int(model.sensor_adr[scene.contact_sensor])
@@ -319,21 +329,14 @@ def _checks(
 
 
 def _chunked_loop(
-    library: StepLibrary,
-    compiled: NativeController,
-    dispatch: Dispatcher,
-    scene: SceneModel,
-    data: mujoco.MjData,
-    log: np.ndarray,
-    steps: int,
-    qpos_log: np.ndarray | None,
-    qvel_log: np.ndarray | None,
-    bar: tqdm | None,
+    library: StepLibrary, compiled: NativeController, dispatch: Dispatcher, run: _Run
 ) -> tuple[RunEnd, int]:
     """The same loop with its per-step work in C (:mod:`patrolnav_mj.mujoco.c_step`).
 
     Long ``mj_step(nstep)`` chunks without the GIL; the same run and end bit for bit.
     """
+    scene, data, log, steps, bar = run.scene, run.data, run.log, run.steps, run.bar
+    qpos_log, qvel_log = run.qpos_log, run.qvel_log
     model = scene.model
     dt = model.opt.timestep
     step = BoundStep(
