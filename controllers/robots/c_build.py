@@ -156,10 +156,14 @@ def _write_manifest(library: Path, source_digest: str) -> None:
             os.unlink(temporary)
 
 
-def compile_library(source: str, folder: Path | None = None) -> Path | None:
+def compile_library(
+    source: str, folder: Path | None = None, include: Path | None = None
+) -> Path | None:
     """Compile ``source`` to a shared library (cached); ``None`` when no compiler works.
 
     A cached library is returned only when :func:`verified`; otherwise it is rebuilt.
+    ``include``: a header folder for ``-I`` (the source must name it, e.g. in a comment,
+    since the cache is keyed by the source alone).
     """
     cc = compiler()
     if cc is None:
@@ -175,6 +179,8 @@ def compile_library(source: str, folder: Path | None = None) -> Path | None:
         built = Path(work) / "patrol.so"
         command = [cc, "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-o", str(built),
                    str(c_file), "-lm"]  # fmt: skip
+        if include is not None:
+            command[1:1] = ["-I", str(include)]
         try:
             subprocess.run(command, check=True, capture_output=True, timeout=120)
         except (OSError, subprocess.SubprocessError):

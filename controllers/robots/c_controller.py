@@ -404,6 +404,7 @@ def native_enabled() -> bool:
 
 
 _LOCK = threading.Lock()
+_KEY_LOCKS: dict[str, threading.Lock] = {}
 _LIBRARIES: dict[str, Path | None] = {}
 """Compiled library per path program (its key): one per path, whatever the obstacles and gains."""
 
@@ -413,7 +414,9 @@ def native_controller(controller: PatrolController) -> NativeController | None:
     if not native_enabled():
         return None
     key = controller.field.program.key
-    with _LOCK:
+    with _LOCK:  # one lock per path: compiles of different paths run at the same time
+        lock = _KEY_LOCKS.setdefault(key, threading.Lock())
+    with lock:
         if key not in _LIBRARIES:
             _LIBRARIES[key] = compile_library(controller_source(controller))
         library = _LIBRARIES[key]

@@ -33,7 +33,6 @@ Without a C compiler the library is ``None`` and the rollout steps in Python.
 from __future__ import annotations
 
 import ctypes
-import os
 import threading
 from collections.abc import Callable
 from pathlib import Path
@@ -219,15 +218,8 @@ def step_library() -> StepLibrary | None:
             source = _SOURCE.replace("@VERSION@", mujoco.__version__).replace(
                 "@INCLUDE@", str(include)
             )
-            previous = os.environ.get("CPATH")
-            os.environ["CPATH"] = str(include) + (os.pathsep + previous if previous else "")
-            try:
-                path = compile_library(source) if include.is_dir() else None
-            finally:
-                if previous is None:
-                    os.environ.pop("CPATH", None)
-                else:
-                    os.environ["CPATH"] = previous
+            # the source names the include folder, so the cache key covers it
+            path = compile_library(source, include=include) if include.is_dir() else None
             try:
                 _LIBRARY.append(None if path is None else StepLibrary(path))
             except (OSError, RuntimeError, AttributeError):
