@@ -74,6 +74,18 @@ class DifferentialDrive:
         omega = self.wheel_radius * (right - left) / self.track_width
         return v, omega
 
+    def command_wheels(
+        self, ux: float, uy: float, theta: float, offset: float
+    ) -> tuple[float, float]:
+        """Saturated ``(w_left, w_right)`` (rad/s) moving the controlled point at ``(ux, uy)``.
+
+        Point-offset linearization: the point ``offset`` (m) ahead of the axle, heading
+        ``theta`` (rad), commanded at ``(ux, uy)`` (m/s).
+        """
+        v, omega = point_offset_linearization(ux, uy, theta, offset)
+        left, right = self.wheel_speeds(v, omega)
+        return self.saturate(left, right)
+
     def saturate(self, left: float, right: float) -> tuple[float, float]:
         """Scale both wheels by one factor so neither exceeds the limit (keeps the curvature)."""
         largest = max(abs(left), abs(right))
@@ -173,7 +185,4 @@ class PatrolController:
     def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
         """``(w_left, w_right, sigma)`` (rad/s) for ``P = (x, y)`` and heading ``theta``."""
         ux, uy, sigma = self.virtual_command(x, y)
-        v, omega = point_offset_linearization(ux, uy, theta, self.offset)
-        left, right = self.drive.wheel_speeds(v, omega)
-        left, right = self.drive.saturate(left, right)
-        return left, right, sigma
+        return (*self.drive.command_wheels(ux, uy, theta, self.offset), sigma)

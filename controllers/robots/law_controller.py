@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from controllers.fields.baseline_laws import VirtualLaw
 from controllers.fields.switching_law import capped
 from controllers.robots.differential_drive import DifferentialDrive
-from controllers.robots.kinematic_models import point_offset_linearization
 
 
 @dataclass
@@ -45,7 +44,4 @@ class LawController:
     def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
         """``(w_left, w_right, sigma)`` (rad/s) for ``P = (x, y)`` and heading ``theta``."""
         ux, uy, sigma = self.virtual_command(x, y)
-        v, omega = point_offset_linearization(ux, uy, theta, self.offset)
-        left, right = self.drive.wheel_speeds(v, omega)
-        left, right = self.drive.saturate(left, right)
-        return left, right, sigma
+        return (*self.drive.command_wheels(ux, uy, theta, self.offset), sigma)
