@@ -18,6 +18,10 @@ Units: metres, seconds, radians; wheel speeds in rad/s.
 
 Rollouts are reentrant: any number of them may run in threads of one process
 and each gives exactly its serial result (:mod:`patrolnav_mj.mujoco.rollout`).
+
+Importing this module chooses MuJoCo's offscreen OpenGL backend when none is set
+and there is no display (:func:`patrolnav_mj.video.gl.default_backend`: EGL, else
+OSMesa), before any function of it imports ``mujoco``.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 from controllers.scenario.config import Scenario
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
+from patrolnav_mj.video.gl import default_backend
 
 if TYPE_CHECKING:
     import numpy as np
@@ -39,6 +44,10 @@ if TYPE_CHECKING:
     from controllers.sim.kinematic import KinematicRun
     from controllers.sim.metrics import Metrics
     from patrolnav_mj.mujoco.rollout import RolloutResult
+
+# MuJoCo reads MUJOCO_GL once, when it is imported, and the API's functions import it:
+# choose the offscreen backend now, so that a rollout followed by a render works headless.
+default_backend()
 
 ScenarioLike = Scenario | ResolvedScenario | str | os.PathLike[str] | Mapping[str, Any]
 """Anything the API accepts as a scenario."""
