@@ -116,7 +116,7 @@ def test_failed_render_leaves_no_corrupt_file(paper_problems, tmp_path, monkeypa
         (["--width", "641"], "--width must be even"),
         (["--fps", "0"], "--fps must be an integer in [1, 120]"),
         (["--camera", "drone"], "unknown camera 'drone'"),
-        (["-o", "/nonexistent-folder/x.mp4"], "does not exist"),
+        (["-o", "/proc/no-such-folder/x.mp4"], "cannot create folder /proc/no-such-folder"),
         (["-o", "video.avi"], "must be an .mp4 file"),
         (["--duration", "-3"], "expected a positive number"),
     ],

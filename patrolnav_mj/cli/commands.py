@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import functools
 import json
+import os
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -35,6 +39,71 @@ def failed_run_metrics(problem: ResolvedScenario, status: str, message: str) -> 
     from controllers.sim.metrics import failed_run_metrics as record
 
     return record(problem, status, message)
+
+
+@contextlib.contextmanager
+def output_folder(folder: str | os.PathLike[str] | None) -> Iterator[None]:
+    """Create ``folder`` and its missing parents for a command's output; undo it on failure.
+
+    A user's ``-o runs/obstacles/x.mp4`` (or ``-o runs/obstacles`` for a sweep, whose
+    parent is passed here) needs no ``mkdir``. The folders this creates are removed
+    again, deepest first and only while empty, when the command fails (bad input,
+    Ctrl-C): a refused command leaves nothing behind. A folder that cannot be
+    created is one line (``InputError``); a name the output checks refuse anyway
+    (empty, a NUL character, an existing file) creates nothing and is left to them.
+    """
+    created: list[Path] = []
+    text = os.fspath(folder) if folder is not None else ""
+    if isinstance(text, str) and text.strip() and "\x00" not in text:
+        missing = []
+        current = Path(text)
+        try:
+            while not current.exists() and not current.is_symlink():
+                missing.append(current)
+                if current.parent == current:
+                    break
+                current = current.parent
+        except (OSError, ValueError):
+            missing = []
+        for path in reversed(missing):
+            try:
+                path.mkdir()
+            except FileExistsError:
+                continue
+            except OSError as error:
+                _remove_empty(created)
+                raise InputError(f"{text}: cannot create folder {path}: {error.strerror}") from None
+            created.append(path)
+    try:
+        yield
+    except BaseException:
+        _remove_empty(created)
+        raise
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove ``folders`` (created in this order) deepest first, each only while empty."""
+    for path in reversed(folders):
+        with contextlib.suppress(OSError):
+            path.rmdir()
+
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def creates_output_folder(handler: Handler) -> Handler:
+    """A command whose ``-o`` names a file (or a sweep's folder): its parents are created.
+
+    :func:`output_folder` around the whole command, for ``Path(args.output).parent``.
+    """
+
+    @functools.wraps(handler)
+    def command(args: argparse.Namespace) -> int:
+        output = getattr(args, "output", None)
+        with output_folder(Path(output).parent if output else None):
+            return handler(args)
+
+    return command
 
 
 def synth(args: argparse.Namespace) -> int:
@@ -68,6 +137,7 @@ def synth(args: argparse.Namespace) -> int:
     return 0
 
 
+@creates_output_folder
 def scenarios(args: argparse.Namespace) -> int:
     """``patrolnav scenarios``: list the built-ins, or export one as TOML."""
     from patrolnav_mj.scenarios.files import builtin_names, dump_scenario, load_builtin
@@ -174,6 +244,7 @@ def run(args: argparse.Namespace) -> int:
     return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
 
 
+@creates_output_folder
 def export(args: argparse.Namespace) -> int:
     """``patrolnav export``: the scenario's complete MJCF."""
     from patrolnav_mj.api import export_mjcf
@@ -306,6 +377,7 @@ def figures(args: argparse.Namespace) -> int:
 DEMO_VIDEO = Path("videos") / "paper-fig4.mp4"
 
 
+@creates_output_folder
 def render(args: argparse.Namespace) -> int:
     """``patrolnav render``: a MuJoCo rollout to mp4, with a progress bar."""
     from patrolnav_mj.video.gl import select_backend
@@ -377,6 +449,7 @@ def demo(args: argparse.Namespace) -> int:
     return _exit_status(outcome(result.metrics), exit_zero=False)
 
 
+@creates_output_folder
 def sweep(args: argparse.Namespace) -> int:
     """``patrolnav sweep``: many rollouts, a Parquet dataset and its summary."""
     from patrolnav_mj.sweeps.sweep import run_sweep
