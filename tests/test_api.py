@@ -241,7 +241,7 @@ def test_summary_wraps_the_heading_and_says_seconds(capsys):
     out = capsys.readouterr().out
     theta = float(out.split("theta = ")[1].split(" rad")[0])
     assert -math.pi <= theta <= math.pi
-    assert main(["run", "paper-fig3", "-q", "--duration", "12"]) == 0
+    assert main(["run", "paper-fig3", "--duration", "12"]) == 0  # -q prints no metrics
     out = capsys.readouterr().out
     assert "sliding entered" in out and " s)" in out and "time units" not in out
 

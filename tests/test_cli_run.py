@@ -109,7 +109,7 @@ def test_run_mujoco_default_mode(tmp_path, capsys):
     # 3 s is too short to reach the path: a completed run, but exit status 7
     assert main([*argv, "-q"]) == 7
     assert "path not reached" in capsys.readouterr().err
-    assert main([*argv, "-q", "--exit-zero"]) == 0  # the metrics anyway
+    assert main([*argv, "--exit-zero"]) == 0  # the metrics anyway (-q would print none)
     data = np.loadtxt(csv_file, delimiter=",", skiprows=1)
     assert csv_file.read_text().startswith("t,x,y,theta,axle_x,axle_y,sigma,wheel_left,")
     assert data.shape == (1501, 12) and data[-1, 0] == pytest.approx(3.0)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from controllers.robots.kinematic_models import PointLift, UnicycleLift
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.filippov import HybridTrajectory, IntegratorOptions, simulate
@@ -19,6 +21,7 @@ from controllers.sim.metrics import (
     obstacle_entry,
     path_progress,
 )
+from controllers.sim.outcome import Outcome, outcome
 from controllers.support.errors import InputError
 
 MODELS = ("integrator", "unicycle")
@@ -26,12 +29,37 @@ MODELS = ("integrator", "unicycle")
 
 @dataclass(frozen=True)
 class KinematicRun:
-    """A finished kinematic run."""
+    """A finished kinematic run.
+
+    It has the accessors of a MuJoCo ``RolloutResult`` (``t``, ``positions``,
+    ``headings``, ``outcome``), read from :attr:`trajectory`, which keeps the rest
+    (``modes``, ``velocities``, ``events``, the dense output ``state_at``).
+    """
 
     problem: ResolvedScenario
     model: str
     trajectory: HybridTrajectory
     metrics: Metrics
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times ``(K,)`` (paper time units), ``trajectory.t``."""
+        return self.trajectory.t
+
+    @property
+    def positions(self) -> np.ndarray:
+        """The controlled point ``(K, 2)`` (path units), ``trajectory.positions``."""
+        return self.trajectory.positions
+
+    @property
+    def headings(self) -> np.ndarray:
+        """``(K,)`` rad: direction of motion (the unicycle's heading), ``trajectory.headings``."""
+        return self.trajectory.headings
+
+    @property
+    def outcome(self) -> Outcome:
+        """The verdict and exit status of the run (:func:`controllers.sim.outcome.outcome`)."""
+        return outcome(self.metrics)
 
 
 def run_kinematic(

@@ -6,7 +6,9 @@ time units (paper time units kinematically, seconds in MuJoCo).
 
 from __future__ import annotations
 
+import json
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
@@ -26,7 +28,9 @@ REACH_TOLERANCE = 0.01
 
 @dataclass(frozen=True)
 class Metrics:
-    """The metrics record; ``to_json()`` gives the documented keys (README, "Metrics").
+    """The metrics record; ``to_dict()`` gives the documented keys (README, "Metrics").
+
+    ``to_json_text()`` is that dict as the JSON text ``patrolnav run --json`` writes.
 
     ``None`` marks what a mode cannot know (e.g. ``contact_steps`` kinematically).
     ``entered_obstacle`` / ``first_entry_s`` / ``first_entry_obstacle``: whether, when
@@ -63,9 +67,26 @@ class Metrics:
     patrol_speed_expected: float | None = None
     rule: str | None = None
 
-    def to_json(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, object]:
         """JSON-ready dict (floats rounded to 12 significant digits, NaN/inf -> null)."""
         return {key: _clean(value) for key, value in asdict(self).items()}
+
+    def to_json_text(self, *, indent: int | None = 2) -> str:
+        """The JSON text of :meth:`to_dict` (what ``patrolnav run --json`` writes), no newline."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def to_json(self) -> dict[str, object]:
+        """Deprecated: the dict of :meth:`to_dict` (despite the name, not JSON text).
+
+        Use :meth:`to_dict` for the dict and :meth:`to_json_text` for the text.
+        """
+        warnings.warn(
+            "Metrics.to_json() returns a dict and is deprecated: use Metrics.to_dict() "
+            "(the dict) or Metrics.to_json_text() (the JSON text)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.to_dict()
 
     def summary(self) -> str:
         """A human-readable multi-line summary."""

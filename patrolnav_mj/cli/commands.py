@@ -224,9 +224,10 @@ def run(args: argparse.Namespace) -> int:
             kinematic_run = run_kinematic(problem, duration=args.duration, model=model)
         except SimulationError as error:
             metrics = failed_run_metrics(problem, "unstable", str(error))
-            print(metrics.summary())
+            if not args.quiet:
+                print(metrics.summary())
             if args.json:
-                write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
+                write_text_atomic(args.json, metrics.to_json_text() + "\n")
             return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
         metrics = kinematic_run.metrics
         header, columns = kinematic_channels(kinematic_run)
@@ -236,11 +237,12 @@ def run(args: argparse.Namespace) -> int:
         mujoco_run = rollout(problem, duration=args.duration, progress=not args.quiet)
         metrics = mujoco_run.metrics
         header, columns = mujoco_channels(mujoco_run)
-    print(metrics.summary())
+    if not args.quiet:  # -q: only errors and the failure line
+        print(metrics.summary())
     if args.csv:
         write_csv_atomic(args.csv, header, columns)
     if args.json:
-        write_text_atomic(args.json, json.dumps(metrics.to_json(), indent=2) + "\n")
+        write_text_atomic(args.json, metrics.to_json_text() + "\n")
     return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
 
 

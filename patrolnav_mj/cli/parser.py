@@ -176,7 +176,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="negative control: beta = 0 (the controller ignores the obstacles)",
     )
-    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="quiet: no progress bar and no metrics; only errors and a failed run's line",
+    )
     _add_outcome_options(run)
     run.set_defaults(handler=commands.run)
 
