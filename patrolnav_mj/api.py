@@ -5,8 +5,12 @@ built-in name (``"paper-fig4"``), the path of a TOML file (``str`` or
 ``Path``), TOML text, a dict shaped like the TOML file, a
 :class:`~controllers.scenario.config.Scenario`, or a resolved
 :class:`~controllers.scenario.config.ResolvedScenario`. Bad input raises
-:class:`controllers.support.errors.InputError` with the same one-line message the
-command line prints.
+:class:`controllers.support.errors.InputError` (a ``ValueError``), one line; a
+scenario's problem reads as the command line prints it, a bad argument is named as
+the function's own (``render(camera='drone'): ...``), never as a command-line flag.
+Every argument is checked before any work: ``duration`` is a real number of
+seconds in ``(0, 3600]`` (not a string, not a bool, not NaN), the frames that
+:func:`render` returns are bounded in memory (:data:`MAX_FRAME_BYTES`).
 
 Units: metres, seconds, radians; wheel speeds in rad/s.
 
@@ -27,7 +31,9 @@ OSMesa), before any function of it imports ``mujoco``.
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import os
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -52,6 +58,68 @@ default_backend()
 ScenarioLike = Scenario | ResolvedScenario | str | os.PathLike[str] | Mapping[str, Any]
 """Anything the API accepts as a scenario."""
 
+MAX_DURATION_S = 3600.0
+"""The longest run the API simulates (s, or paper time units kinematically), as the CLI."""
+
+MAX_FRAME_BYTES = 2 * 2**30
+"""The most memory :func:`render` fills with returned frames (bytes, 2 GiB: 77 s of
+640x480 at 30 fps); longer videos are streamed to a file (``output=``)."""
+
+MAX_DOCUMENT_DEPTH = 32
+"""How deeply a scenario dict may nest (a scenario file needs 3 levels)."""
+
+
+def _shown(value: object) -> str:
+    """``repr(value)``, cut to 40 characters."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _duration(value: object, function: str) -> float | None:
+    """``duration`` checked: ``None``, or a real number in ``(0, MAX_DURATION_S]``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(
+            f"{function}(duration={_shown(value)}): duration must be a number "
+            f"(simulated seconds), not {type(value).__name__}"
+        )
+    number = float(value)
+    if not 0 < number <= MAX_DURATION_S:  # NaN fails too
+        raise InputError(
+            f"{function}(duration={number!r}): duration must be in (0, {MAX_DURATION_S:g}] "
+            "simulated seconds"
+        )
+    return number
+
+
+def _flag(value: object, name: str, function: str) -> bool:
+    """A keyword that must be ``True`` or ``False`` (not 0, 1 or a string)."""
+    if not isinstance(value, bool):
+        raise InputError(f"{function}({name}={_shown(value)}): {name} must be True or False")
+    return value
+
+
+def _plain_document(document: Mapping[Any, Any]) -> None:
+    """A scenario dict's keys are strings at every level, and it nests at most 32 deep."""
+    pending: list[tuple[object, str, int]] = [(document, "", 1)]
+    while pending:
+        value, where, depth = pending.pop()
+        if depth > MAX_DOCUMENT_DEPTH:
+            raise InputError(
+                f"scenario dict: nested more than {MAX_DOCUMENT_DEPTH} levels deep at {where}"
+            )
+        if isinstance(value, Mapping):
+            for key, item in value.items():
+                if not isinstance(key, str):
+                    raise InputError(
+                        f"scenario dict: keys must be strings, got {_shown(key)} "
+                        f"({type(key).__name__}) at {where or 'the top level'}"
+                    )
+                pending.append((item, f"{where}.{key}" if where else key, depth + 1))
+        elif isinstance(value, list | tuple):
+            pending.extend((item, f"{where}[{i}]", depth + 1) for i, item in enumerate(value))
+
 
 def scenario(source: ScenarioLike) -> Scenario:
     """The :class:`Scenario` of any accepted form (parsed and type-checked, not validated).
@@ -66,6 +134,7 @@ def scenario(source: ScenarioLike) -> Scenario:
     if isinstance(source, Scenario):
         return source
     if isinstance(source, Mapping):
+        _plain_document(source)
         return scenario_from_document(dict(source), source="<dict>")
     if isinstance(source, os.PathLike):
         return load_scenario(os.fspath(source))
@@ -92,6 +161,8 @@ def validate(
     """
     from patrolnav_mj.scenarios.validation import validated_problem
 
+    if avoidance is not None:
+        _flag(avoidance, "avoidance", "validate")
     if isinstance(source, ResolvedScenario) and rule is None and avoidance is None:
         return source
     config = scenario(source)
@@ -117,6 +188,9 @@ def rollout(
       record_states: also keep ``qpos``/``qvel`` (``(K, nq)``, ``(K, nv)``) for rendering.
       progress: a progress bar on stderr.
 
+    Raises:
+      InputError: a bad scenario, or a bad argument (named: ``rollout(duration=-1.0): ...``).
+
     Returns:
       :class:`patrolnav_mj.mujoco.rollout.RolloutResult`: ``t (K,)`` s, ``positions (K, 2)``
       (the controlled point, m), ``headings (K,)`` rad, ``pose (K, 3)`` (axle centre and
@@ -124,14 +198,13 @@ def rollout(
       ``contacts`` (time, robot geom, obstacle geom, distance), ``metrics`` and
       ``outcome`` (the verdict and exit status of the command line).
     """
+    seconds = _duration(duration, "rollout")
+    record = _flag(record_states, "record_states", "rollout")
+    bar = _flag(progress, "progress", "rollout")
+    problem = validate(source, rule=rule)
     from patrolnav_mj.mujoco.rollout import rollout as simulate
 
-    return simulate(
-        validate(source, rule=rule),
-        duration=duration,
-        record_states=record_states,
-        progress=progress,
-    )
+    return simulate(problem, duration=seconds, record_states=record, progress=bar)
 
 
 def kinematic(
@@ -150,14 +223,23 @@ def kinematic(
         feedback linearization).
       rule: override the switching rule.
 
+    Raises:
+      InputError: a bad scenario, or a bad argument (named).
+
     Returns:
-      :class:`controllers.sim.kinematic.KinematicRun`; its ``trajectory`` has ``t (K,)``,
-      ``positions (K, 2)``, ``modes (K,)``, ``velocities (K, 2)`` and a dense output
-      ``state_at(times)``; ``metrics`` as for :func:`rollout`.
+      :class:`controllers.sim.kinematic.KinematicRun`: ``t (K,)``, ``positions (K, 2)``,
+      ``headings (K,)``, ``metrics`` and ``outcome`` as for :func:`rollout`; its
+      ``trajectory`` also has ``modes (K,)``, ``velocities (K, 2)`` and a dense output
+      ``state_at(times)``.
     """
+    seconds = _duration(duration, "kinematic")
+    if model not in ("integrator", "unicycle"):
+        raise InputError(
+            f"kinematic(model={_shown(model)}): model must be 'integrator' or 'unicycle'"
+        )
     from controllers.sim.kinematic import run_kinematic
 
-    return run_kinematic(validate(source, rule=rule), duration=duration, model=model)
+    return run_kinematic(validate(source, rule=rule), duration=seconds, model=model)
 
 
 def render(
@@ -189,6 +271,11 @@ def render(
       inset: with the overview, a close-up of the robot in a free corner.
       legend: the caption bar (time, speed, what the controller does) and the legend.
 
+    Raises:
+      InputError: a bad scenario or argument (named: ``render(camera='drone'): ...``),
+        returned frames beyond :data:`MAX_FRAME_BYTES` (checked before any work), or
+        :class:`patrolnav_mj.video.gl.RenderError` (no OpenGL context).
+
     Returns:
       The path written, or the frames.
     """
@@ -199,29 +286,66 @@ def render(
     select_backend()
     from patrolnav_mj.mujoco.rollout import RolloutResult
     from patrolnav_mj.mujoco.rollout import rollout as simulate
-    from patrolnav_mj.scenarios.render_settings import settings_from_scenario
+    from patrolnav_mj.scenarios.render_settings import (
+        render_problem,
+        settings_from_scenario,
+        video_target,
+    )
     from patrolnav_mj.video.frames import FrameRenderer, RecordedRun, frame_steps
     from patrolnav_mj.video.render import render_video
 
+    seconds = _duration(duration, "render")
+    for name, value in (("inset", inset), ("legend", legend)):
+        _flag(value, name, "render")
     if isinstance(source, RolloutResult):
-        result = source
-        if result.problem is None:
-            raise InputError("this rollout does not carry its scenario: render the scenario")
-        problem = result.problem
+        if seconds is not None:
+            raise InputError(
+                "render(duration=...): a rollout has its own duration; pass the scenario "
+                "to render another"
+            )
+        if source.problem is None:
+            raise InputError("render(source): this rollout does not carry its scenario")
+        if source.qpos is None:
+            raise InputError(
+                "render(source): this rollout was made without record_states=True; "
+                "rollout(..., record_states=True) keeps what rendering needs"
+            )
+        problem = source.problem
     else:
         problem = validate(source)
-        result = simulate(problem, duration=duration, record_states=True)
-    settings = settings_from_scenario(
-        problem,
-        width=width,
-        height=height,
-        fps=fps,
-        camera=camera,
-        inset=inset,
-        legend=legend,
+    defaults = problem.scenario.render
+    chosen = {
+        "width": defaults.width if width is None else width,
+        "height": defaults.height if height is None else height,
+        "fps": defaults.fps if fps is None else fps,
+        "camera": defaults.camera if camera is None else camera,
+    }
+    wrong = render_problem(*chosen.values(), key="")
+    if wrong is not None:
+        name = wrong.split(" ", 1)[0].rstrip(":")
+        raise InputError(f"render({name}={_shown(chosen.get(name))}): {wrong}")
+    target = None if output is None else video_target(output)
+    settings = settings_from_scenario(problem, inset=inset, legend=legend, **chosen)
+    if target is None:
+        if isinstance(source, RolloutResult):
+            count = len(frame_steps(source.t, settings.fps))
+        else:
+            count = max(1, round((seconds or problem.scenario.duration_s) * settings.fps))
+        size = count * settings.width * settings.height * 3
+        if size > MAX_FRAME_BYTES:
+            raise InputError(
+                f"render(duration={seconds or problem.scenario.duration_s:g}, fps={settings.fps},"
+                f" {settings.width}x{settings.height}): {count} frames would hold "
+                f"{size / 2**30:.3g} GiB in memory, more than the {MAX_FRAME_BYTES / 2**30:g} GiB "
+                "allowed; pass output='video.mp4' (streamed to the file) or shorten the video"
+            )
+    result = (
+        source
+        if isinstance(source, RolloutResult)
+        else simulate(problem, duration=seconds, record_states=True)
     )
-    if output is not None:
-        return render_video(problem, Path(output), settings, rollout_result=result).path
+    if target is not None:
+        return render_video(problem, target, settings, rollout_result=result).path
     run = RecordedRun.of(problem, result)
     renderer = FrameRenderer(run, settings)
     try:
@@ -273,11 +397,28 @@ def assert_safe(
       result: a :class:`~patrolnav_mj.mujoco.rollout.RolloutResult`, a
         :class:`~controllers.sim.kinematic.KinematicRun` or their ``metrics``.
       require_path: also fail a run that did not reach or patrol the path.
+
+    Raises:
+      AssertionError: the run was not safe (the message above).
+      InputError: ``result`` is not a run or its metrics (named).
     """
+    from controllers.sim.kinematic import KinematicRun
     from controllers.sim.metrics import Metrics
     from controllers.sim.outcome import outcome
 
-    metrics = result if isinstance(result, Metrics) else result.metrics
+    _flag(require_path, "require_path", "assert_safe")
+    # a RolloutResult exists only once its module is imported: recognised without importing mujoco
+    simulated = sys.modules.get("patrolnav_mj.mujoco.rollout")
+    runs = (KinematicRun,) if simulated is None else (KinematicRun, simulated.RolloutResult)
+    if isinstance(result, Metrics):
+        metrics = result
+    elif isinstance(result, runs):
+        metrics = result.metrics
+    else:
+        raise InputError(
+            f"assert_safe(result={_shown(result)}): expected a RolloutResult, a KinematicRun "
+            f"or their metrics, not {type(result).__name__}"
+        )
     verdict = outcome(metrics)
     lenient = {"path not reached", "not patrolling"}
     if verdict.ok or (not require_path and verdict.name in lenient):

@@ -11,7 +11,12 @@ wherever patrolnav is installed. It gives:
   require_path=True, kinematic=False)``: the scenario is run before the test's
   body, which fails with a readable message (the first contact's time, the geoms,
   the clearance, the entry into a ``W_i``) when the run was not safe; the body
-  gets the finished run as the ``patrolnav_run`` fixture.
+  gets the finished run as the ``patrolnav_run`` fixture. ``rule=`` overrides the
+  switching rule, ``model=`` the kinematic model (with ``kinematic=True``).
+
+A marker with a bad argument (an unknown keyword, ``duration=-5``, ``kinematic="yes"``)
+or a scenario the checks refuse makes the test an error, with one line naming the
+argument (``patrolnav_scenario(duration=-5): ...``), before anything is simulated.
 """
 
 from __future__ import annotations
@@ -20,6 +25,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
+MARKER_KEYWORDS = ("duration", "require_path", "kinematic", "rule", "model")
+"""The keyword arguments of ``@pytest.mark.patrolnav_scenario``."""
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -81,12 +89,13 @@ def patrolnav_run(request: pytest.FixtureRequest, patrolnav: PatrolnavHelper) ->
     marker = request.node.get_closest_marker("patrolnav_scenario")
     if marker is None:
         return None
-    if not marker.args:
-        raise pytest.UsageError("patrolnav_scenario needs a scenario: patrolnav_scenario(FILE)")
-    options = dict(marker.kwargs)
-    require_path = options.pop("require_path", True)
-    kinematic = options.pop("kinematic", False)
-    run = (patrolnav.kinematic if kinematic else patrolnav.rollout)(marker.args[0], **options)
+    scenario, options, require_path, kinematic = _marker_arguments(marker)
+    from controllers.support.errors import InputError
+
+    try:
+        run = (patrolnav.kinematic if kinematic else patrolnav.rollout)(scenario, **options)
+    except InputError as error:  # the API names the argument; say it was the marker's
+        pytest.fail(f"{_shown(marker)}: {error}", pytrace=False)
     try:
         patrolnav.assert_safe(run, require_path=require_path)
     except AssertionError as error:
@@ -95,6 +104,47 @@ def patrolnav_run(request: pytest.FixtureRequest, patrolnav: PatrolnavHelper) ->
 
 
 _UNSAFE = pytest.StashKey[str]()
+
+
+def _shown(marker: pytest.Mark) -> str:
+    """The marker as written: ``patrolnav_scenario('x.toml', duration=-5)``."""
+    arguments = [repr(a) for a in marker.args] + [f"{k}={v!r}" for k, v in marker.kwargs.items()]
+    text = ", ".join(arguments)
+    return f"patrolnav_scenario({text if len(text) <= 80 else text[:77] + '...'})"
+
+
+def _marker_arguments(marker: pytest.Mark) -> tuple[Any, dict[str, Any], bool, bool]:
+    """``(scenario, API keywords, require_path, kinematic)`` of a marker, checked.
+
+    Fails the test (one line naming the argument) for a missing or extra positional
+    argument, an unknown keyword, a ``require_path`` or ``kinematic`` that is not a
+    bool, and ``model`` without ``kinematic=True``; the values the API takes
+    (``duration``, ``rule``, ``model``) are checked by the API itself.
+    """
+    shown = _shown(marker)
+    if len(marker.args) != 1:
+        pytest.fail(
+            f"{shown}: takes one scenario (a file, a built-in name, TOML text or a dict), "
+            f"got {len(marker.args)} positional arguments",
+            pytrace=False,
+        )
+    unknown = [key for key in marker.kwargs if key not in MARKER_KEYWORDS]
+    if unknown:
+        pytest.fail(
+            f"{shown}: unknown argument {unknown[0]!r} (allowed: {', '.join(MARKER_KEYWORDS)})",
+            pytrace=False,
+        )
+    options = dict(marker.kwargs)
+    require_path = options.pop("require_path", True)
+    kinematic = options.pop("kinematic", False)
+    for name, value in (("require_path", require_path), ("kinematic", kinematic)):
+        if not isinstance(value, bool):
+            pytest.fail(f"{shown}: {name} must be True or False, got {value!r}", pytrace=False)
+    if "model" in options and not kinematic:
+        pytest.fail(
+            f"{shown}: model chooses the kinematic model: add kinematic=True", pytrace=False
+        )
+    return marker.args[0], options, require_path, kinematic
 
 
 @pytest.hookimpl(tryfirst=True)
