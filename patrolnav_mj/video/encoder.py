@@ -28,6 +28,12 @@ ENCODER_ARGS = ["-preset", "ultrafast", "-threads", "1"]
 """x264's cheapest preset on one thread: the encoder competes with the software
 rasteriser for the same cores, so its CPU time is rendering time lost."""
 
+DETERMINISTIC_ARGS = ["-map_metadata", "-1", "-fflags", "+bitexact", "-flags:v", "+bitexact"]
+"""Output options that make the file a function of the frames alone: no metadata
+copied, no muxer or encoder version tag (``bitexact``). With ``-threads 1`` x264 is
+deterministic, so the same frames give the same bytes (a re-rendered tracked video,
+``make demo``'s ``videos/paper-fig4.mp4``, leaves a clone clean; tested)."""
+
 
 class EncoderError(RenderError):
     """The video encoder (ffmpeg) failed; the message is its last line (one line, exit 2)."""
@@ -52,7 +58,7 @@ class FfmpegWriter:
             "-f", "rawvideo", "-vcodec", "rawvideo", "-pix_fmt", "rgb24",
             "-s", f"{settings.width}x{settings.height}", "-r", f"{settings.fps}", "-i", "-",
             "-an", "-vcodec", "h264", "-pix_fmt", "yuv420p", "-vb", "0", "-crf", f"{ENCODER_CRF}",
-            *ENCODER_ARGS, "-y", str(self.path),
+            *ENCODER_ARGS, *DETERMINISTIC_ARGS, "-y", str(self.path),
         ]  # fmt: skip
         # ffmpeg's messages: a file without a name, so nothing is left behind
         self._log = tempfile.TemporaryFile()  # noqa: SIM115 (closed by close/abort)

@@ -31,7 +31,7 @@ import numpy as np
 from patrolnav_mj.scenarios.render_settings import RenderSettings
 from patrolnav_mj.support import signals
 from patrolnav_mj.support.progress import progress_bar
-from patrolnav_mj.video.encoder import video_writer
+from patrolnav_mj.video.encoder import DETERMINISTIC_ARGS, video_writer
 from patrolnav_mj.video.frames import FrameRenderer, RecordedRun
 from patrolnav_mj.video.gl import RenderError
 
@@ -93,7 +93,8 @@ def concatenate(segments: list[Path], output: Path) -> None:
     listing.write_text("".join(f"file '{s.resolve()}'\n" for s in segments))
     command = [
         imageio_ffmpeg.get_ffmpeg_exe(), "-loglevel", "error", "-y", "-f", "concat",
-        "-safe", "0", "-i", str(listing), "-c", "copy", "-f", "mp4", str(output),
+        "-safe", "0", "-i", str(listing), "-c", "copy", *DETERMINISTIC_ARGS[:4], "-f", "mp4",
+        str(output),
     ]  # fmt: skip
     try:
         subprocess.run(command, check=True, capture_output=True, start_new_session=True)
