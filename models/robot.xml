@@ -59,14 +59,24 @@
       <body name="left_wheel" pos="0 0.1 0">
         <joint name="left_wheel_hinge" class="wheel"/>
         <geom name="left_wheel_tyre" class="wheel"/>
-        <geom name="left_wheel_visual" class="visual" type="cylinder" size="0.04 0.0125"
-          zaxis="0 1 0" rgba="0.12 0.12 0.12 1"/>
+        <!-- what the eye sees: a tyre 4 cm wide whose outer 1.5 cm stick out of the
+          chassis (inside the 2 cm margin kept from obstacles) and a light spoke that shows it
+          turn; visual only (no contact, no mass: the tyre above is what is simulated) -->
+        <geom name="left_wheel_visual" class="visual" type="cylinder" size="0.04 0.02"
+          pos="0 0.015 0" zaxis="0 1 0" rgba="0.12 0.12 0.12 1"/>
+        <geom name="left_wheel_spoke" class="visual" type="box" size="0.032 0.002 0.006"
+          pos="0 0.0355 0" rgba="0.78 0.8 0.84 1"/>
       </body>
       <body name="right_wheel" pos="0 -0.1 0">
         <joint name="right_wheel_hinge" class="wheel"/>
         <geom name="right_wheel_tyre" class="wheel"/>
-        <geom name="right_wheel_visual" class="visual" type="cylinder" size="0.04 0.0125"
-          zaxis="0 1 0" rgba="0.12 0.12 0.12 1"/>
+        <!-- what the eye sees: a tyre 4 cm wide whose outer 1.5 cm stick out of the
+          chassis (inside the 2 cm margin kept from obstacles) and a light spoke that shows it
+          turn; visual only (no contact, no mass: the tyre above is what is simulated) -->
+        <geom name="right_wheel_visual" class="visual" type="cylinder" size="0.04 0.02"
+          pos="0 -0.015 0" zaxis="0 1 0" rgba="0.12 0.12 0.12 1"/>
+        <geom name="right_wheel_spoke" class="visual" type="box" size="0.032 0.002 0.006"
+          pos="0 -0.0355 0" rgba="0.78 0.8 0.84 1"/>
       </body>
     </body>
   </worldbody>
