@@ -110,7 +110,8 @@ def _family(count: int, duration: float) -> tuple[Any, list[Any]]:
     from patrolnav_mj.sweeps.spec import parse_spec
 
     spec = parse_spec(FAMILY.format(samples=3 * count, duration=duration))
-    runs, problems = [], []
+    runs: list[Any] = []
+    problems: list[Any] = []
     for run in expand(spec).runs:
         if len(runs) == count:
             break
@@ -122,7 +123,7 @@ def _family(count: int, duration: float) -> tuple[Any, list[Any]]:
             continue
         hashed = canonical_hash(run.scenario, spec.variant)
         runs.append(dataclasses.replace(run, index=len(runs), scenario_hash=hashed))
-    return Plan(spec, tuple(runs), ()), problems
+    return Plan.of_runs(spec, tuple(runs), ()), problems
 
 
 def _timed(function: Callable[[], int]) -> tuple[float, int]:
@@ -151,7 +152,7 @@ def run(quick: bool) -> str:
     plan, problems = _family(count, duration)
     scenes = [run.scenario for run in plan.runs]
     step_library()  # built once per machine, outside the timings
-    rows: list[tuple[str, str, str, str]] = []
+    rows: list[tuple[str, ...]] = []
     today_rate: list[float] = []
 
     def steps_of(row: dict[str, Any]) -> int:
@@ -178,7 +179,7 @@ def run(quick: bool) -> str:
             collected: list[dict[str, Any]] = []
             run_local(
                 which,
-                list(range(len(which.chunks()))),
+                list(range(which.chunk_count)),
                 lambda _, chunk_rows: collected.extend(chunk_rows),
                 workers=workers,
                 backend=backend,
@@ -209,7 +210,7 @@ def run(quick: bool) -> str:
                 try:
                     run_ray(
                         plan,
-                        list(range(len(plan.chunks()))),
+                        list(range(plan.chunk_count)),
                         lambda _, chunk_rows: collected.extend(chunk_rows),
                         progress=False,
                     )
@@ -233,7 +234,7 @@ def run(quick: bool) -> str:
     built = [lean_scene(problem) for problem in problems]
     for problem in problems:
         native_controller(python_controller(problem))
-    physics_rows: list[tuple[str, str, str]] = []
+    physics_rows: list[tuple[str, ...]] = []
     physics: dict[str, float] = {}
     loops = (("rollout, step-by-step loop", "python"), ("rollout, chunked C loop", "auto"))
     for name, loop in loops:

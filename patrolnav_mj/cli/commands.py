@@ -465,6 +465,7 @@ def sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         address=args.address,
         progress=not args.quiet,
+        repair=args.repair,
     )
     print(report.text, end="")
     print(f"dataset: {report.folder} ({report.summary['runs']} rows; summary.md, summary.png)")

@@ -286,14 +286,21 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog=(
             "exit status: 0 when every run completed (whatever their outcomes: see the "
-            "summary); 2 a bad spec or option, nothing written; 130 Ctrl-C (complete part "
-            "files are kept: rerun with --resume)."
+            "summary); 2 a bad spec or option, a damaged part, a folder another sweep is "
+            "writing, or an output that cannot be written (disk full): nothing half-written; "
+            "130 Ctrl-C (complete part files are kept: rerun with --resume)."
         ),
     )
     sweep.add_argument("spec", metavar="SPEC.toml", help="the sweep specification")
     sweep.add_argument("-o", "--output", required=True, metavar="DIR", help="the dataset folder")
     sweep.add_argument(
         "--resume", action="store_true", help="continue DIR: skip the chunks already written"
+    )
+    sweep.add_argument(
+        "--repair",
+        action="store_true",
+        help="with --resume: rerun the chunks whose part files do not match their SHA-256 "
+        "in DIR/parts.sha256 (else such a part is refused by name)",
     )
     sweep.add_argument("--kinematic", action="store_true", help="kinematic model instead of MuJoCo")
     sweep.add_argument(

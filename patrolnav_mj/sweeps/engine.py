@@ -113,9 +113,18 @@ def simulate(problem: Any, spec: SweepSpec) -> Metrics:
     return rollout(problem, scene=lean_scene(problem)).metrics
 
 
-def run_chunk(runs: tuple[Run, ...], spec: SweepSpec) -> list[dict[str, Any]]:
-    """The rows of a chunk of runs, one after the other (a process or Ray task)."""
-    return [run_one(run, spec) for run in runs]
+def run_index(plan: Plan, index: int) -> dict[str, Any]:
+    """Expand run ``index`` of ``plan`` and run it: its row (a thread's task)."""
+    return run_one(plan.run(index), plan.spec)
+
+
+def run_chunk(plan: Plan, chunk: int) -> list[dict[str, Any]]:
+    """Expand chunk ``chunk`` of ``plan`` here and run it: its rows in run order.
+
+    The task of a worker process or of Ray: the expansion (generated obstacles, the
+    scenario hash) happens in the worker, chunk by chunk, not before the sweep starts.
+    """
+    return [run_one(plan.run(index), plan.spec) for index in plan.chunk_range(chunk)]
 
 
 @dataclass
@@ -174,7 +183,7 @@ def run_local(
     """Run the ``pending`` chunks of ``plan`` on this machine; ``write(chunk, rows)`` each.
 
     Args:
-      plan: the expanded sweep.
+      plan: the sweep (its runs are expanded in the workers, chunk by chunk).
       pending: the chunk numbers to run (the others are done).
       write: called in this thread, once per finished chunk, with its rows in run order.
       workers: threads or processes.
@@ -182,8 +191,7 @@ def run_local(
         process pool).
       progress: a progress bar on stderr.
     """
-    chunks = plan.chunks()
-    total = sum(len(chunks[c]) for c in pending)
+    total = sum(len(plan.chunk_range(c)) for c in pending)
     state = Progress(total=total, started=time.perf_counter())
     bar = progress_bar(total, enabled=progress)
     try:
@@ -216,24 +224,22 @@ def _run_threads(
 ) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
-    chunks = plan.chunks()
-    spec = plan.spec
     rows: dict[int, list[dict[str, Any]]] = {chunk: [] for chunk in pending}
-    queue = [(chunk, run) for chunk in pending for run in chunks[chunk]]
+    queue = ((chunk, index) for chunk in pending for index in plan.chunk_range(chunk))
     in_flight: dict[Future[dict[str, Any]], int] = {}
-    position = 0
     with _pool(ThreadPoolExecutor(max_workers=workers, thread_name_prefix="sweep")) as pool:
-        while position < len(queue) or in_flight:
-            while position < len(queue) and len(in_flight) < 2 * workers:
-                chunk, run = queue[position]
-                in_flight[pool.submit(run_one, run, spec)] = chunk
-                position += 1
+        following = next(queue, None)
+        while following is not None or in_flight:
+            while following is not None and len(in_flight) < 2 * workers:
+                chunk, index = following
+                in_flight[pool.submit(run_index, plan, index)] = chunk
+                following = next(queue, None)
             finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             for future in finished:
                 chunk = in_flight.pop(future)
                 rows[chunk].append(future.result())
                 _count(state, bar, 1)
-                if len(rows[chunk]) == len(chunks[chunk]):
+                if len(rows[chunk]) == len(plan.chunk_range(chunk)):
                     write(chunk, rows.pop(chunk))
 
 
@@ -248,13 +254,12 @@ def _run_processes(
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    chunks = plan.chunks()
     context = multiprocessing.get_context("forkserver")
     executor = ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_ignore_interrupts
+        max_workers=workers, mp_context=context, initializer=_worker_start, initargs=(plan,)
     )
     with _pool(executor) as pool:
-        futures = {pool.submit(run_chunk, chunks[chunk], plan.spec): chunk for chunk in pending}
+        futures = {pool.submit(_worker_chunk, chunk): chunk for chunk in pending}
         remaining = set(futures)
         try:
             while remaining:
@@ -262,7 +267,7 @@ def _run_processes(
                 for future in finished:
                     chunk = futures[future]
                     write(chunk, future.result())
-                    _count(state, bar, len(chunks[chunk]))
+                    _count(state, bar, len(plan.chunk_range(chunk)))
         except KeyboardInterrupt:
             # the chunks not started are cancelled; the running ones finish and are kept
             for future in remaining:
@@ -274,15 +279,27 @@ def _run_processes(
             raise
 
 
-def _ignore_interrupts() -> None:
-    """In a worker process: leave Ctrl-C to the parent (a terminal sends it to the group).
+_WORKER_PLAN: list[Plan] = []
+"""In a worker process: the sweep's plan, received once by :func:`_worker_start`."""
 
-    The parent cancels the chunks not started and waits for the running ones, so the
-    part files stay whole.
+
+def _worker_start(plan: Plan) -> None:
+    """A worker process's initializer: keep the plan, and leave Ctrl-C to the parent.
+
+    The plan (the spec, the base scenario and its path samples) comes once per worker, so
+    a task is a chunk number. A terminal sends Ctrl-C to the whole group: the parent
+    cancels the chunks not started and waits for the running ones, so the part files
+    stay whole.
     """
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _WORKER_PLAN[:] = [plan]
+
+
+def _worker_chunk(chunk: int) -> list[dict[str, Any]]:
+    """In a worker process: expand and run chunk ``chunk`` of the plan it was given."""
+    return run_chunk(_WORKER_PLAN[0], chunk)
 
 
 def _count(state: Progress, bar: Any, runs: int) -> None:

@@ -1,7 +1,9 @@
-"""Expand a sweep specification into its runs, deterministically in the seed.
+"""Expand a sweep specification into its runs, deterministically in the seed, on demand.
 
-Run ``i`` is grid point ``i // samples`` (the grid axes in file order, the last
-varying fastest) and random draw ``i % samples``; its random values come from
+:func:`expand` validates the base scenario once and returns a :class:`Plan`; a run is
+made only when asked for (:meth:`Plan.run`), so each worker expands its own chunk and a
+sweep starts at once. Run ``i`` is grid point ``i // samples`` (the grid axes in file
+order, the last varying fastest) and random draw ``i % samples``; its random values come from
 ``numpy.random.default_rng(SeedSequence([seed, i]))`` alone, so a run does not
 depend on the chunking, the order or the machine that expands it. Generated
 obstacles are placed by rejection, like
@@ -18,9 +20,10 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -63,17 +66,90 @@ class Run:
 
 @dataclass(frozen=True)
 class Plan:
-    """An expanded sweep: the spec, the base scenario and every run's scenario."""
+    """A sweep's runs, expanded on demand: run ``i`` is :meth:`run` ``(i)``, a pure function.
+
+    Nothing is expanded when a plan is made (beyond the base scenario's validation, once):
+    a worker expands the runs of its own chunk (:meth:`chunk_runs`), so a sweep starts at
+    once, and ``--resume`` expands only the chunks it runs. ``fixed`` holds runs given
+    ahead (a folder of scenario files, or a benchmark's hand-picked runs) instead.
+
+    Attributes:
+      spec: the sweep specification.
+      base: the base scenario with the spec's duration (``None`` with ``fixed`` runs).
+      path_samples: the base path's certified samples, shape ``(N, 2)`` (m); obstacles are
+        placed at least ``path_clearance`` from them.
+      param_keys: the parameter columns, in order (the same for every run).
+      total: the number of runs.
+      fixed: the runs, when given ahead (else empty).
+    """
 
     spec: SweepSpec
-    runs: tuple[Run, ...]
+    base: Scenario | None
+    path_samples: np.ndarray
     param_keys: tuple[str, ...]
-    """The parameter columns, in order (the same for every run)."""
+    total: int
+    fixed: tuple[Run, ...] = ()
 
-    def chunks(self) -> list[tuple[Run, ...]]:
-        """The runs cut into chunks of ``spec.chunk_size`` (one part file each)."""
+    @classmethod
+    def of_runs(cls, spec: SweepSpec, runs: tuple[Run, ...], param_keys: tuple[str, ...]) -> Plan:
+        """A plan of runs given ahead (their ``index`` must be their position)."""
+        return cls(spec, None, np.zeros((0, 2)), param_keys, len(runs), runs)
+
+    def run(self, index: int) -> Run:
+        """Run ``index`` (0-based): deterministic in the seed and ``index`` alone."""
+        if not 0 <= index < self.total:
+            raise IndexError(f"run {index} of a sweep of {self.total} runs")
+        if self.fixed:
+            return self.fixed[index]
+        assert self.base is not None
+        spec = self.spec
+        point = _grid_point(spec.grid_axes(), index // spec.samples)
+        rng = np.random.default_rng(np.random.SeedSequence([spec.seed, index]))
+        return _make_run(spec, self.base, self.path_samples, index, point, rng, self.param_keys)
+
+    @property
+    def runs(self) -> Runs:
+        """Every run, as a lazy sequence (each expanded when read)."""
+        return Runs(self)
+
+    @property
+    def chunk_count(self) -> int:
+        """The number of chunks of ``spec.chunk_size`` runs (one part file each)."""
+        return -(-self.total // self.spec.chunk_size)
+
+    def chunk_range(self, chunk: int) -> range:
+        """The run indices of chunk ``chunk``."""
         size = self.spec.chunk_size
-        return [self.runs[k : k + size] for k in range(0, len(self.runs), size)]
+        return range(chunk * size, min(self.total, (chunk + 1) * size))
+
+    def chunk_runs(self, chunk: int) -> tuple[Run, ...]:
+        """The runs of chunk ``chunk``, expanded now."""
+        return tuple(self.run(index) for index in self.chunk_range(chunk))
+
+
+class Runs(Sequence[Run]):
+    """The runs of a :class:`Plan` as a sequence; each run is expanded when read."""
+
+    def __init__(self, plan: Plan) -> None:
+        self.plan = plan
+
+    def __len__(self) -> int:
+        return self.plan.total
+
+    @overload
+    def __getitem__(self, item: int) -> Run: ...
+
+    @overload
+    def __getitem__(self, item: slice) -> tuple[Run, ...]: ...
+
+    def __getitem__(self, item: int | slice) -> Run | tuple[Run, ...]:
+        if isinstance(item, slice):
+            return tuple(self.plan.run(i) for i in range(*item.indices(self.plan.total)))
+        index = item + self.plan.total if item < 0 else item
+        return self.plan.run(index)
+
+    def __iter__(self) -> Iterator[Run]:
+        return (self.plan.run(index) for index in range(self.plan.total))
 
 
 def canonical_hash(scenario: Scenario, variant: str = "mujoco") -> str:
@@ -100,13 +176,24 @@ def load_base(spec: SweepSpec) -> Scenario:
         raise SweepSpecError(f"{spec.source}: base: {error}") from None
 
 
-def expand(spec: SweepSpec) -> Plan:
-    """Every run of the sweep (deterministic in ``spec.seed``).
+PROBE_ATTEMPTS = 20_000
+"""The placement attempts (all runs together) the feasibility probe may spend (a work budget).
 
-    The base scenario is validated first (every check of ``patrolnav validate``); a
-    base that fails is a :class:`SweepSpecError`. A run whose generated scenario
-    cannot be built (obstacles that do not fit) carries the reason instead; it is
-    recorded as an ``invalid`` row.
+Before a sweep with generated obstacles starts, :func:`probe_placement` expands runs 0, 1,
+... until one places all its obstacles; if none does within this many attempts, the spec
+is refused in one line (its obstacles do not fit), before anything is written."""
+
+PROBE_RUNS = 16
+"""The most runs the feasibility probe expands."""
+
+
+def expand(spec: SweepSpec) -> Plan:
+    """The sweep's plan: every run, expanded on demand (deterministic in ``spec.seed``).
+
+    The base scenario is validated here, once (every check of ``patrolnav validate``); a
+    base that fails is a :class:`SweepSpecError`. No run is expanded: :meth:`Plan.run`
+    makes run ``i``. A run whose generated scenario cannot be built (obstacles that do
+    not fit) carries the reason instead; it is recorded as an ``invalid`` row.
     """
     if spec.scenarios is not None:
         return _expand_folder(spec)
@@ -122,18 +209,68 @@ def expand(spec: SweepSpec) -> Plan:
         except InputError as error:
             raise SweepSpecError(str(error)) from None
         samples = problem.path_samples if problem.path_samples is not None else samples
-    grids = spec.grid_axes()
     keys = [*spec.axes]
     if spec.obstacles is not None:
         keys += [f"obstacles.{key}" for key in spec.obstacles.values]
     keys.append("obstacles.count_placed")
-    runs = []
-    total = spec.grid_size * spec.samples
-    for index in range(total):
-        point = _grid_point(grids, index // spec.samples)
+    return Plan(spec, base, np.asarray(samples, float), tuple(keys), spec.grid_size * spec.samples)
+
+
+def probe_placement(plan: Plan, budget: int = PROBE_ATTEMPTS) -> None:
+    """Refuse (one line) a spec whose generated obstacles cannot be placed.
+
+    Expands runs 0, 1, ... (at most :data:`PROBE_RUNS`) with ``budget`` placement attempts
+    in all, and returns at the first run that places every obstacle. The work is counted
+    in attempts, not seconds: ``attempts = 100000`` with obstacles that cannot fit ends
+    after ``budget`` attempts, whatever the machine.
+
+    Raises:
+      SweepSpecError: no probed run placed its obstacles within the budget.
+    """
+    spec = plan.spec
+    if plan.fixed or spec.obstacles is None or plan.total == 0:
+        return
+    assert plan.base is not None
+    counter = _Attempts(budget)
+    tried = 0
+    last = ""
+    for index in range(min(plan.total, PROBE_RUNS)):
+        point = _grid_point(spec.grid_axes(), index // spec.samples)
         rng = np.random.default_rng(np.random.SeedSequence([spec.seed, index]))
-        runs.append(_make_run(spec, base, samples, index, point, rng, keys))
-    return Plan(spec, tuple(runs), tuple(keys))
+        try:
+            run = _make_run(
+                spec, plan.base, plan.path_samples, index, point, rng, plan.param_keys, counter
+            )
+        except _BudgetSpentError:
+            break
+        tried += 1
+        if run.error == "":
+            return
+        last = run.error
+    what = f"runs 0-{tried - 1} each failed: {last}" if tried else "run 0 did not finish"
+    raise SweepSpecError(
+        f"{spec.source}: obstacles: the generated obstacles cannot be placed: {what}; "
+        f"{counter.used} placement attempts spent (the probe's budget is {budget}); make "
+        "them smaller or fewer, the distances wider, or path_clearance smaller"
+    )
+
+
+class _BudgetSpentError(Exception):
+    """The probe's attempts are spent."""
+
+
+class _Attempts:
+    """Counts placement attempts against a budget (``None``: unbounded)."""
+
+    def __init__(self, budget: int | None) -> None:
+        self.budget = budget
+        self.used = 0
+
+    def spend(self) -> None:
+        self.used += 1
+        if self.budget is not None and self.used > self.budget:
+            self.used = self.budget
+            raise _BudgetSpentError
 
 
 def _grid_point(grids: list[tuple[str, tuple[Any, ...]]], number: int) -> dict[str, Any]:
@@ -174,7 +311,8 @@ def _make_run(
     index: int,
     point: dict[str, Any],
     rng: np.random.Generator,
-    keys: list[str],
+    keys: tuple[str, ...],
+    counter: _Attempts | None = None,
 ) -> Run:
     params: dict[str, Any] = {key: None for key in keys}
     for key, value in spec.axes.items():
@@ -191,7 +329,7 @@ def _make_run(
         params.update(chosen)
         count = int(params["obstacles.count"])
         obstacles, error, drawn = _place_obstacles(
-            scenario, path_samples, count, generator, chosen, rng
+            scenario, path_samples, count, generator, chosen, rng, counter or _Attempts(None)
         )
         for key, value in drawn.items():
             params[key] = value
@@ -241,14 +379,21 @@ def _place_obstacles(
     generator: ObstacleAxes,
     chosen: dict[str, Any],
     rng: np.random.Generator,
+    counter: _Attempts,
 ) -> tuple[list[ObstacleConfig], str, dict[str, Any]]:
-    """``count`` obstacles by rejection; ``(configs, error, the first one's drawn values)``."""
+    """``count`` obstacles by rejection; ``(configs, error, the first one's drawn values)``.
+
+    Each attempt is counted on ``counter`` (the probe's budget). The checks are those of
+    the eager expansion, decision for decision; only the cheap ones come first and the
+    exact distances are computed where they can decide (:func:`_clear_of`).
+    """
     start = np.array([[scenario.start.x, scenario.start.y]])
-    placed: list[tuple[ObstacleConfig, Ellipse]] = []
+    placed: list[tuple[ObstacleConfig, np.ndarray]] = []
     values = generator.values
     drawn: dict[str, Any] = {}
     for number in range(count):
         for _attempt in range(generator.attempts):
+            counter.spend()
             sample = {
                 key: draw(value, rng)
                 if isinstance(value, Distribution)
@@ -268,16 +413,13 @@ def _place_obstacles(
             )
             axes = (round(semi_major, 6), round(semi_minor, 6))
             candidate = Ellipse.from_axes("c", center, axes, math.radians(angle))
-            if len(path_samples) and np.min(candidate.distance(path_samples)) <= (
-                generator.path_clearance
+            if not _clear_of(candidate, axes, start, START_CLEARANCE):
+                continue
+            if len(path_samples) and not _clear_of(
+                candidate, axes, path_samples, generator.path_clearance
             ):
                 continue
-            if float(candidate.distance(start)[0]) <= START_CLEARANCE:
-                continue
-            if any(
-                float(np.min(candidate.distance(other.boundary(128)))) <= OBSTACLE_GAP
-                for _, other in placed
-            ):
+            if any(not _clear_of(candidate, axes, edge, OBSTACLE_GAP) for _, edge in placed):
                 continue
             config = ObstacleConfig(
                 name=f"G{number + 1}",
@@ -286,7 +428,7 @@ def _place_obstacles(
                 angle_deg=round(angle, 4),
                 space=generator.space,
             )
-            placed.append((config, candidate))
+            placed.append((config, candidate.boundary(128)))
             if number == 0:
                 drawn = {
                     f"obstacles.{key}": float(value)
@@ -302,6 +444,37 @@ def _place_obstacles(
                 drawn,
             )
     return [c for c, _ in placed], "", drawn
+
+
+_BOUND_SLACK = 1e-9
+"""Relative and absolute slack (m) of the distance bounds of :func:`_clear_of`."""
+
+
+def _clear_of(
+    candidate: Ellipse, axes: tuple[float, float], points: np.ndarray, clearance: float
+) -> bool:
+    """``min(candidate.distance(points)) > clearance``, computed where it can decide.
+
+    The signed distance from a point at ``r`` from the centre to an ellipse of semi-axes
+    ``a >= b`` lies in ``[r - a, r - b]`` (every boundary point is within ``a`` of the
+    centre, and the boundary point on the ray to the point is at least ``b`` from it). So
+    only the points whose lower bound is at most the least upper bound can hold the
+    minimum; the exact distance (the same elementwise computation) is taken on those
+    alone, and not at all when the bounds decide: the least lower bound clears
+    ``clearance``, or the least upper bound does not. The bounds get a slack of ``1e-9``
+    (relative and absolute), far above the distance's rounding (checked against the
+    eager expansion on 1 300 runs: the same decisions).
+    """
+    a = max(axes) * (1 + _BOUND_SLACK) + _BOUND_SLACK
+    b = min(axes) * (1 - _BOUND_SLACK) - _BOUND_SLACK
+    radii = np.hypot(points[:, 0] - candidate.center[0], points[:, 1] - candidate.center[1])
+    nearest = float(radii.min())
+    if nearest - a > clearance:
+        return True
+    if nearest - b < clearance:
+        return False
+    candidates = points[radii - a <= nearest - b]
+    return bool(np.min(candidate.distance(candidates)) > clearance)
 
 
 def _expand_folder(spec: SweepSpec) -> Plan:
@@ -321,4 +494,4 @@ def _expand_folder(spec: SweepSpec) -> Plan:
             scenario = dataclasses.replace(scenario, duration_s=spec.duration_s)
         params = {"source": path.name}
         runs.append(Run(index, scenario, params, canonical_hash(scenario, spec.variant)))
-    return Plan(spec, tuple(runs), ("source",))
+    return Plan.of_runs(spec, tuple(runs), ("source",))

@@ -1,7 +1,8 @@
 """The distributed engine: chunks of runs as Ray tasks (``patrolnav sweep --backend ray``).
 
-Each task runs :func:`patrolnav_mj.sweeps.engine.run_chunk` on one chunk, the very
-function the local engines run, so the rows are the same; the driver writes each
+Each task runs :func:`patrolnav_mj.sweeps.engine.run_chunk` on one chunk (it expands the
+chunk's runs, then runs them), the very function the local engines run, so the rows are
+the same; the driver writes each
 returned chunk as its part file (atomically), as the local engine does, so
 ``--resume`` and the summary work the same. Ray is an optional extra
 (``pip install 'patrolnav[ray]'``); without it ``--backend ray`` is a one-line
@@ -59,7 +60,7 @@ def run_ray(
     """Run the ``pending`` chunks as Ray tasks; ``write(chunk, rows)`` each as it returns.
 
     Args:
-      plan: the expanded sweep.
+      plan: the sweep (each task expands its chunk).
       pending: the chunk numbers to run.
       write: called in this process, once per finished chunk.
       address: the cluster for ``ray.init``; ``None``: the Ray already initialised in
@@ -70,8 +71,7 @@ def run_ray(
     require_ray()
     import ray
 
-    chunks = plan.chunks()
-    total = sum(len(chunks[c]) for c in pending)
+    total = sum(len(plan.chunk_range(c)) for c in pending)
     state = Progress(total=total, started=time.perf_counter())
     started_here = not ray.is_initialized()
     if started_here:
@@ -87,17 +87,17 @@ def run_ray(
     bar = progress_bar(total, enabled=progress)
     refs: dict[Any, int] = {}
     try:
-        spec_ref = ray.put(plan.spec)
-        refs = {task.remote(chunks[chunk], spec_ref): chunk for chunk in pending}
+        plan_ref = ray.put(plan)  # once; each task expands its own chunk
+        refs = {task.remote(plan_ref, chunk): chunk for chunk in pending}
         remaining = list(refs)
         while remaining:
             finished, remaining = ray.wait(remaining, num_returns=1)
             for ref in finished:
                 chunk = refs[ref]
                 write(chunk, ray.get(ref))
-                state.done += len(chunks[chunk])
+                state.done += len(plan.chunk_range(chunk))
                 if bar is not None:
-                    bar.update(len(chunks[chunk]))
+                    bar.update(len(plan.chunk_range(chunk)))
     except BaseException:
         for ref in refs:
             with contextlib.suppress(Exception):  # a finished task cannot be cancelled

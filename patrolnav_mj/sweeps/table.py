@@ -1,13 +1,16 @@
 """The sweep's dataset: one Parquet part file per chunk of runs, written atomically.
 
-A sweep folder holds ``sweep.json`` (the manifest: the sweep, the spec's hash,
-the number of runs and the chunk size) and ``part-00000.parquet``, ... Each part
-holds the rows of one chunk, in run order, and appears only complete: it is
-written to a temporary name beside it and renamed
+A sweep folder holds ``sweep.json`` (the manifest: the sweep, the spec's hash, the
+number of runs, the chunk size and the version), ``part-00000.parquet``, ...,
+``parts.sha256`` (each part's SHA-256, one ``sha256sum`` line per part) and the lock
+``sweep.lock``. Each part holds the rows of one chunk, in run order, and appears only
+complete: it is written to a temporary name beside it, hashed, recorded, and renamed
 (:func:`patrolnav_mj.support.atomic.atomic_path`), so an interrupt at any moment
-leaves whole parts only. Resuming reads the parts already there, checks that
-each holds exactly its chunk's runs with the expected scenario hashes (a copied,
-stale or foreign part is refused, naming it), and skips those chunks.
+leaves whole, recorded parts only. Resuming reads each part there whole and checks it
+against its record (a flipped bit, a copied, stale or foreign part is refused, naming
+it; ``--repair`` reruns it), without expanding a run; reading the dataset
+(:func:`read_rows`) checks the same. A sweep holds the folder's lock
+(``fcntl.flock``) while it runs: a second sweep there is refused at once.
 
 The row schema is fixed (:func:`schema`) so that every part agrees: the run's
 identity (``run_index``, ``scenario``, ``scenario_hash``, ``version``, ...), its
@@ -17,12 +20,17 @@ parameters (``param.<key>``), the outcome and every field of
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import json
 import os
 import re
+import shutil
+import stat
 import types
 import typing
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -32,9 +40,22 @@ from controllers.support.errors import InputError
 from patrolnav_mj.sweeps.expand import Plan
 from patrolnav_mj.sweeps.spec import AXIS_KEYS
 
+
+def version() -> str:
+    """The package version (recorded in the manifest and in every row)."""
+    from patrolnav_mj import __version__
+
+    return __version__
+
+
 MANIFEST = "sweep.json"
+CHECKSUMS = "parts.sha256"
+"""One ``SHA-256  part-NNNNN.parquet`` line per written part (``sha256sum``'s format)."""
+LOCK = "sweep.lock"
+"""The lock file (``fcntl.flock``) held by the sweep writing the folder."""
 PART_PATTERN = re.compile(r"part-(\d{5,})\.parquet")
-FORMAT = 1
+FORMAT = 2
+"""2: the manifest records the version, and each part its SHA-256 in ``parts.sha256``."""
 
 IDENTITY_COLUMNS = (
     ("run_index", "int64"),
@@ -117,82 +138,161 @@ def part_name(chunk: int) -> str:
     return f"part-{chunk:05d}.parquet"
 
 
+def file_sha256(path: Path) -> str:
+    """SHA-256 (hex) of the bytes of the regular file ``path`` (read whole, in blocks)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def read_small(path: Path, limit: int) -> bytes | None:
+    """The bytes of the regular file ``path`` if it has at most ``limit``; ``None`` if absent.
+
+    Never follows a link, never opens a FIFO or a device (``lstat`` first, then
+    ``O_NOFOLLOW | O_NONBLOCK`` and ``fstat`` on the descriptor), never reads more than
+    ``limit + 1`` bytes.
+
+    Raises:
+      InputError: not a regular file, or larger than ``limit`` (one line naming it).
+    """
+    try:
+        info = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    except OSError as error:
+        raise InputError(f"{path}: cannot read: {error.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"{path}: not a regular file")
+    try:
+        handle = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError as error:
+        raise InputError(f"{path}: cannot read: {error.strerror}") from None
+    try:
+        if not stat.S_ISREG(os.fstat(handle).st_mode):
+            raise InputError(f"{path}: not a regular file")
+        data = b""
+        while len(data) <= limit:
+            block = os.read(handle, limit + 1 - len(data))
+            if not block:
+                break
+            data += block
+    except OSError as error:
+        raise InputError(f"{path}: cannot read: {error.strerror}") from None
+    finally:
+        os.close(handle)
+    if len(data) > limit:
+        raise InputError(f"{path}: larger than {limit} bytes: not written by patrolnav")
+    return data
+
+
+MAX_MANIFEST_BYTES = 65_536
+"""Largest ``sweep.json`` read (it holds a few keys)."""
+
+RECORD_BYTES = 96
+"""Largest line of ``parts.sha256`` (64 hex digits, two spaces, a part's name)."""
+
+_RECORD = re.compile(r"([0-9a-f]{64})  (part-\d{5,}\.parquet)")
+
+
+def read_records(folder: Path, chunks: int) -> dict[str, str]:
+    """``parts.sha256`` of ``folder``: part name -> SHA-256 (hex); ``{}`` when there is none.
+
+    One line per written part, ``sha256sum``'s format (``sha256sum -c parts.sha256``
+    checks the folder); the last line of a part wins (a rerun part is appended again);
+    a torn line (a write cut by ``kill -9``) matches nothing and is skipped.
+    """
+    data = read_small(folder / CHECKSUMS, RECORD_BYTES * (2 * chunks + 64))
+    records: dict[str, str] = {}
+    for line in (data or b"").decode("ascii", errors="replace").splitlines():
+        match = _RECORD.fullmatch(line)
+        if match is not None:
+            records[match.group(2)] = match.group(1)
+    return records
+
+
+def _append_record(folder: Path, name: str, digest: str) -> None:
+    """Append ``digest  name`` to ``parts.sha256`` (after a newline if the last line is torn)."""
+    line = f"{digest}  {name}\n".encode("ascii")
+    handle = os.open(
+        folder / CHECKSUMS,
+        os.O_RDWR | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC,
+        0o644,
+    )
+    try:
+        info = os.fstat(handle)
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError(f"{folder / CHECKSUMS}: not a regular file")
+        if info.st_size and os.pread(handle, 1, info.st_size - 1) != b"\n":
+            line = b"\n" + line
+        os.write(handle, line)
+    finally:
+        os.close(handle)
+
+
+class FolderBusyError(InputError):
+    """Another sweep holds the folder's lock."""
+
+
 class SweepFolder:
-    """The output folder of one sweep: manifest, part files, resume checks.
+    """The output folder of one sweep: manifest, part files and their checksums, the lock.
 
     Args:
-      folder: the folder (created by :meth:`prepare` when it does not exist).
-      plan: the expanded sweep.
+      folder: the folder (created by :meth:`lock` when it does not exist).
+      plan: the sweep (only its spec, run count and columns are used: nothing is expanded).
     """
 
     def __init__(self, folder: Path, plan: Plan) -> None:
         self.folder = folder
         self.plan = plan
+        self.created = False
+        self._lock: int | None = None
         self.manifest = {
             "format": FORMAT,
             "sweep": plan.spec.name,
             "spec_sha256": plan.spec.digest,
             "seed": plan.spec.seed,
-            "runs": len(plan.runs),
+            "runs": plan.total,
             "chunk_size": plan.spec.chunk_size,
             "variant": plan.spec.variant,
+            "version": version(),
         }
 
-    def check(self, *, resume: bool) -> list[int]:
-        """Check the folder before any work; the chunks already done (one-line errors).
+    # -- before any work ------------------------------------------------------------------
 
-        Without ``resume`` the folder must not exist, or be empty. With it, the folder
-        may hold this sweep's manifest and parts (each checked, see the module docstring).
-        Nothing is written.
+    @staticmethod
+    def check_location(folder: Path, *, resume: bool) -> list[Path]:
+        """The folder's entries (temporary files and the lock left out); nothing written.
+
+        Refused (one line): an empty name, a link, a file, a missing parent or one that is
+        not a folder, a parent that cannot be written, and a non-empty folder without
+        ``resume``.
         """
-        entries = self.check_location(resume=resume)
-        if not entries:
-            return []
-        folder = self.folder
         shown = str(folder)
-        manifest_path = folder / MANIFEST
-        try:
-            found = json.loads(manifest_path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            raise InputError(f"{shown}: no readable {MANIFEST}: not a sweep folder") from None
-        for key, value in self.manifest.items():
-            if not isinstance(found, dict) or found.get(key) != value:
-                theirs = found.get(key) if isinstance(found, dict) else None
-                raise InputError(
-                    f"{shown}: {MANIFEST} is of another sweep ({key} = {theirs!r}, this spec "
-                    f"gives {value!r}); resume with the same spec, or name a new folder"
-                )
-        done = []
-        chunks = self.plan.chunks()
-        for path in sorted(entries):
-            if path.name == MANIFEST or path.name.startswith("summary."):
-                continue
-            match = PART_PATTERN.fullmatch(path.name)
-            if match is None:
-                raise InputError(f"{path}: not a part of this sweep (unexpected file)")
-            chunk = int(match.group(1))
-            if chunk >= len(chunks) or path.name != part_name(chunk):
-                raise InputError(f"{path}: no chunk {chunk} in this sweep ({len(chunks)} chunks)")
-            self._check_part(path, chunks[chunk])
-            done.append(chunk)
-        return done
-
-    def check_location(self, *, resume: bool) -> list[Path]:
-        """The folder's entries (temporary files left out), after the checks without the plan.
-
-        Refused: a link, a file, a missing parent, and a non-empty folder without ``resume``.
-        """
-        folder = self.folder
-        shown = str(folder)
+        if not shown.strip() or shown == ".":
+            raise InputError(f"-o {shown!r}: name the sweep's folder (an empty name is refused)")
         if folder.is_symlink():
             raise InputError(f"{shown}: is a symbolic link; name the folder itself")
         if not folder.exists():
-            if str(folder.parent) and not folder.parent.is_dir():
-                raise InputError(f"{shown}: folder {folder.parent} does not exist")
+            parent = folder.parent
+            try:
+                info = os.stat(parent)
+            except FileNotFoundError:
+                raise InputError(f"{shown}: folder {parent} does not exist") from None
+            except OSError as error:
+                raise InputError(f"{shown}: folder {parent}: {error.strerror}") from None
+            if not stat.S_ISDIR(info.st_mode):
+                raise InputError(f"{shown}: {parent} is not a folder")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise InputError(f"{shown}: folder {parent} is not writable")
             return []
         if not folder.is_dir():
             raise InputError(f"{shown}: not a folder")
-        entries = [p for p in folder.iterdir() if not _temporary(p.name)]
+        try:
+            entries = [p for p in folder.iterdir() if not _ignored(p.name)]
+        except OSError as error:
+            raise InputError(f"{shown}: cannot list it: {error.strerror}") from None
         if entries and not resume:
             raise InputError(
                 f"{shown}: not empty (it holds {len(entries)} entries); pass --resume to "
@@ -200,52 +300,165 @@ class SweepFolder:
             )
         return entries
 
-    def _check_part(self, path: Path, runs: Iterable[Any]) -> None:
-        import pyarrow.parquet as pq
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold the folder's lock (created with the folder if need be) for the block.
 
-        from patrolnav_mj import __version__
+        ``fcntl.flock`` on ``sweep.lock``, non-blocking: a second sweep on the folder
+        (another spec, or the same one) is refused at once, before it reads or writes
+        anything there. A folder this call created is removed again when the block fails
+        before any part was written (nothing half-written is left).
 
-        expected = [(run.index, run.scenario_hash) for run in runs]
+        Raises:
+          FolderBusyError: another sweep holds the lock.
+          InputError: the folder cannot be created or locked (one line, the OS's reason).
+        """
+        folder = self.folder
         try:
-            table = pq.read_table(path, columns=["run_index", "scenario_hash", "version"])
-        except Exception as error:  # pyarrow raises several kinds for a broken file
-            raise InputError(f"{path}: unreadable part file ({type(error).__name__})") from None
-        versions = set(table.column("version").to_pylist())
-        if versions - {__version__}:
-            other = ", ".join(sorted(str(v) for v in versions - {__version__}))
-            raise InputError(
-                f"{path}: written by patrolnav {other}, this is {__version__}: the dataset would "
-                "mix the results of two versions; resume with that version, or name a new folder"
+            folder.mkdir()
+            self.created = True
+        except FileExistsError:
+            pass
+        except OSError as error:
+            raise InputError(f"{folder}: cannot create the folder: {error.strerror}") from None
+        try:
+            handle = os.open(
+                folder / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644
             )
-        found = list(
-            zip(
-                table.column("run_index").to_pylist(),
-                table.column("scenario_hash").to_pylist(),
-                strict=True,
-            )
-        )
-        if found != expected:
-            indices = [index for index, _ in found]
-            duplicates = len(indices) - len(set(indices))
-            low, high = expected[0][0], expected[-1][0]
-            what = f"{duplicates} duplicate rows, " if duplicates else ""
-            raise InputError(
-                f"{path}: holds {what}runs {min(indices, default=-1)}-{max(indices, default=-1)} "
-                f"({len(found)} rows) where chunk expects runs {low}-{high} with their scenario "
-                "hashes: a copied, stale or foreign part file; remove it to rerun that chunk"
-            )
+        except OSError as error:
+            self._remove_if_created()
+            raise InputError(f"{folder}: cannot lock it: {error.strerror}") from None
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(handle)
+            raise FolderBusyError(
+                f"{folder}: another patrolnav sweep is writing this folder (it holds "
+                f"{LOCK}); wait for it to end, or name another folder"
+            ) from None
+        self._lock = handle
+        written = False
+        try:
+            yield
+            written = True
+        except BaseException:
+            written = any(PART_PATTERN.fullmatch(p.name) for p in _listing(folder))
+            raise
+        finally:
+            self._lock = None
+            if not written:
+                self._remove_if_created()
+            os.close(handle)
 
-    def prepare(self) -> None:
-        """Create the folder and write the manifest (atomically)."""
+    def _remove_if_created(self) -> None:
+        if self.created:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            self.created = False
+
+    def check(self, *, resume: bool, repair: bool = False) -> tuple[list[int], list[Path]]:
+        """The chunks already done and the damaged parts to rerun (one-line errors).
+
+        Without ``resume`` the folder must not exist, or be empty. With it, the folder may
+        hold this sweep's manifest (the same spec, mode and version) and parts; each part
+        is read whole and must hash to its line of ``parts.sha256``. A part that does not
+        (a flipped bit, a copied, stale or foreign file, or one never recorded) is refused
+        by name; with ``repair`` it is returned to be removed and rerun. Nothing is
+        expanded and nothing is written.
+        """
+        entries = self.check_location(self.folder, resume=resume)
+        if not entries:
+            return [], []
+        folder = self.folder
+        shown = str(folder)
+        try:
+            data = read_small(folder / MANIFEST, MAX_MANIFEST_BYTES)
+            found = json.loads(data) if data is not None else None
+        except (InputError, ValueError, RecursionError):
+            found = None
+        if not isinstance(found, dict):
+            raise InputError(f"{shown}: no readable {MANIFEST}: not a sweep folder")
+        if found.get("format") != FORMAT:
+            raise InputError(
+                f"{shown}: {MANIFEST} is of format {found.get('format')!r} (an older patrolnav; "
+                f"this one writes format {FORMAT}): name a new folder"
+            )
+        for key, value in self.manifest.items():
+            theirs = found.get(key)
+            if theirs == value:
+                continue
+            if key == "version":
+                raise InputError(
+                    f"{shown}: written by patrolnav {theirs}, this is {value}: the dataset "
+                    "would mix the results of two versions; resume with that version, or "
+                    "name a new folder"
+                )
+            raise InputError(
+                f"{shown}: {MANIFEST} is of another sweep ({key} = {theirs!r}, this spec "
+                f"gives {value!r}); resume with the same spec, or name a new folder"
+            )
+        chunks = self.plan.chunk_count
+        records = read_records(folder, chunks)
+        done: list[int] = []
+        damaged: list[Path] = []
+        for path in sorted(entries):
+            if path.name in (MANIFEST, CHECKSUMS, LOCK) or path.name.startswith("summary."):
+                continue
+            match = PART_PATTERN.fullmatch(path.name)
+            if match is None:
+                raise InputError(f"{path}: not a part of this sweep (unexpected file)")
+            chunk = int(match.group(1))
+            if chunk >= chunks or path.name != part_name(chunk):
+                raise InputError(f"{path}: no chunk {chunk} in this sweep ({chunks} chunks)")
+            problem = self._part_problem(path, records.get(path.name))
+            if problem is None:
+                done.append(chunk)
+            elif repair:
+                damaged.append(path)
+            else:
+                raise InputError(f"{path}: {problem}; --resume --repair reruns its chunk")
+        return done, damaged
+
+    @staticmethod
+    def _part_problem(path: Path, recorded: str | None) -> str | None:
+        """Why the part at ``path`` is not the one recorded (``None``: it is)."""
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return "not a regular file"
+        if recorded is None:
+            return (
+                f"not recorded in {CHECKSUMS}: a copied, stale or foreign part file, "
+                "not written by this sweep"
+            )
+        try:
+            digest = file_sha256(path)
+        except OSError as error:
+            return f"unreadable ({error.strerror})"
+        if digest != recorded:
+            return (
+                f"damaged, copied or foreign part file: its SHA-256 {digest[:16]}... is not "
+                f"the {recorded[:16]}... recorded in {CHECKSUMS}"
+            )
+        return None
+
+    # -- writing --------------------------------------------------------------------------
+
+    def prepare(self, damaged: Iterable[Path] = ()) -> None:
+        """Write the manifest (atomically) unless it is there; remove the ``damaged`` parts."""
         from patrolnav_mj.support.atomic import write_text_atomic
 
-        self.folder.mkdir(parents=True, exist_ok=True)
         target = self.folder / MANIFEST
         if not target.exists():
             write_text_atomic(target, json.dumps(self.manifest, indent=2) + "\n")
+        for path in damaged:
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
 
     def write_part(self, chunk: int, rows: list[dict[str, Any]]) -> Path:
-        """Write chunk ``chunk``'s rows (in run order) as one part file, atomically."""
+        """Write chunk ``chunk``'s rows (in run order) as one part file, atomically.
+
+        The part is written to a temporary name, hashed, its SHA-256 appended to
+        ``parts.sha256``, then renamed: a part is never there without its record (a record
+        without its part, after ``kill -9``, only means that chunk runs again).
+        """
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -256,28 +469,56 @@ class SweepFolder:
         target = self.folder / part_name(chunk)
         with atomic_path(target) as temporary:
             pq.write_table(table, temporary)
+            _append_record(self.folder, target.name, file_sha256(temporary))
         return target
 
 
-def _temporary(name: str) -> bool:
-    """An atomic write's temporary file (``.NAME.<hex>.tmp...``), never a part."""
-    return name.startswith(".") and ".tmp" in name
+def _ignored(name: str) -> bool:
+    """An atomic write's temporary file (``.NAME.<hex>.tmp...``) or the lock: never a part."""
+    return name == LOCK or (name.startswith(".") and ".tmp" in name)
 
 
-def read_rows(folder: str | os.PathLike[str]) -> Any:
+def _listing(folder: Path) -> list[Path]:
+    try:
+        return list(folder.iterdir())
+    except OSError:
+        return []
+
+
+def read_rows(folder: str | os.PathLike[str], *, verify: bool = True) -> Any:
     """Every row of a sweep folder as one ``pyarrow.Table``, in run order.
 
+    Args:
+      folder: the sweep's folder.
+      verify: check each part whole against its SHA-256 in ``parts.sha256`` (read once:
+        the bytes hashed are the bytes parsed).
+
     Raises:
-      InputError: a run index that appears twice (a duplicated part file).
+      InputError: a part that does not hash to its record (named), a run index that
+        appears twice (a duplicated part file), or no part at all.
     """
     import pyarrow as pa
     import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
-    parts = sorted(p for p in Path(folder).iterdir() if PART_PATTERN.fullmatch(p.name) is not None)
+    root = Path(folder)
+    parts = sorted(p for p in root.iterdir() if PART_PATTERN.fullmatch(p.name) is not None)
     if not parts:
         raise InputError(f"{folder}: no part files")
-    table = pa.concat_tables([pq.read_table(p) for p in parts])
+    records = read_records(root, len(parts)) if verify else {}
+    tables = []
+    for part in parts:
+        data = part.read_bytes()
+        if verify:
+            digest = hashlib.sha256(data).hexdigest()
+            if records.get(part.name) != digest:
+                raise InputError(
+                    f"{part}: its SHA-256 is not the one recorded in {CHECKSUMS} (damaged, "
+                    "copied or foreign); 'patrolnav sweep SPEC -o DIR --resume --repair' "
+                    "reruns its chunk"
+                )
+        tables.append(pq.read_table(pa.BufferReader(data)))
+    table = pa.concat_tables(tables)
     indices = table.column("run_index")
     if len(pc.unique(indices)) != len(indices):
         raise InputError(f"{folder}: some run appears twice (a duplicated part file)")
