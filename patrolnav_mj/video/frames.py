@@ -20,6 +20,7 @@ model: the renderer works on a deep copy.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -33,7 +34,10 @@ from patrolnav_mj.video.framing import OverviewFrame, content_points, frame_over
 from patrolnav_mj.video.glview import SceneRenderer, View
 from patrolnav_mj.video.narration import Narration, narrate
 from patrolnav_mj.video.overlay import (
+    ALERT_RGB,
+    COLLISION_RGB,
     TEXT_DARK,
+    WORDS_RGB,
     CaptionBar,
     Strip,
     TextPainter,
@@ -47,6 +51,7 @@ from patrolnav_mj.video.trail import (
     Coverage,
     FixedTrail,
     MovingTrail,
+    PathDashes,
     Prisms,
     Silhouette,
     blend,
@@ -72,6 +77,16 @@ LABEL_DEPTH_TOLERANCE_M = 0.3
 
 RING_COLOURS = ((30, 30, 30), (255, 255, 255))
 """The marker ring: a dark outline under a white line."""
+
+ALERT_RING_COLOURS = ((255, 255, 255), COLLISION_RGB)
+"""The ring during a collision or an entry into a ``W_i``: red on a white outline."""
+
+PATH_GROUP = 5
+"""The geom group the renderer's copy puts the path markers in: a close view hides it
+(:attr:`View.hidden_groups`) and draws :class:`PathDashes` instead."""
+
+DASH_SPACING_M = 0.08
+"""One close-range dash every this much along the path (m), as the scene's markers."""
 
 MARKED_BELOW_PX = 24.0
 """The overview rings the robot while its footprint is smaller than this (pixels)."""
@@ -100,6 +115,8 @@ class SceneSketch:
       centres: their centres ``(n, 2)``.
       footprint_radius: the robot's footprint radius ``R``.
       prisms: the physical obstacles as elliptic prisms (what hides the trail).
+      dashes: the close-range dashes' centres on the path ``(D, 2)`` (m).
+      dash_tangents: the path's unit tangent there ``(D, 2)``.
     """
 
     path: np.ndarray
@@ -109,6 +126,43 @@ class SceneSketch:
     centres: np.ndarray
     footprint_radius: float
     prisms: Prisms
+    dashes: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 2)))
+    dash_tangents: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 2)))
+
+
+def spaced(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Indices of ``points`` ``(M, 2)``, greedily kept at least ``spacing`` apart (m)."""
+    kept: list[int] = []
+    chosen = np.empty((0, 2))
+    for index, point in enumerate(points):
+        if len(chosen) == 0 or np.min(np.hypot(*(chosen - point).T)) >= spacing:
+            kept.append(index)
+            chosen = np.vstack([chosen, point])
+    return np.array(kept, dtype=np.int64)
+
+
+def step_flags(result: Any, problem: ResolvedScenario) -> tuple[np.ndarray, np.ndarray]:
+    """Per logged step ``(K,)``: the obstacle the robot touches and the ``W_i`` it is in (-1).
+
+    Contacts are the rollout's (time, robot geom, obstacle geom, distance) at every step
+    (``obstacle_<name>`` geoms); "inside" is ``w_i < 0`` at the controlled point.
+    """
+    t = result.t
+    obstacles = problem.obstacles
+    touching = np.full(len(t), -1, dtype=np.int64)
+    inside = np.full(len(t), -1, dtype=np.int64)
+    if not obstacles or len(t) == 0:
+        return touching, inside
+    index = {names.obstacle_geom(w.name): i for i, w in enumerate(obstacles)}
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    for time_s, _, obstacle_geom, _ in result.contacts:
+        if obstacle_geom in index:
+            touching[min(len(t) - 1, round((time_s - float(t[0])) / dt))] = index[obstacle_geom]
+    values = np.column_stack([w.w(result.positions) for w in obstacles])
+    smallest = np.argmin(values, axis=1)
+    entered = values[np.arange(len(t)), smallest] < 0
+    inside[entered] = smallest[entered]
+    return touching, inside
 
 
 @dataclass(frozen=True)
@@ -123,6 +177,8 @@ class RecordedRun:
       sketch: the scene for the overlays and the framing.
       narration: what the controller does at each step, in words.
       base_qpos: where the robot's free joint starts in ``qpos``.
+      alert: ``(K,)`` the steps where the robot touches an obstacle or the controlled
+        point is inside a ``W_i`` (the trail's red stretches).
     """
 
     title: str
@@ -134,6 +190,7 @@ class RecordedRun:
     sketch: SceneSketch
     narration: Narration
     base_qpos: int
+    alert: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     @classmethod
     def of(cls, problem: ResolvedScenario, result: Any) -> RecordedRun:
@@ -153,14 +210,18 @@ class RecordedRun:
             np.array([e.rho for e in physical], dtype=float),
             OBSTACLE_HEIGHT,
         )
+        path = np.asarray(samples, dtype=float).reshape(-1, 2)
+        dashes = path[spaced(path, DASH_SPACING_M)] if len(path) else path
         sketch = SceneSketch(
-            path=np.asarray(samples, dtype=float),
+            path=path,
             cspace=tuple(w.boundary(64) for w in obstacles),
             physical=tuple(shape.boundary(64) for shape in result.scene.physical),
             names=tuple(w.name for w in obstacles),
             centres=np.array([w.center for w in obstacles], dtype=float).reshape(-1, 2),
             footprint_radius=float(problem.scenario.robot.footprint_radius),
             prisms=prisms,
+            dashes=dashes,
+            dash_tangents=problem.geometry.tangent(dashes) if len(dashes) else dashes,
         )
         positions = result.positions
         if obstacles:
@@ -169,6 +230,7 @@ class RecordedRun:
             barrier = np.zeros((len(positions), 0))
         metrics = result.metrics
         reached = metrics.time_to_path_s if metrics.reached_path else None
+        touching, inside = step_flags(result, problem)
         narration = narrate(
             problem.field.batch(positions),
             result.t,
@@ -179,6 +241,8 @@ class RecordedRun:
             barrier,
             reached,
             samples.mean(axis=0) if len(samples) else np.zeros(2),
+            touching=touching,
+            inside=inside,
         )
         return cls(
             problem.scenario.name,
@@ -190,6 +254,7 @@ class RecordedRun:
             sketch,
             narration,
             int(result.scene.free_qpos),
+            (touching >= 0) | (inside >= 0),
         )
 
 
@@ -236,6 +301,11 @@ class FrameRenderer:
         self._chase = camera_id(names.CHASE_CAMERA)
         self._scale_robot_cameras(camera_id)
         self._tint_cspace()
+        markers = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, names.PATH_MARKER_GEOM)
+        if markers >= 0:
+            self.model.geom_group[markers] = PATH_GROUP  # shown by the overview only
+        alert = run.alert if len(run.alert) == len(run.t) else np.zeros(len(run.t), dtype=bool)
+        self._alerted = bool(alert.any())
         size = font_size_for(height)
         self._show_title = True
         self._caption: CaptionBar | None = None
@@ -244,17 +314,22 @@ class FrameRenderer:
         if settings.legend:
             self._caption = self._fitting_caption(width, size)
             self.caption_px = self._caption.height
-            strip = legend_strip(width, max(8, size - 2))
+            strip = legend_strip(width, max(8, size - 2), self.legend_items())
             self.legend_px = strip.shape[0]
             self._legend = Strip(strip, height - self.legend_px)
-        self.views = [View(self.camera, 0, 0, width, height)]
+        close = (PATH_GROUP,)  # a view near the robot: dashes instead of the markers
+        overview = settings.camera == names.OVERVIEW_CAMERA
+        self.views = [View(self.camera, 0, 0, width, height, () if overview else close)]
         self.overview: OverviewFrame | None = None
-        if settings.camera == names.OVERVIEW_CAMERA:
+        if overview:
             self.overview = self._place_overview(width, height)
             if self.overview.inset is not None:
                 box = self.overview.inset
-                self.views.append(View(self._chase, box.left, box.top, box.width, box.height))
+                self.views.append(
+                    View(self._chase, box.left, box.top, box.width, box.height, close)
+                )
         self.renderer = SceneRenderer(self.model, width, height, settings.preset, len(self.views))
+        self.renderer.option.geomgroup[PATH_GROUP] = 1
         self._labels = TextPainter(max(8, size - 2))
         self._inset_label = TextPainter(max(8, size - 3))
         self._rings: dict[tuple[int, int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -265,33 +340,65 @@ class FrameRenderer:
         coverage = self._coverage = Coverage(width, height)
         self._fixed_trail: FixedTrail | None = None
         self._moving_trail: MovingTrail | None = None
+        self._red_fixed: FixedTrail | None = None  # the collision's stretches, in red
+        self._red_moving: MovingTrail | None = None
+        self._red_inset: MovingTrail | None = None
+        self._dashes: PathDashes | None = None
+        self._inset_dashes: PathDashes | None = None
+        sketch = run.sketch
         self._static_labels: list[tuple[np.ndarray, np.ndarray]] | None = None
         if self.overview is not None:
             image, static = self._without_robot(main)
             pose = self.camera_pose(self.camera)
-            self._fixed_trail = FixedTrail(
-                self.positions,
-                pose,
-                main,
-                coverage,
-                half_width,
-                self.renderer.raw_depth,
-                static,
-                image if settings.preset == "cpu" else None,
-            )
+            fixed = (pose, main, coverage, half_width, self.renderer.raw_depth, static)
+            background = image if settings.preset == "cpu" else None
+            self._fixed_trail = FixedTrail(self.positions, *fixed, background)
+            if self._alerted:
+                self._red_fixed = FixedTrail(
+                    self.positions, *fixed, background, rgb=COLLISION_RGB, shown=alert
+                )
             shown = self._labels_in_view(static, main, pose)
             self._static_labels = self._label_layers(image, shown, main, pose)
         else:
-            self._moving_trail = MovingTrail(
-                self.positions, main, coverage, TRAIL_HALF_WIDTH_M, run.sketch.prisms
+            moving = (main, coverage, TRAIL_HALF_WIDTH_M, sketch.prisms)
+            self._moving_trail = MovingTrail(self.positions, *moving)
+            if self._alerted:
+                self._red_moving = MovingTrail(
+                    self.positions, *moving, rgb=COLLISION_RGB, shown=alert
+                )
+            self._dashes = PathDashes(
+                sketch.dashes, sketch.dash_tangents, main, coverage, sketch.prisms
             )
         self._inset_trail: MovingTrail | None = None
         if len(self.views) > 1:
-            self._inset_trail = MovingTrail(
-                self.positions, self.views[1], coverage, TRAIL_HALF_WIDTH_M, run.sketch.prisms
+            inset = (self.views[1], coverage, TRAIL_HALF_WIDTH_M, sketch.prisms)
+            self._inset_trail = MovingTrail(self.positions, *inset)
+            if self._alerted:
+                self._red_inset = MovingTrail(
+                    self.positions, *inset, rgb=COLLISION_RGB, shown=alert
+                )
+            self._inset_dashes = PathDashes(
+                sketch.dashes, sketch.dash_tangents, self.views[1], coverage, sketch.prisms
             )
 
     # -- set-up ---------------------------------------------------------------------
+
+    def legend_items(self) -> list[str]:
+        """The legend's entries for this video: only what it can show.
+
+        The C-space band and the obstacles only in a scene with obstacles, the red
+        "collision" only for a run that touches one or enters a ``W_i``, the robot
+        (and its marker ring) only in the overview, where it can be small.
+        """
+        items = ["path"]
+        if self.run.sketch.names:
+            items += ["C-space W_i", "obstacle"]
+        items.append("trail")
+        if self._alerted:
+            items.append("collision")
+        if self.settings.camera == names.OVERVIEW_CAMERA:
+            items.append("robot")
+        return [*items, "grid 1 m"]
 
     def _scale_robot_cameras(self, camera_id: Any) -> None:
         scale = self.run.sketch.footprint_radius / DEFAULT_FOOTPRINT_M
@@ -383,18 +490,41 @@ class FrameRenderer:
         frame, _ = self.renderer.render(self.data, self.views, depth=False)
         main = self.views[0]
         pose = self.camera_pose(self.camera)
+        alert = self.run.narration.alert(step) if len(self.run.narration.state) else False
+        focus = self.positions[step]
         if self._fixed_trail is not None:
-            self._fixed_trail.draw(frame, step, self.robot_outline(main))
+            outline = self.robot_outline(main)
+            self._fixed_trail.draw(frame, step, outline)
+            if self._red_fixed is not None:
+                self._red_fixed.draw(frame, step, outline)
         if self._moving_trail is not None:
-            self._moving_trail.draw(frame, step, pose, self.robot_outline(main))
+            outline = self.robot_outline(main)
+            if self._dashes is not None:
+                self._dashes.draw(frame, pose, focus, outline)
+            self._moving_trail.draw(frame, step, pose, outline)
+            if self._red_moving is not None:
+                self._red_moving.draw(frame, step, pose, outline)
         self._draw_labels(frame, main, pose)
         if self.overview is not None:
-            self._mark_robot(frame, main)
+            self._mark_robot(frame, main, alert=alert)
+        elif alert:  # a close main view: a red border round the picture
+            top, bottom = self.caption_px, self.settings.height - self.legend_px
+            frame_box(frame, 3, top + 3, self.settings.width - 6, bottom - top - 6,
+                      COLLISION_RGB, 3)  # fmt: skip
         if self._inset_trail is not None:
             inset = self.views[1]
             inset_pose = self.camera_pose(inset.camera)
-            self._inset_trail.draw(frame, step, inset_pose, self.robot_outline(inset))
-            frame_box(frame, inset.left, inset.top, inset.width, inset.height)
+            outline = self.robot_outline(inset)
+            if self._inset_dashes is not None:
+                self._inset_dashes.draw(frame, inset_pose, focus, outline)
+            self._inset_trail.draw(frame, step, inset_pose, outline)
+            if self._red_inset is not None:
+                self._red_inset.draw(frame, step, inset_pose, outline)
+            if alert:
+                frame_box(frame, inset.left, inset.top, inset.width, inset.height,
+                          COLLISION_RGB, 3)  # fmt: skip
+            else:
+                frame_box(frame, inset.left, inset.top, inset.width, inset.height)
             self._inset_label.draw(
                 frame,
                 "close-up",
@@ -406,7 +536,8 @@ class FrameRenderer:
             )
         if self._caption is not None and self._legend is not None:
             left = self._caption_left(step, title=self._show_title)
-            self._caption.draw(frame, left, self.run.narration.words(step))
+            words = self.run.narration.words(step)
+            self._caption.draw(frame, left, words, ALERT_RGB if alert else WORDS_RGB)
             self._legend.draw(frame)
         return frame
 
@@ -477,23 +608,26 @@ class FrameRenderer:
             self._rings[key] = layers
         return self._rings[key]
 
-    def _mark_robot(self, frame: np.ndarray, view: View) -> None:
+    def _mark_robot(self, frame: np.ndarray, view: View, *, alert: bool = False) -> None:
         """A ring around the robot where it is small, so the eye finds it at once.
 
         Drawn outside the robot's projected footprint: it never covers the robot.
+        With ``alert`` (a collision, or the controlled point inside a ``W_i``) the ring
+        is red and drawn whatever the robot's size.
         """
         pixels, front = self._robot_extent(view)
         if not np.all(front):
             return
         centre = pixels[:16].mean(axis=0)  # the chassis rim's bottom
         across = float(np.max(np.ptp(pixels, axis=0)))
-        if across > MARKED_BELOW_PX:
+        if across > MARKED_BELOW_PX and not alert:
             return
         gap = across / 2 + max(3.0, 0.25 * across) + 2.0
         base = np.floor(centre).astype(int)
         phase = (int((centre[0] - base[0]) * 4), int((centre[1] - base[1]) * 4))
         height, width = frame.shape[:2]
-        for (offsets, alpha), rgb in zip(self._ring(gap, phase), RING_COLOURS, strict=True):
+        colours = ALERT_RING_COLOURS if alert else RING_COLOURS
+        for (offsets, alpha), rgb in zip(self._ring(gap, phase), colours, strict=True):
             columns, rows = base[0] + offsets[:, 0], base[1] + offsets[:, 1]
             inside = (columns >= 0) & (columns < width) & (rows >= 0) & (rows < height)
             blend(frame, rows[inside] * width + columns[inside], alpha[inside], rgb)

@@ -31,6 +31,8 @@ class View:
     Attributes:
       camera: the model's camera id.
       left, top, width, height: the rectangle in image pixels (top-left origin).
+      hidden_groups: geom groups this view does not draw (a close view leaves out the
+        path markers sized for the overview).
     """
 
     camera: int
@@ -38,6 +40,7 @@ class View:
     top: int
     width: int
     height: int
+    hidden_groups: tuple[int, ...] = ()
 
     @property
     def aspect(self) -> float:
@@ -151,9 +154,14 @@ class SceneRenderer:
         everything = mujoco.mjtCatBit.mjCAT_ALL.value
         for view, scene in zip(views, self.scenes, strict=False):
             self._camera.fixedcamid = view.camera
+            shown = [int(self.option.geomgroup[group]) for group in view.hidden_groups]
+            for group in view.hidden_groups:
+                self.option.geomgroup[group] = 0
             mujoco.mjv_updateScene(
                 self.model, data, self.option, None, self._camera, everything, scene
             )
+            for group, flag in zip(view.hidden_groups, shown, strict=True):
+                self.option.geomgroup[group] = flag
             mujoco.mjr_render(self._rect(view), scene, self._mjr)
         full = mujoco.MjrRect(0, 0, self.width, self.height)
         whole = depth is True

@@ -10,7 +10,11 @@ each step of a MuJoCo rollout :func:`narrate` picks one of
   the sense in which the robot actually goes round its centre (counterclockwise:
   left);
 * ``sliding along the switching curve``: the Filippov sliding mode (``|sigma| < 1``);
-* ``patrolling the path (counterclockwise)``: after the path is reached.
+* ``patrolling the path (counterclockwise)``: after the path is reached;
+* ``COLLISION: touching W2``: the robot touches an obstacle (a MuJoCo contact), and
+  ``INSIDE W2: entered the C-space obstacle``: the controlled point is inside a ``W_i``.
+  These two override every other state, are never merged away however short, and
+  stay on the caption ``ALERT_HOLD_S`` after the last step that showed them.
 
 States shorter than ``MIN_STATE_S`` are merged into the one before, so the caption
 does not flicker where the controller hovers at a threshold.
@@ -24,8 +28,14 @@ import numpy as np
 
 from controllers.fields.switching_law import Out
 
-HEADING, AVOIDING, SLIDING, PATROLLING = 0, 1, 2, 3
+HEADING, AVOIDING, SLIDING, PATROLLING, INSIDE, CONTACT = 0, 1, 2, 3, 4, 5
 """State codes of :attr:`Narration.state`."""
+
+ALERTS = (INSIDE, CONTACT)
+"""The states that report a failure (the caption, the marker and the trail turn red)."""
+
+ALERT_HOLD_S = 0.5
+"""How long a contact or an entry stays on the caption after it ends (s)."""
 
 AVOIDING_SHARE = 0.25
 """The switching term counts as avoiding above this fraction of ``|F0|``."""
@@ -43,7 +53,7 @@ class Narration:
 
     Attributes:
       state: one of ``HEADING, AVOIDING, SLIDING, PATROLLING``.
-      obstacle: index of the obstacle being avoided (-1 when none).
+      obstacle: index of the obstacle being avoided, touched or entered (-1 when none).
       turn: +1 left (counterclockwise round it), -1 right, 0 none.
       speed: the controlled point's speed (m/s).
       names: the obstacles' names.
@@ -60,6 +70,10 @@ class Narration:
     def words(self, step: int) -> str:
         """The caption's description of logged step ``step``."""
         state = int(self.state[step])
+        if state == CONTACT:
+            return f"COLLISION: touching {self.names[int(self.obstacle[step])]}"
+        if state == INSIDE:
+            return f"INSIDE {self.names[int(self.obstacle[step])]}: entered the C-space obstacle"
         if state == SLIDING:
             return "sliding along the switching curve"
         if state == PATROLLING:
@@ -69,6 +83,10 @@ class Narration:
             side = "left" if self.turn[step] > 0 else "right"
             return f"avoiding: turning {side} around {self.names[int(self.obstacle[step])]}"
         return "heading for the path"
+
+    def alert(self, step: int) -> bool:
+        """Whether logged step ``step`` shows a collision or an entry into a ``W_i``."""
+        return int(self.state[step]) in ALERTS
 
     def phrases(self) -> list[str]:
         """Every description this run uses (to size the caption's font)."""
@@ -120,6 +138,8 @@ def narrate(
     barrier_terms: np.ndarray,
     reached_at: float | None,
     path_centre: np.ndarray,
+    touching: np.ndarray | None = None,
+    inside: np.ndarray | None = None,
 ) -> Narration:
     """The caption's states of a recorded run.
 
@@ -134,6 +154,8 @@ def narrate(
       barrier_terms: ``1 / w_i`` at ``positions`` ``(K, n)``.
       reached_at: when the path was reached (s), or ``None``.
       path_centre: a point inside the path (m), for the patrol's sense.
+      touching: ``(K,)`` the obstacle the robot touches at each step (-1: none).
+      inside: ``(K,)`` the ``W_i`` the controlled point is inside at each step (-1: none).
     """
     count = len(t)
     speed = speeds(t, positions)
@@ -166,4 +188,25 @@ def narrate(
     key = _merge_short(state * 4096 + (obstacle + 1) * 4 + (turn + 1), t, MIN_STATE_S)
     state, rest = np.divmod(key, 4096)
     obstacle, turn = np.divmod(rest, 4)
-    return Narration(state, obstacle - 1, turn - 1, speed, tuple(names), patrol_turn)
+    obstacle, turn = obstacle - 1, turn - 1
+    for code, which in ((INSIDE, inside), (CONTACT, touching)):  # contact wins: last
+        if which is None:
+            continue
+        held = _held(np.asarray(which, dtype=np.int64), t, ALERT_HOLD_S)
+        alert = held >= 0
+        state[alert], obstacle[alert], turn[alert] = code, held[alert], 0
+    return Narration(state, obstacle, turn, speed, tuple(names), patrol_turn)
+
+
+def _held(which: np.ndarray, t: np.ndarray, hold_s: float) -> np.ndarray:
+    """``which`` ``(K,)`` (an index, -1 for none) kept on for ``hold_s`` after each on step."""
+    on = np.flatnonzero(which >= 0)
+    held = np.full(len(which), -1, dtype=np.int64)
+    if len(on) == 0:
+        return held
+    # the last on step at or before each step, and whether it is recent enough
+    last = np.searchsorted(on, np.arange(len(which)), side="right") - 1
+    recent = last >= 0
+    recent[recent] = t[recent] - t[on[last[recent]]] <= hold_s
+    held[recent] = which[on[last[recent]]]
+    return held

@@ -23,6 +23,10 @@ TEXT_LIGHT = (250, 250, 250)
 WORDS_RGB = (255, 214, 102)
 """The caption's description of what the controller does."""
 TEXT_DARK = (28, 30, 36)
+ALERT_RGB = (255, 92, 80)
+"""The caption's words while the robot touches an obstacle or is inside a ``W_i``."""
+COLLISION_RGB = (220, 30, 30)
+"""The trail, the marker ring and the view's border during a collision or an entry."""
 
 # what the scene looks like (models/scene.xml, patrolnav_mj.mujoco.scene, CPU preset)
 PATH_RGB = (26, 26, 26)
@@ -136,8 +140,11 @@ class Strip:
     top: int
 
     def draw(self, frame: np.ndarray) -> None:
-        """Copy the strip into ``frame`` (in place)."""
-        frame[self.top : self.top + self.image.shape[0]] = self.image
+        """Copy the strip into ``frame`` (in place; clipped to the frame)."""
+        top = max(0, self.top)
+        rows = min(frame.shape[0] - top, self.image.shape[0] - (top - self.top))
+        if rows > 0:
+            frame[top : top + rows] = self.image[top - self.top : top - self.top + rows]
 
 
 class CaptionBar:
@@ -190,17 +197,23 @@ class CaptionBar:
                 np.maximum(region, tile[: region.shape[0], :width], out=region)
             cursor += advance
 
-    def draw(self, frame: np.ndarray, left_text: str, right_text: str) -> None:
+    def draw(
+        self,
+        frame: np.ndarray,
+        left_text: str,
+        right_text: str,
+        right_rgb: tuple[int, ...] = WORDS_RGB,
+    ) -> None:
         """The bar with ``left_text`` at the left and ``right_text`` flush right."""
         bar = frame[: self.height]
-        bar[:] = self._blank
+        bar[:] = self._blank[: bar.shape[0]]
         self._write(bar, left_text, self.pad, TEXT_LIGHT, whole=False)
         right = self.width - self.pad - self.text.width(right_text)
-        self._write(bar, right_text, right, WORDS_RGB, whole=True)
+        self._write(bar, right_text, right, right_rgb, whole=True)
 
 
-LEGEND_ITEMS = ("path", "C-space W_i", "obstacle", "trail", "robot", "grid 1 m")
-"""The legend's entries, in order (each with its swatch)."""
+LEGEND_ITEMS = ("path", "C-space W_i", "obstacle", "trail", "collision", "robot", "grid 1 m")
+"""Every legend entry, in order (each with its swatch); a video lists those it shows."""
 
 
 def _swatch(kind: str, size: int) -> np.ndarray:
@@ -225,6 +238,12 @@ def _swatch(kind: str, size: int) -> np.ndarray:
     elif kind == "trail":
         draw.line([(w * 0.05, mid + h * 0.15), (w * 0.95, mid - h * 0.15)], fill=(25, 90, 215),
                   width=max(2, h // 6))  # fmt: skip
+    elif kind == "collision":  # the red stretch of the trail and the red ring
+        draw.line([(w * 0.05, mid + h * 0.15), (w * 0.6, mid - h * 0.02)], fill=COLLISION_RGB,
+                  width=max(2, h // 6))  # fmt: skip
+        r = h * 0.3
+        draw.ellipse([w * 0.72 - r, mid - r, w * 0.72 + r, mid + r], outline=COLLISION_RGB,
+                     width=max(2, h // 8))  # fmt: skip
     elif kind == "robot":
         r = h * 0.42
         cx = w / 2
@@ -243,16 +262,22 @@ def _swatch(kind: str, size: int) -> np.ndarray:
     return np.asarray(reduced, dtype=np.uint8)
 
 
-def legend_strip(width: int, size: int) -> np.ndarray:
+def legend_strip(width: int, size: int, items: Sequence[str] = LEGEND_ITEMS) -> np.ndarray:
     """The legend: swatches and names of what the video shows, ``(h, width, 3)`` uint8.
 
-    The entries flow into as many rows as ``width`` needs.
+    Args:
+      width: the frame's width (pixels); the entries flow into as many rows as it needs.
+      size: the font size (pixels).
+      items: the entries, from :data:`LEGEND_ITEMS` (what this video shows).
     """
+    unknown = [item for item in items if item not in LEGEND_ITEMS]
+    if unknown:
+        raise ValueError(f"no legend entry {unknown[0]!r} (choose from {LEGEND_ITEMS})")
     text = TextPainter(size)
     pad = max(3, size // 3)
     swatch = text.line_height
     entries = []
-    for item in LEGEND_ITEMS:
+    for item in items:
         entries.append((item, 2 * swatch + pad // 2 + text.width(item)))
     rows: list[list[tuple[str, int]]] = [[]]
     used = pad
@@ -279,12 +304,20 @@ def legend_strip(width: int, size: int) -> np.ndarray:
     return strip
 
 
-def frame_box(frame: np.ndarray, left: int, top: int, width: int, height: int) -> None:
-    """A two-pixel border just outside the rectangle (in place, clipped)."""
+def frame_box(
+    frame: np.ndarray,
+    left: int,
+    top: int,
+    width: int,
+    height: int,
+    rgb: Sequence[int] = INSET_BORDER_RGB,
+    thickness: int = 2,
+) -> None:
+    """A border ``thickness`` pixels wide just outside the rectangle (in place, clipped)."""
     rows, columns = frame.shape[:2]
-    x0, x1 = max(0, left - 2), min(columns, left + width + 2)
-    y0, y1 = max(0, top - 2), min(rows, top + height + 2)
-    frame[y0 : min(rows, top), x0:x1] = INSET_BORDER_RGB
-    frame[max(0, top + height) : y1, x0:x1] = INSET_BORDER_RGB
-    frame[y0:y1, x0 : min(columns, left)] = INSET_BORDER_RGB
-    frame[y0:y1, max(0, left + width) : x1] = INSET_BORDER_RGB
+    x0, x1 = max(0, left - thickness), min(columns, left + width + thickness)
+    y0, y1 = max(0, top - thickness), min(rows, top + height + thickness)
+    frame[y0 : min(rows, max(0, top)), x0:x1] = rgb
+    frame[max(0, top + height) : y1, x0:x1] = rgb
+    frame[y0:y1, x0 : min(columns, max(0, left))] = rgb
+    frame[y0:y1, max(0, left + width) : x1] = rgb

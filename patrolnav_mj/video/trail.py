@@ -464,6 +464,9 @@ class FixedTrail:
         preset nothing but the robot changes a fixed camera's picture (no shadows, no
         reflections), so the blended colour of each trail pixel is computed once from
         it and a frame only copies those colours in; ``None`` blends at every frame.
+      rgb: the trail's colour (default :data:`TRAIL_RGB`).
+      shown: ``(K,)`` which logged steps the trail covers (default all): a segment is
+        drawn where both its ends are shown (the red trail of a collision).
     """
 
     def __init__(
@@ -476,9 +479,15 @@ class FixedTrail:
         raw_depth: Callable[[np.ndarray], np.ndarray],
         static_depth: np.ndarray,
         static_image: np.ndarray | None = None,
+        *,
+        rgb: Sequence[float] | np.ndarray = TRAIL_RGB,
+        shown: np.ndarray | None = None,
     ) -> None:
         world, self._steps = trail_points(positions)
         self._pixels, self._front = project(world, pose, view)
+        if shown is not None:
+            self._front &= np.asarray(shown, dtype=bool)[self._steps]
+        self._rgb = np.asarray(rgb, dtype=np.float32)
         self._pose, self._view = pose, view
         self._coverage, self._half_width = coverage, half_width
         self._raw_depth = raw_depth
@@ -534,7 +543,7 @@ class FixedTrail:
         assert self._background is not None
         a = (alpha * np.float32(TRAIL_OPACITY))[:, None]
         return as_pixels(
-            (self._background[flat] * (1.0 - a) + TRAIL_RGB * a + 0.5).astype(np.uint8)
+            (self._background[flat] * (1.0 - a) + self._rgb * a + 0.5).astype(np.uint8)
         )
 
     def _hidden(self, silhouette: Silhouette | None) -> np.ndarray:
@@ -583,7 +592,7 @@ class FixedTrail:
         values = self._values
         if len(hidden):
             flat, values = flat[keep], values[keep]
-        blend(frame, flat, values, opacity=TRAIL_OPACITY)
+        blend(frame, flat, values, self._rgb, opacity=TRAIL_OPACITY)
 
 
 class MovingTrail:
@@ -596,6 +605,8 @@ class MovingTrail:
       half_width_m: half the trail's width on the floor (m): it narrows with distance.
       prisms: the obstacles that may hide it (the only things besides the robot that
         stand on the floor): occlusion is computed, not read from the depth buffer.
+      rgb: the trail's colour (default :data:`TRAIL_RGB`).
+      shown: ``(K,)`` which logged steps the trail covers (default all).
     """
 
     def __init__(
@@ -605,8 +616,13 @@ class MovingTrail:
         coverage: Coverage,
         half_width_m: float,
         prisms: Prisms,
+        *,
+        rgb: Sequence[float] | np.ndarray = TRAIL_RGB,
+        shown: np.ndarray | None = None,
     ) -> None:
         self._world, self._steps = trail_points(positions, MOVING_STRIDE)
+        self._rgb = np.asarray(rgb, dtype=np.float32)
+        self._shown = None if shown is None else np.asarray(shown, dtype=bool)[self._steps]
         self._view, self._coverage = view, coverage
         self._half_width_m = half_width_m
         self._prisms = prisms
@@ -641,6 +657,8 @@ class MovingTrail:
         seen = np.zeros(upto, dtype=bool)
         index = np.flatnonzero(near)
         seen[index] = ~self._prisms.hide_prepared(pose.position, self._prepared, index)
+        if self._shown is not None:
+            seen &= self._shown[:upto]
         world, seen = _cut_where_hidden(world, seen, near, self._prisms, pose.position)
         pixels, front = project(world, pose, self._view)
         front &= seen
@@ -651,7 +669,7 @@ class MovingTrail:
         if len(flat) == 0:
             return
         visible = outside_silhouette(flat, hide, self._coverage.width)
-        blend(frame, flat[visible], alpha[visible], opacity=TRAIL_OPACITY)
+        blend(frame, flat[visible], alpha[visible], self._rgb, opacity=TRAIL_OPACITY)
 
 
 def _cut_where_hidden(
@@ -678,3 +696,97 @@ def _cut_where_hidden(
     inner_seen = ~prisms.hide(origin, inner)
     at = np.repeat(changes + 1, CUT_PARTS - 1)
     return np.insert(world, at, inner, axis=0), np.insert(seen, at, inner_seen)
+
+
+PATH_DASH_RGB = (26.0, 26.0, 26.0)
+"""The path's dashes drawn at close range (the overview's markers' colour)."""
+
+PATH_DASH_HALF_LENGTH_M = 0.02
+"""Half a dash's length along the path (m): 4 cm dashes, one every marker (8 cm)."""
+
+PATH_DASH_HALF_WIDTH_M = 0.005
+"""Half a dash's width on the floor (m)."""
+
+PATH_DASH_OPACITY = 0.8
+
+
+def dash_vertices(centres: np.ndarray, tangents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One short segment along the path per centre, as one broken polyline.
+
+    Args:
+      centres: the dashes' centres on the path ``(M, 2)`` (m).
+      tangents: the path's unit tangent there ``(M, 2)``.
+
+    Returns:
+      Vertices ``(3M, 3)`` (m, at ``TRAIL_HEIGHT_M``): each dash's two ends and a break,
+      and which vertices are usable ``(3M,)`` (the breaks are not, so a segment joins
+      only the two ends of one dash).
+    """
+    count = len(centres)
+    half = PATH_DASH_HALF_LENGTH_M * np.nan_to_num(tangents)
+    ends = np.stack([centres - half, centres + half, centres], axis=1).reshape(-1, 2)
+    world = np.column_stack([ends, np.full(3 * count, TRAIL_HEIGHT_M)])
+    usable = np.tile(np.array([True, True, False]), count)
+    return world, usable
+
+
+class PathDashes:
+    """The path drawn as thin dashes on the floor by a camera close to the robot.
+
+    At close range the scene's path markers (flat boxes sized for the overview) read as
+    black blocks; a close view hides them (their geom group) and draws these instead:
+    anti-aliased dashes 1 cm wide, re-projected at every frame, hidden by the obstacle
+    prisms (computed, as for :class:`MovingTrail`) and kept off the robot's silhouette,
+    drawn under the trail.
+
+    Args:
+      centres: the dashes' centres ``(M, 2)`` (m); tangents: the unit tangents ``(M, 2)``.
+      view: where they are drawn; coverage: the rasteriser.
+      prisms: the obstacles that may hide them.
+    """
+
+    def __init__(
+        self,
+        centres: np.ndarray,
+        tangents: np.ndarray,
+        view: View,
+        coverage: Coverage,
+        prisms: Prisms,
+    ) -> None:
+        self._world, self._usable = dash_vertices(centres, tangents)
+        self._view, self._coverage, self._prisms = view, coverage, prisms
+        self._prepared = prisms.prepare(self._world)
+
+    def draw(
+        self,
+        frame: np.ndarray,
+        pose: CameraPose,
+        focus: np.ndarray,
+        hide: Silhouette | None = None,
+    ) -> None:
+        """Blend the dashes as ``pose`` sees them into ``frame`` (in place).
+
+        Args:
+          frame: the image ``(H, W, 3)`` uint8.
+          pose: the camera at this frame.
+          focus: the point the camera looks at ``(2,)`` or ``(3,)`` (m, the robot): the
+            dashes' width in pixels is taken at its distance.
+          hide: the robot's silhouette.
+        """
+        if len(self._world) == 0:
+            return
+        near = np.abs(self._world[:, :2] - pose.position[:2]).max(axis=1) < MOVING_RANGE_M
+        index = np.flatnonzero(near & self._usable)
+        seen = np.zeros(len(self._world), dtype=bool)
+        seen[index] = ~self._prisms.hide_prepared(pose.position, self._prepared, index)
+        pixels, front = project(self._world, pose, self._view)
+        front &= seen
+        focal = 0.5 * self._view.height / math.tan(math.radians(pose.fovy_deg) / 2)
+        target = np.array([focus[0], focus[1], TRAIL_HEIGHT_M])
+        distance = float(np.linalg.norm(target - pose.position))
+        half_width = float(np.clip(focal * PATH_DASH_HALF_WIDTH_M / max(distance, 1e-6), 0.6, 2.0))
+        flat, alpha = self._coverage.polyline(pixels, front, half_width, self._view)
+        if len(flat) == 0:
+            return
+        visible = outside_silhouette(flat, hide, self._coverage.width)
+        blend(frame, flat[visible], alpha[visible], PATH_DASH_RGB, opacity=PATH_DASH_OPACITY)
