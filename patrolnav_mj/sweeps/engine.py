@@ -255,8 +255,12 @@ def _run_processes(
     from concurrent.futures import ProcessPoolExecutor
 
     context = multiprocessing.get_context("forkserver")
+    _start_forkserver(context)
     executor = ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_worker_start, initargs=(plan,)
+        max_workers=workers,
+        mp_context=context,
+        initializer=_worker_start,
+        initargs=(plan, os.getpid()),
     )
     with _pool(executor) as pool:
         futures = {pool.submit(_worker_chunk, chunk): chunk for chunk in pending}
@@ -283,9 +287,29 @@ _WORKER_PLAN: list[Plan] = []
 """In a worker process: the sweep's plan, received once by :func:`_worker_start`."""
 
 
-def _worker_start(plan: Plan) -> None:
-    """A worker process's initializer: keep the plan, and leave Ctrl-C to the parent.
+def _start_forkserver(context: Any) -> None:
+    """Start the forkserver from this (the main) thread, preloading the lifeline.
 
+    The forkserver then gets ``SIGKILL`` when this process dies
+    (:mod:`patrolnav_mj.sweeps.lifeline_preload`); ``PDEATHSIG`` follows the thread that
+    started it, so it must not be a pool's thread that may end first. A forkserver that
+    already runs (started earlier in this process) is kept; the workers' own watchdog
+    covers it.
+    """
+    import threading
+    from multiprocessing import forkserver
+
+    if threading.current_thread() is threading.main_thread():
+        context.set_forkserver_preload(["patrolnav_mj.sweeps.lifeline_preload"])
+        forkserver.ensure_running()
+
+
+def _worker_start(plan: Plan, sweep_pid: int) -> None:
+    """A worker process's initializer: die with the sweep, keep the plan, leave Ctrl-C.
+
+    The worker gets ``SIGKILL`` when its parent (the forkserver) dies, and a watchdog
+    thread ends it when the sweep's process ``sweep_pid`` exits
+    (:mod:`patrolnav_mj.sweeps.lifeline`): ``kill -9`` of the sweep leaves no worker.
     The plan (the spec, the base scenario and its path samples) comes once per worker, so
     a task is a chunk number. A terminal sends Ctrl-C to the whole group: the parent
     cancels the chunks not started and waits for the running ones, so the part files
@@ -293,6 +317,10 @@ def _worker_start(plan: Plan) -> None:
     """
     import signal
 
+    from patrolnav_mj.sweeps.lifeline import die_with_parent, watch_parent
+
+    die_with_parent()
+    watch_parent(sweep_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _WORKER_PLAN[:] = [plan]
 
