@@ -222,11 +222,50 @@ def parse_scenario(text: str, *, source: str = "<scenario>") -> Scenario:
     A UTF-8 byte order mark at the start of the text is ignored.
     """
     text = text.removeprefix("\ufeff")
+    return scenario_from_document(loads_toml(text, source), source=source)
+
+
+MAX_DEPTH = 32
+"""Deepest nesting of tables and arrays accepted (a scenario needs 3: a table, a list of
+points, a point)."""
+
+MAX_INTEGER = 2**63 - 1
+"""Largest magnitude of an integer value (a wider one cannot be a count or a size)."""
+
+
+def loads_toml(text: str, source: str) -> dict[str, Any]:
+    """``tomllib.loads``, with one-line errors naming ``source`` (also for deep nesting).
+
+    tomllib recurses once per level of nesting: 20 000 nested arrays exhaust the stack,
+    which is refused here as invalid TOML rather than raised.
+    """
     try:
-        document = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioFileError(f"{source}: invalid TOML: {error}") from None
-    return scenario_from_document(document, source=source)
+    except RecursionError:
+        raise ScenarioFileError(
+            f"{source}: invalid TOML: nested too deeply (at most {MAX_DEPTH} levels)"
+        ) from None
+    except ValueError as error:  # an integer beyond Python's digit limit
+        raise ScenarioFileError(f"{source}: invalid TOML: {' '.join(str(error).split())}") from None
+
+
+def check_depth(document: Any, source: str, limit: int = MAX_DEPTH) -> None:
+    """Refuse tables and arrays nested more than ``limit`` deep, naming the key (iterative)."""
+    stack: list[tuple[Any, str, int]] = [(document, "", 0)]
+    while stack:
+        value, key, depth = stack.pop()
+        if depth > limit:
+            raise ScenarioFileError(
+                f"{source}: {key or 'document'}: nested more than {limit} levels deep"
+            )
+        if isinstance(value, dict):
+            for name, item in value.items():
+                stack.append((item, f"{key}.{name}" if key else str(name), depth + 1))
+        elif isinstance(value, list | tuple):
+            for index, item in enumerate(value):
+                stack.append((item, f"{key}[{index}]", depth + 1))
 
 
 def scenario_from_document(document: dict[str, Any], *, source: str = "<scenario>") -> Scenario:
@@ -235,6 +274,7 @@ def scenario_from_document(document: dict[str, Any], *, source: str = "<scenario
         raise ScenarioFileError(
             f"{source}: a scenario is a table (dict), got {type(document).__name__}"
         )
+    check_depth(document, source)
     context = _Context(source)
     allowed = {"name", "description", "duration_s", "obstacles", *_SECTIONS}
     context.reject_unknown(document, allowed, "")
@@ -400,12 +440,16 @@ class _Context:
         if expected is float:
             if isinstance(raw, bool) or not isinstance(raw, int | float):
                 self.fail(key, f"expected a number, got {_show(raw)}")
+            if isinstance(raw, int) and abs(raw) > MAX_INTEGER:  # float(raw) would overflow
+                self.fail(key, f"number too large ({len(str(abs(raw)))} digits)")
             if not math.isfinite(raw):
                 self.fail(key, f"expected a finite number, got {_show(raw)}")
             return float(raw)
         if expected is int:
             if isinstance(raw, bool) or not isinstance(raw, int):
                 self.fail(key, f"expected an integer, got {_show(raw)}")
+            if abs(raw) > MAX_INTEGER:
+                self.fail(key, f"integer too large ({len(str(abs(raw)))} digits)")
             return raw
         if expected is str:
             if not isinstance(raw, str):
@@ -424,7 +468,10 @@ def _type_name(option: Any) -> str:
 
 
 def _show(raw: Any) -> str:
-    text = json.dumps(raw) if not isinstance(raw, float) else repr(raw)
+    try:
+        text = json.dumps(raw) if not isinstance(raw, float) else repr(raw)
+    except (TypeError, ValueError, RecursionError):  # not TOML data, or nested too deeply
+        text = type(raw).__name__
     return text if len(text) <= 40 else text[:37] + "..."
 
 

@@ -39,7 +39,6 @@ import hashlib
 import json
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,6 +55,16 @@ MAX_OBSTACLES = 16
 """Most generated obstacles per scenario."""
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "integers", "choice")
+
+MAX_MAGNITUDE = 1e9
+"""Largest magnitude of a number in a spec (m, degrees, gains): far beyond any scene, and
+small enough that every draw and every difference of two values stays finite."""
+
+SEMI_AXIS_RANGE = (1e-3, 1e3)
+"""Generated obstacles' semi-axes (m): from a millimetre to a kilometre."""
+
+MAX_DEPTH = 32
+"""Deepest nesting of tables and arrays in a spec (the format needs 4)."""
 
 AXIS_KEYS: dict[str, str] = {
     "duration_s": "number",
@@ -237,10 +246,13 @@ def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
 
 def parse_spec(text: str, *, source: str = "<sweep>", folder: Path | None = None) -> SweepSpec:
     """Parse and check sweep TOML text; relative paths are read from ``folder``."""
+    from patrolnav_mj.scenarios.files import ScenarioFileError, check_depth, loads_toml
+
     try:
-        document = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise SweepSpecError(f"{source}: invalid TOML: {error}") from None
+        document = loads_toml(text, source)
+        check_depth(document, source, MAX_DEPTH)
+    except ScenarioFileError as error:
+        raise SweepSpecError(str(error)) from None
     return _Reader(source).spec(document, folder or Path.cwd(), text)
 
 
@@ -270,8 +282,10 @@ class _Reader:
     def number(self, raw: Any, key: str) -> float:
         if isinstance(raw, bool) or not isinstance(raw, int | float):
             raise self.fail(key, f"expected a number, got {_show(raw)}")
-        if not math.isfinite(raw):
+        if isinstance(raw, float) and not math.isfinite(raw):
             raise self.fail(key, f"expected a finite number, got {_show(raw)}")
+        if not -MAX_MAGNITUDE <= raw <= MAX_MAGNITUDE:  # exact for any int, no float overflow
+            raise self.fail(key, f"must be within +-{MAX_MAGNITUDE:g}, got {_show(raw)}")
         return float(raw)
 
     def string(self, raw: Any, key: str, choices: tuple[str, ...] | None = None) -> str:
@@ -297,6 +311,9 @@ class _Reader:
         value = self.number(raw, key)
         if kind == "positive" and not value > 0:
             raise self.fail(key, f"must be > 0, got {_show(raw)}")
+        if kind == "positive" and not SEMI_AXIS_RANGE[0] <= value <= SEMI_AXIS_RANGE[1]:
+            low, high = SEMI_AXIS_RANGE
+            raise self.fail(key, f"must be in [{low:g}, {high:g}] m, got {_show(raw)}")
         return value
 
     def axis(self, raw: Any, kind: str, key: str) -> AxisValue:
@@ -356,6 +373,9 @@ class _Reader:
             raise self.fail(where, f"loguniform needs low > 0, got {low}")
         if kind == "positive" and name in ("uniform", "integers") and not low > 0:
             raise self.fail(where, f"{key} must stay > 0, got low = {low}")
+        if kind == "positive" and not (SEMI_AXIS_RANGE[0] <= low and high <= SEMI_AXIS_RANGE[1]):
+            first, last = SEMI_AXIS_RANGE
+            raise self.fail(where, f"{key} must stay in [{first:g}, {last:g}] m")
         return Distribution(name, (low, high))
 
     def spec(self, document: dict[str, Any], folder: Path, text: str) -> SweepSpec:
@@ -482,6 +502,6 @@ class _Reader:
 def _show(raw: Any) -> str:
     try:
         text = json.dumps(raw) if not isinstance(raw, float) else repr(raw)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, RecursionError):
         text = type(raw).__name__
     return text if len(text) <= 40 else text[:37] + "..."
