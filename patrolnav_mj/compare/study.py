@@ -195,19 +195,77 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+TRACE_STYLES = ("-", (0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)), (0, (3, 1, 1, 1, 1, 1)))
+"""Each law's line style in the trajectory panel, in the order the laws are drawn."""
+
+TRACE_WIDTHS = (4.0, 2.6, 2.0, 1.6, 1.3)
+"""Each law's line width: the first drawn is widest, so a trace drawn later over the same
+orbit (``paper-rule14`` on ``paper`` where the robust rule changes nothing) leaves it
+visible on both sides."""
+
+
+def same_orbit(a: np.ndarray, b: np.ndarray, tolerance_m: float = 1e-3) -> bool:
+    """Whether two runs' positions ``(K, 2)`` trace the same orbit within ``tolerance_m``."""
+    return a.shape == b.shape and bool(np.max(np.abs(a - b), initial=0.0) <= tolerance_m)
+
+
+def draw_trajectories(
+    ax: Any, results: Sequence[LawResult], scene: ResolvedScenario, mode: str
+) -> list[Any]:
+    """Each law's controlled point on ``scene`` in ``mode``: distinct styles, wide to narrow.
+
+    A trace that coincides with one drawn before it (:func:`same_orbit`) says so in its
+    label. Returns the lines drawn, in order.
+    """
+    lines: list[Any] = []
+    drawn: list[tuple[str, np.ndarray]] = []
+    for result in results:
+        m = result.metrics
+        if m.scenario != scene.scenario.name or m.mode != mode:
+            continue
+        k = len(drawn) % len(TRACE_STYLES)
+        tag = "ok" if m.success else ("stuck" if m.stuck else "failed")
+        positions = result.run.positions
+        twins = [law for law, other in drawn if same_orbit(positions, other)]
+        label = f"{m.law} ({tag}" + (f"; the same orbit as {twins[0]})" if twins else ")")
+        (line,) = ax.plot(*positions.T, lw=TRACE_WIDTHS[k], ls=TRACE_STYLES[k], label=label,
+                          zorder=2 + 0.1 * len(drawn), solid_capstyle="butt")  # fmt: skip
+        lines.append(line)
+        drawn.append((m.law, positions))
+    return lines
+
+
 def plot(
     results: Sequence[LawResult],
     scene: ResolvedScenario,
     rows: Sequence[dict[str, Any]],
     path: Path,
 ) -> None:
-    """Write a figure: each law's trajectory on ``scene`` (MuJoCo if run) and the rates."""
+    """Write :func:`comparison_figure` to ``path`` (atomically; the format from its suffix)."""
+    import matplotlib.pyplot as plt
+
+    figure = comparison_figure(results, scene, rows)
+    with atomic_path(path) as temporary:
+        figure.savefig(
+            temporary, dpi=130, format=path.suffix.lstrip(".") or "png", bbox_inches="tight"
+        )
+    plt.close(figure)
+
+
+def comparison_figure(
+    results: Sequence[LawResult], scene: ResolvedScenario, rows: Sequence[dict[str, Any]]
+) -> Any:
+    """The figure: each law's trajectory on ``scene`` (MuJoCo if run) and the rates.
+
+    The trajectory panel's legend sits under the panel (it covers no obstacle); the
+    laws' traces have distinct styles and widths (:func:`draw_trajectories`).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 5.2))
+    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 6.4))
     modes = {r.metrics.mode for r in results}
     mode = "mujoco" if "mujoco" in modes else "kinematic"
     samples = scene.path_samples if scene.path_samples is not None else np.empty((0, 2))
@@ -217,18 +275,13 @@ def plot(
     for obstacle in scene.obstacles:
         left.fill(*obstacle.boundary(200).T, color="0.8", zorder=1)
     left.plot([], [], color="0.8", lw=6, label="C-space obstacles $W_i$")
-    for result in results:
-        m = result.metrics
-        if m.scenario != scene.scenario.name or m.mode != mode:
-            continue
-        tag = "ok" if m.success else ("stuck" if m.stuck else "failed")
-        left.plot(*result.run.positions.T, lw=1.5, label=f"{m.law} ({tag})", zorder=2)
-    left.plot(*scene.start_point, "ko", ms=5, label="start")
+    draw_trajectories(left, results, scene, mode)
+    left.plot(*scene.start_point, "ko", ms=5, label="start", zorder=4)
     left.set_aspect("equal")
     left.set_xlabel("x (m)")
     left.set_ylabel("y (m)")
     left.set_title(f"{scene.scenario.name}, {mode}: the controlled point")
-    left.legend(fontsize=8, loc="best")
+    left.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     laws = [row["law"] for row in rows if row["mode"] == mode]
     x = np.arange(len(laws))
     for offset, key, label in (
@@ -247,9 +300,7 @@ def plot(
     right.set_title(f"{mode}: rates (bars: 95 % Wilson interval of success)")
     right.legend(fontsize=8)
     figure.tight_layout()
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=130, format=path.suffix.lstrip(".") or "png")
-    plt.close(figure)
+    return figure
 
 
 def write_outputs(

@@ -133,6 +133,24 @@ class MonotoneCheck:
         )
 
 
+def robot_sentence(curve: Curves) -> str:
+    """What ``V`` does along a MuJoCo run, in words (the robot's own verdict).
+
+    A sampled robot is not held to the integrator's precision: the sentence says
+    whether ``V`` ever rises from one logged step to the next, by how much at most and
+    when, beside where it starts and ends.
+    """
+    rises = np.diff(curve.V)
+    start, end = float(curve.V[0]), float(curve.V[-1])
+    if len(rises) == 0 or float(rises.max()) <= 0:
+        return f"{curve.run.label}: V decreases monotonically ({start:.3g} to {end:.3g})"
+    worst = int(np.argmax(rises))
+    return (
+        f"{curve.run.label}: V falls from {start:.3g} to {end:.3g}, not monotonically: "
+        f"it rises by up to {float(rises[worst]):.2g} (t = {float(curve.t[worst + 1]):.3g} s)"
+    )
+
+
 def lyapunov(p: np.ndarray) -> np.ndarray:
     """``V = p^2 / 100`` (Fig. 6) of ``p`` values ``(K,)``."""
     return np.asarray(p, dtype=float) ** 2 / LYAPUNOV_SCALE
@@ -369,8 +387,10 @@ def barrier_lyapunov_plot(
 ) -> tuple[Any, MonotoneCheck]:
     """The beta/V figure (Figs. 5-7) as a ``Figure``, and the kinematic run's check.
 
-    ``runs[0]`` is the kinematic run (judged); any other (the MuJoCo robot) is drawn
-    beside it.
+    ``runs[0]`` is the kinematic run (judged to the integrator's precision); any other
+    (the MuJoCo robot) is drawn beside it with its own verdict
+    (:func:`robot_sentence`). The verdicts are written under the panels, one line per
+    run, so they cover no curve.
     """
     plt = pyplot()
     check = check_run(problem, runs[0])
@@ -391,14 +411,17 @@ def barrier_lyapunov_plot(
     v_all.set_xlabel("time t (s)")
     v_start.set_xlabel("time t (s, log scale)")
     v_all.set_xlim(0, float(max(run.t[-1] for run in runs)))
-    verdict = check.sentence()
-    v_all.text(0.98, 0.95, f"{verdict};\nV is clipped at {check.floor:.1g} (dotted line)",
-               transform=v_all.transAxes, fontsize=8.5, ha="right", va="top",
-               bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none"})  # fmt: skip
+    # the verdicts under the panels, one line per run: they cover no curve
+    lines = [f"{series[0].run.label}: {check.sentence()}"]
+    lines += [robot_sentence(curve) for curve in series[1:]]
+    lines.append(f"V is clipped at {check.floor:.1g} (dotted line)")
     beta_all.legend(loc="upper right", fontsize=8)
     v_start.legend(loc="lower left", fontsize=8)
     figure.suptitle(title)
-    figure.tight_layout()
+    below = 0.028 * len(lines) + 0.01  # the figure's fraction the text takes
+    figure.tight_layout(rect=(0.0, below, 1.0, 1.0))
+    figure.text(0.01, 0.008, "\n".join(lines), fontsize=8.5, ha="left", va="bottom",
+                linespacing=1.4)  # fmt: skip
     return figure, check
 
 
