@@ -128,7 +128,7 @@ def test_unstable_simulation_is_reported(paper_problems, monkeypatch, tmp_path):
 
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT here
 
-    def broken(self, x, y, theta):
+    def broken(self, x, y, theta, wheels=(0.0, 0.0)):
         return float("nan"), float("nan"), 1.0
 
     monkeypatch.setattr(PatrolController, "wheel_command", broken)

@@ -137,12 +137,56 @@ def physical_obstacle(cspace: Ellipse, reach: float) -> Ellipse:
         else:
             low = middle
     extra = high
-    if b - reach - extra <= 0:
+    if b - reach - extra >= MIN_PHYSICAL_SEMI_AXIS:
+        return _rebuild(cspace, a - reach - extra, b - reach - extra, angle, cspace.name)
+    slender = _slender_physical(a, b, reach)
+    if slender is None:
         raise ObstacleError(
             f"obstacle {cspace.name!r}: C-space ellipse (semi-axes {a:.3g}, {b:.3g}) is too thin "
-            f"for a robot of reach R + l + margin = {reach:.3g}"
+            f"for a robot of reach R + l + margin = {reach:.3g}: no physical ellipse "
+            f"{2 * MIN_PHYSICAL_SEMI_AXIS:g} m thick or more grows by the reach into it"
         )
-    return _rebuild(cspace, a - reach - extra, b - reach - extra, angle, cspace.name)
+    return _rebuild(cspace, slender[0], slender[1], angle, cspace.name)
+
+
+MIN_PHYSICAL_SEMI_AXIS = 0.005
+"""The thinnest physical obstacle (m, its smaller semi-axis): a 1 cm thick ellipse."""
+
+SLENDER_STEPS = 20
+"""How many minor semi-axes :func:`_slender_physical` tries (a fixed count of work)."""
+
+
+def _slender_physical(a: float, b: float, reach: float) -> tuple[float, float] | None:
+    """``(a', b')``: a physical ellipse whose ``reach``-grown set fits in ``(a, b)``, or None.
+
+    Where shrinking both axes alike leaves nothing (an elongated C-space ellipse: the
+    grown set's flanks stick out near the tips), the minor semi-axis ``b'`` is tried
+    from ``b - reach`` down in :data:`SLENDER_STEPS` steps, each with the longest ``a'``
+    that fits (bisection); the first ``b' >= MIN_PHYSICAL_SEMI_AXIS`` that admits some
+    ``a' >= b'`` is kept.
+    """
+    top = b - reach
+    if top < MIN_PHYSICAL_SEMI_AXIS:
+        return None
+    for step in range(1, SLENDER_STEPS + 1):
+        minor = top * (1.0 - step / (SLENDER_STEPS + 1))
+        if minor < MIN_PHYSICAL_SEMI_AXIS:
+            return None
+        if not _inside(a, b, minor, minor, reach):
+            continue
+        low, high = minor, a - reach
+        if _inside(a, b, high, minor, reach):
+            return high, minor
+        for _ in range(60):
+            if high - low < 1e-12:
+                break
+            middle = (low + high) / 2
+            if _inside(a, b, middle, minor, reach):
+                low = middle
+            else:
+                high = middle
+        return low, minor
+    return None
 
 
 def enclosing_cspace_ellipse(physical: Ellipse, reach: float) -> Ellipse:

@@ -45,6 +45,12 @@ import numpy as np
 from controllers.fields.field_composition import FIELD_HEADER, OBSTACLE_DATA
 from controllers.fields.supervisory import FIELD_OUTPUTS
 from controllers.fields.switching_law import BRAKE_DISTANCE_M, MIN_SPEED_FRACTION, NORMAL_RATE
+from controllers.robots.braking_governor import (
+    BISECTION_STEPS,
+    ELLIPSE_GEOMETRY,
+    SCALE_STEPS,
+    BrakingGovernor,
+)
 from controllers.robots.c_build import compile_library
 from controllers.robots.c_field import field_source
 from controllers.robots.differential_drive import PatrolController
@@ -65,8 +71,18 @@ CHAIN_PARAMETERS = (
     "LEVEL",
     "KAPPA",
     "COMMIT",
+    "GOVERNOR",
+    "ALPHA",
+    "YAW_MAX",
+    "LATERAL_MAX",
+    "PERIOD",
+    "SERVO_ERROR",
+    "SPEED_ERROR",
+    "TAIL",
 )
-"""The chain's own parameters, in order; the field's data follows them."""
+"""The chain's own parameters, in order; the field's data follows them, then (with the
+braking governor) one :data:`~controllers.robots.braking_governor.ELLIPSE_GEOMETRY` row
+per obstacle."""
 
 NPARAM_CHAIN = len(CHAIN_PARAMETERS)
 """Index of the field's data in the controller's parameters (``NPARAM`` of the C)."""
@@ -131,9 +147,144 @@ static void guarded(double *ux, double *uy, double *cap, double shield, double d
   *cap = braking_cap(*cap, shield, dbx, dby, level, nux, nuy);
 }
 
-/* state[0]: the branch in force (0: none yet / sliding); state[1]: committed (robust rule) */
+/* controllers.robots.braking_governor.ellipse_distance: distance and unit normal */
+static double ellipse_distance(double x, double y, const double *geo, double *nx, double *ny) {
+  double mx = geo[0], my = geo[1], c = geo[2], s = geo[3], a = geo[4], b = geo[5];
+  double dx = x - mx, dy = y - my;
+  double u = c * dx + s * dy, v = -s * dx + c * dy;
+  double y0 = fabs(u), y1 = fabs(v);
+  double z0 = y0 / a, z1 = y1 / b;
+  double g = z0 * z0 + z1 * z1 - 1.0;
+  double x0, x1;
+  if (g <= 0.0) {
+    double gu = u / (a * a), gv = v / (b * b);
+    double norm = sqrt(gu * gu + gv * gv);
+    if (norm == 0.0) { *nx = 1.0; *ny = 0.0; return 0.0; }
+    *nx = (c * gu - s * gv) / norm; *ny = (s * gu + c * gv) / norm;
+    return 0.0;
+  }
+  if (y1 == 0.0) { x0 = a; x1 = 0.0; }
+  else if (y0 == 0.0) { x0 = 0.0; x1 = b; }
+  else {
+    double r0 = (a / b) * (a / b);
+    double n0 = r0 * z0;
+    double s0 = z1 - 1.0;
+    double s1 = sqrt(n0 * n0 + z1 * z1) - 1.0;
+    double root = s0;
+    for (int i = 0; i < BISECTION_STEPS; i++) {
+      root = 0.5 * (s0 + s1);
+      if (root == s0 || root == s1) break;
+      double ratio0 = n0 / (root + r0), ratio1 = z1 / (root + 1.0);
+      double value = ratio0 * ratio0 + ratio1 * ratio1 - 1.0;
+      if (value > 0.0) s0 = root;
+      else if (value < 0.0) s1 = root;
+      else break;
+    }
+    x0 = r0 * y0 / (root + r0);
+    x1 = y1 / (root + 1.0);
+  }
+  double ex = copysign(y0 - x0, u), ey = copysign(y1 - x1, v);
+  double distance = sqrt(ex * ex + ey * ey);
+  *nx = (c * ex - s * ey) / distance; *ny = (s * ex + c * ey) / distance;
+  return distance;
+}
+
+/* controllers.robots.braking_governor.ellipse_lower_bound */
+static double ellipse_lower_bound(double x, double y, const double *geo) {
+  double dx = x - geo[0], dy = y - geo[1];
+  double z0 = (geo[2] * dx + geo[3] * dy) / geo[4];
+  double z1 = (-geo[3] * dx + geo[2] * dy) / geo[5];
+  return geo[5] * (sqrt(z0 * z0 + z1 * z1) - 1.0);
+}
+
+/* controllers.robots.braking_governor.BrakingGovernor.certified */
+static int certified(const double *prm, const double *geo, long count, double x, double y,
+                     double theta, const double *wheels, double cl, double cr) {
+  double r = prm[RADIUS], half = prm[HALF_TRACK];
+  double ratio = prm[OFFSET] * r / (2.0 * half);
+  double es = prm[SERVO_ERROR];
+  double low_l = fmin(wheels[0], cl) - es, high_l = fmax(wheels[0], cl) + es;
+  double low_r = fmin(wheels[1], cr) - es, high_r = fmax(wheels[1], cr) + es;
+  double largest = fmax(fmax(fabs(low_l), fabs(high_l)), fmax(fabs(low_r), fabs(high_r)));
+  double speed = 0.0, yaw = 0.0;
+  double lefts[2] = {low_l, high_l}, rights[2] = {low_r, high_r};
+  for (int i = 0; i < 2; i++)
+    for (int j = 0; j < 2; j++) {
+      double forward = 0.5 * r * (lefts[i] + rights[j]);
+      double lateral = ratio * (rights[j] - lefts[i]);
+      speed = fmax(speed, sqrt(forward * forward + lateral * lateral));
+      yaw = fmax(yaw, fabs(r * (rights[j] - lefts[i]) / (2.0 * half)));
+    }
+  double step = prm[ALPHA] * prm[PERIOD];
+  double q = step / largest;
+  double n = ceil(largest / step) - 1.0;
+  double periods = 1.0 + n - q * n * (n + 1.0) * 0.5;
+  double travel = prm[PERIOD] * speed * periods;
+  double error = prm[PERIOD] * prm[SPEED_ERROR] * (n + 1.0) + prm[TAIL];
+  double reach = travel + error;
+  double forward = 0.5 * r * (cl + cr);
+  double lateral = ratio * (cr - cl);
+  double norm = sqrt(forward * forward + lateral * lateral);
+  double spread = 1.0;
+  if (norm > 0.0) {
+    double fw = 0.5 * r * (wheels[0] + wheels[1]);
+    double lw = ratio * (wheels[1] - wheels[0]);
+    double gap = sqrt((fw - forward) * (fw - forward) + (lw - lateral) * (lw - lateral));
+    double duration = prm[PERIOD] * (n + 1.0) + es / prm[ALPHA];
+    double turn = prm[PERIOD] * yaw * periods + (r * es / half) * duration;
+    spread = (gap + prm[SPEED_ERROR]) / norm + turn;
+  }
+  double c = cos(theta), s = sin(theta);
+  double vx = forward * c - lateral * s, vy = forward * s + lateral * c;
+  for (long i = 0; i < count; i++) {
+    const double *g = geo + NGEOMETRY * i;
+    if (ellipse_lower_bound(x, y, g) > reach) continue;
+    double nx, ny;
+    double distance = ellipse_distance(x, y, g, &nx, &ny);
+    double closing = 1.0;
+    if (spread < 1.0) closing = fmin(1.0, fmax(0.0, -(nx * vx + ny * vy) / norm) + spread);
+    if (distance <= travel * closing + error) return 0;
+  }
+  return 1;
+}
+
+/* controllers.robots.braking_governor.BrakingGovernor.command: out[3] = braking (1/0) */
+static void governed(const double *prm, double x, double y, double theta, const double *wheels,
+                     double *left, double *right, double *braking) {
+  long count = (long)prm[NPARAM + NHEADER - 1];
+  const double *geo = prm + NPARAM + NHEADER + NROW * count;
+  double l = *left, rr = *right;
+  double yaw = prm[RADIUS] * (rr - l) / (2.0 * prm[HALF_TRACK]);
+  if (fabs(yaw) > prm[YAW_MAX]) {
+    double scale = prm[YAW_MAX] / fabs(yaw);
+    l = l * scale; rr = rr * scale; yaw = yaw * scale;
+  }
+  double lateral = fabs(0.5 * prm[RADIUS] * (l + rr) * yaw);
+  if (lateral > prm[LATERAL_MAX]) {
+    double scale = sqrt(prm[LATERAL_MAX] / lateral);
+    l = l * scale; rr = rr * scale;
+  }
+  for (int k = 0; k < SCALE_STEPS + 1; k++) {
+    if (certified(prm, geo, count, x, y, theta, wheels, l, rr)) {
+      *left = l; *right = rr; *braking = 0.0;
+      return;
+    }
+    l = 0.5 * l; rr = 0.5 * rr;
+  }
+  double largest = fmax(fabs(wheels[0]), fabs(wheels[1]));
+  double step = prm[ALPHA] * prm[PERIOD];
+  if (largest <= step) { *left = 0.0; *right = 0.0; }
+  else {
+    double scale = 1.0 - step / largest;
+    *left = wheels[0] * scale; *right = wheels[1] * scale;
+  }
+  *braking = 1.0;
+}
+
+/* state[0]: the branch in force (0: none yet / sliding); state[1]: committed (robust rule);
+   wheels: the measured wheel speeds (the governor's input); out: left, right, sigma, braking */
 void patrol_command(const double *prm, double x, double y, double theta,
-                    double *state, double *out) {
+                    double *state, const double *wheels, double *out) {
   double v[NFIELD];
   field(prm + NPARAM, x, y, v);
   double F0x = v[F0X], F0y = v[F0Y], Kx = v[KX], Ky = v[KY], phi = v[PHI];
@@ -194,6 +345,8 @@ void patrol_command(const double *prm, double x, double y, double theta,
     double scale = prm[WMAX] / largest;
     left = left * scale; right = right * scale;
   }
+  out[3] = 0.0;
+  if (prm[GOVERNOR] != 0.0) governed(prm, x, y, theta, wheels, &left, &right, &out[3]);
   out[0] = left; out[1] = right; out[2] = sigma;
 }
 
@@ -201,21 +354,23 @@ void patrol_command(const double *prm, double x, double y, double theta,
    state, the trajectory log. Allocated by the caller (patrol_ctx_size bytes), one per
    rollout, so any number of rollouts run at once (in threads) without sharing state. */
 struct patrol_ctx {
-  const double *prm, *site, *xmat;
+  const double *prm, *site, *xmat, *qvel;
   double *ctrl, *state, *log;
-  long left, right, decimation, capacity, calls;
-  double last[3];
+  long left, right, left_dof, right_dof, decimation, capacity, calls;
+  double last[4];
 };
 
 long patrol_ctx_size(void) { return (long)sizeof(struct patrol_ctx); }
 
 void patrol_bind(struct patrol_ctx *ctx, const double *prm, const double *site,
-                 const double *xmat, double *ctrl, long left, long right, double *state,
-                 double *log, long capacity, long decimation) {
-  ctx->prm = prm; ctx->site = site; ctx->xmat = xmat; ctx->ctrl = ctrl;
-  ctx->left = left; ctx->right = right; ctx->state = state; ctx->log = log;
+                 const double *xmat, const double *qvel, double *ctrl, long left, long right,
+                 long left_dof, long right_dof, double *state, double *log, long capacity,
+                 long decimation) {
+  ctx->prm = prm; ctx->site = site; ctx->xmat = xmat; ctx->qvel = qvel; ctx->ctrl = ctrl;
+  ctx->left = left; ctx->right = right; ctx->left_dof = left_dof; ctx->right_dof = right_dof;
+  ctx->state = state; ctx->log = log;
   ctx->capacity = capacity; ctx->decimation = decimation; ctx->calls = 0;
-  ctx->last[0] = ctx->last[1] = 0.0; ctx->last[2] = 1.0;
+  ctx->last[0] = ctx->last[1] = 0.0; ctx->last[2] = 1.0; ctx->last[3] = 0.0;
 }
 
 long patrol_calls(const struct patrol_ctx *ctx) { return ctx->calls; }
@@ -233,7 +388,8 @@ void patrol_step(void *opaque) {
   double x = ctx->site[0], y = ctx->site[1];
   double theta = atan2(ctx->xmat[3], ctx->xmat[0]);
   if (ctx->calls % ctx->decimation == 0) {
-    patrol_command(ctx->prm, x, y, theta, ctx->state, ctx->last);
+    double wheels[2] = {ctx->qvel[ctx->left_dof], ctx->qvel[ctx->right_dof]};
+    patrol_command(ctx->prm, x, y, theta, ctx->state, wheels, ctx->last);
     ctx->ctrl[ctx->left] = ctx->last[0];
     ctx->ctrl[ctx->right] = ctx->last[1];
   }
@@ -255,6 +411,11 @@ LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
 def controller_source(controller: PatrolController) -> str:
     """The whole C translation unit."""
     constants = (
+        f"#define NHEADER {len(FIELD_HEADER)}\n"
+        f"#define NROW {len(OBSTACLE_DATA)}\n"
+        f"#define NGEOMETRY {len(ELLIPSE_GEOMETRY)}\n"
+        f"#define BISECTION_STEPS {BISECTION_STEPS}\n"
+        f"#define SCALE_STEPS {SCALE_STEPS}\n"
         f"#define BRAKE_DISTANCE_M {BRAKE_DISTANCE_M!r}\n"
         f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}\n"
         f"#define NORMAL_RATE {NORMAL_RATE!r}\n"
@@ -292,29 +453,40 @@ class NativeController:
                 0.0 if safety is None else safety.level,
                 0.0 if safety is None else safety.rate,
                 controller.field.commit_sign,
+                *governor_parameters(controller.governor),
                 *controller.field.data,
+                *governor_geometry(controller.governor),
             ]
         )
         data = controller.field.data
-        if len(self.params) != NPARAM_CHAIN + len(data) or len(data) != len(FIELD_HEADER) + len(
-            OBSTACLE_DATA
-        ) * int(data[len(FIELD_HEADER) - 1]):
+        count = int(data[len(FIELD_HEADER) - 1])
+        geometry = len(ELLIPSE_GEOMETRY) * count if controller.governor is not None else 0
+        if controller.governor is not None and len(controller.governor.obstacles) != count:
+            raise RuntimeError("the governor guards other obstacles than the field avoids")
+        if (
+            len(self.params) != NPARAM_CHAIN + len(data) + geometry
+            or len(data) != len(FIELD_HEADER) + len(OBSTACLE_DATA) * count
+        ):
             # the C reads exactly this layout (its obstacle count is the header's last entry)
             raise RuntimeError("the controller's parameters do not have the C's layout")
         self._state = np.zeros(2)
-        self._out = np.zeros(3)
+        self._out = np.zeros(4)
+        self._wheels = np.zeros(2)
+        self.braking = False
+        """Whether the governor braked at the last :meth:`wheel_command`."""
         command = self.library.patrol_command
         command.argtypes = [_DOUBLE_P, ctypes.c_double, ctypes.c_double, ctypes.c_double,
-                            _DOUBLE_P, _DOUBLE_P]  # fmt: skip
+                            _DOUBLE_P, _DOUBLE_P, _DOUBLE_P]  # fmt: skip
         command.restype = None
         self._command = command
         self._params_p = self.params.ctypes.data_as(_DOUBLE_P)
         self._state_p = self._state.ctypes.data_as(_DOUBLE_P)
         self._out_p = self._out.ctypes.data_as(_DOUBLE_P)
+        self._wheels_p = self._wheels.ctypes.data_as(_DOUBLE_P)
         bind = self.library.patrol_bind
         long = ctypes.c_long
-        bind.argtypes = [ctypes.c_void_p, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, long, long,
-                         _DOUBLE_P, _DOUBLE_P, long, long]  # fmt: skip
+        bind.argtypes = [ctypes.c_void_p, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P,
+                         long, long, long, long, _DOUBLE_P, _DOUBLE_P, long, long]  # fmt: skip
         bind.restype = None
         self._bind = bind
         self.library.patrol_calls.restype = ctypes.c_long
@@ -335,10 +507,14 @@ class NativeController:
         """Forget the branch in force (and the commitment)."""
         self._state[:] = 0.0
 
-    def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+    def wheel_command(
+        self, x: float, y: float, theta: float, wheels: tuple[float, float] = (0.0, 0.0)
+    ) -> tuple[float, float, float]:
         """``(w_left, w_right, sigma)``, as :meth:`PatrolController.wheel_command`."""
-        self._command(self._params_p, x, y, theta, self._state_p, self._out_p)
+        self._wheels[0], self._wheels[1] = wheels
+        self._command(self._params_p, x, y, theta, self._state_p, self._wheels_p, self._out_p)
         out = self._out
+        self.braking = bool(out[3])
         return float(out[0]), float(out[1]), float(out[2])
 
     def bind(
@@ -350,28 +526,39 @@ class NativeController:
         right: int,
         log: np.ndarray,
         decimation: int,
+        qvel: np.ndarray | None = None,
+        wheel_dofs: tuple[int, int] = (0, 0),
     ) -> None:
         """Point this controller's context at ``MjData`` arrays and a log ``(capacity, 6)``.
 
         ``site``/``xmat`` are views of the controlled point's ``site_xpos`` row and the
-        base's ``xmat`` row (float64, C order); the arrays must outlive the rollout
+        base's ``xmat`` row, ``qvel`` the ``MjData``'s velocities with the wheel joints'
+        ``wheel_dofs`` (read by the governor; ``None``: zero speeds) (float64, C order);
+        the arrays must outlive the rollout
         (references are kept). ``patrol_step(context_address)`` then runs one control
         step on them: :mod:`controllers.robots.c_dispatch` calls it from MuJoCo's control
         callback for the ``MjData`` it was registered with.
         """
-        for array in (site, xmat, ctrl, log):
+        if qvel is None:
+            qvel, wheel_dofs = np.zeros(1), (0, 0)
+        for array in (site, xmat, ctrl, log, qvel):
             if array.dtype != np.float64 or not array.flags.c_contiguous:
                 raise ValueError("bind needs C-contiguous float64 arrays")
+        if not all(0 <= dof < len(qvel) for dof in wheel_dofs):
+            raise ValueError("the wheel dofs must index qvel")
         self.reset()
-        self._bound = (site, xmat, ctrl, log)
+        self._bound = (site, xmat, ctrl, log, qvel)
         self._bind(
             self.context_address,
             self._params_p,
             site.ctypes.data_as(_DOUBLE_P),
             xmat.ctypes.data_as(_DOUBLE_P),
+            qvel.ctypes.data_as(_DOUBLE_P),
             ctrl.ctypes.data_as(_DOUBLE_P),
             left,
             right,
+            wheel_dofs[0],
+            wheel_dofs[1],
             self._state_p,
             log.ctypes.data_as(_DOUBLE_P),
             log.shape[0],
@@ -396,6 +583,29 @@ class NativeController:
     def calls(self) -> int:
         """How many control steps ran since :meth:`bind`."""
         return int(self.library.patrol_calls(self.context_address))
+
+
+def governor_parameters(governor: BrakingGovernor | None) -> tuple[float, ...]:
+    """The chain's governor entries: ``GOVERNOR ... TAIL`` of :data:`CHAIN_PARAMETERS`."""
+    if governor is None:
+        return (0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+    return (
+        1.0,
+        governor.wheel_accel,
+        governor.max_yaw_rate,
+        governor.max_lateral_accel,
+        governor.period,
+        governor.servo_error,
+        governor.speed_error,
+        governor.tail,
+    )
+
+
+def governor_geometry(governor: BrakingGovernor | None) -> tuple[float, ...]:
+    """The governor's obstacle rows, flat (after the field's data)."""
+    if governor is None:
+        return ()
+    return tuple(value for row in governor.obstacles for value in row)
 
 
 def native_enabled() -> bool:

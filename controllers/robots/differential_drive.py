@@ -49,6 +49,7 @@ from controllers.fields.switching_law import (
     rule_sigma,
     safety_excess,
 )
+from controllers.robots.braking_governor import BrakingGovernor
 from controllers.robots.kinematic_models import point_offset_linearization
 
 NO_BRANCH = 0.0
@@ -109,6 +110,9 @@ class PatrolController:
       hysteresis: the branch changes only once the point is this far (m) past the
         curve, so sensor noise cannot flip it (the start sits on a repulsive part
         of the curve in the paper's scenarios).
+      governor: the physical robot's last stage (ramped wheel commands and the braking
+        invariant, :mod:`controllers.robots.braking_governor`); ``None``: the wheel
+        commands of the chain are applied as they are.
     """
 
     field: SupervisoryField
@@ -118,6 +122,7 @@ class PatrolController:
     sliding_gain: float = 10.0
     band: float = 0.05
     hysteresis: float = 0.01
+    governor: BrakingGovernor | None = None
 
     def __post_init__(self) -> None:
         self._evaluate = self.field.evaluate
@@ -126,11 +131,14 @@ class PatrolController:
         self._commit = self.field.commit_sign
         self._sigma = NO_BRANCH
         self._committed = False
+        self.braking = False
+        """Whether the governor braked at the last command."""
 
     def reset(self) -> None:
         """Forget the branch in force (call at the start of every episode)."""
         self._sigma = NO_BRANCH
         self._committed = False
+        self.braking = False
 
     def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
         """``(ux, uy, sigma)``: the capped command of (17) at the controlled point (m/s)."""
@@ -182,7 +190,21 @@ class PatrolController:
             ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
         return (*capped(ux, uy, cap), sigma)
 
-    def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
-        """``(w_left, w_right, sigma)`` (rad/s) for ``P = (x, y)`` and heading ``theta``."""
+    def wheel_command(
+        self,
+        x: float,
+        y: float,
+        theta: float,
+        wheels: tuple[float, float] = (0.0, 0.0),
+    ) -> tuple[float, float, float]:
+        """``(w_left, w_right, sigma)`` (rad/s) for ``P = (x, y)`` and heading ``theta``.
+
+        ``wheels``: the measured wheel speeds (rad/s), which the governor reads.
+        """
         ux, uy, sigma = self.virtual_command(x, y)
-        return (*self.drive.command_wheels(ux, uy, theta, self.offset), sigma)
+        target = self.drive.command_wheels(ux, uy, theta, self.offset)
+        governor = self.governor
+        if governor is None:
+            return (*target, sigma)
+        left, right, self.braking = governor.command(x, y, theta, wheels, target)
+        return left, right, sigma

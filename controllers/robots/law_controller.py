@@ -41,7 +41,16 @@ class LawController:
         ux, uy = capped(ux, uy, self.speed_cap)
         return ux, uy, 1.0
 
-    def wheel_command(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
-        """``(w_left, w_right, sigma)`` (rad/s) for ``P = (x, y)`` and heading ``theta``."""
+    def wheel_command(
+        self,
+        x: float,
+        y: float,
+        theta: float,
+        wheels: tuple[float, float] = (0.0, 0.0),
+    ) -> tuple[float, float, float]:
+        """``(w_left, w_right, sigma)`` (rad/s) for ``P = (x, y)`` and heading ``theta``.
+
+        ``wheels`` (the measured wheel speeds) is not read: a baseline law has no governor.
+        """
         ux, uy, sigma = self.virtual_command(x, y)
         return (*self.drive.command_wheels(ux, uy, theta, self.offset), sigma)

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import threading
 from collections.abc import Callable, Iterator
@@ -22,20 +23,32 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from controllers.robots.braking_governor import BrakingGovernor, geometry_row
 from controllers.robots.c_controller import NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
 from controllers.robots.law_controller import LawController
 from controllers.scenario.laws import baseline_law
 from controllers.scenario.resolved import ResolvedScenario
+from patrolnav_mj.mujoco.drive_dynamics import (
+    ERROR_MARGIN,
+    drive_dynamics,
+    measured_servo_error,
+)
 from patrolnav_mj.mujoco.scene import SceneModel
 
 SPEED_CAP_FRACTION = 0.75
 """The command speed cap as a fraction of the robot's top speed ``r w_max``."""
 
 
-def python_controller(problem: ResolvedScenario) -> PatrolController:
-    """The paper's sampled controller (Python) for the scenario's robot and speed cap."""
+def python_controller(
+    problem: ResolvedScenario, scene: SceneModel | None = None
+) -> PatrolController:
+    """The paper's sampled controller (Python) for the scenario's robot and speed cap.
+
+    With the ``scene`` the robot runs in, the robust rule's controller gets the braking
+    governor of that robot (:func:`braking_governor`).
+    """
     robot = problem.scenario.robot
     cap = SPEED_CAP_FRACTION * robot.max_speed
     if problem.scenario.control.speed_limit is not None:
@@ -45,7 +58,112 @@ def python_controller(problem: ResolvedScenario) -> PatrolController:
         drive=DifferentialDrive(robot.wheel_radius, robot.track_width, robot.max_wheel_speed),
         offset=robot.offset,
         speed_cap=cap,
+        governor=None if scene is None else braking_governor(problem, scene),
     )
+
+
+def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGovernor | None:
+    """The robot's braking governor, from the scene's model; ``None`` off the robust rule.
+
+    The governor guards the C-space ellipses the field avoids (none without avoidance:
+    the negative control stays one), with the drive's ``alpha`` and ``e_s``
+    (:mod:`patrolnav_mj.mujoco.drive_dynamics`) at the scenario's control period.
+    """
+    field = problem.field
+    if field.safety is None:
+        return None
+    robot = problem.scenario.robot
+    model = scene.model
+    period = control_decimation(problem, model) * model.opt.timestep
+    dynamics = drive_dynamics(
+        model,
+        base_body=scene.base_body,
+        left_actuator=scene.left_actuator,
+        right_actuator=scene.right_actuator,
+        left_joint_dof=scene.left_joint_dof,
+        wheel_radius=robot.wheel_radius,
+        track_width=robot.track_width,
+        max_wheel_speed=robot.max_wheel_speed,
+        period=period,
+    )
+    accel = dynamics.wheel_accel
+    half = 0.5 * robot.track_width
+    governor = BrakingGovernor(
+        wheel_accel=accel,
+        max_yaw_rate=dynamics.max_yaw_rate,
+        max_lateral_accel=dynamics.max_lateral_accel,
+        period=period,
+        servo_error=dynamics.servo_error,
+        speed_error=0.0,
+        tail=0.0,
+        wheel_radius=robot.wheel_radius,
+        half_track=half,
+        offset=robot.offset,
+        obstacles=tuple(geometry_row(o.center, o.semi_axes()) for o in field.obstacles),
+    )
+    measured = _servo_error(problem, scene, governor) if accel > 0 else 0.0
+    error = max(dynamics.servo_error, ERROR_MARGIN * measured + accel * period)
+    speed_error = robot.wheel_radius * error * math.hypot(1.0, robot.offset / half)
+    return dataclasses.replace(
+        governor,
+        servo_error=error,
+        speed_error=speed_error,
+        tail=speed_error * error / accel if accel > 0 else 0.0,
+    )
+
+
+_SERVO_ERRORS: dict[tuple[float, ...], float] = {}
+_SERVO_LOCK = threading.Lock()
+
+
+def _servo_error(problem: ResolvedScenario, scene: SceneModel, governor: BrakingGovernor) -> float:
+    """The measured servo error of the governor's manoeuvres (rad/s).
+
+    :func:`~patrolnav_mj.mujoco.drive_dynamics.measured_servo_error`, cached per robot,
+    timestep and limits: a sweep over obstacles measures once.
+    """
+    robot = problem.scenario.robot
+    model = scene.model
+    key = (
+        robot.wheel_radius,
+        robot.track_width,
+        robot.footprint_radius,
+        robot.offset,
+        robot.max_wheel_speed,
+        model.opt.timestep,
+        governor.wheel_accel,
+        governor.max_yaw_rate,
+        governor.max_lateral_accel,
+    )
+    with _SERVO_LOCK:
+        if key in _SERVO_ERRORS:
+            return _SERVO_ERRORS[key]
+    top = SPEED_CAP_FRACTION * robot.max_wheel_speed
+    spin = governor.max_yaw_rate * governor.half_track / governor.wheel_radius
+    targets = [
+        (top, top),
+        governor.turn_limited(top - spin, top + spin),
+        (-top, -top),
+        governor.turn_limited(-top + spin, -top - spin),
+        governor.turn_limited(-spin, spin),
+        governor.turn_limited(spin, -spin),
+        (0.0, 0.0),
+    ]
+    measured = measured_servo_error(
+        model,
+        left_actuator=scene.left_actuator,
+        right_actuator=scene.right_actuator,
+        left_joint_dof=scene.left_joint_dof,
+        right_joint_dof=scene.right_joint_dof,
+        obstacle_geoms=scene.obstacle_geoms,
+        wheel_accel=governor.wheel_accel,
+        targets=targets,
+    )
+    with _SERVO_LOCK:
+        if len(_SERVO_ERRORS) > 256:
+            _SERVO_ERRORS.clear()
+        _SERVO_ERRORS[key] = measured
+    return measured
 
 
 def set_initial_state(scene: SceneModel, data: mujoco.MjData, problem: ResolvedScenario) -> None:
@@ -84,7 +202,7 @@ def law_controller(problem: ResolvedScenario) -> LawController | None:
 
 
 def patrol_controller(
-    problem: ResolvedScenario,
+    problem: ResolvedScenario, scene: SceneModel | None = None
 ) -> PatrolController | NativeController | LawController:
     """The scenario's controller: the paper's, compiled when a C compiler is available.
 
@@ -96,7 +214,7 @@ def patrol_controller(
     baseline = law_controller(problem)
     if baseline is not None:
         return baseline
-    python = python_controller(problem)
+    python = python_controller(problem, scene)
     return native_controller(python) or python
 
 
@@ -108,8 +226,12 @@ def python_control_step(
     ctrl: np.ndarray,
     log: np.ndarray,
     decimation: int,
+    qvel: np.ndarray | None = None,
 ) -> Callable[[], None]:
     """The Python twin of the compiled ``patrol_step`` (same log layout).
+
+    ``qvel``: the ``MjData``'s velocities, where the wheel speeds the governor reads are
+    (``None``: read as zero, for controllers without a governor).
 
     Called between ``mj_step1`` and ``mj_step2``, where MuJoCo would call its control
     callback: the same state, the same order, so the same trajectory bit for bit;
@@ -117,6 +239,8 @@ def python_control_step(
     """
     controller.reset()
     left_index, right_index = scene.left_actuator, scene.right_actuator
+    left_dof, right_dof = scene.left_joint_dof, scene.right_joint_dof
+    speeds = np.zeros(max(left_dof, right_dof) + 1) if qvel is None else qvel
     capacity = log.shape[0]
     calls = 0
     sigma = 1.0
@@ -126,7 +250,8 @@ def python_control_step(
         x, y = site[0], site[1]
         theta = math.atan2(xmat[3], xmat[0])
         if calls % decimation == 0:
-            left, right, sigma = controller.wheel_command(x, y, theta)
+            wheels = (float(speeds[left_dof]), float(speeds[right_dof]))
+            left, right, sigma = controller.wheel_command(x, y, theta, wheels)
             ctrl[left_index] = left
             ctrl[right_index] = right
         if calls < capacity:

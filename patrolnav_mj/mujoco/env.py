@@ -155,10 +155,16 @@ class TimeStep(Protocol):
 
 
 class PaperPolicy:
-    """The paper's controller as a policy: ``policy(time_step) -> (left, right)`` (rad/s)."""
+    """The paper's controller as a policy: ``policy(time_step) -> (left, right)`` (rad/s).
 
-    def __init__(self, problem: ResolvedScenario, decimation: int = 1) -> None:
-        self.controller = patrol_controller(problem)
+    With the ``scene`` it acts in, the robust rule's braking governor reads the
+    observation's wheel speeds (:mod:`controllers.robots.braking_governor`).
+    """
+
+    def __init__(
+        self, problem: ResolvedScenario, decimation: int = 1, scene: SceneModel | None = None
+    ) -> None:
+        self.controller = patrol_controller(problem, scene)
         self.decimation = decimation
         self._calls = 0
         self._action = np.zeros(2)
@@ -169,8 +175,9 @@ class PaperPolicy:
         if self._calls % self.decimation == 0:
             observation = time_step.observation
             x, y = observation["position"]
+            speeds = observation["wheel_speeds"]
             left, right, self.last_sigma = self.controller.wheel_command(
-                x, y, observation["heading"][0]
+                x, y, observation["heading"][0], (float(speeds[0]), float(speeds[1]))
             )
             self._action = np.array([left, right])
         self._calls += 1
@@ -221,4 +228,6 @@ def paper_policy(environment: control.Environment) -> PaperPolicy:
     """The paper's policy for an environment made by :func:`load`."""
     problem = environment.task.problem
     decimation = control_decimation(problem, environment.physics.model.ptr)
-    return PaperPolicy(problem, decimation)
+    physics = environment.physics
+    scene = physics.scene if isinstance(physics, PatrolPhysics) else None
+    return PaperPolicy(problem, decimation, scene)

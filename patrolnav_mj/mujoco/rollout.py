@@ -191,7 +191,7 @@ def rollout(
     if controller is None:
         controller = law_controller(problem)  # a baseline [control] law, or None
     if controller is None:
-        paper = python_controller(problem)
+        paper = python_controller(problem, scene)
         python, compiled = paper, None if native is False else native_controller(paper)
     else:
         python, compiled = controller, None
@@ -205,11 +205,21 @@ def rollout(
         compiled = None  # the dispatcher did not build: the Python controller, same results
     if compiled is not None:
         compiled.bind(
-            site, xmat, data.ctrl, scene.left_actuator, scene.right_actuator, log, decimation
+            site,
+            xmat,
+            data.ctrl,
+            scene.left_actuator,
+            scene.right_actuator,
+            log,
+            decimation,
+            data.qvel,
+            (scene.left_joint_dof, scene.right_joint_dof),
         )
         python_step = None
     else:
-        python_step = python_control_step(python, scene, site, xmat, data.ctrl, log, decimation)
+        python_step = python_control_step(
+            python, scene, site, xmat, data.ctrl, log, decimation, data.qvel
+        )
     qpos_log = np.empty((steps + 1, model.nq)) if record_states else None
     qvel_log = np.empty((steps + 1, model.nv)) if record_states else None
     library = step_library() if compiled is not None and loop == "auto" else None

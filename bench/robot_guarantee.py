@@ -1,0 +1,122 @@
+"""The physical robot's guarantee on generated families: ``python -m bench robot [--count N]``.
+
+Two families, each validated and every accepted scene run in MuJoCo under the
+paper's law (robust rule) and the gvf-cbf baseline:
+
+* ``stress``: :mod:`patrolnav_mj.scenarios.robot_stress` (ours, built to break it);
+* ``independent``: ``tests/families/independent_robot_family.py``, written by a
+  session that saw only the docs and the scenario format.
+
+Prints one table per family (outcomes: ok, collision, entered a W_i without
+contact, stuck, path not reached, not patrolling, other) and writes
+``bench-output/robot-guarantee.json`` with every run's outcome.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import multiprocessing
+import sys
+import tomllib
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+OUTCOMES = ("ok", "collision", "entered", "stuck", "not reached", "not patrolling", "other")
+
+
+def _independent(count: int) -> list[dict[str, Any]]:
+    spec = importlib.util.spec_from_file_location(
+        "independent_robot_family", ROOT / "tests/families/independent_robot_family.py"
+    )
+    if spec is None or spec.loader is None:
+        return []
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return [tomllib.loads(text) for text in module.generate(0, count)]
+
+
+def outcome(metrics: Any) -> str:
+    """The table's outcome class of a run's metrics (the verdict of ``patrolnav run``)."""
+    from controllers.sim.outcome import outcome as verdict
+
+    name = verdict(metrics).name
+    return {"entered W_i": "entered", "path not reached": "not reached"}.get(
+        name, name if name in OUTCOMES else "other"
+    )
+
+
+def _run(job: tuple[str, int, dict[str, Any]]) -> dict[str, Any]:
+    import patrolnav_mj as pn
+    from controllers.support.errors import InputError
+    from patrolnav_mj.mujoco.rollout import rollout
+
+    family, index, document = job
+    row: dict[str, Any] = {"family": family, "index": index, "name": document.get("name")}
+    row["class"] = str(document.get("description", ""))
+    try:
+        problem = pn.validate(document)
+    except InputError as error:
+        row["refused"] = str(error).split(": ", 1)[-1][:160]
+        return row
+    for law in ("paper", "gvf-cbf"):
+        try:
+            resolved = problem if law == "paper" else pn.validate(_with_law(document, law))
+            metrics = rollout(resolved).metrics
+        except InputError as error:
+            row[law] = "refused: " + str(error)[:120]
+            continue
+        row[law] = outcome(metrics)
+        row[law + "_min_w"] = metrics.min_w
+        row[law + "_message"] = metrics.message
+    return row
+
+
+def _with_law(document: dict[str, Any], law: str) -> dict[str, Any]:
+    copy = json.loads(json.dumps(document))
+    copy.setdefault("control", {})["law"] = law
+    return copy
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the families and print the tables."""
+    parser = argparse.ArgumentParser(prog="python -m bench robot", description=__doc__)
+    parser.add_argument("--count", type=int, default=200, help="scenes generated per family")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--family", choices=("stress", "independent", "both"), default="both")
+    parser.add_argument("-o", "--output", default="bench-output/robot-guarantee.json")
+    args = parser.parse_args(argv)
+    from patrolnav_mj.scenarios.robot_stress import robot_stress_scenario
+
+    jobs: list[tuple[str, int, dict[str, Any]]] = []
+    if args.family in ("stress", "both"):
+        jobs += [("stress", i, robot_stress_scenario(i)) for i in range(args.count)]
+    if args.family in ("independent", "both"):
+        jobs += [("independent", i, d) for i, d in enumerate(_independent(args.count))]
+    context = multiprocessing.get_context("forkserver")
+    with context.Pool(args.workers) as pool:
+        rows = list(pool.imap_unordered(_run, jobs, chunksize=4))
+    rows.sort(key=lambda r: (r["family"], r["index"]))
+    for family in sorted({r["family"] for r in rows}):
+        subset = [r for r in rows if r["family"] == family]
+        accepted = [r for r in subset if "refused" not in r]
+        print(f"\n{family}: {len(subset)} generated, {len(accepted)} accepted by validate")
+        print("| law | " + " | ".join(OUTCOMES) + " |")
+        print("|---" * (len(OUTCOMES) + 1) + "|")
+        for law in ("paper", "gvf-cbf"):
+            counts = Counter(r.get(law, "other") for r in accepted)
+            print(f"| {law} | " + " | ".join(str(counts.get(o, 0)) for o in OUTCOMES) + " |")
+        refusals = Counter(r["refused"].split(" (")[0][:70] for r in subset if "refused" in r)
+        for reason, number in refusals.most_common(6):
+            print(f"  refused {number}: {reason}")
+    output = Path(args.output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text(json.dumps(rows, indent=1, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

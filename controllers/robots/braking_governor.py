@@ -1,0 +1,278 @@
+"""The robot's safety layer: wheel commands that can always brake before an obstacle.
+
+The robust rule keeps the *commanded* motion of the controlled point ``P`` out of
+every C-space ellipse ``W_i`` (``docs/safety.md``). A physical robot cannot follow a
+command that jumps: its wheels are driven by torque-limited servos, so a wheel's
+speed changes at most at ``alpha`` rad/s^2, and a robot heading into an obstacle at
+speed needs room to stop. This module is the stage between the law and the
+wheels that makes the guarantee hold for the robot (the argument is
+``docs/safety.md``, "The robot"):
+
+1. **Feasible commands.** The wheel commands move toward the law's target by at
+   most ``alpha T`` per control period ``T`` (both wheels scaled by one factor, so
+   the direction of the increment in wheel space is kept): the servos can follow,
+   and the wheel speeds stay within ``servo_error`` of the commands.
+2. **The braking invariant.** With ``D(P)`` the Euclidean distance from ``P`` to the
+   nearest ``W_i`` (exact: :func:`ellipse_distance`) and ``B(c)`` the distance ``P``
+   can travel while the commands ramp from ``c`` down to zero at ``alpha``
+   (:meth:`BrakingGovernor.stopping_distance`, errors included), a candidate
+   command ``c`` is applied only if ``D(P) >= T (s(c) + e_v) + B(c)``; otherwise the
+   previous command is braked (ramped toward zero). Since
+   ``B(c) = T (s(b(c)) + e_v) + B(b(c))`` for the braked command ``b(c)``, braking
+   keeps the inequality once it holds: ``P`` never reaches a ``W_i``.
+
+Units: m, s, rad; wheel speeds in rad/s. The C controller
+(:mod:`controllers.robots.c_controller`) runs the same operations in the same order
+(tested bit for bit).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+ELLIPSE_GEOMETRY = ("mx", "my", "cos", "sin", "a", "b")
+"""Per obstacle, what the governor reads: centre, rotation of the ``a`` axis, ``a >= b``."""
+
+SCALE_STEPS = 6
+"""How often :meth:`BrakingGovernor.command` halves a target that is not certified."""
+
+BISECTION_STEPS = 80
+"""Bisection steps of :func:`ellipse_distance` (a fixed count: the same work every call)."""
+
+
+def ellipse_distance(x: float, y: float, geometry: Sequence[float]) -> tuple[float, float, float]:
+    """``(d, nx, ny)``: distance (m) from ``(x, y)`` to the filled ellipse and the unit normal.
+
+    ``geometry`` is one :data:`ELLIPSE_GEOMETRY` row; ``n`` is the gradient of the distance
+    (from the nearest point of the ellipse to ``(x, y)``); inside (or on) the ellipse
+    ``d = 0`` and ``n`` is the outward normal of the ellipse's level set through the
+    point. Eberly's method ("Distance from a point to an ellipse"): bisection on the
+    Lagrange multiplier, at most :data:`BISECTION_STEPS` steps.
+    """
+    mx, my, c, s, a, b = geometry
+    dx = x - mx
+    dy = y - my
+    u = c * dx + s * dy
+    v = -s * dx + c * dy
+    y0 = abs(u)
+    y1 = abs(v)
+    z0 = y0 / a
+    z1 = y1 / b
+    g = z0 * z0 + z1 * z1 - 1.0
+    if g <= 0.0:
+        gu = u / (a * a)
+        gv = v / (b * b)
+        norm = math.sqrt(gu * gu + gv * gv)
+        if norm == 0.0:
+            return 0.0, 1.0, 0.0
+        return 0.0, (c * gu - s * gv) / norm, (s * gu + c * gv) / norm
+    if y1 == 0.0:
+        x0 = a
+        x1 = 0.0
+    elif y0 == 0.0:
+        x0 = 0.0
+        x1 = b
+    else:
+        r0 = (a / b) * (a / b)
+        n0 = r0 * z0
+        s0 = z1 - 1.0
+        s1 = math.sqrt(n0 * n0 + z1 * z1) - 1.0
+        root = s0
+        for _ in range(BISECTION_STEPS):
+            root = 0.5 * (s0 + s1)
+            if root in (s0, s1):
+                break
+            ratio0 = n0 / (root + r0)
+            ratio1 = z1 / (root + 1.0)
+            value = ratio0 * ratio0 + ratio1 * ratio1 - 1.0
+            if value > 0.0:
+                s0 = root
+            elif value < 0.0:
+                s1 = root
+            else:
+                break
+        x0 = r0 * y0 / (root + r0)
+        x1 = y1 / (root + 1.0)
+    ex = math.copysign(y0 - x0, u)
+    ey = math.copysign(y1 - x1, v)
+    distance = math.sqrt(ex * ex + ey * ey)
+    return distance, (c * ex - s * ey) / distance, (s * ex + c * ey) / distance
+
+
+def ellipse_lower_bound(x: float, y: float, geometry: Sequence[float]) -> float:
+    """A cheap lower bound (m) of :func:`ellipse_distance`: ``b (|x - m|_E - 1)``.
+
+    For ``y`` in the ellipse ``|x - y| >= b |x - y|_E >= b (|x - m|_E - 1)``.
+    """
+    mx, my, c, s, a, b = geometry
+    dx = x - mx
+    dy = y - my
+    z0 = (c * dx + s * dy) / a
+    z1 = (-s * dx + c * dy) / b
+    return b * (math.sqrt(z0 * z0 + z1 * z1) - 1.0)
+
+
+def geometry_row(
+    center: Sequence[float], semi_axes: tuple[float, float, float]
+) -> tuple[float, ...]:
+    """The :data:`ELLIPSE_GEOMETRY` row of an ellipse (centre; ``(a, b, angle)``)."""
+    a, b, angle = semi_axes
+    return (float(center[0]), float(center[1]), math.cos(angle), math.sin(angle), a, b)
+
+
+@dataclass(frozen=True)
+class BrakingGovernor:
+    """The wheel-command stage of the module docstring.
+
+    Attributes:
+      wheel_accel: ``alpha`` (rad/s^2): the largest change of a wheel command per second
+        (:mod:`patrolnav_mj.mujoco.drive_dynamics` derives it from the robot's model).
+      max_yaw_rate: ``omega_max`` (rad/s): targets turning faster are scaled down (both
+        wheels by one factor: the direction of ``P``'s motion is kept), so the wheels'
+        velocity-product torques leave the servos room to brake at ``alpha``.
+      max_lateral_accel: ``a_lat`` (m/s^2): targets with ``|v omega|`` above it are scaled
+        down (by ``sqrt``: ``v omega`` scales with the square) so the tyres keep their grip.
+      period: ``T`` (s), the control period.
+      servo_error: ``e_s`` (rad/s): how far a wheel's speed may be from its command.
+      speed_error: ``e_v`` (m/s): the largest speed of ``P`` that wheel-speed errors of
+        ``e_s`` cause.
+      tail: distance (m) ``P`` may still move once the commands are zero.
+      wheel_radius, half_track, offset: ``r``, ``b/2``, ``l`` (m).
+      obstacles: one :data:`ELLIPSE_GEOMETRY` row per C-space ellipse (each convex).
+    """
+
+    wheel_accel: float
+    max_yaw_rate: float
+    max_lateral_accel: float
+    period: float
+    servo_error: float
+    speed_error: float
+    tail: float
+    wheel_radius: float
+    half_track: float
+    offset: float
+    obstacles: tuple[tuple[float, ...], ...]
+
+    def turn_limited(self, left: float, right: float) -> tuple[float, float]:
+        """``(left, right)`` scaled alike to ``|omega| <= omega_max``, ``|v omega| <= a_lat``."""
+        yaw = self.wheel_radius * (right - left) / (2.0 * self.half_track)
+        if abs(yaw) > self.max_yaw_rate:
+            scale = self.max_yaw_rate / abs(yaw)
+            left = left * scale
+            right = right * scale
+            yaw = yaw * scale
+        lateral = abs(0.5 * self.wheel_radius * (left + right) * yaw)
+        if lateral > self.max_lateral_accel:
+            scale = math.sqrt(self.max_lateral_accel / lateral)
+            return left * scale, right * scale
+        return left, right
+
+    def braked(self, wheels: tuple[float, float]) -> tuple[float, float]:
+        """``b(w)``: wheel speeds ``w`` ramped toward zero by ``alpha T`` (one factor for both)."""
+        largest = max(abs(wheels[0]), abs(wheels[1]))
+        step = self.wheel_accel * self.period
+        if largest <= step:
+            return 0.0, 0.0
+        scale = 1.0 - step / largest
+        return wheels[0] * scale, wheels[1] * scale
+
+    def certified(
+        self,
+        x: float,
+        y: float,
+        theta: float,
+        wheels: tuple[float, float],
+        command: tuple[float, float],
+    ) -> bool:
+        """Whether applying ``command`` for one period, then braking, keeps ``P`` off every ``W_i``.
+
+        ``wheels`` are the measured wheel speeds. During the period each wheel moves from
+        its speed toward its command (within ``e_s``), so the wheel speeds stay in the box
+        ``B`` they span, grown by ``e_s``; at its end the braking ramp starts from some
+        ``w`` in ``B``. With ``m`` the largest ``|w|`` and ``s`` the largest speed of ``P`` over
+        ``B``'s corners, ``q = alpha T / m`` and ``n = ceil(1/q) - 1`` braking periods, ``P``
+        travels at most ``S = T s (1 + n - q n (n + 1) / 2)`` plus ``E = T e_v (n + 1) + tail``
+        of tracking error. Its direction of motion stays within ``delta`` (radians, as a
+        bound of the cosine) of the command's: the box's spread ``|v(w) - v(c)| / s(c)``
+        plus the heading's turn ``|omega| S / s`` and the yaw-rate error ``2 r e_s / b``
+        over that time (braking keeps the direction in the body frame: both wheels scale
+        alike). Along the normal ``n_i`` of obstacle ``i``, then, ``P`` moves at most
+        ``S min(1, max(0, -n_i . v(c) / s(c)) + delta) + E``. Each ``W_i`` is convex, so its
+        distance is at least ``d_i(P) + n_i . (P' - P)`` at every later point ``P'``: the
+        command is certified when ``d_i(P)`` exceeds that bound for every obstacle
+        (those farther than ``S + E``, by a cheap lower bound, need no exact distance).
+        """
+        r = self.wheel_radius
+        ratio = self.offset * r / (2.0 * self.half_track)
+        es = self.servo_error
+        low_l = min(wheels[0], command[0]) - es
+        high_l = max(wheels[0], command[0]) + es
+        low_r = min(wheels[1], command[1]) - es
+        high_r = max(wheels[1], command[1]) + es
+        largest = max(abs(low_l), abs(high_l), abs(low_r), abs(high_r))
+        speed = 0.0
+        yaw = 0.0
+        for left in (low_l, high_l):
+            for right in (low_r, high_r):
+                forward = 0.5 * r * (left + right)
+                lateral = ratio * (right - left)
+                speed = max(speed, math.sqrt(forward * forward + lateral * lateral))
+                yaw = max(yaw, abs(r * (right - left) / (2.0 * self.half_track)))
+        step = self.wheel_accel * self.period
+        q = step / largest
+        n = math.ceil(largest / step) - 1.0
+        periods = 1.0 + n - q * n * (n + 1.0) * 0.5
+        travel = self.period * speed * periods
+        error = self.period * self.speed_error * (n + 1.0) + self.tail
+        reach = travel + error
+        forward = 0.5 * r * (command[0] + command[1])
+        lateral = ratio * (command[1] - command[0])
+        norm = math.sqrt(forward * forward + lateral * lateral)
+        spread = 1.0
+        if norm > 0.0:
+            fw = 0.5 * r * (wheels[0] + wheels[1])
+            lw = ratio * (wheels[1] - wheels[0])
+            gap = math.sqrt((fw - forward) * (fw - forward) + (lw - lateral) * (lw - lateral))
+            duration = self.period * (n + 1.0) + es / self.wheel_accel
+            turn = self.period * yaw * periods + (r * es / self.half_track) * duration
+            spread = (gap + self.speed_error) / norm + turn
+        c = math.cos(theta)
+        s = math.sin(theta)
+        vx = forward * c - lateral * s
+        vy = forward * s + lateral * c
+        for geometry in self.obstacles:
+            if ellipse_lower_bound(x, y, geometry) > reach:
+                continue
+            distance, nx, ny = ellipse_distance(x, y, geometry)
+            closing = 1.0
+            if spread < 1.0:
+                closing = min(1.0, max(0.0, -(nx * vx + ny * vy) / norm) + spread)
+            if distance <= travel * closing + error:
+                return False
+        return True
+
+    def command(
+        self,
+        x: float,
+        y: float,
+        theta: float,
+        wheels: tuple[float, float],
+        target: tuple[float, float],
+    ) -> tuple[float, float, bool]:
+        """``(left, right, braking)``: the wheel commands for ``P = (x, y)``, heading ``theta``.
+
+        ``wheels``: the measured wheel speeds (rad/s). The law's ``target`` (turn-limited) when
+        :meth:`certified`, else the largest of ``target / 2^k`` (``k = 1 ..``
+        :data:`SCALE_STEPS`) that is; when none is, the braked ``wheels`` (``braking``
+        True), which the last certified command's certificate covers.
+        """
+        left, right = self.turn_limited(*target)
+        for _ in range(SCALE_STEPS + 1):
+            if self.certified(x, y, theta, wheels, (left, right)):
+                return left, right, False
+            left = 0.5 * left
+            right = 0.5 * right
+        left, right = self.braked(wheels)
+        return left, right, True

@@ -1,0 +1,283 @@
+"""What the robot's MJCF says about how fast its wheels can follow a command.
+
+The braking governor (:mod:`controllers.robots.braking_governor`) needs three numbers
+of the physical robot, derived here from the compiled model (the XML is the source
+of truth), never tuned:
+
+* ``J_c = m r^2 / 2 + J_w`` and ``J_d = J_w + 2 I_z r^2 / b^2``: the inertia one wheel
+  servo drives when both wheels turn alike (the robot's mass ``m``) and oppositely
+  (its yaw inertia ``I_z`` about the axle centre), with ``J_w`` the wheel's own
+  inertia about its hinge plus the joint's armature. A command whose wheel
+  increments are ``(dl, dr)`` needs at most ``max(J_c, J_d) max(|dl|, |dr|)`` of torque
+  per wheel.
+* ``alpha = eta (tau_max - d w_max) / max(J_c, J_d)`` (rad/s^2): the wheel
+  acceleration the governor commands, a fraction ``eta`` (:data:`TORQUE_SHARE`) of
+  what the servo's torque limit ``tau_max`` leaves after the joint damping ``d`` at
+  the top wheel speed; the rest is the servo's authority to absorb what the rigid
+  model leaves out (caster and tyre friction, pitching).
+* ``e_s = (J_max alpha + d w_max) / k_v + alpha T`` (rad/s): the wheel-speed error of a
+  velocity servo of gain ``k_v`` following a ramp of slope ``alpha`` (its lag, in the
+  linear range below ``tau_max``) plus one command increment ``alpha T``.
+
+Then ``e_v = r e_s sqrt(1 + (2 l / b)^2)`` bounds the speed error of the controlled
+point and ``tail = e_v e_s / alpha`` the distance it moves while the servos remove
+a residual error once the commands are zero. The assumptions these rest on
+(:func:`drive_problems`): velocity servos with ``k_v > 0``, ``tau_max > d w_max``, and
+grip, ``mu >= r alpha / (s g)`` with ``s`` the share of the weight on the driven wheels.
+
+Units: m, s, kg, rad; torques in N m.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from patrolnav_mj.mujoco import names
+
+TORQUE_SHARE = 0.8
+"""``eta``: the share of the servo's spare torque the commanded acceleration uses."""
+
+GRIP_SHARE = 0.5
+"""The share of the tyres' grip ``mu s g`` a turn's ``|v omega|`` may use: the rest holds the
+wheels' traction and braking forces (the friction circle) and the yaw moment that the
+frictionless casters cannot give."""
+
+GRAVITY = 9.81
+"""m/s^2 (the shipped scene's gravity; the model's own is read when it has one)."""
+
+
+@dataclass(frozen=True)
+class DriveDynamics:
+    """The robot's drive, as the governor sees it (the module docstring's symbols).
+
+    Attributes:
+      mass: ``m`` (kg), the robot.
+      yaw_inertia: ``I_z`` (kg m^2) about the vertical through the axle centre.
+      wheel_inertia: ``J_w`` (kg m^2), hinge axis, armature included.
+      torque_limit: ``tau_max`` (N m) of each wheel servo.
+      servo_gain: ``k_v`` (N m s/rad).
+      damping: ``d`` (N m s/rad) of the wheel joints.
+      friction: ``mu``, the tyres' sliding friction.
+      wheel_load_share: ``s``, the share of the weight the driven wheels carry.
+      wheel_accel: ``alpha`` (rad/s^2).
+      servo_error: ``e_s`` (rad/s).
+      com_offset: ``c`` (m), how far the centre of mass is from the axle along the heading.
+      max_yaw_rate: ``omega_max`` (rad/s).
+      max_lateral_accel: ``a_lat = GRIP_SHARE mu s g`` (m/s^2), the largest ``|v omega|``.
+    """
+
+    mass: float
+    yaw_inertia: float
+    wheel_inertia: float
+    torque_limit: float
+    servo_gain: float
+    damping: float
+    friction: float
+    wheel_load_share: float
+    wheel_accel: float
+    servo_error: float
+    com_offset: float
+    max_yaw_rate: float
+    max_lateral_accel: float
+
+
+def _yaw_inertia_about(model: mujoco.MjModel, data: mujoco.MjData, root: int) -> float:
+    """``I_zz`` (kg m^2) of the subtree of body ``root`` about the vertical through its origin."""
+    axis_x, axis_y = data.xpos[root, 0], data.xpos[root, 1]
+    total = 0.0
+    for body in range(model.nbody):
+        ancestor = body
+        while ancestor not in (0, root):
+            ancestor = int(model.body_parentid[ancestor])
+        if ancestor != root:
+            continue
+        rotation = data.ximat[body].reshape(3, 3)
+        inertia = rotation @ np.diag(model.body_inertia[body]) @ rotation.T
+        dx = data.xipos[body, 0] - axis_x
+        dy = data.xipos[body, 1] - axis_y
+        total += float(inertia[2, 2]) + float(model.body_mass[body]) * (dx * dx + dy * dy)
+    return total
+
+
+def drive_dynamics(
+    model: mujoco.MjModel,
+    *,
+    base_body: int,
+    left_actuator: int,
+    right_actuator: int,
+    left_joint_dof: int,
+    wheel_radius: float,
+    track_width: float,
+    max_wheel_speed: float,
+    period: float,
+) -> DriveDynamics:
+    """The drive of a compiled scene's robot (the module docstring), for a control period (s)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    mass = float(model.body_subtreemass[base_body])
+    yaw = _yaw_inertia_about(model, data, base_body)
+    joint = int(model.actuator_trnid[left_actuator, 0])
+    wheel_body = int(model.jnt_bodyid[joint])
+    axis = model.jnt_axis[joint]
+    rotation = data.ximat[wheel_body].reshape(3, 3)
+    hinge = data.xmat[wheel_body].reshape(3, 3) @ axis
+    inertia = rotation @ np.diag(model.body_inertia[wheel_body]) @ rotation.T
+    wheel = float(hinge @ inertia @ hinge) + float(model.dof_armature[left_joint_dof])
+    gear = abs(float(model.actuator_gear[left_actuator, 0])) or 1.0
+    torque = gear * min(
+        abs(float(model.actuator_forcerange[a, i]))
+        for a in (left_actuator, right_actuator)
+        for i in (0, 1)
+    )
+    gain = gear * gear * float(model.actuator_gainprm[left_actuator, 0])
+    damping = float(model.dof_damping[left_joint_dof])
+    common = mass * wheel_radius * wheel_radius / 2.0 + wheel
+    differential = wheel + 2.0 * yaw * wheel_radius * wheel_radius / (track_width * track_width)
+    largest = max(common, differential)
+    spare = torque - damping * max_wheel_speed
+    com_offset = _com_offset(data, base_body, wheel_body)
+    top_speed = wheel_radius * max_wheel_speed
+    kinematic_yaw = 2.0 * wheel_radius * max_wheel_speed / track_width
+    coupling = wheel_radius * mass * com_offset
+    if coupling > 0 and spare > 0:
+        budget = 0.5 * spare / coupling
+        ratio = top_speed / track_width
+        yaw_rate = min(kinematic_yaw, -ratio + math.sqrt(ratio * ratio + 2.0 * budget))
+    else:
+        yaw_rate = kinematic_yaw
+    velocity_terms = coupling * (0.5 * yaw_rate * yaw_rate + top_speed * yaw_rate / track_width)
+    alpha = TORQUE_SHARE * (spare - velocity_terms) / largest if spare > 0 else 0.0
+    lag = (largest * alpha + damping * max_wheel_speed + velocity_terms) / gain
+    error = 2.0 * lag + alpha * period
+    tyre = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.LEFT_WHEEL_GEOM)
+    friction = float(model.geom_friction[tyre, 0]) if tyre >= 0 else 0.0
+    share = _wheel_load_share(model, data, base_body, wheel_body)
+    return DriveDynamics(
+        mass=mass,
+        yaw_inertia=yaw,
+        wheel_inertia=wheel,
+        torque_limit=torque,
+        servo_gain=gain,
+        damping=damping,
+        friction=friction,
+        wheel_load_share=share,
+        wheel_accel=alpha,
+        servo_error=error,
+        com_offset=com_offset,
+        max_yaw_rate=yaw_rate,
+        max_lateral_accel=GRIP_SHARE * friction * share * GRAVITY,
+    )
+
+
+def _com_offset(data: mujoco.MjData, base_body: int, wheel_body: int) -> float:
+    """``|c|`` (m): the distance from the axle to the robot's centre of mass along the heading."""
+    heading = data.xmat[base_body].reshape(3, 3)[:, 0]
+    return abs(float(np.dot(data.subtree_com[base_body] - data.xpos[wheel_body], heading)))
+
+
+def _wheel_load_share(
+    model: mujoco.MjModel, data: mujoco.MjData, base_body: int, wheel_body: int
+) -> float:
+    """The share of the weight on the driven wheels: the lever rule about the casters.
+
+    With the centre of mass a distance ``c`` behind the axle and the rear support a
+    distance ``k`` behind it, the wheels carry ``1 - c / k`` (1 when the centre of mass
+    is on the axle or ahead of the rear support's lever).
+    """
+    com = data.subtree_com[base_body]
+    axle = data.xpos[wheel_body]
+    heading = data.xmat[base_body].reshape(3, 3)[:, 0]
+    behind = float(np.dot(axle - com, heading))
+    rear = math.inf
+    for geom in range(model.ngeom):
+        if model.geom_bodyid[geom] != base_body or model.geom_contype[geom] == 0:
+            continue
+        offset = float(np.dot(axle - data.geom_xpos[geom], heading))
+        if offset > 0 and data.geom_xpos[geom, 2] - model.geom_rbound[geom] < axle[2]:
+            rear = min(rear, offset)
+    if behind <= 0 or not math.isfinite(rear):
+        return 1.0
+    return max(0.0, 1.0 - behind / rear)
+
+
+def drive_problems(dynamics: DriveDynamics, wheel_radius: float) -> list[str]:
+    """The assumptions of the robot's guarantee that fail, each as its inequality."""
+    problems = []
+    if not dynamics.servo_gain > 0:
+        problems.append(
+            f"the wheel servos need a velocity gain kv > 0 (got {dynamics.servo_gain:g})"
+        )
+    if not dynamics.wheel_accel > 0:
+        problems.append(
+            "the wheel servos' torque limit must exceed the damping at the top wheel speed "
+            f"(tau_max = {dynamics.torque_limit:g} N m)"
+        )
+    grip = wheel_radius * dynamics.wheel_accel / (dynamics.wheel_load_share * GRAVITY)
+    if dynamics.friction < grip:
+        problems.append(
+            f"the tyres' friction must be >= {grip:.3g} for the wheels not to slip at the "
+            f"commanded acceleration (got {dynamics.friction:g})"
+        )
+    return problems
+
+
+CALIBRATION_S = 0.8
+"""Seconds each leg of :func:`measured_servo_error`'s manoeuvre is held."""
+
+ERROR_MARGIN = 1.25
+"""The servo error the governor assumes: this times the largest one measured (and at least
+the linear servo's lag of the module docstring)."""
+
+
+def measured_servo_error(
+    model: mujoco.MjModel,
+    *,
+    left_actuator: int,
+    right_actuator: int,
+    left_joint_dof: int,
+    right_joint_dof: int,
+    obstacle_geoms: tuple[int, ...],
+    wheel_accel: float,
+    targets: list[tuple[float, float]],
+) -> float:
+    """The largest ``|w - c|`` (rad/s) of the wheels following commands ramped at ``alpha``.
+
+    The robot starts at rest where the model puts it, with the obstacles made
+    untouchable, and follows each of ``targets`` (wheel speeds, rad/s) for
+    :data:`CALIBRATION_S` s, the commands ramped at ``wheel_accel``: the forward run,
+    turns and spins at the governor's limits, reversals and stops it commands. The
+    error includes what the rigid model of the module docstring leaves out: contacts
+    that come and go as the body rolls in a turn, the casters, the tyres' slip.
+    """
+    calibration = copy.copy(model)
+    for geom in obstacle_geoms:
+        calibration.geom_contype[geom] = 0
+        calibration.geom_conaffinity[geom] = 0
+    data = mujoco.MjData(calibration)
+    mujoco.mj_forward(calibration, data)
+    dt = calibration.opt.timestep
+    step = wheel_accel * dt
+    command = [0.0, 0.0]
+    worst = 0.0
+    for target in targets:
+        for _ in range(round(CALIBRATION_S / dt)):
+            dl = target[0] - command[0]
+            dr = target[1] - command[1]
+            largest = max(abs(dl), abs(dr))
+            if largest > step:
+                dl, dr = dl * step / largest, dr * step / largest
+            command = [command[0] + dl, command[1] + dr]
+            data.ctrl[left_actuator] = command[0]
+            data.ctrl[right_actuator] = command[1]
+            mujoco.mj_step(calibration, data)
+            worst = max(
+                worst,
+                abs(float(data.qvel[left_joint_dof]) - command[0]),
+                abs(float(data.qvel[right_joint_dof]) - command[1]),
+            )
+    return worst
