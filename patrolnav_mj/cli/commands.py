@@ -347,7 +347,10 @@ def figures(args: argparse.Namespace) -> int:
     targets = [
         folder / f"{scenario.name}-{kind}.{options.format}" for kind in ("trajectory", "beta-V")
     ]
-    folder.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be good
+    try:
+        folder.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be good
+    except OSError as error:  # an unwritable parent, /proc, a file on the way
+        raise InputError(f"-o {folder}: cannot create the folder: {error.strerror}") from None
     for target in targets:
         check_output_target(target, inputs=[args.scenario])
     runs = [kinematic_run(run_kinematic(problem, duration=args.duration))]

@@ -31,6 +31,28 @@ from controllers.support.errors import InputError
 MAX_PATH_BYTES = 4095
 """Longest accepted output path (Linux PATH_MAX, less the terminating NUL)."""
 
+STORAGE_ERRNOS = frozenset(
+    code
+    for code in (
+        errno.ENOSPC,
+        errno.EFBIG,
+        getattr(errno, "EDQUOT", None),
+        errno.EIO,
+        errno.EROFS,
+    )
+    if code is not None
+)
+"""The errors of a write that the storage refused (a full disk, ``ulimit -f``, a quota,
+a device error, a read-only file system): an :class:`OutputError`, not a traceback."""
+
+
+class OutputError(InputError):
+    """An output could not be written (one line naming it; exit status 2, as bad input).
+
+    The temporary file is removed and the previous output (or none) is left.
+    """
+
+
 _PROTECTED: set[tuple[int, int]] = set()
 """``(st_dev, st_ino)`` of the input files read by this process: never an output."""
 
@@ -241,7 +263,9 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     The target is checked before (:func:`check_output_target`) and again just before
     the rename (it may have changed while the output was produced). On any exception
     (including ``KeyboardInterrupt`` and the interrupts of :mod:`patrolnav_mj.support.signals`)
-    the temporary file is removed and ``path`` is left untouched. The temporary name
+    the temporary file is removed and ``path`` is left untouched; a write the storage
+    refuses (``STORAGE_ERRNOS``: a full disk, ``ulimit -f``) becomes a one-line
+    :class:`OutputError`. The temporary name
     is known before the file is created, so a signal arriving at any moment, even
     while the file is being created, cannot leave it behind.
     """
@@ -271,7 +295,16 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
             os.fchmod(handle, 0o666 & ~umask)  # as a plain new file: 0666 less the umask
         finally:
             os.close(handle)
-        yield temporary
+        try:
+            yield temporary
+        except OSError as error:
+            if error.errno not in STORAGE_ERRNOS:
+                raise
+            raise OutputError(
+                f"{show_path(target)}: cannot write it: {error.strerror or error} "
+                "(the disk is full, or a quota or file-size limit is reached); "
+                "nothing was written"
+            ) from None
         check_output_target(target)  # what is there now, just before replacing it
         try:
             os.replace(temporary, target)

@@ -247,6 +247,7 @@ class SweepFolder:
         self.folder = folder
         self.plan = plan
         self.created = False
+        self._top = folder
         self._lock: int | None = None
         self.manifest = {
             "format": FORMAT,
@@ -265,21 +266,19 @@ class SweepFolder:
     def check_location(folder: Path, *, resume: bool) -> list[Path]:
         """The folder's entries (temporary files and the lock left out); nothing written.
 
-        Refused (one line): an empty name, a link, a file, a missing parent or one that is
-        not a folder, a parent that cannot be written, and a non-empty folder without
-        ``resume``.
+        Refused (one line): an empty name, a link, a file, a parent that is not a folder or
+        cannot be written (missing parents are made with the folder), and a non-empty
+        folder without ``resume``.
         """
         shown = str(folder)
-        if not shown.strip() or shown == ".":
+        if not shown.strip():
             raise InputError(f"-o {shown!r}: name the sweep's folder (an empty name is refused)")
         if folder.is_symlink():
             raise InputError(f"{shown}: is a symbolic link; name the folder itself")
         if not folder.exists():
-            parent = folder.parent
+            parent = _existing_ancestor(folder)
             try:
                 info = os.stat(parent)
-            except FileNotFoundError:
-                raise InputError(f"{shown}: folder {parent} does not exist") from None
             except OSError as error:
                 raise InputError(f"{shown}: folder {parent}: {error.strerror}") from None
             if not stat.S_ISDIR(info.st_mode):
@@ -302,11 +301,11 @@ class SweepFolder:
 
     @contextlib.contextmanager
     def locked(self) -> Iterator[None]:
-        """Hold the folder's lock (created with the folder if need be) for the block.
+        """Hold the folder's lock (made with the folder and its parents if need be).
 
         ``fcntl.flock`` on ``sweep.lock``, non-blocking: a second sweep on the folder
         (another spec, or the same one) is refused at once, before it reads or writes
-        anything there. A folder this call created is removed again when the block fails
+        anything there. The folders this call made are removed again when the block fails
         before any part was written (nothing half-written is left).
 
         Raises:
@@ -314,13 +313,20 @@ class SweepFolder:
           InputError: the folder cannot be created or locked (one line, the OS's reason).
         """
         folder = self.folder
-        try:
-            folder.mkdir()
-            self.created = True
-        except FileExistsError:
-            pass
-        except OSError as error:
-            raise InputError(f"{folder}: cannot create the folder: {error.strerror}") from None
+        if not folder.exists():
+            top = folder
+            while not top.parent.exists() and top.parent != top:
+                top = top.parent
+            try:
+                folder.mkdir(parents=True)
+                self.created = True
+                self._top = top
+            except FileExistsError:
+                pass
+            except OSError as error:  # /proc, a read-only file system, a race
+                if top.exists():
+                    shutil.rmtree(top, ignore_errors=True)
+                raise InputError(f"{folder}: cannot create the folder: {error.strerror}") from None
         try:
             handle = os.open(
                 folder / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644
@@ -352,7 +358,7 @@ class SweepFolder:
 
     def _remove_if_created(self) -> None:
         if self.created:
-            shutil.rmtree(self.folder, ignore_errors=True)
+            shutil.rmtree(self._top, ignore_errors=True)  # the folder and the parents made
             self.created = False
 
     def check(self, *, resume: bool, repair: bool = False) -> tuple[list[int], list[Path]]:
@@ -476,6 +482,14 @@ class SweepFolder:
 def _ignored(name: str) -> bool:
     """An atomic write's temporary file (``.NAME.<hex>.tmp...``) or the lock: never a part."""
     return name == LOCK or (name.startswith(".") and ".tmp" in name)
+
+
+def _existing_ancestor(folder: Path) -> Path:
+    """The nearest ancestor of ``folder`` that exists (or is a link): where it will be made."""
+    parent = folder.parent if str(folder.parent) else Path(".")
+    while not os.path.lexists(parent) and parent.parent != parent:
+        parent = parent.parent
+    return parent
 
 
 def _listing(folder: Path) -> list[Path]:
