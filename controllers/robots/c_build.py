@@ -16,7 +16,11 @@ whoever can write the cache can run code as the user. So:
   ``patrol_<...>.json`` written atomically after the build, recording the
   SHA-256 of the library file. A library is loaded only when it is a regular
   file owned by the user, not writable by others, and its bytes hash to what
-  the manifest says; anything else is rebuilt, not loaded.
+  the manifest says; anything else is rebuilt, not loaded;
+* anything unexpected where a library or a manifest should be (a directory, a FIFO, a
+  device, a link, a manifest over 4 kB or nested too deeply) is ignored and replaced by
+  the rebuild: reads are bounded, never follow links and never open special files
+  (``lstat`` + ``S_ISREG``, ``O_NOFOLLOW | O_NONBLOCK``).
 """
 
 from __future__ import annotations
@@ -112,6 +116,16 @@ def cache_folder() -> Path:
     return _user_folder() or _temporary_folder()
 
 
+MAX_MANIFEST_BYTES = 4096
+"""Largest manifest read (it holds two hex digests): a bigger one is junk, rebuilt."""
+
+MAX_LIBRARY_BYTES = 64 * 2**20
+"""Largest library hashed (a compiled controller is about 100 kB)."""
+
+_READ_FLAGS = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
+"""Never through a link, never blocking on a FIFO."""
+
+
 def file_sha256(path: Path) -> str:
     """SHA-256 (hex) of the bytes of ``path``."""
     digest = hashlib.sha256()
@@ -121,26 +135,120 @@ def file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+def _regular_bytes(path: Path, limit: int) -> bytes | None:
+    """The bytes of ``path`` if it is a regular file (not a link) of at most ``limit``.
+
+    ``None`` for anything else: absent, a directory, a FIFO, a device, a socket, a link
+    (to ``/dev/zero`` or anywhere), or too large. ``lstat`` first, then an open that
+    neither follows links nor blocks, checked again on the descriptor; at most
+    ``limit + 1`` bytes are read.
+    """
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return None
+        handle = os.open(path, _READ_FLAGS)
+    except OSError:
+        return None
+    try:
+        info = os.fstat(handle)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > limit:
+            return None
+        data = b""
+        while len(data) <= limit:
+            block = os.read(handle, limit + 1 - len(data))
+            if not block:
+                break
+            data += block
+        return data if len(data) <= limit else None
+    except OSError:
+        return None
+    finally:
+        os.close(handle)
+
+
+def _library_sha256(library: Path) -> str | None:
+    """SHA-256 of the regular file ``library`` (not a link, at most ``MAX_LIBRARY_BYTES``)."""
+    try:
+        handle = os.open(library, _READ_FLAGS)
+    except OSError:
+        return None
+    try:
+        info = os.fstat(handle)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_LIBRARY_BYTES:
+            return None
+        digest = hashlib.sha256()
+        size = 0
+        while block := os.read(handle, 1 << 20):
+            size += len(block)
+            if size > MAX_LIBRARY_BYTES:
+                return None
+            digest.update(block)
+        return digest.hexdigest()
+    except OSError:
+        return None
+    finally:
+        os.close(handle)
+
+
 def _manifest_path(library: Path) -> Path:
     return library.with_suffix(".json")
+
+
+def read_manifest(library: Path) -> dict[str, object] | None:
+    """The manifest of ``library``, or ``None`` if it is missing or junk.
+
+    Junk: not a regular file (a directory, a FIFO, a device, a link), larger than
+    ``MAX_MANIFEST_BYTES``, not UTF-8 JSON, nested too deeply for the parser, not an
+    object. Never blocks, never reads more than the limit.
+    """
+    data = _regular_bytes(_manifest_path(library), MAX_MANIFEST_BYTES)
+    if data is None:
+        return None
+    try:
+        record = json.loads(data.decode("utf-8"))
+    except (ValueError, RecursionError):
+        return None
+    return record if isinstance(record, dict) else None
 
 
 def verified(library: Path, source_digest: str) -> bool:
     """Whether ``library`` may be loaded: ours, private, and hashing to its manifest's record."""
     try:
         info = os.lstat(library)
-        if not stat.S_ISREG(info.st_mode) or info.st_uid != os.geteuid():
-            return False
-        if info.st_mode & 0o022:
-            return False
-        record = json.loads(_manifest_path(library).read_text(encoding="utf-8"))
-        return (
-            isinstance(record, dict)
-            and record.get("source_sha256") == source_digest
-            and record.get("library_sha256") == file_sha256(library)
-        )
-    except (OSError, ValueError):
+    except OSError:
         return False
+    if not stat.S_ISREG(info.st_mode) or info.st_uid != os.geteuid():
+        return False
+    if info.st_mode & 0o022:
+        return False
+    record = read_manifest(library)
+    if record is None or record.get("source_sha256") != source_digest:
+        return False
+    digest = _library_sha256(library)
+    return digest is not None and record.get("library_sha256") == digest
+
+
+def _clear(path: Path) -> bool:
+    """Make room for a regular file at ``path``: remove junk there; whether there is room.
+
+    A regular file stays (``os.replace`` replaces it atomically); a link, a FIFO, a
+    device or a socket is unlinked (never followed), a directory removed with its
+    contents (the cache folder is private, so nothing there is anyone else's).
+    """
+    try:
+        info = os.lstat(path)
+    except FileNotFoundError:
+        return True
+    except OSError:
+        return False
+    try:
+        if stat.S_ISDIR(info.st_mode):
+            shutil.rmtree(path)
+        elif not stat.S_ISREG(info.st_mode):
+            os.unlink(path)
+    except OSError:
+        return False
+    return True
 
 
 def _write_manifest(library: Path, source_digest: str) -> None:
@@ -150,7 +258,8 @@ def _write_manifest(library: Path, source_digest: str) -> None:
     try:
         with os.fdopen(handle, "w", encoding="utf-8") as stream:
             json.dump(record, stream)
-        os.replace(temporary, manifest)
+        if _clear(manifest):
+            os.replace(temporary, manifest)
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(temporary)
@@ -186,6 +295,16 @@ def compile_library(
         except (OSError, subprocess.SubprocessError):
             return None
         os.chmod(built, 0o700)
-        os.replace(built, library)  # atomic: concurrent builders agree
-    _write_manifest(library, source_digest)
+        try:
+            if not _clear(library):
+                raise OSError(f"{library}: cannot be replaced")
+            os.replace(built, library)  # atomic: concurrent builders agree
+        except OSError:  # junk that will not go: build where nothing is in the way
+            if folder in _FALLBACK:
+                return None
+            return compile_library(source, _temporary_folder(), include)
+    try:
+        _write_manifest(library, source_digest)
+    except OSError:
+        return None
     return library if verified(library, source_digest) else None
