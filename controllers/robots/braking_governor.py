@@ -170,7 +170,7 @@ class BrakingGovernor:
         return left, right
 
     def braked(self, wheels: tuple[float, float]) -> tuple[float, float]:
-        """``b(w)``: wheel speeds ``w`` ramped toward zero by ``alpha T`` (one factor for both)."""
+        """``b(c)``: wheel commands ``c`` ramped toward zero by ``alpha T`` (one factor for both)."""
         largest = max(abs(wheels[0]), abs(wheels[1]))
         step = self.wheel_accel * self.period
         if largest <= step:
@@ -260,13 +260,15 @@ class BrakingGovernor:
         theta: float,
         wheels: tuple[float, float],
         target: tuple[float, float],
+        previous: tuple[float, float],
     ) -> tuple[float, float, bool]:
         """``(left, right, braking)``: the wheel commands for ``P = (x, y)``, heading ``theta``.
 
-        ``wheels``: the measured wheel speeds (rad/s). The law's ``target`` (turn-limited) when
-        :meth:`certified`, else the largest of ``target / 2^k`` (``k = 1 ..``
-        :data:`SCALE_STEPS`) that is; when none is, the braked ``wheels`` (``braking``
-        True), which the last certified command's certificate covers.
+        ``wheels``: the measured wheel speeds (rad/s); ``previous``: the last command. The
+        law's ``target`` (turn-limited) when :meth:`certified`, else the largest of
+        ``target / 2^k`` (``k = 1 ..`` :data:`SCALE_STEPS`) that is; when none is, the braked
+        ``previous`` command (``braking`` True): the manoeuvre the last certified command's
+        certificate covers.
         """
         left, right = self.turn_limited(*target)
         for _ in range(SCALE_STEPS + 1):
@@ -274,5 +276,5 @@ class BrakingGovernor:
                 return left, right, False
             left = 0.5 * left
             right = 0.5 * right
-        left, right = self.braked(wheels)
+        left, right = self.braked(previous)
         return left, right, True

@@ -250,7 +250,7 @@ static int certified(const double *prm, const double *geo, long count, double x,
 
 /* controllers.robots.braking_governor.BrakingGovernor.command: out[3] = braking (1/0) */
 static void governed(const double *prm, double x, double y, double theta, const double *wheels,
-                     double *left, double *right, double *braking) {
+                     const double *previous, double *left, double *right, double *braking) {
   long count = (long)prm[NPARAM + NHEADER - 1];
   const double *geo = prm + NPARAM + NHEADER + NROW * count;
   double l = *left, rr = *right;
@@ -271,17 +271,18 @@ static void governed(const double *prm, double x, double y, double theta, const 
     }
     l = 0.5 * l; rr = 0.5 * rr;
   }
-  double largest = fmax(fabs(wheels[0]), fabs(wheels[1]));
+  double largest = fmax(fabs(previous[0]), fabs(previous[1]));
   double step = prm[ALPHA] * prm[PERIOD];
   if (largest <= step) { *left = 0.0; *right = 0.0; }
   else {
     double scale = 1.0 - step / largest;
-    *left = wheels[0] * scale; *right = wheels[1] * scale;
+    *left = previous[0] * scale; *right = previous[1] * scale;
   }
   *braking = 1.0;
 }
 
 /* state[0]: the branch in force (0: none yet / sliding); state[1]: committed (robust rule);
+   state[2], state[3]: the governor's last wheel commands;
    wheels: the measured wheel speeds (the governor's input); out: left, right, sigma, braking */
 void patrol_command(const double *prm, double x, double y, double theta,
                     double *state, const double *wheels, double *out) {
@@ -346,7 +347,10 @@ void patrol_command(const double *prm, double x, double y, double theta,
     left = left * scale; right = right * scale;
   }
   out[3] = 0.0;
-  if (prm[GOVERNOR] != 0.0) governed(prm, x, y, theta, wheels, &left, &right, &out[3]);
+  if (prm[GOVERNOR] != 0.0) {
+    governed(prm, x, y, theta, wheels, state + 2, &left, &right, &out[3]);
+    state[2] = left; state[3] = right;
+  }
   out[0] = left; out[1] = right; out[2] = sigma;
 }
 
@@ -469,7 +473,7 @@ class NativeController:
         ):
             # the C reads exactly this layout (its obstacle count is the header's last entry)
             raise RuntimeError("the controller's parameters do not have the C's layout")
-        self._state = np.zeros(2)
+        self._state = np.zeros(4)
         self._out = np.zeros(4)
         self._wheels = np.zeros(2)
         self.braking = False

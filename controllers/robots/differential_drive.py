@@ -131,6 +131,7 @@ class PatrolController:
         self._commit = self.field.commit_sign
         self._sigma = NO_BRANCH
         self._committed = False
+        self._wheels = (0.0, 0.0)
         self.braking = False
         """Whether the governor braked at the last command."""
 
@@ -138,6 +139,7 @@ class PatrolController:
         """Forget the branch in force (call at the start of every episode)."""
         self._sigma = NO_BRANCH
         self._committed = False
+        self._wheels = (0.0, 0.0)
         self.braking = False
 
     def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
@@ -206,5 +208,6 @@ class PatrolController:
         governor = self.governor
         if governor is None:
             return (*target, sigma)
-        left, right, self.braking = governor.command(x, y, theta, wheels, target)
+        left, right, self.braking = governor.command(x, y, theta, wheels, target, self._wheels)
+        self._wheels = (left, right)
         return left, right, sigma

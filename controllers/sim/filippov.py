@@ -40,7 +40,6 @@ the signs of ``a+-``, hence the switching and sliding logic.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -174,11 +173,13 @@ class IntegratorOptions:
       sliding_gain: ``k`` of the drift correction while sliding (1 / time unit).
       sample_dt: spacing of the uniform output grid (time units).
       max_events: guard against Zeno behaviour.
-      max_seconds: wall-clock budget of one simulation (s): a run that needs more
-        (a cusp, an obstacle a hair from the path: the steps collapse) stops with a
-        :class:`SimulationError` saying so, which the command line reports as
-        ``unstable`` (exit status 6), instead of running for minutes.
-      max_evaluations: budget of right-hand-side evaluations, for the same reason.
+      max_evaluations: the budget of one simulation, in right-hand-side evaluations: a
+        run that needs more (a cusp, an obstacle a hair from the path: the steps
+        collapse) stops with a :class:`SimulationError` saying so, which the command
+        line reports as ``unstable`` (exit status 6), instead of running for minutes.
+        It counts work, not seconds, so the verdict is the same on a loaded machine
+        (an ordinary 20 s run takes 2 000 - 5 000 evaluations; the budget allows about
+        100 s of a collapsing run on a quiet machine).
     """
 
     rtol: float = 1e-10
@@ -187,8 +188,7 @@ class IntegratorOptions:
     sliding_gain: float = 20.0
     sample_dt: float = 0.01
     max_events: int = 20000
-    max_seconds: float = 60.0
-    max_evaluations: int = 20_000_000
+    max_evaluations: int = 1_000_000
 
     def __post_init__(self) -> None:
         if not (0 < self.rtol < 1 and self.atol > 0):
@@ -213,15 +213,13 @@ class _Dynamics:
         self.gain = options.sliding_gain
         self.safety = field.safety
         self.evaluations = 0
-        self.deadline = time.monotonic() + options.max_seconds
 
     def _check_budget(self, t: float) -> None:
         options = self.options
-        if self.evaluations > options.max_evaluations or time.monotonic() > self.deadline:
+        if self.evaluations > options.max_evaluations:
             raise SimulationError(
-                f"budget exhausted at t = {t:.6g}: {self.evaluations} field evaluations in "
-                f"more than {options.max_seconds:g} s or {options.max_evaluations} evaluations "
-                "(the integrator's steps collapsed: a cusp or a near-contact?)"
+                f"budget exhausted at t = {t:.6g}: more than {options.max_evaluations} field "
+                "evaluations (the integrator's steps collapsed: a cusp or a near-contact?)"
             )
 
     def _values(self, state: np.ndarray) -> tuple[float, ...]:

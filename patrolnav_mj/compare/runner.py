@@ -29,8 +29,9 @@ from patrolnav_mj.mujoco.controller_setup import python_controller
 from patrolnav_mj.mujoco.rollout import rollout
 
 MODES = ("kinematic", "mujoco")
-KINEMATIC_BUDGET_S = 20.0
-"""Wall-clock budget of one kinematic run of the paper's law (a collapse is a failure)."""
+KINEMATIC_BUDGET_EVALUATIONS = 300_000
+"""Budget of one kinematic run of the paper's law, in field evaluations (a collapse is a
+failure; work, not seconds, so the comparison's verdicts do not depend on the load)."""
 
 STEP_TIMING_CALLS = 2000
 """Control steps timed to measure the compute time per step."""
@@ -87,7 +88,7 @@ def _kinematic_run(
 ) -> SampledRun:
     if name in PAPER_LAWS:
         paper = paper_problem(problem, name)
-        options = IntegratorOptions(speed_limit=cap, max_seconds=KINEMATIC_BUDGET_S)
+        options = IntegratorOptions(speed_limit=cap, max_evaluations=KINEMATIC_BUDGET_EVALUATIONS)
         run = run_kinematic(paper, duration=duration, model="unicycle", options=options)
         trajectory = run.trajectory
         end = float(trajectory.t[-1])
