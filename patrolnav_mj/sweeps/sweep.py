@@ -74,6 +74,24 @@ sweep is bound by each scenario's validation, in sympy, which holds the GIL; wor
 processes cost about 2 s to start)."""
 
 
+def breakdown_axes(spec: SweepSpec) -> tuple[str, ...]:
+    """The keys the summary breaks the rates down by: grid axes and choices, in file order.
+
+    ``obstacles.count`` too when it is a grid, a choice or an ``integers`` range.
+    """
+    from patrolnav_mj.sweeps.spec import Distribution
+
+    keys = [key for key, _ in spec.grid_axes()]
+    for key, value in spec.axes.items():
+        if isinstance(value, Distribution) and value.kind == "choice":
+            keys.append(key)
+    if spec.obstacles is not None:
+        count = spec.obstacles.values.get("count")
+        if isinstance(count, Distribution) and count.kind in ("choice", "integers"):
+            keys.append("obstacles.count")
+    return tuple(dict.fromkeys(keys))
+
+
 def choose_backend(runs: int, workers: int) -> str:
     """The local engine ``auto`` picks for ``runs`` runs on ``workers`` workers."""
     return "processes" if workers > 1 and runs >= AUTO_PROCESSES_RUNS * workers else "threads"
@@ -154,5 +172,7 @@ def run_sweep(
             "backend": backend,
             "workers": workers,
         }
-        document, text = write_summary(folder.folder, rows, plan.spec.name, throughput)
+        document, text = write_summary(
+            folder.folder, rows, plan.spec.name, throughput, breakdown_axes(plan.spec)
+        )
     return SweepReport(folder.folder, document, text, ran, skipped, wall)
