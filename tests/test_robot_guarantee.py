@@ -85,6 +85,7 @@ def _governor(obstacle: Ellipse, wheel_accel: float = 60.0) -> BrakingGovernor:
         wheel_accel=wheel_accel,
         max_yaw_rate=7.0,
         max_lateral_accel=7.0,
+        max_wheel_speed=50.0,
         period=0.01,
         servo_error=0.0,
         speed_error=0.0,

@@ -134,6 +134,7 @@ class BrakingGovernor:
         velocity-product torques leave the servos room to brake at ``alpha``.
       max_lateral_accel: ``a_lat`` (m/s^2): targets with ``|v omega|`` above it are scaled
         down (by ``sqrt``: ``v omega`` scales with the square) so the tyres keep their grip.
+      max_wheel_speed: ``w_top`` (rad/s): targets are scaled to ``max |w| <= w_top``.
       period: ``T`` (s), the control period.
       servo_error: ``e_s`` (rad/s): how far a wheel's speed may be from its command.
       speed_error: ``e_v`` (m/s): the largest speed of ``P`` that wheel-speed errors of
@@ -146,6 +147,7 @@ class BrakingGovernor:
     wheel_accel: float
     max_yaw_rate: float
     max_lateral_accel: float
+    max_wheel_speed: float
     period: float
     servo_error: float
     speed_error: float
@@ -156,7 +158,13 @@ class BrakingGovernor:
     obstacles: tuple[tuple[float, ...], ...]
 
     def turn_limited(self, left: float, right: float) -> tuple[float, float]:
-        """``(left, right)`` scaled alike to ``|omega| <= omega_max``, ``|v omega| <= a_lat``."""
+        """``(left, right)`` scaled alike to ``|w| <= w_top``, ``|omega| <= omega_max`` and
+        ``|v omega| <= a_lat``."""
+        largest = max(abs(left), abs(right))
+        if largest > self.max_wheel_speed:
+            scale = self.max_wheel_speed / largest
+            left = left * scale
+            right = right * scale
         yaw = self.wheel_radius * (right - left) / (2.0 * self.half_track)
         if abs(yaw) > self.max_yaw_rate:
             scale = self.max_yaw_rate / abs(yaw)

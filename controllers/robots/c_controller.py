@@ -75,6 +75,7 @@ CHAIN_PARAMETERS = (
     "ALPHA",
     "YAW_MAX",
     "LATERAL_MAX",
+    "WHEEL_TOP",
     "PERIOD",
     "SERVO_ERROR",
     "SPEED_ERROR",
@@ -254,6 +255,11 @@ static void governed(const double *prm, double x, double y, double theta, const 
   long count = (long)prm[NPARAM + NHEADER - 1];
   const double *geo = prm + NPARAM + NHEADER + NROW * count;
   double l = *left, rr = *right;
+  double top = fmax(fabs(l), fabs(rr));
+  if (top > prm[WHEEL_TOP]) {
+    double scale = prm[WHEEL_TOP] / top;
+    l = l * scale; rr = rr * scale;
+  }
   double yaw = prm[RADIUS] * (rr - l) / (2.0 * prm[HALF_TRACK]);
   if (fabs(yaw) > prm[YAW_MAX]) {
     double scale = prm[YAW_MAX] / fabs(yaw);
@@ -592,12 +598,13 @@ class NativeController:
 def governor_parameters(governor: BrakingGovernor | None) -> tuple[float, ...]:
     """The chain's governor entries: ``GOVERNOR ... TAIL`` of :data:`CHAIN_PARAMETERS`."""
     if governor is None:
-        return (0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+        return (0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
     return (
         1.0,
         governor.wheel_accel,
         governor.max_yaw_rate,
         governor.max_lateral_accel,
+        governor.max_wheel_speed,
         governor.period,
         governor.servo_error,
         governor.speed_error,

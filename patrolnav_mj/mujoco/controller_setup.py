@@ -30,9 +30,11 @@ from controllers.robots.differential_drive import DifferentialDrive, PatrolContr
 from controllers.robots.law_controller import LawController
 from controllers.scenario.laws import baseline_law
 from controllers.scenario.resolved import ResolvedScenario
+from controllers.support.errors import InputError
 from patrolnav_mj.mujoco.drive_dynamics import (
     ERROR_MARGIN,
     drive_dynamics,
+    drive_problems,
     measured_servo_error,
 )
 from patrolnav_mj.mujoco.scene import SceneModel
@@ -86,12 +88,19 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
         max_wheel_speed=robot.max_wheel_speed,
         period=period,
     )
+    problems = drive_problems(dynamics, robot.wheel_radius)
+    if problems:
+        raise InputError(
+            f"{problem.scenario.name}: robot: outside the robot's guarantee (docs/safety.md): "
+            + "; ".join(problems)
+        )
     accel = dynamics.wheel_accel
     half = 0.5 * robot.track_width
     governor = BrakingGovernor(
         wheel_accel=accel,
         max_yaw_rate=dynamics.max_yaw_rate,
         max_lateral_accel=dynamics.max_lateral_accel,
+        max_wheel_speed=dynamics.max_wheel_speed,
         period=period,
         servo_error=dynamics.servo_error,
         speed_error=0.0,

@@ -42,6 +42,9 @@ from patrolnav_mj.mujoco import names
 TORQUE_SHARE = 0.8
 """``eta``: the share of the servo's spare torque the commanded acceleration uses."""
 
+HOLDING_SHARE = 0.5
+"""At the governor's top wheel speed the damping takes at most this share of ``tau_max``."""
+
 GRIP_SHARE = 0.5
 """The share of the tyres' grip ``mu s g`` a turn's ``|v omega|`` may use: the rest holds the
 wheels' traction and braking forces (the friction circle) and the yaw moment that the
@@ -69,6 +72,9 @@ class DriveDynamics:
       com_offset: ``c`` (m), how far the centre of mass is from the axle along the heading.
       max_yaw_rate: ``omega_max`` (rad/s).
       max_lateral_accel: ``a_lat = GRIP_SHARE mu s g`` (m/s^2), the largest ``|v omega|``.
+      max_wheel_speed: ``w_top = min(w_max, HOLDING_SHARE tau_max / d)`` (rad/s): the wheel
+        speed the governor commands at most, where the servo holds the damping with torque
+        to spare.
     """
 
     mass: float
@@ -84,6 +90,7 @@ class DriveDynamics:
     com_offset: float
     max_yaw_rate: float
     max_lateral_accel: float
+    max_wheel_speed: float
 
 
 def _yaw_inertia_about(model: mujoco.MjModel, data: mujoco.MjData, root: int) -> float:
@@ -139,10 +146,13 @@ def drive_dynamics(
     common = mass * wheel_radius * wheel_radius / 2.0 + wheel
     differential = wheel + 2.0 * yaw * wheel_radius * wheel_radius / (track_width * track_width)
     largest = max(common, differential)
-    spare = torque - damping * max_wheel_speed
+    top_wheel = max_wheel_speed
+    if damping > 0:
+        top_wheel = min(max_wheel_speed, HOLDING_SHARE * torque / damping)
+    spare = torque - damping * top_wheel
     com_offset = _com_offset(data, base_body, wheel_body)
-    top_speed = wheel_radius * max_wheel_speed
-    kinematic_yaw = 2.0 * wheel_radius * max_wheel_speed / track_width
+    top_speed = wheel_radius * top_wheel
+    kinematic_yaw = 2.0 * wheel_radius * top_wheel / track_width
     coupling = wheel_radius * mass * com_offset
     if coupling > 0 and spare > 0:
         budget = 0.5 * spare / coupling
@@ -152,7 +162,7 @@ def drive_dynamics(
         yaw_rate = kinematic_yaw
     velocity_terms = coupling * (0.5 * yaw_rate * yaw_rate + top_speed * yaw_rate / track_width)
     alpha = TORQUE_SHARE * (spare - velocity_terms) / largest if spare > 0 else 0.0
-    lag = (largest * alpha + damping * max_wheel_speed + velocity_terms) / gain
+    lag = (largest * alpha + damping * top_wheel + velocity_terms) / gain
     error = 2.0 * lag + alpha * period
     tyre = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.LEFT_WHEEL_GEOM)
     friction = float(model.geom_friction[tyre, 0]) if tyre >= 0 else 0.0
@@ -171,6 +181,7 @@ def drive_dynamics(
         com_offset=com_offset,
         max_yaw_rate=yaw_rate,
         max_lateral_accel=GRIP_SHARE * friction * share * GRAVITY,
+        max_wheel_speed=top_wheel,
     )
 
 
@@ -207,7 +218,7 @@ def _wheel_load_share(
 
 def drive_problems(dynamics: DriveDynamics, wheel_radius: float) -> list[str]:
     """The assumptions of the robot's guarantee that fail, each as its inequality."""
-    problems = []
+    problems: list[str] = []
     if not dynamics.servo_gain > 0:
         problems.append(
             f"the wheel servos need a velocity gain kv > 0 (got {dynamics.servo_gain:g})"
