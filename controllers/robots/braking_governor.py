@@ -158,8 +158,10 @@ class BrakingGovernor:
     obstacles: tuple[tuple[float, ...], ...]
 
     def turn_limited(self, left: float, right: float) -> tuple[float, float]:
-        """``(left, right)`` scaled alike to ``|w| <= w_top``, ``|omega| <= omega_max`` and
-        ``|v omega| <= a_lat``."""
+        """``(left, right)`` scaled down alike to meet the three limits.
+
+        ``|w| <= w_top``, ``|omega| <= omega_max`` and ``|v omega| <= a_lat``.
+        """
         largest = max(abs(left), abs(right))
         if largest > self.max_wheel_speed:
             scale = self.max_wheel_speed / largest
@@ -178,7 +180,7 @@ class BrakingGovernor:
         return left, right
 
     def braked(self, wheels: tuple[float, float]) -> tuple[float, float]:
-        """``b(c)``: wheel commands ``c`` ramped toward zero by ``alpha T`` (one factor for both)."""
+        """``b(c)``: wheel commands ``c`` ramped toward zero by ``alpha T`` (one factor)."""
         largest = max(abs(wheels[0]), abs(wheels[1]))
         step = self.wheel_accel * self.period
         if largest <= step:
