@@ -97,8 +97,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.family in ("independent", "both"):
         jobs += [("independent", i, d) for i, d in enumerate(_independent(args.count))]
     context = multiprocessing.get_context("forkserver")
+    from patrolnav_mj.support.progress import progress_bar
+
+    rows = []
+    bar = progress_bar(len(jobs), unit="scene", label="robot guarantee")
     with context.Pool(args.workers) as pool:
-        rows = list(pool.imap_unordered(_run, jobs, chunksize=4))
+        for row in pool.imap_unordered(_run, jobs, chunksize=2):
+            rows.append(row)
+            if bar is not None:
+                bar.update(1)
+            if len(rows) % 50 == 0:
+                print(f"{len(rows)}/{len(jobs)} scenes", file=sys.stderr, flush=True)
+    if bar is not None:
+        bar.close()
     rows.sort(key=lambda r: (r["family"], r["index"]))
     for family in sorted({r["family"] for r in rows}):
         subset = [r for r in rows if r["family"] == family]

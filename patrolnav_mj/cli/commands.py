@@ -164,7 +164,10 @@ def validate(args: argparse.Namespace) -> int:
 
     scenario = _with_rule(load_scenario(args.scenario), args.rule)
     problem = validated_problem(scenario, source=args.scenario)
-    print(describe(problem, args.scenario))
+    from patrolnav_mj.mujoco.controller_setup import robot_guarantee
+
+    guarantee = robot_guarantee(problem)
+    print(describe(problem, args.scenario) + (f"\n{guarantee}" if guarantee else ""))
     if not args.predict:
         return 0
     from controllers.sim.kinematic import kinematic_outcome_metrics

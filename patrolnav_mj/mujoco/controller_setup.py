@@ -23,13 +23,15 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from controllers.robots.braking_governor import BrakingGovernor, geometry_row
+from controllers.fields.switching_law import Out
+from controllers.robots.braking_governor import BrakingGovernor, ellipse_distance, geometry_row
 from controllers.robots.c_controller import NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
 from controllers.robots.law_controller import LawController
 from controllers.scenario.laws import baseline_law
 from controllers.scenario.resolved import ResolvedScenario
+from controllers.sim.outcome import PATROL_SPEED_FRACTION
 from controllers.support.errors import InputError
 from patrolnav_mj.mujoco.drive_dynamics import (
     ERROR_MARGIN,
@@ -110,6 +112,9 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
         offset=robot.offset,
         obstacles=tuple(geometry_row(o.center, o.semi_axes()) for o in field.obstacles),
     )
+    speed_problem = patrol_speed_problem(problem, governor, python_cap(problem))
+    if speed_problem is not None:
+        raise InputError(f"{problem.scenario.name}: {speed_problem}")
     measured = _servo_error(problem, scene, governor) if accel > 0 else 0.0
     error = max(dynamics.servo_error, ERROR_MARGIN * measured + accel * period)
     speed_error = robot.wheel_radius * error * math.hypot(1.0, robot.offset / half)
@@ -118,6 +123,111 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
         servo_error=error,
         speed_error=speed_error,
         tail=speed_error * error / accel if accel > 0 else 0.0,
+    )
+
+
+def robot_guarantee(problem: ResolvedScenario) -> str:
+    """The robot's side of ``patrolnav validate``: one line of the governor's quantities.
+
+    Builds the scene (no visuals) and the governor, so a robot or a speed outside the
+    guarantee's assumptions raises :class:`~controllers.support.errors.InputError` here,
+    before any run. Empty when the robust rule is off (nothing to guard).
+    """
+    from patrolnav_mj.mujoco.scene import build_scene
+
+    governor = braking_governor(problem, build_scene(problem, visuals=False))
+    if governor is None:
+        return ""
+    return (
+        f"robot guarantee (docs/safety.md): wheels brake at {governor.wheel_accel:.3g} rad/s^2, "
+        f"servo error <= {governor.servo_error:.3g} rad/s, turns within "
+        f"{governor.max_yaw_rate:.3g} rad/s and {governor.max_lateral_accel:.3g} m/s^2, "
+        f"wheels within {governor.max_wheel_speed:.3g} rad/s, control period "
+        f"{1000 * governor.period:.3g} ms"
+    )
+
+
+CURVATURE_STEP = 1e-4
+"""Step (m) of the central difference of the path's tangent that gives its curvature."""
+
+
+def python_cap(problem: ResolvedScenario) -> float:
+    """The command speed cap (m/s): :data:`SPEED_CAP_FRACTION` of ``r w_max``, or the limit."""
+    robot = problem.scenario.robot
+    cap = SPEED_CAP_FRACTION * robot.max_speed
+    if problem.scenario.control.speed_limit is not None:
+        cap = min(cap, problem.scenario.control.speed_limit)
+    return cap
+
+
+def patrol_speed_problem(
+    problem: ResolvedScenario, governor: BrakingGovernor, cap: float
+) -> str | None:
+    """Why the robot cannot patrol the path at the speed the law asks, or ``None``.
+
+    At each certified path sample the law asks ``v = min(|F0 + K|, cap)``; a robot on
+    a curve of curvature ``k`` turns at ``omega = v k`` and its outer wheel runs at
+    ``v (1 + k b / 2) / r``, so the governor's limits allow at most
+    ``min(sqrt(a_lat / k), omega_max / k, r w_top / (1 + k b / 2))``, and the braking
+    certificate at most the ``v`` with ``T v + v^2 / (2 r alpha) + tail <= d``, ``d`` the
+    distance to the nearest ``W_i`` (it slows the robot below that). With the robot at
+    ``min(asked, allowed)`` at each sample, its mean patrol speed is their harmonic mean
+    (the samples weigh alike); below the run verdict's ``PATROL_SPEED_FRACTION`` of the
+    mean asked speed the run could only end "not patrolling", so the scenario is refused
+    with the point that limits it most, the speeds and the limits.
+    """
+    samples = problem.path_samples
+    if samples is None or len(samples) == 0:
+        return None
+    geometry = problem.geometry
+    tangent = geometry.tangent(samples)
+    ahead = geometry.tangent(samples + CURVATURE_STEP * tangent)
+    behind = geometry.tangent(samples - CURVATURE_STEP * tangent)
+    curvature = np.hypot(*(ahead - behind).T) / (2.0 * CURVATURE_STEP)
+    values = problem.field.batch(samples)
+    asked = np.minimum(
+        np.hypot(values[:, Out.F0X] + values[:, Out.KX], values[:, Out.F0Y] + values[:, Out.KY]),
+        cap,
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        grip = np.sqrt(governor.max_lateral_accel / curvature)
+        yaw = governor.max_yaw_rate / curvature
+    wheels = (
+        governor.wheel_radius * governor.max_wheel_speed / (1.0 + curvature * governor.half_track)
+    )
+    allowed = np.minimum(np.minimum(grip, yaw), wheels)
+    if governor.obstacles:
+        # braking: the governor keeps the stopping distance T v + v^2 / (2 r alpha) + tail
+        # (straight ahead) within the distance d to the nearest W_i
+        clearance = np.array(
+            [min(ellipse_distance(x, y, row)[0] for row in governor.obstacles) for x, y in samples]
+        )
+        room = np.maximum(clearance - governor.tail, 0.0)
+        deceleration = governor.wheel_radius * governor.wheel_accel
+        period = governor.period
+        stopping = deceleration * (-period + np.sqrt(period * period + 2.0 * room / deceleration))
+        allowed = np.minimum(allowed, stopping)
+    finite = np.isfinite(asked) & (asked > 0)
+    if not np.any(finite):
+        return None
+    reachable = np.minimum(asked[finite], allowed[finite])
+    predicted = 1.0 / float(np.mean(1.0 / np.maximum(reachable, 1e-12)))  # time-weighted
+    wanted = float(np.mean(asked[finite]))
+    if predicted >= PATROL_SPEED_FRACTION * wanted:
+        return None
+    ratio = np.where(finite, asked / allowed, 0.0)
+    worst = int(np.argmax(ratio))
+    x, y = samples[worst]
+    return (
+        f"control: the robot cannot patrol this path at the speed the law asks: at most "
+        f"{predicted:.3g} m/s on average where the law asks {wanted:.3g} m/s (the run's "
+        f"verdict needs {PATROL_SPEED_FRACTION:g} of it); at ({x:.4g}, {y:.4g}) it asks "
+        f"{asked[worst]:.3g} m/s, where the robot can go at most "
+        f"{allowed[worst]:.3g} m/s (the path's curvature {curvature[worst]:.3g} 1/m with turns "
+        f"within {governor.max_lateral_accel:.3g} m/s^2 and {governor.max_yaw_rate:.3g} rad/s, "
+        f"wheels within {governor.max_wheel_speed:.3g} rad/s, and braking at "
+        f"{governor.wheel_radius * governor.wheel_accel:.3g} m/s^2 before the nearest obstacle); "
+        "lower control.speed or u_p"
     )
 
 
