@@ -139,6 +139,10 @@ class BrakingGovernor:
       servo_error: ``e_s`` (rad/s): how far a wheel's speed may be from its command.
       speed_error: ``e_v`` (m/s): the largest speed of ``P`` that wheel-speed errors of
         ``e_s`` cause.
+      error_distance: ``E_w`` (m): the most the wheels' errors move ``P`` over any braking
+        manoeuvre (measured over windows as long as the longest one, ``w_top / alpha``).
+      heading_drift: ``H_w`` (rad): the most the wheels' errors turn the heading over any
+        braking manoeuvre (measured likewise).
       tail: distance (m) ``P`` may still move once the commands are zero.
       wheel_radius, half_track, offset: ``r``, ``b/2``, ``l`` (m).
       obstacles: one :data:`ELLIPSE_GEOMETRY` row per C-space ellipse (each convex).
@@ -151,6 +155,8 @@ class BrakingGovernor:
     period: float
     servo_error: float
     speed_error: float
+    error_distance: float
+    heading_drift: float
     tail: float
     wheel_radius: float
     half_track: float
@@ -198,55 +204,52 @@ class BrakingGovernor:
     ) -> bool:
         """Whether applying ``command`` for one period, then braking, keeps ``P`` off every ``W_i``.
 
-        ``wheels`` are the measured wheel speeds. During the period each wheel moves from
-        its speed toward its command (within ``e_s``), so the wheel speeds stay in the box
-        ``B`` they span, grown by ``e_s``; at its end the braking ramp starts from some
-        ``w`` in ``B``. With ``m`` the largest ``|w|`` and ``s`` the largest speed of ``P`` over
-        ``B``'s corners, ``q = alpha T / m`` and ``n = ceil(1/q) - 1`` braking periods, ``P``
-        travels at most ``S = T s (1 + n - q n (n + 1) / 2)`` plus ``E = T e_v (n + 1) + tail``
-        of tracking error. Its direction of motion stays within ``delta`` (radians, as a
-        bound of the cosine) of the command's: the box's spread ``|v(w) - v(c)| / s(c)``
-        plus the heading's turn ``|omega| S / s`` and the yaw-rate error ``2 r e_s / b``
-        over that time (braking keeps the direction in the body frame: both wheels scale
-        alike). Along the normal ``n_i`` of obstacle ``i``, then, ``P`` moves at most
-        ``S min(1, max(0, -n_i . v(c) / s(c)) + delta) + E``. Each ``W_i`` is convex, so its
-        distance is at least ``d_i(P) + n_i . (P' - P)`` at every later point ``P'``: the
-        command is certified when ``d_i(P)`` exceeds that bound for every obstacle
-        (those farther than ``S + E``, by a cheap lower bound, need no exact distance).
+        ``wheels`` are the measured wheel speeds ``w``, ``command`` the candidate ``c``.
+        During the period the wheels move from ``w`` toward ``c``, so ``P`` travels at most
+        ``T max(s(w), s(c))``; then the commands ramp from ``c`` to zero at ``alpha`` (one
+        factor for both wheels: the body-frame direction of ``P``'s velocity is kept),
+        ``n = ceil(1/q) - 1`` more periods with ``q = alpha T / max |c|``, in which ``P``
+        travels at most ``T s(c) (n - q n (n + 1) / 2)``: ``S`` in all. The wheels' errors
+        (within ``e_s`` of the commands) add ``E = min(T e_v (n + 2), E_w) + tail``. The
+        direction of motion stays within ``delta`` of ``v(c)``'s (as a bound of the
+        cosine): the spread ``(|v(w) - v(c)| + e_v) / s(c)`` of the period, the heading's
+        turn (the same sums with ``|omega|`` for ``s``), and the heading's error
+        ``min(2 r e_s / b x time, H_w)``. Along the normal ``n_i`` of obstacle ``i``, then,
+        ``P`` moves at most ``S min(1, max(0, -n_i . v(c) / s(c)) + delta) + E``. Each ``W_i``
+        is convex, so its distance is at least ``d_i(P) + n_i . (P' - P)`` at every later
+        point ``P'``: the command is certified when ``d_i(P)`` exceeds that bound for every
+        obstacle (those farther than ``S + E``, by a cheap lower bound, need no exact
+        distance).
         """
         r = self.wheel_radius
         ratio = self.offset * r / (2.0 * self.half_track)
+        turning = r / (2.0 * self.half_track)
         es = self.servo_error
-        low_l = min(wheels[0], command[0]) - es
-        high_l = max(wheels[0], command[0]) + es
-        low_r = min(wheels[1], command[1]) - es
-        high_r = max(wheels[1], command[1]) + es
-        largest = max(abs(low_l), abs(high_l), abs(low_r), abs(high_r))
-        speed = 0.0
-        yaw = 0.0
-        for left in (low_l, high_l):
-            for right in (low_r, high_r):
-                forward = 0.5 * r * (left + right)
-                lateral = ratio * (right - left)
-                speed = max(speed, math.sqrt(forward * forward + lateral * lateral))
-                yaw = max(yaw, abs(r * (right - left) / (2.0 * self.half_track)))
-        step = self.wheel_accel * self.period
-        q = step / largest
-        n = math.ceil(largest / step) - 1.0
-        periods = 1.0 + n - q * n * (n + 1.0) * 0.5
-        travel = self.period * speed * periods
-        error = self.period * self.speed_error * (n + 1.0) + self.tail
-        reach = travel + error
         forward = 0.5 * r * (command[0] + command[1])
         lateral = ratio * (command[1] - command[0])
         norm = math.sqrt(forward * forward + lateral * lateral)
+        fw = 0.5 * r * (wheels[0] + wheels[1])
+        lw = ratio * (wheels[1] - wheels[0])
+        measured = math.sqrt(fw * fw + lw * lw)
+        yaw = abs(turning * (command[1] - command[0]))
+        yaw_now = max(yaw, abs(turning * (wheels[1] - wheels[0])))
+        largest = max(abs(command[0]), abs(command[1]))
+        step = self.wheel_accel * self.period
+        n = 0.0
+        braking = 0.0
+        if largest > 0.0:
+            q = step / largest
+            n = math.ceil(largest / step) - 1.0
+            braking = n - q * n * (n + 1.0) * 0.5
+        travel = self.period * (max(measured, norm) + norm * braking)
+        error = min(self.period * self.speed_error * (n + 2.0), self.error_distance) + self.tail
+        reach = travel + error
         spread = 1.0
         if norm > 0.0:
-            fw = 0.5 * r * (wheels[0] + wheels[1])
-            lw = ratio * (wheels[1] - wheels[0])
             gap = math.sqrt((fw - forward) * (fw - forward) + (lw - lateral) * (lw - lateral))
-            duration = self.period * (n + 1.0) + es / self.wheel_accel
-            turn = self.period * yaw * periods + (r * es / self.half_track) * duration
+            duration = self.period * (n + 2.0) + es / self.wheel_accel
+            drift = min((r * es / self.half_track) * duration, self.heading_drift)
+            turn = self.period * (yaw_now + yaw * braking) + drift
             spread = (gap + self.speed_error) / norm + turn
         c = math.cos(theta)
         s = math.sin(theta)

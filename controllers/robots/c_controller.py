@@ -79,6 +79,8 @@ CHAIN_PARAMETERS = (
     "PERIOD",
     "SERVO_ERROR",
     "SPEED_ERROR",
+    "ERROR_DISTANCE",
+    "HEADING_DRIFT",
     "TAIL",
 )
 """The chain's own parameters, in order; the field's data follows them, then (with the
@@ -203,36 +205,33 @@ static int certified(const double *prm, const double *geo, long count, double x,
                      double theta, const double *wheels, double cl, double cr) {
   double r = prm[RADIUS], half = prm[HALF_TRACK];
   double ratio = prm[OFFSET] * r / (2.0 * half);
+  double turning = r / (2.0 * half);
   double es = prm[SERVO_ERROR];
-  double low_l = fmin(wheels[0], cl) - es, high_l = fmax(wheels[0], cl) + es;
-  double low_r = fmin(wheels[1], cr) - es, high_r = fmax(wheels[1], cr) + es;
-  double largest = fmax(fmax(fabs(low_l), fabs(high_l)), fmax(fabs(low_r), fabs(high_r)));
-  double speed = 0.0, yaw = 0.0;
-  double lefts[2] = {low_l, high_l}, rights[2] = {low_r, high_r};
-  for (int i = 0; i < 2; i++)
-    for (int j = 0; j < 2; j++) {
-      double forward = 0.5 * r * (lefts[i] + rights[j]);
-      double lateral = ratio * (rights[j] - lefts[i]);
-      speed = fmax(speed, sqrt(forward * forward + lateral * lateral));
-      yaw = fmax(yaw, fabs(r * (rights[j] - lefts[i]) / (2.0 * half)));
-    }
-  double step = prm[ALPHA] * prm[PERIOD];
-  double q = step / largest;
-  double n = ceil(largest / step) - 1.0;
-  double periods = 1.0 + n - q * n * (n + 1.0) * 0.5;
-  double travel = prm[PERIOD] * speed * periods;
-  double error = prm[PERIOD] * prm[SPEED_ERROR] * (n + 1.0) + prm[TAIL];
-  double reach = travel + error;
   double forward = 0.5 * r * (cl + cr);
   double lateral = ratio * (cr - cl);
   double norm = sqrt(forward * forward + lateral * lateral);
+  double fw = 0.5 * r * (wheels[0] + wheels[1]);
+  double lw = ratio * (wheels[1] - wheels[0]);
+  double measured = sqrt(fw * fw + lw * lw);
+  double yaw = fabs(turning * (cr - cl));
+  double yaw_now = fmax(yaw, fabs(turning * (wheels[1] - wheels[0])));
+  double largest = fmax(fabs(cl), fabs(cr));
+  double step = prm[ALPHA] * prm[PERIOD];
+  double n = 0.0, braking = 0.0;
+  if (largest > 0.0) {
+    double q = step / largest;
+    n = ceil(largest / step) - 1.0;
+    braking = n - q * n * (n + 1.0) * 0.5;
+  }
+  double travel = prm[PERIOD] * (fmax(measured, norm) + norm * braking);
+  double error = fmin(prm[PERIOD] * prm[SPEED_ERROR] * (n + 2.0), prm[ERROR_DISTANCE]) + prm[TAIL];
+  double reach = travel + error;
   double spread = 1.0;
   if (norm > 0.0) {
-    double fw = 0.5 * r * (wheels[0] + wheels[1]);
-    double lw = ratio * (wheels[1] - wheels[0]);
     double gap = sqrt((fw - forward) * (fw - forward) + (lw - lateral) * (lw - lateral));
-    double duration = prm[PERIOD] * (n + 1.0) + es / prm[ALPHA];
-    double turn = prm[PERIOD] * yaw * periods + (r * es / half) * duration;
+    double duration = prm[PERIOD] * (n + 2.0) + es / prm[ALPHA];
+    double drift = fmin((r * es / half) * duration, prm[HEADING_DRIFT]);
+    double turn = prm[PERIOD] * (yaw_now + yaw * braking) + drift;
     spread = (gap + prm[SPEED_ERROR]) / norm + turn;
   }
   double c = cos(theta), s = sin(theta);
@@ -598,7 +597,7 @@ class NativeController:
 def governor_parameters(governor: BrakingGovernor | None) -> tuple[float, ...]:
     """The chain's governor entries: ``GOVERNOR ... TAIL`` of :data:`CHAIN_PARAMETERS`."""
     if governor is None:
-        return (0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+        return (0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     return (
         1.0,
         governor.wheel_accel,
@@ -608,6 +607,8 @@ def governor_parameters(governor: BrakingGovernor | None) -> tuple[float, ...]:
         governor.period,
         governor.servo_error,
         governor.speed_error,
+        governor.error_distance,
+        governor.heading_drift,
         governor.tail,
     )
 

@@ -106,6 +106,8 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
         period=period,
         servo_error=dynamics.servo_error,
         speed_error=0.0,
+        error_distance=0.0,
+        heading_drift=0.0,
         tail=0.0,
         wheel_radius=robot.wheel_radius,
         half_track=half,
@@ -115,13 +117,17 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
     speed_problem = patrol_speed_problem(problem, governor, python_cap(problem))
     if speed_problem is not None:
         raise InputError(f"{problem.scenario.name}: {speed_problem}")
-    measured = _servo_error(problem, scene, governor) if accel > 0 else 0.0
+    measured, drift, turn = _servo_error(problem, scene, governor) if accel > 0 else (0, 0, 0)
     error = max(dynamics.servo_error, ERROR_MARGIN * measured + accel * period)
     speed_error = robot.wheel_radius * error * math.hypot(1.0, robot.offset / half)
+    quantization = robot.wheel_radius * accel * period * math.hypot(1.0, robot.offset / half)
+    window = governor.max_wheel_speed / accel + period if accel > 0 else 0.0
     return dataclasses.replace(
         governor,
         servo_error=error,
         speed_error=speed_error,
+        error_distance=ERROR_MARGIN * drift + quantization * window,
+        heading_drift=ERROR_MARGIN * turn + (robot.wheel_radius * accel * period / half) * window,
         tail=speed_error * error / accel if accel > 0 else 0.0,
     )
 
@@ -231,12 +237,16 @@ def patrol_speed_problem(
     )
 
 
-_SERVO_ERRORS: dict[tuple[float, ...], float] = {}
+_SERVO_ERRORS: dict[tuple[float, ...], tuple[float, float, float]] = {}
 _SERVO_LOCK = threading.Lock()
 
 
-def _servo_error(problem: ResolvedScenario, scene: SceneModel, governor: BrakingGovernor) -> float:
-    """The measured servo error of the governor's manoeuvres (rad/s).
+def _servo_error(
+    problem: ResolvedScenario, scene: SceneModel, governor: BrakingGovernor
+) -> tuple[float, float, float]:
+    """The measured servo error of the governor's manoeuvres: ``(e_s, E_w, H_w)``.
+
+    ``E_w`` over windows as long as the longest braking, ``w_top / alpha + T``.
 
     :func:`~patrolnav_mj.mujoco.drive_dynamics.measured_servo_error`, cached per robot,
     timestep and limits: a sweep over obstacles measures once.
@@ -253,6 +263,7 @@ def _servo_error(problem: ResolvedScenario, scene: SceneModel, governor: Braking
         governor.wheel_accel,
         governor.max_yaw_rate,
         governor.max_lateral_accel,
+        governor.period,
     )
     with _SERVO_LOCK:
         if key in _SERVO_ERRORS:
@@ -277,6 +288,12 @@ def _servo_error(problem: ResolvedScenario, scene: SceneModel, governor: Braking
         obstacle_geoms=scene.obstacle_geoms,
         wheel_accel=governor.wheel_accel,
         targets=targets,
+        point_speed=(
+            0.5 * governor.wheel_radius,
+            governor.offset * governor.wheel_radius / (2.0 * governor.half_track),
+        ),
+        yaw_rate=governor.wheel_radius / (2.0 * governor.half_track),
+        window_s=governor.max_wheel_speed / governor.wheel_accel + governor.period,
     )
     with _SERVO_LOCK:
         if len(_SERVO_ERRORS) > 256:

@@ -255,8 +255,18 @@ def measured_servo_error(
     obstacle_geoms: tuple[int, ...],
     wheel_accel: float,
     targets: list[tuple[float, float]],
-) -> float:
-    """The largest ``|w - c|`` (rad/s) of the wheels following commands ramped at ``alpha``.
+    point_speed: tuple[float, float] = (0.0, 0.0),
+    yaw_rate: float = 0.0,
+    window_s: float = 0.0,
+) -> tuple[float, float, float]:
+    """``(e_s, E_w, H_w)``: how far the wheels stray from commands ramped at ``alpha``.
+
+    ``e_s`` (rad/s) is the largest ``|w - c|``; ``E_w`` (m) the largest distance the
+    controlled point's velocity error moves it over any window of ``window_s`` seconds,
+    ``int |v(w) - v(c)| dt`` with ``v(w) = (r (w_l + w_r) / 2, l r (w_r - w_l) / b)`` in the
+    body frame, ``point_speed = (r / 2, l r / b)`` its two factors; ``H_w`` (rad) the most
+    the heading's error ``int |r (e_r - e_l) / b| dt = int 2 |f_2 (e_r - e_l)| / l dt`` turns
+    it over such a window (``yaw_rate = r / b``: rad/s of heading per rad/s of ``e_r - e_l``).
 
     The robot starts at rest where the model puts it, with the obstacles made
     untouchable, and follows each of ``targets`` (wheel speeds, rad/s) for
@@ -275,6 +285,8 @@ def measured_servo_error(
     step = wheel_accel * dt
     command = [0.0, 0.0]
     worst = 0.0
+    errors: list[float] = []
+    turns: list[float] = []
     for target in targets:
         for _ in range(round(CALIBRATION_S / dt)):
             dl = target[0] - command[0]
@@ -286,9 +298,17 @@ def measured_servo_error(
             data.ctrl[left_actuator] = command[0]
             data.ctrl[right_actuator] = command[1]
             mujoco.mj_step(calibration, data)
-            worst = max(
-                worst,
-                abs(float(data.qvel[left_joint_dof]) - command[0]),
-                abs(float(data.qvel[right_joint_dof]) - command[1]),
-            )
-    return worst
+            el = float(data.qvel[left_joint_dof]) - command[0]
+            er = float(data.qvel[right_joint_dof]) - command[1]
+            worst = max(worst, abs(el), abs(er))
+            errors.append(math.hypot(point_speed[0] * (el + er), point_speed[1] * (er - el)))
+            turns.append(abs(yaw_rate * (er - el)))
+    return worst, _window_integral(errors, window_s, dt), _window_integral(turns, window_s, dt)
+
+
+def _window_integral(values: list[float], window_s: float, dt: float) -> float:
+    """The largest integral of ``values`` (sampled every ``dt`` s) over ``window_s`` s."""
+    window = max(1, round(window_s / dt))
+    running = np.concatenate([[0.0], np.cumsum(values)]) * dt
+    spans = running[window:] - running[:-window] if len(running) > window else running[-1:]
+    return float(np.max(spans))
