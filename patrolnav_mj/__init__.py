@@ -24,7 +24,7 @@ from typing import Any
 
 from patrolnav_mj.video.media import use_bundled_ffmpeg
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "assert_safe",

@@ -11,7 +11,13 @@ it. Changed on purpose in 0.2.0 (issue 15): the field is the path program compos
 with the obstacles as data (``controllers/fields/field_composition.py``), which
 rounds differently from the per-scenario sympy program; the twelve runs' metrics
 agree with 0.1.0's to 1e-8 relative (reach times, clearances, switch counts and
-final states equal as printed), and the MuJoCo trajectories to 1e-7 m.
+final states equal as printed), and the MuJoCo trajectories to 1e-7 m. Changed on
+purpose in 0.3.0 (issue 22) for the MuJoCo runs of ``paper-fig2`` .. ``paper-fig4``
+only: the robust controller ends in the braking governor
+(``controllers/robots/braking_governor.py``), which slows the robot where braking
+could not stop it before ``W1`` (they start 9 cm from it): the path is reached at
+10.0 - 10.2 s instead of 8.8 - 9.1 s, the patrol is the same circle at 0.998 m/s.
+``paper-fig1`` (no obstacle: no governor) and every kinematic file are unchanged.
 
 Floating-point results can differ in the last bit on another CPU or libm, so this
 is an opt-in check (``-m slow``), not part of the default suite.
@@ -27,9 +33,9 @@ from patrolnav_mj.cli import main
 
 DIGESTS = {
     ("paper-fig1", "mujoco"): "a21f7df3497a4153ef2582b68825d88903c6e4884862e123b425159ed89d57e1",
-    ("paper-fig2", "mujoco"): "457f73094227a712decf75156cdb6495f64e0cc0a9c90f8f843bbb31dd4ed643",
-    ("paper-fig3", "mujoco"): "89a161cbd3186ba5eb696f9d61ad9c692a3e9dbd6bf906ec9256159f8d18140a",
-    ("paper-fig4", "mujoco"): "fe0516981f1d6906c9f650637bc3dd024287c4cf0c34ea32d5a1e5a64595e39d",
+    ("paper-fig2", "mujoco"): "d9ceb216b9b17be31fd899c79e68b62ea2cf53749853958af150e59da76801a8",
+    ("paper-fig3", "mujoco"): "4450fa2163621c9b407fc6e721d33e742dd95c9d274ecbb583fbfdbcf3cc6bc3",
+    ("paper-fig4", "mujoco"): "32db517b059a0dbc2b67777b7c0b955bbb70fee7aef3a1395d84af0a4db939c8",
     (
         "paper-fig1",
         "integrator",
