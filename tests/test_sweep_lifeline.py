@@ -104,3 +104,42 @@ def test_kill_9_of_a_process_sweep_leaves_no_process(tmp_path):
         for pid, start in locals().get("found", {}).items():
             if _alive(pid, start):
                 os.kill(pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("backend", ["processes", "threads"])
+def test_ctrl_c_of_a_sweep_of_many_chunks_ends_it(tmp_path, backend):
+    """2 000 chunks: Ctrl-C while the engine waits ends the sweep (exit 130, one line).
+
+    Found while measuring: with every chunk submitted at once, the interrupt could land
+    inside ``concurrent.futures.wait`` while it held some futures' locks, and the sweep
+    hung for good (a MuJoCo sweep of 10 000 chunks: 3 of 5 tries; py-bt: the main thread
+    in ``wait``, the pool's thread blocked in ``set_result``). This kinematic sweep did not
+    hang with the old engine either in 4 tries: it guards the behaviour rather than
+    reproducing the race. Now the engine notes the signal while it waits, and keeps at
+    most 2 x workers tasks submitted (the MuJoCo sweep: 0 hangs in 4 tries).
+    """
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC.replace("samples = 400", "samples = 2000").replace("2.0", "0.2"))
+    output = tmp_path / "out"
+    argv = [sys.executable, "-m", "patrolnav_mj", "sweep", str(spec), "-o", str(output)]
+    process = subprocess.Popen(
+        [*argv, "-q", "--backend", backend, "--workers", "2"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and len(list(output.glob("part-*.parquet"))) < 3:
+            assert process.poll() is None, process.stderr.read() if process.stderr else ""
+            time.sleep(0.05)
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=60)  # hung before: TimeoutExpired
+        assert process.returncode == 130, err
+        assert err.strip().count("\n") == 0 and "interrupted" in err, err
+        parts = list(output.glob("part-*.parquet"))
+        assert 3 <= len(parts) < 2000
+    finally:
+        if process.poll() is None:
+            process.kill()

@@ -52,11 +52,56 @@ Stream = int | IO[Any] | None
 _children: weakref.WeakSet[Child] = weakref.WeakSet()
 
 
+_deferring: list[bool] = []
+"""Non-empty while :func:`deferred` is active: a signal is noted, not raised."""
+
+
 def _handler(signum: int, frame: FrameType | None) -> None:
     _received.append(signum)
     if len(_received) > 1:
         return  # already stopping: let the cleanup finish
+    if _deferring:
+        return  # raised by check() at the next safe point
     raise interrupt_for(signum)
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """Within the block, a signal is only noted; :func:`check` raises it at a safe point.
+
+    For loops that wait on thread or process pools: an exception raised by a signal
+    handler can land inside ``concurrent.futures.wait`` while it holds the futures' locks
+    (acquired one by one), and the pool's thread then blocks on them forever. Outside
+    :func:`handled` (the Python API), SIGINT is noted the same way while the block runs
+    (in the main thread only).
+    """
+    replaced = None
+    if (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    ):
+        _received.clear()
+        _deferring_raised.clear()
+        replaced = signal.signal(signal.SIGINT, _handler)
+    _deferring.append(True)
+    try:
+        yield
+    finally:
+        _deferring.pop()
+        if replaced is not None:
+            signal.signal(signal.SIGINT, replaced)
+    check()
+
+
+def check() -> None:
+    """Raise the interrupt of a signal noted by :func:`deferred` (a safe point), if any."""
+    if _received and _received[0] != 0 and not _deferring_raised:
+        _deferring_raised.append(True)
+        raise interrupt_for(_received[0])
+
+
+_deferring_raised: list[bool] = []
+"""Whether :func:`check` has raised the noted signal (it is raised once)."""
 
 
 def interrupt_for(signum: int) -> KeyboardInterrupt:
@@ -76,6 +121,7 @@ def handled() -> Iterator[None]:
         yield
         return
     _received.clear()
+    _deferring_raised.clear()
     previous = {signum: signal.getsignal(signum) for signum in HANDLED}
     for signum in HANDLED:
         signal.signal(signum, _handler)
@@ -83,6 +129,7 @@ def handled() -> Iterator[None]:
         yield
     finally:
         _received.append(0)  # from now on a signal is only noted (see _handler)
+        _deferring_raised.clear()
         end_children()
         for signum, handler in previous.items():
             signal.signal(signum, handler if handler is not None else signal.SIG_DFL)

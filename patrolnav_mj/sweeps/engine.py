@@ -14,7 +14,11 @@ message, as ``patrolnav run`` would print it.
 GIL) or of processes over the runs; each finished chunk becomes one part file,
 written atomically by the main thread. An interrupt (Ctrl-C, SIGTERM) cancels the
 runs not started, lets the running ones finish (at most one run per worker),
-and leaves complete part files only.
+and leaves complete part files only. The signal is noted while the engine waits
+(:func:`patrolnav_mj.support.signals.deferred`) and raised between waits: raised inside
+``concurrent.futures.wait`` it could leave a future's lock held and the pool hung. At
+most ``2 x workers`` tasks are submitted at a time (chunks are submitted as workers
+free up).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from typing import Any
 
 from controllers.sim.metrics import Metrics
 from controllers.support.errors import InputError
+from patrolnav_mj.support import signals
 from patrolnav_mj.sweeps.expand import Plan, Run
 from patrolnav_mj.sweeps.spec import SweepSpec
 
@@ -167,6 +172,9 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+WAIT_S = 0.2
+"""How often (s) an engine's loop looks for a signal noted while it waits."""
+
 WriteChunk = Callable[[int, list[dict[str, Any]]], object]
 """Writes one finished chunk's rows (its return value is ignored)."""
 
@@ -227,20 +235,24 @@ def _run_threads(
     rows: dict[int, list[dict[str, Any]]] = {chunk: [] for chunk in pending}
     queue = ((chunk, index) for chunk in pending for index in plan.chunk_range(chunk))
     in_flight: dict[Future[dict[str, Any]], int] = {}
-    with _pool(ThreadPoolExecutor(max_workers=workers, thread_name_prefix="sweep")) as pool:
+    with (
+        signals.deferred(),
+        _pool(ThreadPoolExecutor(max_workers=workers, thread_name_prefix="sweep")) as pool,
+    ):
         following = next(queue, None)
         while following is not None or in_flight:
             while following is not None and len(in_flight) < 2 * workers:
                 chunk, index = following
                 in_flight[pool.submit(run_index, plan, index)] = chunk
                 following = next(queue, None)
-            finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            finished, _ = wait(in_flight, timeout=WAIT_S, return_when=FIRST_COMPLETED)
             for future in finished:
                 chunk = in_flight.pop(future)
                 rows[chunk].append(future.result())
                 _count(state, bar, 1)
                 if len(rows[chunk]) == len(plan.chunk_range(chunk)):
                     write(chunk, rows.pop(chunk))
+            signals.check()  # a signal: the runs not started are cancelled on the way out
 
 
 def _run_processes(
@@ -262,21 +274,26 @@ def _run_processes(
         initializer=_worker_start,
         initargs=(plan, os.getpid()),
     )
-    with _pool(executor) as pool:
-        futures = {pool.submit(_worker_chunk, chunk): chunk for chunk in pending}
-        remaining = set(futures)
+    queue = iter(pending)
+    futures: dict[Future[list[dict[str, Any]]], int] = {}
+    with signals.deferred(), _pool(executor) as pool:
         try:
-            while remaining:
-                finished, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+            following = next(queue, None)
+            while following is not None or futures:
+                while following is not None and len(futures) < 2 * workers:
+                    futures[pool.submit(_worker_chunk, following)] = following
+                    following = next(queue, None)
+                finished, _ = wait(futures, timeout=WAIT_S, return_when=FIRST_COMPLETED)
                 for future in finished:
-                    chunk = futures[future]
+                    chunk = futures.pop(future)
                     write(chunk, future.result())
                     _count(state, bar, len(plan.chunk_range(chunk)))
+                signals.check()
         except KeyboardInterrupt:
             # the chunks not started are cancelled; the running ones finish and are kept
-            for future in remaining:
+            for future in futures:
                 future.cancel()
-            running = [future for future in remaining if not future.cancelled()]
+            running = [future for future in futures if not future.cancelled()]
             for future in wait(running).done:
                 if future.exception() is None:
                     write(futures[future], future.result())
