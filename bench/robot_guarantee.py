@@ -49,12 +49,12 @@ def outcome(metrics: Any) -> str:
     )
 
 
-def _run(job: tuple[str, int, dict[str, Any]]) -> dict[str, Any]:
+def _run(job: tuple[str, int, dict[str, Any], tuple[str, ...]]) -> dict[str, Any]:
     import patrolnav_mj as pn
     from controllers.support.errors import InputError
     from patrolnav_mj.mujoco.rollout import rollout
 
-    family, index, document = job
+    family, index, document, laws = job
     row: dict[str, Any] = {"family": family, "index": index, "name": document.get("name")}
     row["class"] = str(document.get("description", ""))
     try:
@@ -62,7 +62,7 @@ def _run(job: tuple[str, int, dict[str, Any]]) -> dict[str, Any]:
     except InputError as error:
         row["refused"] = str(error).split(": ", 1)[-1][:160]
         return row
-    for law in ("paper", "gvf-cbf"):
+    for law in laws:
         try:
             resolved = problem if law == "paper" else pn.validate(_with_law(document, law))
             metrics = rollout(resolved).metrics
@@ -88,14 +88,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--family", choices=("stress", "independent", "both"), default="both")
     parser.add_argument("-o", "--output", default="bench-output/robot-guarantee.json")
+    parser.add_argument("--skip", type=int, default=0, help="leave out the first N of each family")
+    parser.add_argument(
+        "--laws", default="paper,gvf-cbf", help="comma-separated laws (default paper,gvf-cbf)"
+    )
     args = parser.parse_args(argv)
     from patrolnav_mj.scenarios.robot_stress import robot_stress_scenario
 
-    jobs: list[tuple[str, int, dict[str, Any]]] = []
+    laws = tuple(args.laws.split(","))
+    jobs: list[tuple[str, int, dict[str, Any], tuple[str, ...]]] = []
     if args.family in ("stress", "both"):
-        jobs += [("stress", i, robot_stress_scenario(i)) for i in range(args.count)]
+        jobs += [
+            ("stress", i, robot_stress_scenario(i), laws) for i in range(args.skip, args.count)
+        ]
     if args.family in ("independent", "both"):
-        jobs += [("independent", i, d) for i, d in enumerate(_independent(args.count))]
+        scenes = _independent(args.count)
+        jobs += [("independent", i, scenes[i], laws) for i in range(args.skip, args.count)]
     context = multiprocessing.get_context("forkserver")
     from patrolnav_mj.support.progress import progress_bar
 
@@ -115,11 +123,17 @@ def main(argv: list[str] | None = None) -> int:
         subset = [r for r in rows if r["family"] == family]
         accepted = [r for r in subset if "refused" not in r]
         print(f"\n{family}: {len(subset)} generated, {len(accepted)} accepted by validate")
-        print("| law | " + " | ".join(OUTCOMES) + " |")
-        print("|---" * (len(OUTCOMES) + 1) + "|")
-        for law in ("paper", "gvf-cbf"):
-            counts = Counter(r.get(law, "other") for r in accepted)
-            print(f"| {law} | " + " | ".join(str(counts.get(o, 0)) for o in OUTCOMES) + " |")
+        print("| law | run | " + " | ".join(OUTCOMES) + " | refused when run |")
+        print("|---" * (len(OUTCOMES) + 3) + "|")
+        for law in laws:
+            ran = [r for r in accepted if law in r and not str(r[law]).startswith("refused")]
+            counts = Counter(r[law] for r in ran)
+            refused = len(accepted) - len(ran)
+            print(
+                f"| {law} | {len(ran)} | "
+                + " | ".join(str(counts.get(o, 0)) for o in OUTCOMES)
+                + f" | {refused} |"
+            )
         refusals = Counter(r["refused"].split(" (")[0][:70] for r in subset if "refused" in r)
         for reason, number in refusals.most_common(6):
             print(f"  refused {number}: {reason}")

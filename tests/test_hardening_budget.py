@@ -9,7 +9,8 @@ under the same budget (so the budget is not simply "refuse everything slow"),
 and the budget machinery itself is checked on a function that would never end.
 
 Before the budget: ``validate`` on the first path ran over 300 s and ``synth``
-over 120 s; now both stop after 4 CPU seconds of Algorithm 1 (about 5-8 s wall).
+over 120 s; now both stop after 20 CPU seconds of Algorithm 1 (4 s before 0.3.0, which
+refused the valid degree-60 path under load).
 """
 
 from __future__ import annotations
@@ -39,17 +40,17 @@ REFUSED = [
         "synth-offender",
         ["synth", OFFENDER],
         None,
-        ["too hard to check within 4 s", "Algorithm 1", "did not finish for x**16/1000"],
+        ["too hard to check within 20 s", "Algorithm 1", "did not finish for x**16/1000"],
         budget.ALGORITHM1_SECONDS + 3.0,
-        30.0,
+        90.0,
     ),
     (
         "validate-offender",
         ["validate", "s.toml"],
         scenario(OFFENDER),
-        ["s.toml: too hard to check within 4 s", "Algorithm 1", "x**16/1000"],
+        ["s.toml: too hard to check within 20 s", "Algorithm 1", "x**16/1000"],
         budget.ALGORITHM1_SECONDS + 3.0,
-        30.0,
+        90.0,
     ),
     (
         # an obstacle filling the unit circle 1e-5 inside it: the certificate would need
@@ -168,7 +169,7 @@ def _children() -> set[int]:
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork: no limit is applied")
 def test_the_limit_really_stops_the_work(monkeypatch):
-    monkeypatch.setenv("PATROLNAV_CHECK_BUDGET_S", "1")  # 1 CPU second for a 4 s budget
+    monkeypatch.setenv("PATROLNAV_CHECK_BUDGET_S", "1")  # 1 CPU second for a 20 s budget
     before = _children()
     start = time.monotonic()
     with pytest.raises(budget.TooHardError, match=r"too hard to check within 1 s: endless"):
@@ -184,13 +185,11 @@ def test_the_limit_passes_results_and_errors_through():
         budget.run_with_time_limit(_refuse, (), 4.0, "refuse")
 
 
-def test_a_deadline_counts_cpu_time_and_names_the_work():
-    deadline = budget.Deadline(0.05, "spinning")
-    deadline.check()  # not spent yet
-    end = time.process_time() + 0.1
-    while time.process_time() < end:
-        pass
-    with pytest.raises(budget.TooHardError, match=r"within 0.05 s: spinning \(step\)"):
+def test_a_deadline_counts_steps_and_names_the_work():
+    deadline = budget.Deadline(3, "spinning")
+    for _ in range(3):
+        deadline.check()  # not spent yet, however long the steps take
+    with pytest.raises(budget.TooHardError, match=r"within 3 steps: spinning \(step\)"):
         deadline.check("step")
 
 
@@ -198,5 +197,5 @@ def test_the_budget_scale_is_checked(monkeypatch):
     monkeypatch.setenv("PATROLNAV_CHECK_BUDGET_S", "-3")
     with pytest.raises(InputError, match="PATROLNAV_CHECK_BUDGET_S: must be in"):
         budget.scaled(1.0)
-    monkeypatch.setenv("PATROLNAV_CHECK_BUDGET_S", "8")
-    assert budget.scaled(budget.ALGORITHM1_SECONDS) == 8.0
+    monkeypatch.setenv("PATROLNAV_CHECK_BUDGET_S", "40")
+    assert budget.scaled(budget.ALGORITHM1_SECONDS) == 40.0

@@ -34,8 +34,8 @@ import pytest
 from controllers.support import budget
 from tests.hardening_helpers import run_measured
 
-CPU_BOUND = 1.0 + budget.ALGORITHM1_SECONDS + budget.CERTIFY_SECONDS
-"""CPU seconds for one ``validate``: start-up and the two budgets (the degree-60 case: 4.3 s)."""
+CPU_BOUND = 3.0 + budget.ALGORITHM1_SECONDS
+"""CPU seconds for one ``validate``: start-up and Algorithm 1's budget (degree 60: 3-5 s)."""
 
 WALL_BOUND = 40.0
 """Wall-clock seconds (two cases run at once on a shared machine)."""
@@ -299,7 +299,7 @@ def test_the_assumption_1_certificate_agrees_with_the_exact_distance(power):
             radius,
             resolution=1e-6,
             max_boxes=200_000,
-            deadline=Deadline(10.0, "test"),
+            deadline=Deadline(100_000, "test"),
             what="test",
         )
         verdicts[verdict.status] = verdicts.get(verdict.status, 0) + 1

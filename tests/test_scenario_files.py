@@ -188,8 +188,10 @@ MALFORMED = [
     ("zero offset", BASE + "[robot]\noffset = 0.0\n", "robot.offset: out of range, got 0.0"),
     ("robot too wide", BASE + "[robot]\ntrack_width = 0.5\n", "the wheels (track_width 0.5"),
     (
+        # reach 1.42 + 0.06 + 0.02 exceeds W1's smaller semi-axis sqrt(2); at footprint 1.3
+        # a physical ellipse 1 cm thick still fits (issue 22, item 4: tests/test_thin_obstacles.py)
         "robot too big for W",
-        BASE + "[robot]\nfootprint_radius = 1.3\ntrack_width = 0.2\n",
+        BASE + "[robot]\nfootprint_radius = 1.42\ntrack_width = 0.2\n",
         "is too thin for a robot of reach",
     ),
     (

@@ -205,7 +205,7 @@ def test_radius_fourier_form_and_its_positivity_certificate():
 def test_assumption_1_against_the_curve_is_certified_and_sound():
     curve = curve_from_waypoints(SEVEN)
     dense = curve.samples(200_000)
-    deadline = Deadline(20.0, "test")
+    deadline = Deadline(100_000, "test")
     rng = np.random.default_rng(11)
     seen = set()
     for _ in range(60):

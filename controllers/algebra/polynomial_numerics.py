@@ -50,6 +50,9 @@ if TYPE_CHECKING:
 _EPS = float(np.finfo(float).eps)
 
 _CHUNK = 8192
+
+EMPTY_CHECK_STEPS = 500
+"""Checked steps of the empty-path check (a budget of work, not time)."""
 """Points evaluated per block (bounds the ``points x terms`` temporaries)."""
 
 
@@ -671,7 +674,7 @@ def certainly_empty(result: Synthesis) -> bool:
         return False
     p, variables = result.p[0], result.variables
     try:
-        deadline = Deadline(2.0, "the empty-path check")
+        deadline = Deadline(EMPTY_CHECK_STEPS, "the empty-path check")
         radius = bounding_radius(p, variables, deadline)
         if radius is None:
             return False

@@ -1,7 +1,13 @@
 """Budgets for the symbolic and certified checks: stop with one line instead of running on.
 
-The budgets are CPU seconds, so that a loaded machine does not turn a valid
-input into a refusal (the wall-clock time then grows, the work does not).
+Loops we control count their **steps** (:class:`Deadline`: a budget of checks, so
+the verdict is a function of the input). Algorithm 1 and the report's factoring run
+in sympy, whose work is mostly big-integer arithmetic in C: a count of Python calls
+does not see it (the refused input of ``tests/test_hardening_budget.py`` made fewer
+than 6 million calls in 237 CPU seconds), so their budgets stay CPU seconds, set with
+a wide margin over the heaviest accepted input (the degree-60 circle: 3 s quiet,
+up to 8 s with the 2 cores loaded; budget 20 s), so that the load does not change a
+verdict in practice.
 
 sympy's Groebner code cannot be interrupted reliably from inside the process
 (signal handlers only run in the main thread, which may not be the one
@@ -34,15 +40,19 @@ from typing import Any
 
 from controllers.support.errors import InputError
 
-ALGORITHM1_SECONDS = 4.0
+ALGORITHM1_SECONDS = 20.0
 """CPU seconds for Algorithm 1 (Groebner bases, syzygies, singular set, D_V).
 
 The largest accepted inputs of the tests, ``(x^2 + y^2)^30 - 1`` and the 3-D
-circle, take about 1.8 s and 1 s of CPU time here.
+circle, take about 3 s and 1 s of CPU time here on a quiet machine, and the first up
+to 8 s with both cores loaded by other processes (4 s, the budget before 0.3.0,
+refused it under load).
 """
 
-CERTIFY_SECONDS = 4.0
-"""CPU seconds for the path checks and the Assumption 1 certificates of one scenario."""
+CERTIFY_STEPS = 1000
+"""Checked steps of the path checks and the Assumption 1 certificates of one scenario
+(each a whole sampling or bounding pass, itself bounded by its own box or interval
+count; the heaviest accepted scenes take 12)."""
 
 WALL_FACTOR = 3.0
 """The child is killed after this many times its CPU budget of wall-clock time."""
@@ -55,7 +65,7 @@ class TooHardError(InputError):
 
 
 def scaled(seconds: float) -> float:
-    """``seconds`` scaled by ``PATROLNAV_CHECK_BUDGET_S`` (relative to Algorithm 1's budget)."""
+    """``seconds`` (or steps) scaled by ``PATROLNAV_CHECK_BUDGET_S`` (relative to Algorithm 1's)."""
     text = os.environ.get(_ENVIRONMENT)
     if not text:
         return seconds
@@ -69,17 +79,19 @@ def scaled(seconds: float) -> float:
 
 
 class Deadline:
-    """A budget of process CPU time, checked between the steps of loops we control."""
+    """A budget of steps, checked between the steps of loops we control (work, not time)."""
 
-    def __init__(self, seconds: float, what: str) -> None:
-        self.seconds = scaled(seconds)
+    def __init__(self, steps: float, what: str) -> None:
+        self.steps = int(scaled(steps))
         self.what = what
-        self._end = time.process_time() + self.seconds
+        self.done = 0
 
     def check(self, detail: str = "") -> None:
-        """Raise :class:`TooHardError` when the budget is spent."""
-        if time.process_time() > self._end:
-            raise TooHardError(too_hard_message(self.seconds, self.what, detail))
+        """Count one step; raise :class:`TooHardError` when the budget is spent."""
+        self.done += 1
+        if self.done > self.steps:
+            tail = f" ({detail})" if detail else ""
+            raise TooHardError(f"too hard to check within {self.steps} steps: {self.what}{tail}")
 
 
 def too_hard_message(seconds: float, what: str, detail: str = "") -> str:

@@ -24,7 +24,7 @@ The samples of ``V`` are the crossings of the curve with ``PATH_LINES``
 horizontal and vertical lines (:func:`controllers.algebra.polynomial_numerics.sample_curve`): a
 coarse pass over the search box, then a fine pass over the bounding box of what
 it found. All of it runs under one :class:`~controllers.support.budget.Deadline` of
-:data:`~controllers.support.budget.CERTIFY_SECONDS` and a box budget.
+:data:`~controllers.support.budget.CERTIFY_STEPS` and a box budget.
 
 A star-shaped path (``[path] waypoints`` or ``radius_fourier``) was checked closed,
 simple and regular when it was built (``r(theta) > 0`` certified:
@@ -60,7 +60,7 @@ from controllers.geometry.closed_curves import (
     waypoint_tolerance,
 )
 from controllers.scenario.resolved import ResolvedScenario
-from controllers.support.budget import CERTIFY_SECONDS, Deadline, TooHardError
+from controllers.support.budget import CERTIFY_STEPS, Deadline, TooHardError
 from controllers.support.errors import InputError
 
 COARSE_LINES = 128
@@ -164,7 +164,7 @@ def analyse_path(problem: ResolvedScenario, deadline: Deadline | None = None) ->
     # the critical points of p (its singular set, for one polynomial in the plane)
     critical = tuple(singular.real_points or ()) if singular.zero_dimensional else ()
     expression, variables = synthesis.p[0], tuple(synthesis.variables)
-    deadline = deadline or Deadline(CERTIFY_SECONDS, "sampling and bounding the path")
+    deadline = deadline or Deadline(CERTIFY_STEPS, "sampling and bounding the path")
     radius_key = (expression, variables)
     if radius_key not in _RADII:
         if len(_RADII) >= _CACHE_SIZE:

@@ -9,7 +9,8 @@ gains, robot and render settings are in range.
 
 The path must be what the law can patrol (smooth, bounded, one component) and
 Assumption 1 is certified, not sampled: see :mod:`patrolnav_mj.scenarios.path_checks`
-and ``docs/validation.md``; both run under one time budget.
+and ``docs/validation.md``; both run under one work budget (counted steps,
+:mod:`controllers.support.budget`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from controllers.fields.supervisory import MAX_SPEED, SPEED_TAPER
 from controllers.fields.switching_law import Out
 from controllers.scenario.config import LAWS, ControlConfig, Scenario
 from controllers.scenario.resolved import ResolvedScenario, resolve
-from controllers.support.budget import CERTIFY_SECONDS, Deadline
+from controllers.support.budget import CERTIFY_STEPS, Deadline
 from controllers.support.errors import InputError
 from patrolnav_mj.scenarios.path_checks import (
     analyse_path,
@@ -81,7 +82,7 @@ def validated_problem(
     except InputError as error:
         raise InputError(f"{source}: {error}") from None
     # the path (smooth, bounded, one component) and Assumption 1, certified, in one budget
-    deadline = Deadline(CERTIFY_SECONDS, "the path and Assumption 1 checks")
+    deadline = Deadline(CERTIFY_STEPS, "the path and Assumption 1 checks")
     samples = check_path(problem, source, deadline).samples
     problem = problem.with_path_samples(samples)
     check_obstacles(problem, samples, source, deadline)
