@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
-from bench import algorithm1, compare, kinematic, predict, render, rollout, sweep
+from bench import algorithm1, compare, kinematic, predict, render, robot_guarantee, rollout, sweep
 
 SECTIONS: dict[str, Callable[[bool], str]] = {
     "rollout": rollout.run,
@@ -25,6 +25,7 @@ SECTIONS: dict[str, Callable[[bool], str]] = {
     "algorithm1": algorithm1.run,
     "compare": compare.run,
     "sweep": sweep.run,
+    "robot": robot_guarantee.run,
 }
 
 MODULES: dict[str, ModuleType] = {
@@ -36,6 +37,7 @@ MODULES: dict[str, ModuleType] = {
     "algorithm1": algorithm1,
     "compare": compare,
     "sweep": sweep,
+    "robot": robot_guarantee,
 }
 """The module whose docstring describes each section (``--help``)."""
 

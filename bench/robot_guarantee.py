@@ -1,4 +1,6 @@
-"""The physical robot's guarantee on generated families: ``python -m bench robot [--count N]``.
+"""The physical robot's guarantee on generated families: ``python -m bench robot``.
+
+``python -m bench.robot_guarantee --help`` lists every option (counts, laws, families).
 
 Two families, each validated and every accepted scene run in MuJoCo under the
 paper's law (robust rule) and the gvf-cbf baseline:
@@ -81,35 +83,27 @@ def _with_law(document: dict[str, Any], law: str) -> dict[str, Any]:
     return copy
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the families and print the tables."""
-    parser = argparse.ArgumentParser(prog="python -m bench robot", description=__doc__)
-    parser.add_argument("--count", type=int, default=200, help="scenes generated per family")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--family", choices=("stress", "independent", "both"), default="both")
-    parser.add_argument("-o", "--output", default="bench-output/robot-guarantee.json")
-    parser.add_argument("--skip", type=int, default=0, help="leave out the first N of each family")
-    parser.add_argument(
-        "--laws", default="paper,gvf-cbf", help="comma-separated laws (default paper,gvf-cbf)"
-    )
-    args = parser.parse_args(argv)
+def measure(
+    count: int,
+    *,
+    skip: int = 0,
+    laws: tuple[str, ...] = ("paper", "gvf-cbf"),
+    family: str = "both",
+    workers: int = 2,
+) -> tuple[list[dict[str, Any]], str]:
+    """Run scenes ``skip .. count - 1`` of the families: ``(rows, the tables as text)``."""
     from patrolnav_mj.scenarios.robot_stress import robot_stress_scenario
-
-    laws = tuple(args.laws.split(","))
-    jobs: list[tuple[str, int, dict[str, Any], tuple[str, ...]]] = []
-    if args.family in ("stress", "both"):
-        jobs += [
-            ("stress", i, robot_stress_scenario(i), laws) for i in range(args.skip, args.count)
-        ]
-    if args.family in ("independent", "both"):
-        scenes = _independent(args.count)
-        jobs += [("independent", i, scenes[i], laws) for i in range(args.skip, args.count)]
-    context = multiprocessing.get_context("forkserver")
     from patrolnav_mj.support.progress import progress_bar
 
-    rows = []
+    jobs: list[tuple[str, int, dict[str, Any], tuple[str, ...]]] = []
+    if family in ("stress", "both"):
+        jobs += [("stress", i, robot_stress_scenario(i), laws) for i in range(skip, count)]
+    if family in ("independent", "both"):
+        scenes = _independent(count)
+        jobs += [("independent", i, scenes[i], laws) for i in range(skip, count)]
+    rows: list[dict[str, Any]] = []
     bar = progress_bar(len(jobs), unit="scene", label="robot guarantee")
-    with context.Pool(args.workers) as pool:
+    with multiprocessing.get_context("forkserver").Pool(workers) as pool:
         for row in pool.imap_unordered(_run, jobs, chunksize=2):
             rows.append(row)
             if bar is not None:
@@ -119,24 +113,62 @@ def main(argv: list[str] | None = None) -> int:
     if bar is not None:
         bar.close()
     rows.sort(key=lambda r: (r["family"], r["index"]))
+    return rows, tables(rows, laws)
+
+
+def tables(rows: list[dict[str, Any]], laws: tuple[str, ...]) -> str:
+    """One table per family: the outcomes of each law on the accepted scenes."""
+    lines: list[str] = []
     for family in sorted({r["family"] for r in rows}):
         subset = [r for r in rows if r["family"] == family]
         accepted = [r for r in subset if "refused" not in r]
-        print(f"\n{family}: {len(subset)} generated, {len(accepted)} accepted by validate")
-        print("| law | run | " + " | ".join(OUTCOMES) + " | refused when run |")
-        print("|---" * (len(OUTCOMES) + 3) + "|")
+        lines.append(f"{family}: {len(subset)} generated, {len(accepted)} accepted by validate")
+        lines.append("| law | run | " + " | ".join(OUTCOMES) + " | refused when run |")
+        lines.append("|---" * (len(OUTCOMES) + 3) + "|")
         for law in laws:
             ran = [r for r in accepted if law in r and not str(r[law]).startswith("refused")]
             counts = Counter(r[law] for r in ran)
             refused = len(accepted) - len(ran)
-            print(
+            lines.append(
                 f"| {law} | {len(ran)} | "
                 + " | ".join(str(counts.get(o, 0)) for o in OUTCOMES)
                 + f" | {refused} |"
             )
         refusals = Counter(r["refused"].split(" (")[0][:70] for r in subset if "refused" in r)
-        for reason, number in refusals.most_common(6):
-            print(f"  refused {number}: {reason}")
+        lines += [f"  refused {number}: {reason}" for reason, number in refusals.most_common(6)]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def run(quick: bool) -> str:
+    """``python -m bench robot``: 400 scenes of each family, both laws (quick: 3, paper only)."""
+    if quick:
+        rows, text = measure(3, laws=("paper",), workers=1)
+    else:
+        rows, text = measure(400)
+        output = Path("bench-output/robot-guarantee.json")
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(json.dumps(rows, indent=1, default=str))
+    return "robot guarantee (MuJoCo)\n" + text
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the families with every option and print the tables."""
+    parser = argparse.ArgumentParser(prog="python -m bench.robot_guarantee", description=__doc__)
+    parser.add_argument("--count", type=int, default=400, help="scenes generated per family")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--family", choices=("stress", "independent", "both"), default="both")
+    parser.add_argument("-o", "--output", default="bench-output/robot-guarantee.json")
+    parser.add_argument("--skip", type=int, default=0, help="leave out the first N of each family")
+    parser.add_argument(
+        "--laws", default="paper,gvf-cbf", help="comma-separated laws (default paper,gvf-cbf)"
+    )
+    args = parser.parse_args(argv)
+    laws = tuple(args.laws.split(","))
+    rows, text = measure(
+        args.count, skip=args.skip, laws=laws, family=args.family, workers=args.workers
+    )
+    print(text)
     output = Path(args.output)
     output.parent.mkdir(parents=True, exist_ok=True)
     output.write_text(json.dumps(rows, indent=1, default=str))
