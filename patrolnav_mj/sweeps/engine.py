@@ -54,8 +54,8 @@ def version() -> str:
 
 
 def metrics_row(metrics: Metrics) -> dict[str, Any]:
-    """The metric columns of a row: ``Metrics.to_json()`` (what ``run --json`` writes)."""
-    document = metrics.to_json()
+    """The metric columns of a row: ``Metrics.to_dict()`` (what ``run --json`` writes)."""
+    document = metrics.to_dict()
     document.pop("scenario", None)
     return document
 
