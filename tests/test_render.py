@@ -44,11 +44,11 @@ def project(model, data, camera, point, width, height):
 def test_short_clip_decodes_with_the_right_frames_and_the_robot_moves(paper_problems, tmp_path):
     problem = paper_problems["paper-fig2"]
     settings = RenderSettings(width=320, height=240, fps=10)
-    result = rollout(problem, duration=2.0, record_states=True)
+    result = rollout(problem, duration=3.0, record_states=True)  # the governor starts it slowly
     target = tmp_path / "clip.mp4"
     report = render_video(problem, target, settings, rollout_result=result)
     meta, frames = decode(target)
-    assert report.frames == 20 and len(frames) == 20  # 2 s at 10 fps: duration = simulated time
+    assert report.frames == 30 and len(frames) == 30  # 3 s at 10 fps: duration = simulated time
     assert meta["size"] == (320, 240) and meta["fps"] == 10
     assert frames.std() > 10 and np.abs(np.diff(frames.astype(int), axis=0)).max() > 50
     # the robot moved: where it was at t = 0 and where it is at the end, the picture changed;
@@ -57,7 +57,7 @@ def test_short_clip_decodes_with_the_right_frames_and_the_robot_moves(paper_prob
     renderer = FrameRenderer(RecordedRun.of(problem, result), settings)
     changes = []
     try:
-        for step in (0, round(1.9 / result.scene.model.opt.timestep)):
+        for step in (0, round(2.9 / result.scene.model.opt.timestep)):
             renderer.pose(step)
             site = result.scene.control_site
             u, v = project(

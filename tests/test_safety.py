@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import patrolnav_mj as pn
+
 from controllers.fields.switching_law import SafetyFilter, filtered
 from controllers.geometry.obstacles import Ellipse
 from controllers.sim.kinematic import kinematic_outcome_metrics, run_kinematic
@@ -382,7 +384,14 @@ def test_a_path_inside_the_safety_buffer_is_refused(tmp_path, capsys):
     assert err.count("\n") == 1 and "inside the robust rule's safety buffer" in err
     assert "nearest: 'inner' 0.001 m" in err
     path.write_text(CONCENTRIC.format(cx=0.0, rule="robust", buffer=0.0005))  # negative control
-    assert main(["validate", str(path)]) == 0
+    problem = pn.validate(path)  # the scenario's checks pass a 0.5 mm buffer
+    assert problem.field.safety is not None
+    # ... and the robot's: it cannot patrol at 1 m/s 1 mm from an obstacle (it must be able
+    # to brake before it), which validate says with the speed it can hold
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "inside the robust rule's safety buffer" not in err
+    assert "the robot cannot patrol this path at the speed the law asks" in err
 
 
 POCKETS = pocket_family()
