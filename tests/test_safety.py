@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 import patrolnav_mj as pn
-
 from controllers.fields.switching_law import SafetyFilter, filtered
 from controllers.geometry.obstacles import Ellipse
 from controllers.sim.kinematic import kinematic_outcome_metrics, run_kinematic
