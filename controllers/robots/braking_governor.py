@@ -201,8 +201,14 @@ class BrakingGovernor:
         theta: float,
         wheels: tuple[float, float],
         command: tuple[float, float],
+        bounds: list[float] | None = None,
+        exact: list[tuple[float, float, float] | None] | None = None,
     ) -> bool:
         """Whether applying ``command`` for one period, then braking, keeps ``P`` off every ``W_i``.
+
+        ``bounds`` (each obstacle's :func:`ellipse_lower_bound` at ``P``) and ``exact`` (its
+        :func:`ellipse_distance`, ``None`` until needed, filled in here) let the candidates
+        of one step share the distances, which depend on ``P`` alone.
 
         ``wheels`` are the measured wheel speeds ``w``, ``command`` the candidate ``c``.
         During the period the wheels move from ``w`` toward ``c``, so ``P`` travels at most
@@ -255,10 +261,17 @@ class BrakingGovernor:
         s = math.sin(theta)
         vx = forward * c - lateral * s
         vy = forward * s + lateral * c
-        for geometry in self.obstacles:
-            if ellipse_lower_bound(x, y, geometry) > reach:
+        if bounds is None:
+            bounds = [ellipse_lower_bound(x, y, geometry) for geometry in self.obstacles]
+        if exact is None:
+            exact = [None] * len(self.obstacles)
+        for index, geometry in enumerate(self.obstacles):
+            if bounds[index] > reach:
                 continue
-            distance, nx, ny = ellipse_distance(x, y, geometry)
+            known = exact[index]
+            if known is None:
+                known = exact[index] = ellipse_distance(x, y, geometry)
+            distance, nx, ny = known
             closing = 1.0
             if spread < 1.0:
                 closing = min(1.0, max(0.0, -(nx * vx + ny * vy) / norm) + spread)
@@ -284,8 +297,10 @@ class BrakingGovernor:
         certificate covers.
         """
         left, right = self.turn_limited(*target)
+        bounds = [ellipse_lower_bound(x, y, geometry) for geometry in self.obstacles]
+        exact: list[tuple[float, float, float] | None] = [None] * len(self.obstacles)
         for _ in range(SCALE_STEPS + 1):
-            if self.certified(x, y, theta, wheels, (left, right)):
+            if self.certified(x, y, theta, wheels, (left, right), bounds, exact):
                 return left, right, False
             left = 0.5 * left
             right = 0.5 * right

@@ -202,7 +202,8 @@ static double ellipse_lower_bound(double x, double y, const double *geo) {
 
 /* controllers.robots.braking_governor.BrakingGovernor.certified */
 static int certified(const double *prm, const double *geo, long count, double x, double y,
-                     double theta, const double *wheels, double cl, double cr) {
+                     double theta, const double *wheels, double cl, double cr,
+                     const double *bounds, double *exact, int *known) {
   double r = prm[RADIUS], half = prm[HALF_TRACK];
   double ratio = prm[OFFSET] * r / (2.0 * half);
   double turning = r / (2.0 * half);
@@ -238,9 +239,12 @@ static int certified(const double *prm, const double *geo, long count, double x,
   double vx = forward * c - lateral * s, vy = forward * s + lateral * c;
   for (long i = 0; i < count; i++) {
     const double *g = geo + NGEOMETRY * i;
-    if (ellipse_lower_bound(x, y, g) > reach) continue;
-    double nx, ny;
-    double distance = ellipse_distance(x, y, g, &nx, &ny);
+    if (bounds[i] > reach) continue;
+    if (!known[i]) {
+      exact[3 * i] = ellipse_distance(x, y, g, &exact[3 * i + 1], &exact[3 * i + 2]);
+      known[i] = 1;
+    }
+    double distance = exact[3 * i], nx = exact[3 * i + 1], ny = exact[3 * i + 2];
     double closing = 1.0;
     if (spread < 1.0) closing = fmin(1.0, fmax(0.0, -(nx * vx + ny * vy) / norm) + spread);
     if (distance <= travel * closing + error) return 0;
@@ -269,8 +273,16 @@ static void governed(const double *prm, double x, double y, double theta, const 
     double scale = sqrt(prm[LATERAL_MAX] / lateral);
     l = l * scale; rr = rr * scale;
   }
+  /* the distances depend on P alone: computed once a step, the exact ones when needed */
+  long slots = count > 0 ? count : 1;
+  double bounds[slots], exact[3 * slots];
+  int known[slots];
+  for (long i = 0; i < count; i++) {
+    bounds[i] = ellipse_lower_bound(x, y, geo + NGEOMETRY * i);
+    known[i] = 0;
+  }
   for (int k = 0; k < SCALE_STEPS + 1; k++) {
-    if (certified(prm, geo, count, x, y, theta, wheels, l, rr)) {
+    if (certified(prm, geo, count, x, y, theta, wheels, l, rr, bounds, exact, known)) {
       *left = l; *right = rr; *braking = 0.0;
       return;
     }

@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from controllers.fields.switching_law import Out
-from controllers.robots.braking_governor import BrakingGovernor, ellipse_distance, geometry_row
+from controllers.robots.braking_governor import BrakingGovernor, geometry_row
 from controllers.robots.c_controller import NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
@@ -205,12 +205,20 @@ def patrol_speed_problem(
     if governor.obstacles:
         # braking: the governor keeps the stopping distance T v + v^2 / (2 r alpha) + tail
         # (straight ahead) within the distance d to the nearest W_i
-        clearance = np.array(
-            [min(ellipse_distance(x, y, row)[0] for row in governor.obstacles) for x, y in samples]
-        )
-        room = np.maximum(clearance - governor.tail, 0.0)
         deceleration = governor.wheel_radius * governor.wheel_accel
         period = governor.period
+        fastest = float(np.max(asked[np.isfinite(asked)], initial=0.0))
+        need = period * fastest + fastest * fastest / (2.0 * deceleration) + governor.tail
+        clearance = np.full(len(samples), np.inf)
+        for obstacle, row in zip(problem.field.obstacles, governor.obstacles, strict=True):
+            mx, my, c, s, a, b = row
+            dx, dy = samples[:, 0] - mx, samples[:, 1] - my
+            bound = b * (np.hypot((c * dx + s * dy) / a, (-s * dx + c * dy) / b) - 1.0)
+            near = bound < need  # only there can the braking room limit the speed
+            if np.any(near):
+                exact = np.maximum(obstacle.distance(samples[near]), 0.0)
+                clearance[near] = np.minimum(clearance[near], exact)
+        room = np.maximum(clearance - governor.tail, 0.0)
         stopping = deceleration * (-period + np.sqrt(period * period + 2.0 * room / deceleration))
         allowed = np.minimum(allowed, stopping)
     finite = np.isfinite(asked) & (asked > 0)
