@@ -313,7 +313,7 @@ def write_outputs(
     table = markdown(rows)
     with atomic_path(folder / "compare.json") as temporary:
         temporary.write_text(
-            json.dumps({"summary": rows, "runs": [m.to_dict() for m in metrics]}, indent=1)
+            json.dumps({"summary": rows, "runs": [m.to_json() for m in metrics]}, indent=1)
         )
     with atomic_path(folder / "compare.md") as temporary:
         temporary.write_text(table + "\n")
