@@ -24,6 +24,7 @@ from controllers.robots.braking_governor import (
     geometry_row,
 )
 from controllers.scenario.resolved import ResolvedScenario
+from controllers.support.errors import InputError
 from patrolnav_mj.mujoco.rollout import rollout
 
 HEADING_INTO_OBSTACLE = """
@@ -219,7 +220,6 @@ def test_issue_22_reproducer_is_safe_and_reaches_the_path_and_collides_without_t
 
 
 def _stress_sample(count: int, start: int = 0) -> list:
-    from controllers.support.errors import InputError
     from patrolnav_mj.scenarios.robot_stress import robot_stress_scenario
 
     accepted: list[ResolvedScenario] = []
@@ -236,3 +236,78 @@ def test_stress_scenes_never_touch_or_enter(problem):
     metrics = rollout(problem).metrics
     assert not metrics.collided and not metrics.entered_obstacle, metrics.message
     assert metrics.min_w is not None and metrics.min_w >= 0
+
+
+# -- the independent family (tests/families/: written from the docs alone) -----------------
+
+
+def _independent_family(count: int) -> list[str]:
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parent / "families" / "independent_robot_family.py"
+    spec = importlib.util.spec_from_file_location("independent_robot_family", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return list(module.generate(0, count))
+
+
+def _run_guarded(text: str, duration: float | None = None) -> str:
+    """Validate and run one scene: ``"refused"``, or asserts no contact and no entry."""
+    import tomllib
+
+    document = tomllib.loads(text)
+    if "negative-control" in str(document.get("description", "")):
+        return "negative control"  # avoidance off on purpose
+    try:
+        problem = pn.validate(document)
+        metrics = rollout(problem, duration=duration).metrics
+    except InputError:
+        return "refused"
+    assert not metrics.collided, (document["name"], metrics.message)
+    assert not metrics.entered_obstacle, (document["name"], metrics.message)
+    assert metrics.min_w is None or metrics.min_w >= 0
+    return "ran"
+
+
+def test_the_independent_familys_0_2_0_reproducers_neither_touch_nor_enter():
+    """The 10 scenes that collided or entered a W_i at 0.2.0 (``baseline_failures/``)."""
+    from pathlib import Path
+
+    folder = Path(__file__).parent / "families" / "baseline_failures"
+    files = sorted(folder.glob("*.toml"))
+    assert len(files) == 10
+    verdicts = [_run_guarded(path.read_text(), duration=8.0) for path in files]
+    assert verdicts.count("ran") >= 7  # the others are refused for a speed they cannot hold
+
+
+INDEPENDENT_SAMPLE = (3, 11, 40, 97)
+
+
+@pytest.mark.parametrize("index", INDEPENDENT_SAMPLE)
+def test_independent_scenes_never_touch_or_enter(index):
+    text = _independent_family(max(INDEPENDENT_SAMPLE) + 1)[index]
+    _run_guarded(text, duration=8.0)
+
+
+@pytest.mark.slow
+def test_independent_family_200_scenes_never_touch_or_enter():
+    verdicts = [_run_guarded(text) for text in _independent_family(200)]
+    assert verdicts.count("ran") > 150
+
+
+@pytest.mark.slow
+def test_stress_family_200_scenes_never_touch_or_enter():
+    from patrolnav_mj.scenarios.robot_stress import robot_stress_scenario
+
+    ran = 0
+    for seed in range(200):
+        try:
+            problem = pn.validate(robot_stress_scenario(seed))
+        except InputError:
+            continue
+        metrics = rollout(problem).metrics
+        assert not metrics.collided and not metrics.entered_obstacle, (seed, metrics.message)
+        ran += 1
+    assert ran > 120
