@@ -36,6 +36,13 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from controllers.support.regular_files import (
+    READ_FLAGS,
+    UnreadableFileError,
+    file_sha256,
+    read_regular,
+)
+
 _FALLBACK: list[Path] = []
 """The private temporary folder of this process, once made."""
 
@@ -122,54 +129,23 @@ MAX_MANIFEST_BYTES = 4096
 MAX_LIBRARY_BYTES = 64 * 2**20
 """Largest library hashed (a compiled controller is about 100 kB)."""
 
-_READ_FLAGS = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
-"""Never through a link, never blocking on a FIFO."""
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 (hex) of the bytes of ``path``."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
 
 def _regular_bytes(path: Path, limit: int) -> bytes | None:
     """The bytes of ``path`` if it is a regular file (not a link) of at most ``limit``.
 
     ``None`` for anything else: absent, a directory, a FIFO, a device, a socket, a link
-    (to ``/dev/zero`` or anywhere), or too large. ``lstat`` first, then an open that
-    neither follows links nor blocks, checked again on the descriptor; at most
-    ``limit + 1`` bytes are read.
+    (to ``/dev/zero`` or anywhere), or too large (:func:`read_regular`).
     """
     try:
-        if not stat.S_ISREG(os.lstat(path).st_mode):
-            return None
-        handle = os.open(path, _READ_FLAGS)
-    except OSError:
+        return read_regular(path, limit)
+    except (OSError, UnreadableFileError):
         return None
-    try:
-        info = os.fstat(handle)
-        if not stat.S_ISREG(info.st_mode) or info.st_size > limit:
-            return None
-        data = b""
-        while len(data) <= limit:
-            block = os.read(handle, limit + 1 - len(data))
-            if not block:
-                break
-            data += block
-        return data if len(data) <= limit else None
-    except OSError:
-        return None
-    finally:
-        os.close(handle)
 
 
 def _library_sha256(library: Path) -> str | None:
     """SHA-256 of the regular file ``library`` (not a link, at most ``MAX_LIBRARY_BYTES``)."""
     try:
-        handle = os.open(library, _READ_FLAGS)
+        handle = os.open(library, READ_FLAGS)
     except OSError:
         return None
     try:

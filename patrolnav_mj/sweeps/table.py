@@ -37,6 +37,11 @@ from typing import Any
 
 from controllers.sim.metrics import Metrics
 from controllers.support.errors import InputError
+from controllers.support.regular_files import (
+    UnreadableFileError,
+    file_sha256,
+    read_regular,
+)
 from patrolnav_mj.sweeps.expand import Plan
 from patrolnav_mj.sweeps.spec import AXIS_KEYS
 
@@ -138,53 +143,24 @@ def part_name(chunk: int) -> str:
     return f"part-{chunk:05d}.parquet"
 
 
-def file_sha256(path: Path) -> str:
-    """SHA-256 (hex) of the bytes of the regular file ``path`` (read whole, in blocks)."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def read_small(path: Path, limit: int) -> bytes | None:
     """The bytes of the regular file ``path`` if it has at most ``limit``; ``None`` if absent.
 
-    Never follows a link, never opens a FIFO or a device (``lstat`` first, then
-    ``O_NOFOLLOW | O_NONBLOCK`` and ``fstat`` on the descriptor), never reads more than
-    ``limit + 1`` bytes.
+    Never follows a link, never opens a FIFO or a device, never reads more than
+    ``limit + 1`` bytes (:func:`~controllers.support.regular_files.read_regular`).
 
     Raises:
       InputError: not a regular file, or larger than ``limit`` (one line naming it).
     """
     try:
-        info = os.lstat(path)
+        return read_regular(path, limit)
     except FileNotFoundError:
         return None
-    except OSError as error:
-        raise InputError(f"{path}: cannot read: {error.strerror}") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise InputError(f"{path}: not a regular file")
-    try:
-        handle = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
-    except OSError as error:
-        raise InputError(f"{path}: cannot read: {error.strerror}") from None
-    try:
-        if not stat.S_ISREG(os.fstat(handle).st_mode):
-            raise InputError(f"{path}: not a regular file")
-        data = b""
-        while len(data) <= limit:
-            block = os.read(handle, limit + 1 - len(data))
-            if not block:
-                break
-            data += block
-    except OSError as error:
-        raise InputError(f"{path}: cannot read: {error.strerror}") from None
-    finally:
-        os.close(handle)
-    if len(data) > limit:
-        raise InputError(f"{path}: larger than {limit} bytes: not written by patrolnav")
-    return data
+    except UnreadableFileError as error:
+        reason = str(error)
+        if reason.startswith("larger than"):
+            reason += ": not written by patrolnav"
+        raise InputError(f"{path}: {reason}") from None
 
 
 MAX_MANIFEST_BYTES = 65_536
