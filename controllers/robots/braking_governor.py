@@ -3,23 +3,22 @@
 The robust rule keeps the *commanded* motion of the controlled point ``P`` out of
 every C-space ellipse ``W_i`` (``docs/safety.md``). A physical robot cannot follow a
 command that jumps: its wheels are driven by torque-limited servos, so a wheel's
-speed changes at most at ``alpha`` rad/s^2, and a robot heading into an obstacle at
-speed needs room to stop. This module is the stage between the law and the
-wheels that makes the guarantee hold for the robot (the argument is
-``docs/safety.md``, "The robot"):
+speed changes at a bounded rate, and a robot heading into an obstacle at speed
+needs room to stop. This module is the stage between the law and the wheels that
+makes the guarantee hold for the robot (the argument: ``docs/safety.md``, "The
+robot's guarantee: the braking governor"):
 
-1. **Feasible commands.** The wheel commands move toward the law's target by at
-   most ``alpha T`` per control period ``T`` (both wheels scaled by one factor, so
-   the direction of the increment in wheel space is kept): the servos can follow,
-   and the wheel speeds stay within ``servo_error`` of the commands.
-2. **The braking invariant.** With ``D(P)`` the Euclidean distance from ``P`` to the
-   nearest ``W_i`` (exact: :func:`ellipse_distance`) and ``B(c)`` the distance ``P``
-   can travel while the commands ramp from ``c`` down to zero at ``alpha``
-   (:meth:`BrakingGovernor.stopping_distance`, errors included), a candidate
-   command ``c`` is applied only if ``D(P) >= T (s(c) + e_v) + B(c)``; otherwise the
-   previous command is braked (ramped toward zero). Since
-   ``B(c) = T (s(b(c)) + e_v) + B(b(c))`` for the braked command ``b(c)``, braking
-   keeps the inequality once it holds: ``P`` never reaches a ``W_i``.
+1. **Limits.** The law's wheel target is scaled down (both wheels by one factor, so
+   the direction of ``P``'s motion is kept) to the top wheel speed, the yaw rate and
+   the lateral acceleration the robot holds (:meth:`BrakingGovernor.turn_limited`).
+2. **The certificate.** A candidate command ``c`` is applied only if applying it for
+   one period and then ramping the commands to zero at ``alpha`` keeps ``P`` off
+   every ``W_i``, bounded from the measured wheel speeds, the exact distance to each
+   ellipse (:func:`ellipse_distance`) and the convexity of each ``W_i``
+   (:meth:`BrakingGovernor.certified`); else the largest of ``c / 2^k`` that is.
+3. **Braking.** When none is certified the previous command is ramped toward zero
+   (:meth:`BrakingGovernor.braked`): the manoeuvre the last certificate covers, so
+   by induction ``P`` never reaches a ``W_i``.
 
 Units: m, s, rad; wheel speeds in rad/s. The C controller
 (:mod:`controllers.robots.c_controller`) runs the same operations in the same order
