@@ -30,6 +30,9 @@ The chain, evaluated at every control step from the measured pose
 5. saturation: both wheels are scaled by one factor so that
    ``max |w| <= w_max``; the curvature ``omega / v`` (and the direction of
    ``Pdot``) is kept.
+6. with a governor (the robust rule in MuJoCo): the robot's limits and the braking
+   certificate of :mod:`controllers.robots.braking_governor`, from the measured wheel
+   speeds.
 
 Units: m, s, rad; wheel speeds in rad/s.
 """
@@ -110,8 +113,8 @@ class PatrolController:
       hysteresis: the branch changes only once the point is this far (m) past the
         curve, so sensor noise cannot flip it (the start sits on a repulsive part
         of the curve in the paper's scenarios).
-      governor: the physical robot's last stage (ramped wheel commands and the braking
-        invariant, :mod:`controllers.robots.braking_governor`); ``None``: the wheel
+      governor: the physical robot's last stage (limited, certified wheel commands and
+        braking, :mod:`controllers.robots.braking_governor`); ``None``: the wheel
         commands of the chain are applied as they are.
     """
 
