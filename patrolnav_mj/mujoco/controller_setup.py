@@ -54,14 +54,11 @@ def python_controller(
     governor of that robot (:func:`braking_governor`).
     """
     robot = problem.scenario.robot
-    cap = SPEED_CAP_FRACTION * robot.max_speed
-    if problem.scenario.control.speed_limit is not None:
-        cap = min(cap, problem.scenario.control.speed_limit)
     return PatrolController(
         field=problem.field,
         drive=DifferentialDrive(robot.wheel_radius, robot.track_width, robot.max_wheel_speed),
         offset=robot.offset,
-        speed_cap=cap,
+        speed_cap=python_cap(problem),
         governor=None if scene is None else braking_governor(problem, scene),
     )
 
