@@ -9,6 +9,7 @@ The Python API (:mod:`patrolnav_mj.api`), importable from here:
 * :func:`render`: a video to a file, or its frames for ``mediapy.show_video``;
 * :func:`load`: the dm_control environment;
 * :func:`export_mjcf`: the scenario's complete MJCF;
+* :func:`shield`: the safety shield for any policy's wheel commands (``docs/learning.md``);
 * :func:`assert_safe`: a readable failure for a user's test suite (and the pytest
   plugin :mod:`patrolnav_mj.pytest_plugin`).
 
@@ -34,6 +35,7 @@ __all__ = [
     "render",
     "rollout",
     "scenario",
+    "shield",
     "validate",
 ]
 

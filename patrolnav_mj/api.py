@@ -49,6 +49,7 @@ if TYPE_CHECKING:
 
     from controllers.sim.kinematic import KinematicRun
     from controllers.sim.metrics import Metrics
+    from patrolnav_mj.learning.shield import Shield
     from patrolnav_mj.mujoco.rollout import RolloutResult
 
 # MuJoCo reads MUJOCO_GL once, when it is imported, and the API's functions import it:
@@ -366,6 +367,32 @@ def load(
     from patrolnav_mj.mujoco.env import load as environment
 
     return environment(validate(source, avoidance=avoidance), **kwargs)
+
+
+def shield(
+    source: ScenarioLike, *, control_rate_hz: float | None = None, barrier: bool = True
+) -> Shield:
+    """The safety shield of the scenario's robot: ``pn.shield(s)(state, command) -> command``.
+
+    ``state = (x, y, theta, w_left, w_right)`` (m, rad, rad/s), ``command = (w_left,
+    w_right)`` (rad/s): the answer (``(2,)``, rad/s) is the nearest command the braking
+    governor's certificate covers (``docs/safety.md``, "The shield for any policy"). Call
+    it once per control period, ``1 / control_rate_hz`` s (default the scenario's
+    ``[control] control_rate_hz``, else every 2 ms physics step), apply its answer for the
+    period and call ``.reset()`` when the robot is put back at rest. The shield guards
+    every ``W_i`` under the robust rule's checks, whatever the scenario's own rule.
+    ``barrier=False`` leaves out the barrier-filter stage.
+    """
+    from patrolnav_mj.learning.shield import shield_of, shield_scenario
+
+    parsed = scenario(source)
+    _flag(barrier, "barrier", "shield")
+    if control_rate_hz is not None:
+        if isinstance(control_rate_hz, bool) or not isinstance(control_rate_hz, numbers.Real):
+            raise InputError(f"shield(control_rate_hz={_shown(control_rate_hz)}): not a number")
+        control = dataclasses.replace(parsed.control, control_rate_hz=float(control_rate_hz))
+        parsed = dataclasses.replace(parsed, control=control)
+    return shield_of(validate(shield_scenario(parsed)), barrier=barrier)
 
 
 def export_mjcf(source: ScenarioLike, output: str | os.PathLike[str]) -> Path:

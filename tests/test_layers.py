@@ -28,11 +28,12 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("controllers.sim",),
     ("patrolnav_mj.support", "patrolnav_mj.models"),
     ("patrolnav_mj.scenarios",),
-    ("patrolnav_mj.mujoco",),
+    ("patrolnav_mj.mujoco", "patrolnav_mj.learning.features"),
     ("patrolnav_mj.video", "patrolnav_mj.figures"),
     ("patrolnav_mj.api", "patrolnav_mj"),
     ("patrolnav_mj.sweeps", "patrolnav_mj.compare"),
     ("patrolnav_mj.cli", "patrolnav_mj.pytest_plugin", "patrolnav_mj.__main__"),
+    ("patrolnav_mj.learning.registration",),
 )
 ENGINE_MODULES = ("mujoco", "dm_control")
 

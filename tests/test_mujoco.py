@@ -101,13 +101,22 @@ def test_environment_spec_observations_and_reward(paper_problems):
     assert spec.shape == (2,) and spec.maximum[0] == 50.0
     time_step = environment.reset()
     observation = time_step.observation
-    assert set(observation) == {"position", "heading", "p", "beta", "wheel_speeds"}
+    assert set(observation) == {
+        "position",
+        "heading",
+        "p",
+        "beta",
+        "wheel_speeds",
+        "path",
+        "obstacles",
+    }
     np.testing.assert_allclose(observation["position"], [5.0, 0.0], atol=1e-6)
     assert observation["p"][0] == pytest.approx(24.0, abs=1e-4)
     assert observation["beta"][0] == pytest.approx(8.0, rel=1e-3)  # 1 / w1(5, 0) = 1 / 0.125
     time_step = environment.step(np.zeros(2))
-    # reward: 1 - tanh(distance to the path / 0.1) = 1 - tanh(40) at r = 5
-    assert 0.0 <= time_step.reward < 1e-6
+    # reward: progress (0 at rest, off the path) minus min(distance, 2): the first-order
+    # distance |r^2 - 1| / (2 r) = 2.4 m at r = 5 (docs/learning.md)
+    assert time_step.reward == pytest.approx(-2.0)
     assert environment.physics.robot_obstacle_contacts() == []
     assert environment.physics.clearance() > 0
 

@@ -27,6 +27,10 @@ above, ``v*`` the asked patrol speed (``[control] speed``, else the law's mean
 ``|F0 + K|`` on the path, capped), ``d`` the first-order distance to the path (m).
 Standing still on the path scores 0; patrolling at ``v*`` on it scores 1 per step.
 
+**Termination penalty**: a step that ends the episode on a contact or an entry into a
+``W_i`` also scores the worst reward, ``-(1 + DISTANCE_CLIP)``, for every step the
+episode had left (:func:`terminal_penalty`), so ending early never pays.
+
 **Cost** (Safety-Gymnasium's ``info["cost"]``): 1 for a step that ends in a
 robot-obstacle contact or with ``P`` inside a ``W_i``, else 0.
 """
@@ -87,6 +91,12 @@ BASE_NAMES = (
     "tangent_y",
 )
 OBSTACLE_FIELDS = ("distance", "normal_x", "normal_y", "w")
+
+
+def terminal_penalty(remaining_s: float, dt: float) -> float:
+    """The reward added when an unsafe step ends the episode ``remaining_s`` s early."""
+    steps = max(0, math.ceil(remaining_s / dt - 1e-9))
+    return -(1.0 + DISTANCE_CLIP) * steps
 
 
 def observation_names(nearest: int) -> tuple[str, ...]:

@@ -16,8 +16,9 @@ conventions: ``frame_skip`` physics steps per environment step (the control peri
 * **Observations** ``Box(float64)`` with finite bounds:
   :mod:`patrolnav_mj.learning.features` (position, heading, wheels, the path's
   distance, normal and tangent, the nearest ``W_i``).
-* **Reward**: patrol progress at the asked speed minus the distance to the path
-  (:mod:`patrolnav_mj.learning.features`); ``info["cost"]`` is 1 on an unsafe step.
+* **Reward**: patrol progress at the asked speed minus the distance to the path, and
+  the termination penalty (:mod:`patrolnav_mj.learning.features`); ``info["cost"]``
+  is 1 on an unsafe step.
 * ``terminated``: a robot-obstacle contact (MuJoCo's contact sensor, every physics
   step) or ``P`` inside a ``W_i`` (every physics state); ``truncated``: the scenario's
   duration (``ceil(duration / dt)`` steps).
@@ -42,7 +43,7 @@ from gymnasium import spaces
 from controllers.robots.differential_drive import DifferentialDrive
 from controllers.support.errors import InputError
 from patrolnav_mj import api
-from patrolnav_mj.learning.features import DEFAULT_NEAREST, PatrolFeatures
+from patrolnav_mj.learning.features import DEFAULT_NEAREST, PatrolFeatures, terminal_penalty
 from patrolnav_mj.learning.scenes import Scene, SceneSampler, SceneSource
 from patrolnav_mj.learning.shield import Shield, shield_of, shield_scenario
 from patrolnav_mj.mujoco import names
@@ -291,6 +292,8 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         score = self.features.score(before, after, self.dt, unsafe) if finite else None
         reward = score.reward if score is not None else -3.0
         terminated = unsafe and self.terminate_on_unsafe
+        if terminated:
+            reward += terminal_penalty((self.max_steps - self.steps) * self.dt, self.dt)
         truncated = not terminated and self.steps >= self.max_steps
         info = {
             "cost": 1.0 if unsafe else 0.0,
@@ -304,18 +307,15 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             "applied_action": self.applied / self.wheel_unit,
             "time": self.steps * self.dt,
         }
+        features = self.features
         observation = (
             self._observation()
             if finite
-            else np.clip(
-                np.zeros(self.observation_space.shape),
-                self.observation_space.low,
-                self.observation_space.high,
-            )
+            else np.clip(np.zeros(len(features.low)), features.low, features.high)
         )
         return observation, float(reward), bool(terminated), bool(truncated), info
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         """The current frame ``(height, width, 3)`` ``uint8`` (``render_mode="rgb_array"``)."""
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without render_mode='rgb_array'")

@@ -139,7 +139,9 @@ class Shield:
             return 0.0, 0.0
         return self.drive.command_wheels(vx, vy, theta, offset)
 
-    def __call__(self, state: Sequence[float], command: Sequence[float]) -> np.ndarray:
+    def __call__(
+        self, state: Sequence[float] | np.ndarray, command: Sequence[float] | np.ndarray
+    ) -> np.ndarray:
         """The safe wheel command ``(2,)`` (rad/s) for ``state`` ``(5,)`` and ``command`` ``(2,)``.
 
         Call once per control period ``T`` (:attr:`period`) and apply the answer for that

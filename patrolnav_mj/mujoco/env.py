@@ -8,11 +8,20 @@ velocity actuators' ``ctrl``) and whose observations are
 * ``heading`` ``(1,)``: the robot's heading (rad);
 * ``p`` ``(1,)``: the path polynomial at ``P`` (``p = 0`` on the path);
 * ``beta`` ``(1,)``: the barrier ``sum 1 / w_i`` at ``P``;
-* ``wheel_speeds`` ``(2,)``: measured wheel speeds (rad/s).
+* ``wheel_speeds`` ``(2,)``: measured wheel speeds (rad/s);
+* ``path`` ``(6,)``: the signed first-order distance to the path (m, clipped), ``tanh(p)``,
+  the unit normal ``grad p / |grad p|`` and the unit tangent in the patrol direction;
+* ``obstacles`` ``(4 K,)``: the ``K = 3`` nearest ``W_i``: a lower bound of the distance
+  (m, clipped), the unit normal ``grad w / |grad w|``, ``tanh(w)`` (padded when fewer).
 
-Reward (documented, in ``[0, 1]``): ``(1 - tanh(d / 0.1)) * no_contact`` where
-``d`` is the distance of ``P`` to the path and ``no_contact`` is 0 during a
-robot-obstacle contact, else 1.
+The path and obstacle entries, the reward and the cost are those of the Gymnasium
+environment (:mod:`patrolnav_mj.learning.features`, ``docs/learning.md``). Reward:
+patrol progress at the asked speed minus the distance to the path,
+``clip(v . t / v*, -1, 1) max(0, 1 - d / 0.5) - min(d, 2)`` per step (standing still
+on the path scores 0, patrolling at the asked speed 1). An episode **terminates**
+(discount 0) on a robot-obstacle contact or when ``P`` enters a ``W_i``, that step
+scoring also the worst reward for every step left; the task's
+``last_cost`` is 1 for such a step (Safety-Gymnasium's cost), else 0.
 
 The paper's controller is a policy, :class:`PaperPolicy`, callable on a
 ``TimeStep``; any other policy with the same signature plugs in the same way.
@@ -40,9 +49,11 @@ from dm_control.rl import control
 from dm_control.suite import base
 
 from controllers.fields.switching_law import Out
+from controllers.geometry.obstacles import Ellipse
 from controllers.scenario.config import Scenario
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
+from patrolnav_mj.learning.features import PatrolFeatures, terminal_penalty
 from patrolnav_mj.mujoco import contacts, names
 from patrolnav_mj.mujoco.controller_setup import (
     control_decimation,
@@ -51,8 +62,11 @@ from patrolnav_mj.mujoco.controller_setup import (
 )
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
 
-REWARD_LENGTH_SCALE = 0.1
-"""``d`` at which the path reward falls to ``1 - tanh(1)`` (m)."""
+PATH_SLICE = slice(6, 12)
+"""The path entries of the feature vector (:mod:`patrolnav_mj.learning.features`)."""
+
+OBSTACLE_SLICE = slice(12, None)
+"""The nearest-obstacle entries of the feature vector."""
 
 
 class PatrolPhysics(dm_mujoco.Physics):
@@ -110,39 +124,75 @@ class PatrolTask(base.Task):
     """Reach and patrol the scenario's path; see the module docstring for observations/reward."""
 
     def __init__(
-        self, problem: ResolvedScenario, random: int | np.random.RandomState | None = None
+        self,
+        problem: ResolvedScenario,
+        random: int | np.random.RandomState | None = None,
+        obstacles: tuple[Ellipse, ...] | None = None,
     ) -> None:
+
         super().__init__(random=random)
         self.problem = problem
         self._values = problem.field.evaluate
+        self.features = PatrolFeatures(
+            problem, obstacles=obstacles, wheel_scale=problem.scenario.robot.max_wheel_speed
+        )
+        self._before = (0.0, 0.0, 0.0)
+        self.last_cost = 0.0
+        """1.0 when the last step ended in a contact or inside a ``W_i``, else 0.0."""
 
     def initialize_episode(self, physics: PatrolPhysics) -> None:
         """Place the robot at the scenario's start pose, at rest (deterministic)."""
         set_initial_state(physics.scene, physics.data.ptr, self.problem)
+        self.last_cost = 0.0
+
+    def before_step(self, action: np.ndarray, physics: PatrolPhysics) -> None:
+        """Remember where ``P`` is and the time (the reward's velocity), then set the action."""
+        x, y = physics.control_point()
+        self._before = (float(x), float(y), float(physics.data.time))
+        super().before_step(action, physics)
 
     def get_observation(self, physics: PatrolPhysics) -> collections.OrderedDict[str, np.ndarray]:
-        """Position, heading, p and beta at ``P``, wheel speeds."""
+        """Position, heading, p and beta at ``P``, wheel speeds, the path and obstacle features."""
         x, y = physics.control_point()
         values = self._values(x, y)
+        heading = physics.heading()
+        wheels = physics.wheel_speeds()
+        features = self.features.observation(
+            float(x), float(y), heading, (float(wheels[0]), float(wheels[1]))
+        )
         return collections.OrderedDict(
             position=np.array([x, y]),
-            heading=np.array([physics.heading()]),
+            heading=np.array([heading]),
             p=np.array([values[Out.P]]),
             beta=np.array([values[Out.BETA]]),
-            wheel_speeds=physics.wheel_speeds(),
+            wheel_speeds=wheels,
+            path=features[PATH_SLICE],
+            obstacles=features[OBSTACLE_SLICE],
         )
 
-    def get_reward(self, physics: PatrolPhysics) -> float:
-        """``(1 - tanh(d / 0.1))``, zero while the robot touches an obstacle.
-
-        ``d = |p| / |grad p|``, the first-order distance to the path (exact for a line,
-        ``|r^2 - 1| / (2 r)`` for the unit circle).
-        """
-        if physics.touching_obstacle():
-            return 0.0
+    def unsafe(self, physics: PatrolPhysics) -> bool:
+        """Whether the robot touches an obstacle or ``P`` is inside a ``W_i`` now."""
         x, y = physics.control_point()
-        distance = self.problem.geometry.first_order_distance(x, y)
-        return 1.0 - math.tanh(distance / REWARD_LENGTH_SCALE)
+        return physics.touching_obstacle() or self.features.entered(float(x), float(y))
+
+    def get_reward(self, physics: PatrolPhysics) -> float:
+        """Patrol progress minus distance (:meth:`PatrolFeatures.score`); sets :attr:`last_cost`."""
+        x, y = physics.control_point()
+        bx, by, before = self._before
+        dt = float(physics.data.time) - before
+        unsafe = self.unsafe(physics)
+        self.last_cost = 1.0 if unsafe else 0.0
+        if dt <= 0:
+            return 0.0
+        reward = self.features.score((bx, by), (float(x), float(y)), dt, unsafe).reward
+        if unsafe:
+            remaining = self.problem.scenario.duration_s - float(physics.data.time)
+            reward += terminal_penalty(remaining, dt)
+        return reward
+
+    def get_termination(self, physics: PatrolPhysics) -> float | None:
+        """``0.0`` (terminal, discount 0) on a contact or an entry into a ``W_i``, else ``None``."""
+        return 0.0 if self.unsafe(physics) else None
 
 
 class TimeStep(Protocol):
@@ -214,7 +264,7 @@ def load(
     scene = build_scene(problem)
     apply_preset(scene.model, render_preset)
     physics = PatrolPhysics.from_model(wrapper.MjModel(scene.model)).attach(scene)
-    task = PatrolTask(problem)
+    task = PatrolTask(problem, obstacles=scene.cspace)
     kwargs: dict[str, object] = {
         "time_limit": problem.scenario.duration_s,
         "control_timestep": scene.model.opt.timestep,
