@@ -97,7 +97,7 @@ class Metrics:
         if self.collided and self.first_contact_s is not None:
             collision += f" (first at t = {self.first_contact_s:.4g})"
         lines.append(f"  collision:        {collision}")
-        if self.entered_obstacle is not None and self.mode == "mujoco":
+        if self.entered_obstacle is not None and self.mode != "kinematic":
             entry = "no"
             if self.entered_obstacle:
                 entry = f"YES ({self.first_entry_obstacle} at t = {self.first_entry_s:.4g})"
@@ -123,7 +123,7 @@ class Metrics:
         if self.switches is not None:
             sliding = ""
             if self.sliding_entries is not None:
-                unit = "s" if self.mode == "mujoco" else "time units"
+                unit = "time units" if self.mode == "kinematic" else "s"
                 sliding = (
                     f", sliding entered {self.sliding_entries}x / left {self.sliding_exits}x"
                     f" ({self.sliding_time_s:.3g} {unit})"

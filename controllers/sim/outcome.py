@@ -63,7 +63,7 @@ class Outcome:
 
 def outcome(metrics: Metrics) -> Outcome:
     """The verdict of a finished run, the first failure of :data:`EXIT_TABLE` that applies."""
-    unit = "s" if metrics.mode == "mujoco" else "time units"
+    unit = "time units" if metrics.mode == "kinematic" else "s"
     if metrics.mode == "mujoco" and metrics.collided:
         where = ""
         if metrics.first_contact_geoms is not None:

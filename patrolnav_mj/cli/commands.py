@@ -171,16 +171,27 @@ def validate(args: argparse.Namespace) -> int:
     if not args.predict:
         return 0
     from controllers.sim.kinematic import kinematic_outcome_metrics
+    from patrolnav_mj.mujoco.robot_prediction import predicted_robot_metrics
 
-    metrics = kinematic_outcome_metrics(problem)
-    verdict = outcome(metrics)
-    verb = "reaches the path safely" if verdict.ok else f"FAILS ({verdict.name})"
-    print(
-        f"prediction (kinematic, rule {problem.field.rule}): {verb}"
-        + (f": {verdict.message}" if verdict.message else "")
-        + (f"; path reached at t = {metrics.time_to_path_s:.3g}" if metrics.reached_path else "")
-    )
-    return _exit_status(verdict, exit_zero=False, stream_message=False)
+    kinematic = kinematic_outcome_metrics(problem)
+    robot = predicted_robot_metrics(problem)
+    verdicts = []
+    for label, metrics in (("kinematic", kinematic), ("robot, drive model", robot)):
+        verdict = outcome(metrics)
+        verdicts.append(verdict)
+        verb = "reaches the path safely" if verdict.ok else f"FAILS ({verdict.name})"
+        print(
+            f"prediction ({label}, rule {problem.field.rule}): {verb}"
+            + (f": {verdict.message}" if verdict.message else "")
+            + (
+                f"; path reached at t = {metrics.time_to_path_s:.3g}"
+                + (" s" if metrics.mode != "kinematic" else "")
+                if metrics.reached_path
+                else ""
+            )
+        )
+    failed = [verdict for verdict in verdicts if not verdict.ok]
+    return _exit_status(failed[0] if failed else verdicts[0], exit_zero=False, stream_message=False)
 
 
 def _with_rule(scenario: Scenario, rule: str | None) -> Scenario:

@@ -138,8 +138,10 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument(
         "--predict",
         action="store_true",
-        help="also run the kinematic model (about 0.1-1 s) and say whether the scenario "
-        "reaches the path safely under its switching rule; exit status as for 'run'",
+        help="also predict the run: the kinematic point model and the robot's drive model "
+        "(the run's own controller on a rigid two-wheel robot with the MJCF's servos; "
+        "about 0.1-1 s each), each saying whether the scenario reaches the path safely; "
+        "exit status as for 'run', of the first that fails",
     )
     validate.add_argument(
         "--rule", choices=RULE_CHOICES, help="switching rule (default: the scenario's, robust)"

@@ -185,6 +185,15 @@ def drive_dynamics(
     )
 
 
+def signed_com_offset(model: mujoco.MjModel, base_body: int, left_actuator: int) -> float:
+    """``c`` (m), signed: the centre of mass ahead of the axle along the heading (< 0 behind)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    wheel_body = int(model.jnt_bodyid[int(model.actuator_trnid[left_actuator, 0])])
+    heading = data.xmat[base_body].reshape(3, 3)[:, 0]
+    return float(np.dot(data.subtree_com[base_body] - data.xpos[wheel_body], heading))
+
+
 def _com_offset(data: mujoco.MjData, base_body: int, wheel_body: int) -> float:
     """``|c|`` (m): the distance from the axle to the robot's centre of mass along the heading."""
     heading = data.xmat[base_body].reshape(3, 3)[:, 0]
