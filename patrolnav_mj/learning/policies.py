@@ -10,12 +10,19 @@ wheel speeds, which the observation holds clipped) and follow its resets.
   rule's braking governor at the environment's control period);
 * :class:`StraightToPathPolicy`: drive ``P`` straight at the nearest point of the path
   and stop there (reaches the path, never patrols);
-* :class:`RandomPolicy`: a random joystick, uniform actions held for ``hold`` steps.
+* :class:`RandomPolicy`: a random joystick, uniform actions held for ``hold`` steps;
+* :class:`ObstacleSeekingPolicy`: the adversary: ``P`` driven at the nearest obstacle's
+  centre at full speed (what a shield must stop).
+
+:func:`evaluate` runs a policy for a number of seeded episodes and counts returns,
+contacts and entries.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -115,3 +122,94 @@ class RandomPolicy:
             self._action = self.rng.uniform(-1.0, 1.0, 2).astype(np.float32)
         self._count += 1
         return self._action
+
+
+class ObstacleSeekingPolicy:
+    """Drive ``P`` straight at the nearest ``W_i``'s centre at ``speed`` m/s (the adversary).
+
+    Args:
+      env: the environment.
+      speed: the commanded speed of ``P`` (m/s; the wheels saturate beyond the robot's).
+    """
+
+    def __init__(self, env: PatrolEnv, speed: float = 2.0) -> None:
+        _wheels_mode(env)
+        self.env = env
+        self.speed = speed
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        """The wheel command at the nearest obstacle, normalised (zero without obstacles)."""
+        env = self.env
+        x, y, theta, _, _ = env.state()
+        obstacles = env.features.obstacles
+        if not obstacles:
+            return np.zeros(2, np.float32)
+        target = min(obstacles, key=lambda o: math.hypot(o.center[0] - x, o.center[1] - y))
+        dx, dy = target.center[0] - x, target.center[1] - y
+        norm = math.hypot(dx, dy) or 1.0
+        robot = env.problem.scenario.robot
+        drive = DifferentialDrive(robot.wheel_radius, robot.track_width, robot.max_wheel_speed)
+        left, right = drive.command_wheels(
+            self.speed * dx / norm, self.speed * dy / norm, theta, robot.offset
+        )
+        return _normalised(env, left, right)
+
+
+@dataclass
+class EpisodeStats:
+    """What :func:`evaluate` counts over its episodes.
+
+    Attributes:
+      episodes: how many ran.
+      returns: each episode's return (sum of rewards).
+      unsafe_episodes: episodes with at least one contact or entry into a ``W_i``.
+      contact_episodes, entry_episodes: episodes with a contact, with an entry.
+      contact_steps, entry_steps: steps ending in a contact, inside a ``W_i``.
+      steps: environment steps in all; braking_steps: steps the shield braked.
+    """
+
+    episodes: int = 0
+    returns: list[float] = field(default_factory=list)
+    unsafe_episodes: int = 0
+    contact_episodes: int = 0
+    entry_episodes: int = 0
+    contact_steps: int = 0
+    entry_steps: int = 0
+    steps: int = 0
+    braking_steps: int = 0
+
+    @property
+    def mean_return(self) -> float:
+        """The mean return (NaN without episodes)."""
+        return float(np.mean(self.returns)) if self.returns else math.nan
+
+
+def evaluate(
+    env: PatrolEnv,
+    policy_of: Callable[[int], Callable[[np.ndarray], np.ndarray]],
+    seeds: Iterable[int],
+) -> EpisodeStats:
+    """Run one episode per seed (``env.reset(seed=s)``, then ``policy_of(s)``) and count."""
+    stats = EpisodeStats()
+    for seed in seeds:
+        observation, _ = env.reset(seed=seed)
+        policy = policy_of(seed)
+        total = 0.0
+        contact = entered = False
+        while True:
+            observation, reward, terminated, truncated, info = env.step(policy(observation))
+            total += float(reward)
+            stats.steps += 1
+            stats.contact_steps += bool(info["contact"])
+            stats.entry_steps += bool(info["entered"])
+            stats.braking_steps += bool(info["shield_braking"])
+            contact = contact or bool(info["contact"])
+            entered = entered or bool(info["entered"])
+            if terminated or truncated:
+                break
+        stats.episodes += 1
+        stats.returns.append(total)
+        stats.contact_episodes += contact
+        stats.entry_episodes += entered
+        stats.unsafe_episodes += contact or entered
+    return stats
