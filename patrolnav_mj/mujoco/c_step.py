@@ -9,8 +9,9 @@ what the step-by-step loop reads after ``mj_step`` returns:
 
 * the contact sensor (a position-stage sensor: the same value inside the callback
   as after the step) and the robot-obstacle pairs of MuJoCo's contact list;
-* every ``CLEARANCE_EVERY`` steps ``mj_geomDistance`` from the chassis to each
-  obstacle (the geoms' poses are those of the step's state in both places);
+* every ``CLEARANCE_EVERY`` steps the clearance: ``mj_geomDistance`` from the chassis
+  to each obstacle (the geoms' poses are those of the step's state in both places),
+  skipped where a cheap lower bound proves it cannot change the result (below);
 * with ``record_states``, ``qpos`` and ``qvel`` (the state the step starts from);
 * at every check step (``WARNING_CHECK_EVERY``) whether the controlled point may be
   stuck (the log's displacement over ``STUCK_TIME_S``, with a margin).
@@ -26,6 +27,45 @@ state, so the replay is the same run; a chunk that ends clean had no failing
 check inside (warnings are counted cumulatively, and a non-finite state raises
 one at the next step). The metrics are those of the step-by-step loop bit for
 bit (tested: ok, colliding, stuck and unstable runs).
+
+**The clearance's skips.** The step-by-step loop takes, at each clearance step ``k``,
+``best = distmax`` and for each obstacle ``i`` in order ``x_i = D(i, best)``
+(``mj_geomDistance`` with cutoff ``best``), ``best = min(best, x_i)``; the run's clearance
+is the minimum of ``best`` over the steps. The C step computes a lower bound ``L_i`` on
+the chassis' (signed) distance to obstacle ``i`` and
+
+1. skips step ``k`` whole when ``L_i >= clearance + tol`` for every ``i`` (``clearance``:
+   the minimum so far), and otherwise
+2. skips obstacle ``i`` when ``L_i >= best + tol`` (``best``: the step's so far);
+
+``tol`` is :data:`CLEARANCE_BOUND_TOLERANCE` (1 mm). Both give the loop's clearance bit
+for bit. ``D`` returns the distance between two points of the two convex hulls (GJK's
+witness points; ``distmax`` when that is not below ``distmax``), so
+``D(i, best) >= min(best, d_i) - e`` with ``d_i`` the true distance and ``e`` rounding
+(far below 1 mm). In (2), ``d_i >= L_i >= best + tol`` gives ``x_i = best``: ``best``
+is unchanged, so every later call gets the cutoff it gets in the loop and returns the
+same value. In (1), every ``x_i >= min(best, clearance)`` and ``best`` starts at
+``distmax >= clearance``, so the step's ``best`` is at least ``clearance`` and the
+minimum is unchanged (no call is made, so no cutoff differs).
+
+**The bound.** The chassis lies in its bounding ball (centre ``geom_xpos``, radius
+``geom_rbound``, MuJoCo's own); the obstacle, the convex hull of its mesh, lies in
+the vertical cylinder over an ellipse ``E`` (centre ``m``, semi-axes ``a >= b``),
+checked on the mesh's vertices at bind time
+(:func:`patrolnav_mj.mujoco.contacts.clearance_bounds`). With ``p`` the ball's centre
+projected on the floor and ``s = sqrt((u/a)^2 + (v/b)^2)`` its scaled radius in ``E``'s
+axes: for ``s >= 1``, the planar distance from ``p`` to ``E`` is at least ``|p - m| - a``
+(``E`` lies in the disc of radius ``a``) and at least ``(s - 1) b`` (``E + disc((s-1) b)``
+lies in ``s E``, the Minkowski sum of ``E`` and ``(s - 1) E`` which holds that disc,
+and ``p`` is on the boundary of ``s E``); the distance from the ball to the cylinder is
+that planar distance less the radius, and the chassis and the obstacle are at least as
+far apart (and, overlapping, at most as deep: separating the ball and the cylinder
+separates what they hold). So ``L = max(|p - m| - a, (s - 1) b) - rbound`` is a lower
+bound on the signed distance. For ``s < 1`` (the centre over the ellipse) there is no
+bound (``-inf``: nothing skipped), nor for an obstacle whose mesh does not fit an
+ellipse (NaN). ``tests/test_c_step_clearance_bound.py`` checks ``L`` against the exact
+distances along runs that touch and slide along obstacles, and that a bound 5 cm too
+tight is caught.
 
 Without a C compiler the library is ``None`` and the rollout steps in Python.
 """
@@ -52,6 +92,9 @@ PAIRS_PER_STEP = 4
 CHUNK_STEPS = 2000
 """Physics steps per ``mj_step(nstep)`` call between two snapshots."""
 
+CLEARANCE_BOUND_TOLERANCE = 1e-3
+"""Margin (m) by which a lower bound must clear a distance before that distance is skipped."""
+
 STUCK_MARGIN = 1.0 + 1e-6
 """The C step flags a possible stall below ``STUCK_MARGIN`` times the stuck distance; the
 replay decides with the loop's own test."""
@@ -77,6 +120,9 @@ struct step_ctx {
   /* the stuck screen on the controller's trajectory log (6 columns) */
   const double *log; long log_capacity, check_every, window, stuck_flag;
   double stuck_limit;
+  /* the clearance's lower bounds: per obstacle (cx, cy, a, b, cos, sin) of an ellipse
+     whose vertical cylinder holds it (NULL: no bounds, every distance computed) */
+  const double *bounds; double tolerance, rbound; long distance_calls;
 };
 
 long step_ctx_size(void) { return (long)sizeof(struct step_ctx); }
@@ -90,7 +136,25 @@ void step_bind(struct step_ctx *c, void *inner, void *inner_ctx, const mjModel *
   c->distance = (distance_fn)distance; c->robot = robot; c->nrobot = nrobot;
   c->obstacle = obstacle; c->nobstacle = nobstacle; c->sensor = sensor; c->every = every;
   c->capacity = capacity; c->distmax = distmax; c->clearance = INFINITY; c->pairs = pairs;
+  c->rbound = nrobot > 0 ? m->geom_rbound[robot[0]] : 0.0;
 }
+
+void step_bind_bounds(struct step_ctx *c, const double *bounds, double tolerance) {
+  c->bounds = bounds; c->tolerance = tolerance;
+}
+
+/* a lower bound (m) on the distance from the chassis to obstacle i (NaN: none) */
+double clearance_bound(const struct step_ctx *c, long i) {
+  const double *e = c->bounds + 6 * i, *p = c->d->geom_xpos + 3 * c->robot[0];
+  double dx = p[0] - e[0], dy = p[1] - e[1];
+  double u = dx * e[4] + dy * e[5], v = dy * e[4] - dx * e[5];
+  double s = sqrt((u / e[2]) * (u / e[2]) + (v / e[3]) * (v / e[3]));
+  if (!(s >= 1.0)) return -INFINITY; /* the centre inside the ellipse (or NaN): no bound */
+  double scaled = (s - 1.0) * e[3], radial = hypot(dx, dy) - e[2];
+  return (radial > scaled ? radial : scaled) - c->rbound;
+}
+
+long step_distance_calls(const struct step_ctx *c) { return c->distance_calls; }
 
 void step_bind_states(struct step_ctx *c, double *qpos_log, double *qvel_log, long nq,
                       long nv, long state_capacity) {
@@ -146,12 +210,22 @@ void step_run(void *opaque) {
     }
   }
   if (c->nobstacle > 0 && k % c->every == 0) {
-    double best = c->distmax;
-    for (long i = 0; i < c->nobstacle; i++) {
-      double x = c->distance(c->m, d, c->robot[0], c->obstacle[i], best, NULL);
-      if (x < best) best = x;
+    /* skip the step when every obstacle is provably no nearer than the clearance so far,
+       and, in a step computed, each obstacle provably no nearer than the step's best
+       (c_step.py: CLEARANCE_BOUND_TOLERANCE; NaN bounds never skip) */
+    int near = c->bounds == NULL;
+    for (long i = 0; i < c->nobstacle && !near; i++)
+      if (!(clearance_bound(c, i) >= c->clearance + c->tolerance)) near = 1;
+    if (near) {
+      double best = c->distmax;
+      for (long i = 0; i < c->nobstacle; i++) {
+        if (c->bounds != NULL && clearance_bound(c, i) >= best + c->tolerance) continue;
+        double x = c->distance(c->m, d, c->robot[0], c->obstacle[i], best, NULL);
+        c->distance_calls++;
+        if (x < best) best = x;
+      }
+      if (best < c->clearance) c->clearance = best;
     }
-    if (best < c->clearance) c->clearance = best;
   }
   if (c->log != NULL && c->check_every > 0 && k % c->check_every == 0 && k >= c->window
       && k < c->log_capacity) {
@@ -183,6 +257,12 @@ class StepLibrary:
         self.library.step_results.restype = None
         self.library.step_clear_stuck.argtypes = [_P]
         self.library.step_clear_stuck.restype = None
+        self.library.step_bind_bounds.argtypes = [_P, _P, ctypes.c_double]
+        self.library.step_bind_bounds.restype = None
+        self.library.clearance_bound.argtypes = [_P, _LONG]
+        self.library.clearance_bound.restype = ctypes.c_double
+        self.library.step_distance_calls.argtypes = [_P]
+        self.library.step_distance_calls.restype = _LONG
         self.context_size = int(self.library.step_ctx_size())
         step = ctypes.cast(self.library.step_run, _P).value
         engine = ctypes.CDLL(_libmujoco())
@@ -298,6 +378,34 @@ class BoundStep:
         self.library.library.step_bind_stuck(
             self.context_address, int(log.ctypes.data), len(log), check_every, window, limit
         )
+
+    def bound_clearance(self, bounds: np.ndarray, tolerance: float) -> None:
+        """Skip distances the ellipses ``bounds`` ``(nobstacle, 6)`` prove cannot matter.
+
+        ``bounds``: :func:`patrolnav_mj.mujoco.contacts.clearance_bounds` (NaN rows: no
+        bound); ``tolerance`` (m): the margin of each skip (:data:`CLEARANCE_BOUND_TOLERANCE`;
+        a negative one makes the skips wrong, for the tests' negative control).
+        """
+        table = np.ascontiguousarray(bounds, dtype=np.float64)
+        if table.shape != (len(self._obstacles), 6):
+            raise ValueError(f"bounds must be ({len(self._obstacles)}, 6), got {table.shape}")
+        self._keep += (table,)
+        self.library.library.step_bind_bounds(
+            self.context_address, int(table.ctypes.data), tolerance
+        )
+
+    def lower_bounds(self) -> np.ndarray:
+        """``(nobstacle,)``: the C step's lower bounds (m) on the chassis' distances, now."""
+        return np.array(
+            [
+                self.library.library.clearance_bound(self.context_address, i)
+                for i in range(len(self._obstacles))
+            ]
+        )
+
+    def distance_calls(self) -> int:
+        """How many ``mj_geomDistance`` calls the C step made so far."""
+        return int(self.library.library.step_distance_calls(self.context_address))
 
     def clear_stuck_flag(self) -> None:
         """Lower the stuck screen's flag."""

@@ -40,13 +40,18 @@ from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.metrics import Metrics, failed_run_metrics
 from controllers.sim.outcome import Outcome, outcome
 from patrolnav_mj.mujoco.c_step import (
+    CLEARANCE_BOUND_TOLERANCE,
     STUCK_MARGIN,
     BoundStep,
     StepLibrary,
     run_chunks,
     step_library,
 )
-from patrolnav_mj.mujoco.contacts import CLEARANCE_RANGE, robot_obstacle_contacts
+from patrolnav_mj.mujoco.contacts import (
+    CLEARANCE_RANGE,
+    clearance_bounds,
+    robot_obstacle_contacts,
+)
 from patrolnav_mj.mujoco.contacts import clearance as clearance_of
 from patrolnav_mj.mujoco.controller_setup import (
     compiled_controller_installed,
@@ -361,6 +366,8 @@ def _chunked_loop(
         CLEARANCE_RANGE,
         steps,
     )
+    # the obstacles are static and data holds the initial state after mj_forward
+    step.bound_clearance(clearance_bounds(model, data, scene), CLEARANCE_BOUND_TOLERANCE)
     if qpos_log is not None and qvel_log is not None:
         step.record_states(qpos_log, qvel_log)
     stuck_window = max(1, round(STUCK_TIME_S / dt))
