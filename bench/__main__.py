@@ -14,7 +14,17 @@ from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
-from bench import algorithm1, compare, kinematic, predict, render, robot_guarantee, rollout, sweep
+from bench import (
+    algorithm1,
+    compare,
+    gym_env,
+    kinematic,
+    predict,
+    render,
+    robot_guarantee,
+    rollout,
+    sweep,
+)
 
 SECTIONS: dict[str, Callable[[bool], str]] = {
     "rollout": rollout.run,
@@ -26,6 +36,7 @@ SECTIONS: dict[str, Callable[[bool], str]] = {
     "compare": compare.run,
     "sweep": sweep.run,
     "robot": robot_guarantee.run,
+    "gym": gym_env.run,
 }
 
 MODULES: dict[str, ModuleType] = {
@@ -38,6 +49,7 @@ MODULES: dict[str, ModuleType] = {
     "compare": compare,
     "sweep": sweep,
     "robot": robot_guarantee,
+    "gym": gym_env,
 }
 """The module whose docstring describes each section (``--help``)."""
 

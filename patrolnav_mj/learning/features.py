@@ -177,7 +177,17 @@ class PatrolFeatures:
             raise InputError(f"the asked patrol speed must be > 0 (got {self.asked_speed!r})")
         self.arena = self._arena() if arena is None else float(arena)
         self.names = observation_names(nearest)
-        self._padding = np.tile([OBSTACLE_RANGE, 0.0, 0.0, 1.0], nearest)
+        self._padding = [OBSTACLE_RANGE, 0.0, 0.0, 1.0] * nearest
+        self._rows = [
+            (float(m[0]), float(m[1]), float(e[0, 0]), float(e[0, 1]), float(e[1, 1]), r, b)
+            for m, e, r, b in zip(
+                self._centers, self._matrices, self._rho2, self._smallest, strict=True
+            )
+        ]
+        self.clearance_bound = math.inf
+        """The least distance bound (m) to any ``W_i`` at the last :meth:`observation`."""
+        self.path = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        """The :meth:`path_frame` at the last :meth:`observation`."""
         low, high = self._bounds()
         self.low = low
         self.high = high
@@ -270,56 +280,71 @@ class PatrolFeatures:
     ) -> np.ndarray:
         """The observation vector ``(len(names),)`` at ``P = (x, y)`` (m), ``heading`` (rad).
 
-        ``wheels``: the measured ``(left, right)`` wheel speeds (rad/s).
+        ``wheels``: the measured ``(left, right)`` wheel speeds (rad/s). Also sets
+        :attr:`clearance_bound` (the least distance bound to any ``W_i``, m) and
+        :attr:`path` (the :meth:`path_frame` at ``P``).
         """
-        out = np.empty(len(self.names))
         b = self.arena
-        out[0] = min(max(x, -b), b)
-        out[1] = min(max(y, -b), b)
-        out[2] = math.cos(heading)
-        out[3] = math.sin(heading)
         scale = self.wheel_scale
-        out[4] = min(max(wheels[0] / scale, -WHEEL_CLIP), WHEEL_CLIP)
-        out[5] = min(max(wheels[1] / scale, -WHEEL_CLIP), WHEEL_CLIP)
-        d, p, nx, ny, tx, ty = self.path_frame(x, y)
-        out[6] = min(max(d, -PATH_RANGE), PATH_RANGE)
-        out[7] = math.tanh(p)
-        out[8:12] = (nx, ny, tx, ty)
-        if self.nearest:
-            out[12:] = self._obstacle_block(x, y)
-        if not np.all(np.isfinite(out)):
+        path = self.path = self.path_frame(x, y)
+        d, p, nx, ny, tx, ty = path
+        values = [
+            min(max(x, -b), b),
+            min(max(y, -b), b),
+            math.cos(heading),
+            math.sin(heading),
+            min(max(wheels[0] / scale, -WHEEL_CLIP), WHEEL_CLIP),
+            min(max(wheels[1] / scale, -WHEEL_CLIP), WHEEL_CLIP),
+            min(max(d, -PATH_RANGE), PATH_RANGE),
+            math.tanh(p),
+            nx,
+            ny,
+            tx,
+            ty,
+        ]
+        values.extend(self._obstacle_block(x, y))
+        out = np.array(values)
+        if not math.isfinite(float(out.sum())):
             out = np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(out, self.low, self.high)
 
-    def _obstacle_block(self, x: float, y: float) -> np.ndarray:
-        block = self._padding.copy()
-        if len(self._centers) == 0:
-            return block
-        d = np.array([x, y]) - self._centers  # (N, 2)
-        Ed = np.einsum("nij,nj->ni", self._matrices, d)  # grad w / 2
-        quadratic = np.einsum("ni,ni->n", d, Ed)
-        w = quadratic - self._rho2
-        # |x - m|_E = sqrt(d' E d) / rho; the bound b (|x - m|_E - 1), 0 inside
-        bound = np.maximum(self._smallest * (np.sqrt(quadratic / self._rho2) - 1.0), 0.0)
-        order = np.argsort(bound, kind="stable")[: self.nearest]
-        grad = Ed[order]
-        lengths = np.sqrt(np.einsum("ni,ni->n", grad, grad))
-        lengths[lengths == 0] = 1.0
-        rows = block[: 4 * len(order)].reshape(-1, 4)
-        rows[:, 0] = np.minimum(bound[order], OBSTACLE_RANGE)
-        rows[:, 1:3] = grad / lengths[:, None]
-        rows[:, 3] = np.tanh(w[order])
+    def _obstacle_block(self, x: float, y: float) -> list[float]:
+        """The ``4 K`` obstacle entries at ``(x, y)`` (plain floats: a few obstacles)."""
+        rows = []
+        nearest = math.inf
+        for mx, my, e11, e12, e22, rho2, smallest in self._rows:
+            dx, dy = x - mx, y - my
+            gx, gy = e11 * dx + e12 * dy, e12 * dx + e22 * dy  # grad w / 2
+            quadratic = dx * gx + dy * gy
+            # the distance bound b (|x - m|_E - 1) with |x - m|_E = sqrt(d' E d) / rho
+            bound = max(smallest * (math.sqrt(max(quadratic, 0.0) / rho2) - 1.0), 0.0)
+            nearest = min(nearest, bound)
+            if self.nearest:
+                rows.append((bound, gx, gy, quadratic - rho2))
+        self.clearance_bound = nearest
+        block: list[float] = []
+        rows.sort(key=lambda row: row[0])
+        for bound, gx, gy, w in rows[: self.nearest]:
+            length = math.sqrt(gx * gx + gy * gy) or 1.0
+            block.extend((min(bound, OBSTACLE_RANGE), gx / length, gy / length, math.tanh(w)))
+        block.extend(self._padding[len(block) :])
         return block
 
     def score(
-        self, before: tuple[float, float], after: tuple[float, float], dt: float, unsafe: bool
+        self,
+        before: tuple[float, float],
+        after: tuple[float, float],
+        dt: float,
+        unsafe: bool,
+        path: tuple[float, ...] | None = None,
     ) -> StepScore:
         """The reward of a step that moved ``P`` from ``before`` to ``after`` in ``dt`` s.
 
-        ``unsafe``: whether the step ended in a contact or inside a ``W_i`` (the cost).
+        ``unsafe``: whether the step ended in a contact or inside a ``W_i`` (the cost);
+        ``path``: the :meth:`path_frame` at ``after`` when known.
         """
         x, y = after
-        d, _, _, _, tx, ty = self.path_frame(x, y)
+        d, _, _, _, tx, ty = self.path_frame(x, y) if path is None else path
         distance = abs(d)
         vx = (after[0] - before[0]) / dt
         vy = (after[1] - before[1]) / dt

@@ -43,7 +43,12 @@ from gymnasium import spaces
 from controllers.robots.differential_drive import DifferentialDrive
 from controllers.support.errors import InputError
 from patrolnav_mj import api
-from patrolnav_mj.learning.features import DEFAULT_NEAREST, PatrolFeatures, terminal_penalty
+from patrolnav_mj.learning.features import (
+    DEFAULT_NEAREST,
+    DISTANCE_CLIP,
+    PatrolFeatures,
+    terminal_penalty,
+)
 from patrolnav_mj.learning.scenes import Scene, SceneSampler, SceneSource
 from patrolnav_mj.learning.shield import Shield, shield_of, shield_scenario
 from patrolnav_mj.mujoco import names
@@ -193,6 +198,9 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                     guarded = self.source.compiled(shield_scenario(scene.problem.scenario))
                 self.shield = shield_of(guarded.problem, barrier=self.barrier, scene=guarded.scene)
             robot = scene.problem.scenario.robot
+            self._speed_per_wheel = robot.wheel_radius * math.hypot(
+                1.0, 2.0 * robot.offset / robot.track_width
+            )
             self.drive = DifferentialDrive(
                 robot.wheel_radius, robot.track_width, robot.max_wheel_speed
             )
@@ -272,25 +280,40 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         data.ctrl[scene.right_actuator] = right
         self.applied = np.array([left, right])
         before = (state[0], state[1])
-        points = np.empty((self.frame_skip + 1, 2))
+        features = self.features
+        # the substeps' states are checked for an entry only where one is possible in a step:
+        # P moves at most r max|w| sqrt(1 + (2 l / b)^2) (twice that, for the servo's overshoot)
+        fastest = max(abs(left), abs(right), abs(state[3]), abs(state[4]), self.wheel_unit)
+        reach = 2.0 * self.dt * fastest * self._speed_per_wheel
+        watch = features.clearance_bound <= reach
+        points = np.empty((self.frame_skip + 1, 2)) if watch else None
         contact = False
-        sensor = data.sensordata
+        sensor, site, address = data.sensordata, self._site, self._contact
         mujoco.mj_step2(model, data)  # the state read above was after mj_step1 (legacy order)
-        points[0] = self._site[:2]
-        contact = contact or sensor[self._contact] > 0
+        contact = sensor[address] > 0
+        if points is not None:
+            points[0] = site[:2]
         for k in range(1, self.frame_skip):
             mujoco.mj_step(model, data)
-            points[k] = self._site[:2]
-            contact = contact or sensor[self._contact] > 0
+            contact = contact or sensor[address] > 0
+            if points is not None:
+                points[k] = site[:2]
         mujoco.mj_step1(model, data)
-        points[-1] = self._site[:2]
         self.steps += 1
-        finite = bool(np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(points)))
-        entered = self.features.entered_any(points) if finite else True
+        after = (float(site[0]), float(site[1]))
+        finite = bool(np.all(np.isfinite(data.qpos))) and all(map(math.isfinite, after))
+        if finite:
+            observation = self._observation()
+            entered = features.clearance_bound <= 0.0
+            if points is not None:
+                points[-1] = after
+                entered = entered or features.entered_any(points)
+        else:
+            observation = np.clip(np.zeros(len(features.low)), features.low, features.high)
+            entered = True
         unsafe = bool(contact or entered or not finite)
-        after = (float(points[-1, 0]), float(points[-1, 1]))
-        score = self.features.score(before, after, self.dt, unsafe) if finite else None
-        reward = score.reward if score is not None else -3.0
+        score = features.score(before, after, self.dt, unsafe, features.path) if finite else None
+        reward = score.reward if score is not None else -(1.0 + DISTANCE_CLIP)
         terminated = unsafe and self.terminate_on_unsafe
         if terminated:
             reward += terminal_penalty((self.max_steps - self.steps) * self.dt, self.dt)
@@ -307,12 +330,6 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             "applied_action": self.applied / self.wheel_unit,
             "time": self.steps * self.dt,
         }
-        features = self.features
-        observation = (
-            self._observation()
-            if finite
-            else np.clip(np.zeros(len(features.low)), features.low, features.high)
-        )
         return observation, float(reward), bool(terminated), bool(truncated), info
 
     def render(self) -> np.ndarray | None:
