@@ -206,6 +206,10 @@ def test_bad_arguments_and_actions_raise_one_line_input_errors():
         assert "\n" not in str(raised.value)
     with pytest.raises(InputError, match="randomize"):
         make_env(randomize=42)
+    with pytest.raises(InputError, match="randomize"):
+        PatrolEnv("paper-fig4", randomize="spec.toml")
+    with pytest.raises(InputError, match="no obstacle"):
+        PatrolEnv("paper-fig1", shield=True)
     with pytest.raises(InputError, match="unknown-scene"):
         PatrolEnv("unknown-scene")
     env = PatrolEnv("paper-fig2", duration=1.0)

@@ -133,6 +133,13 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             raise InputError(f"control_rate_hz must be in [50, 500] Hz (got {control_rate_hz!r})")
         if duration is not None:
             duration = api._duration(duration, "PatrolEnv")
+        if randomize is not None and not (
+            hasattr(randomize, "run") and hasattr(randomize, "total")
+        ):
+            raise InputError(
+                "randomize: PatrolEnv takes a sweep plan; pass a spec file or its text through "
+                "gymnasium.make or patrolnav_mj.learning.registration.make_env"
+            )
         base = api.scenario(scenario)
         self.use_shield = shield
         self.barrier = barrier

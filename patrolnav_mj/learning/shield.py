@@ -191,6 +191,8 @@ def shield_parts(
       InputError: the robot is outside the guarantee's assumptions, or the scene has no
         obstacle to guard (the governor is the robust rule's).
     """
+    if not problem.obstacles:
+        raise InputError(f"{problem.scenario.name}: shield: the scenario has no obstacle to guard")
     if scene is None:
         scene = build_scene(problem, visuals=False)
     governor = braking_governor(problem, scene)
