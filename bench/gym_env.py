@@ -3,8 +3,9 @@
 * bare: ``mujoco.mj_step(model, data)`` in a Python loop on the environment's own
   compiled paper-fig4 model, constant wheel commands;
 * ``PatrolEnv.step``: constant actions, ``frame_skip = 10`` physics steps per
-  environment step (50 Hz control): observation, reward, the contact and ``W_i``
-  checks at every physics step; plain, with the shield, and through
+  environment step (50 Hz control): observation, reward, the contact sensor after
+  every physics step and the ``W_i`` check of every state the step could bring near
+  one; plain, with the shield, and through
   ``gymnasium.make``'s wrappers (order enforcing, the passive checker);
 * the vector form: ``gymnasium.make_vec`` with 4 copies in one process (``sync``) and
   2 worker processes (``async``, one per core of a 2-core machine).
@@ -37,7 +38,9 @@ def run(quick: bool) -> str:
     duration = 3600.0  # no truncation inside a measurement
     plain = PatrolEnv("paper-fig4", duration=duration, start_noise=0.0)
     shielded = PatrolEnv("paper-fig4", duration=duration, start_noise=0.0, shield=True)
-    made = gymnasium.make(learning.ENV_ID, scenario="paper-fig4", duration=duration)
+    made = gymnasium.make(
+        learning.ENV_ID, scenario="paper-fig4", duration=duration, start_noise=0.0
+    )
     frame_skip = plain.frame_skip
     model = plain.model
     data = mujoco.MjData(model)
@@ -70,7 +73,7 @@ def run(quick: bool) -> str:
     bare_s = medians["bare"]
     labels = {
         "bare": "bare mj_step loop (constant controls)",
-        "plain": "PatrolEnv.step (obs, reward, checks every physics step)",
+        "plain": "PatrolEnv.step (obs, reward, contact and W_i checks)",
         "shield": "PatrolEnv.step with the shield",
         "make": "gymnasium.make (order enforcing + passive checker)",
     }
@@ -83,7 +86,11 @@ def run(quick: bool) -> str:
     copies = {"sync": 4, "async": 2}
     for mode, count in copies.items():
         vector = make_vector(
-            count, vectorization_mode=mode, scenario="paper-fig4", duration=duration
+            count,
+            vectorization_mode=mode,
+            scenario="paper-fig4",
+            duration=duration,
+            start_noise=0.0,
         )
         vector.reset(seed=0)
         actions = np.tile(action, (count, 1))
