@@ -5,11 +5,12 @@ One :class:`PatrolFeatures` per resolved scenario serves the Gymnasium environme
 (:mod:`patrolnav_mj.mujoco.env`), so both read the same numbers.
 
 **Observation** (``float64``, every entry finitely bounded; :data:`OBSERVATION_NAMES`
-in order, ``6 + 4 + 4 K`` entries for ``K`` nearest obstacles):
+in order, ``12 + 4 K`` entries for ``K`` nearest obstacles):
 
 * ``x, y``: the controlled point ``P`` (m), clipped to the arena box ``[-B, B]^2``;
 * ``cos_heading, sin_heading``;
-* ``wheel_left, wheel_right``: measured wheel speeds / ``w_top`` (clipped to ``[-2, 2]``);
+* ``wheel_left, wheel_right``: measured wheel speeds / ``wheel_scale`` (the robot's
+  ``max_wheel_speed`` in the environments; clipped to ``[-2, 2]``);
 * ``path_distance``: the signed first-order distance ``p / |grad p|`` (m, clipped to
   ``[-D, D]``, :data:`PATH_RANGE`); ``path_p``: ``tanh(p)``;
 * ``normal_x, normal_y``: ``grad p / |grad p|``; ``tangent_x, tangent_y``: the unit
@@ -20,11 +21,12 @@ in order, ``6 + 4 + 4 K`` entries for ``K`` nearest obstacles):
   pointing away from ``W_k``), ``obstacle{k}_w`` (``tanh(w)``); missing obstacles
   read ``(OBSTACLE_RANGE, 0, 0, 1)``.
 
-**Reward** per control step (in ``[-1 - DISTANCE_CLIP, 1]``): patrol progress minus
-distance, ``clip(v . t / v*, -1, 1) max(0, 1 - d / PROGRESS_BAND) - min(d / DISTANCE_SCALE,
-DISTANCE_CLIP)``, ``v`` the velocity of ``P`` over the step (m/s), ``t`` the tangent
-above, ``v*`` the asked patrol speed (``[control] speed``, else the law's mean
-``|F0 + K|`` on the path, capped), ``d`` the first-order distance to the path (m).
+**Reward** per step (in ``[-1 - DISTANCE_CLIP, 1]`` before the termination penalty):
+patrol progress minus distance, ``clip(v . t / v*, -1, 1) max(0, 1 - d / PROGRESS_BAND)
+- min(d / DISTANCE_SCALE, DISTANCE_CLIP)``, ``v`` the velocity of ``P`` over the step
+(m/s), ``t`` the tangent above, ``v*`` the asked patrol speed (``[control] speed``,
+else the law's mean ``|F0 + K|`` on the path, capped), ``d`` the first-order distance
+to the path (m).
 Standing still on the path scores 0; patrolling at ``v*`` on it scores 1 per step.
 
 **Termination penalty**: a step that ends the episode on a contact or an entry into a
@@ -139,7 +141,7 @@ class PatrolFeatures:
       problem: the resolved scenario (its field, path geometry and ``W_i``).
       obstacles: the C-space ellipses to describe and to count entries into (default
         ``problem.obstacles``; the scene's ``cspace`` when avoidance is off).
-      wheel_scale: ``w_top`` (rad/s), the unit of the wheel-speed observations.
+      wheel_scale: the unit (rad/s) of the wheel-speed observations.
       asked_speed: ``v*`` (m/s); default: from the scenario (module docstring).
       nearest: ``K``, how many obstacles the observation describes (0 ..
         :data:`MAX_NEAREST`).
