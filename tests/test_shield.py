@@ -122,6 +122,17 @@ def test_the_shield_ramps_and_certifies_every_answer():
     assert certified > 0 and braked > 0
 
 
+def test_the_shield_period_is_the_environment_step():
+    """The certificate is for commands held one period: the env's step must be that period."""
+    env = environment(True)
+    env.reset(seed=0)
+    assert env.shield.period == pytest.approx(env.dt) == pytest.approx(0.02)
+    fast = environment(True, control_rate_hz=100.0)
+    fast.reset(seed=0)
+    assert fast.shield.period == pytest.approx(fast.dt) == pytest.approx(0.01)
+    assert fast.frame_skip == 5
+
+
 def test_pn_shield_is_a_plain_function_of_state_and_command():
     guard = pn.shield("paper-fig4", control_rate_hz=50.0)
     assert guard.period == pytest.approx(0.02)
