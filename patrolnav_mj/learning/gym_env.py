@@ -261,9 +261,10 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             raise InputError(f"action must be 2 numbers, got {action!r:.60}") from None
         if values.shape != (2,):
             raise InputError(f"action must have shape (2,), got {values.shape}")
-        if not np.all(np.isfinite(values)):
+        a, b = float(values[0]), float(values[1])
+        if not (math.isfinite(a) and math.isfinite(b)):
             raise InputError(f"action must be finite, got {values.tolist()}")
-        a, b = (min(max(float(v), -1.0), 1.0) for v in values)
+        a, b = min(max(a, -1.0), 1.0), min(max(b, -1.0), 1.0)
         if self.action_mode == "wheels":
             return a * self.wheel_unit, b * self.wheel_unit
         drive = self.drive
@@ -280,7 +281,7 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         state = self.state()
         intervened = braking = False
         if self.shield is not None:
-            left, right = (float(v) for v in self.shield(state, (left, right)))
+            left, right = self.shield.command(state, (left, right))
             intervened, braking = self.shield.intervened, self.shield.braking
         scene, model, data = self.scene.scene, self.model, self.data
         data.ctrl[scene.left_actuator] = left
@@ -308,7 +309,7 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         mujoco.mj_step1(model, data)
         self.steps += 1
         after = (float(site[0]), float(site[1]))
-        finite = bool(np.all(np.isfinite(data.qpos))) and all(map(math.isfinite, after))
+        finite = math.isfinite(float(data.qpos.sum())) and all(map(math.isfinite, after))
         if finite:
             observation = self._observation()
             entered = features.clearance_bound <= 0.0

@@ -149,6 +149,14 @@ class Shield:
         """
         x, y, theta, wl, wr = _vector(state, STATE_SIZE, "state (x, y, theta, w_left, w_right)")
         left, right = _vector(command, 2, "command (w_left, w_right)")
+        return np.array(self.command((x, y, theta, wl, wr), (left, right)))
+
+    def command(
+        self, state: tuple[float, float, float, float, float], command: tuple[float, float]
+    ) -> tuple[float, float]:
+        """:meth:`__call__` on checked floats (the environments' fast path): ``(left, right)``."""
+        x, y, theta, wl, wr = state
+        left, right = command
         requested = (left, right)
         governor = self.governor
         left, right = self._barrier(x, y, theta, left, right)
@@ -179,7 +187,7 @@ class Shield:
                 break
         self._previous = chosen
         self.intervened = chosen != requested
-        return np.array(chosen)
+        return chosen
 
 
 def shield_parts(
