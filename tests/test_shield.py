@@ -72,6 +72,42 @@ def test_the_adversary_is_stopped_by_the_shield(barrier):
     assert bare.contact_episodes >= 6
 
 
+@pytest.mark.parametrize("rate", [100.0, 500.0])
+def test_the_adversary_is_stopped_at_other_control_rates(rate):
+    env = environment(True, barrier=False, control_rate_hz=rate)
+    stats = evaluate(env, lambda seed: ObstacleSeekingPolicy(env), range(4))
+    assert stats.contact_steps == 0 and stats.entry_steps == 0 and stats.braking_steps > 0
+
+
+GENERATED = """
+name = "shield-generated"
+base = "paper-fig1"
+seed = 5
+samples = 1000000
+[axes]
+"start.theta_deg" = { uniform = [-180, 180] }
+[obstacles]
+count = [3]
+semi_major = { uniform = [0.3, 0.9] }
+semi_minor = { uniform = [0.2, 0.5] }
+distance = { uniform = [1.8, 4.0] }
+angle_deg = { uniform = [0, 180] }
+space = "physical"
+path_clearance = 0.3
+"""
+
+
+def test_the_adversary_is_stopped_among_generated_obstacles():
+    """Scenes drawn per seed from a generator: rotated physical obstacles around the circle."""
+    kwargs = {"randomize": GENERATED, "duration": 8.0, "terminate_on_unsafe": False}
+    shielded_env = make_env(shield=True, **kwargs)
+    shielded = evaluate(shielded_env, lambda seed: ObstacleSeekingPolicy(shielded_env), range(6))
+    assert shielded.contact_steps == 0 and shielded.entry_steps == 0
+    bare_env = make_env(shield=False, **kwargs)
+    bare = evaluate(bare_env, lambda seed: ObstacleSeekingPolicy(bare_env), range(6))
+    assert bare.contact_episodes >= 4
+
+
 def test_a_shield_whose_certificate_ignores_the_obstacles_collides():
     """Negative control: without the certificate (and the barrier) the ramp alone fails."""
     env = environment(True, barrier=False)

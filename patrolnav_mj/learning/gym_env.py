@@ -24,7 +24,8 @@ conventions: ``frame_skip`` physics steps per environment step (the control peri
   duration (``ceil(duration / dt)`` steps).
 * ``shield=True``: every command passes the safety shield
   (:mod:`patrolnav_mj.learning.shield`) before the wheels; ``info["shield_intervened"]``
-  and ``info["applied_action"]`` say what it did.
+  and ``info["applied_action"]`` say what it did. A scene drawn without obstacles has
+  nothing to guard: its commands pass unchanged.
 """
 
 from __future__ import annotations
@@ -196,7 +197,9 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                 self._renderer = None
             self.features = self._features_of(scene, arena=self._arena)
             self.shield: Shield | None = None
-            if self.use_shield:
+            # a drawn scene without obstacles has nothing to guard (its commands pass as asked);
+            # a fixed one is refused by shield_of (one line)
+            if self.use_shield and (scene.problem.obstacles or self.source.sampler is None):
                 guarded = scene
                 if (
                     scene.problem.scenario.control
