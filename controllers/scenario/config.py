@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from controllers.fields.switching_law import DEFAULT_BUFFER_M, DEFAULT_SAFETY_RATE
+from controllers.scenario import law_registry as _law_registry
 
 DEFAULT_PATH_EXPRESSIONS = ("x^2 + y^2 - 1",)
 """The path when a scenario gives none: the paper's unit circle."""
@@ -121,8 +122,10 @@ class ControlConfig:
     law: str = "paper"
 
 
-LAWS = ("paper", "gvf", "gvf-cbf", "potential")
-"""The feedback laws a scenario can select (``[control] law``)."""
+LAWS = _law_registry.LAWS
+"""The feedback laws a scenario can select (``[control] law``): the live registry of
+:mod:`controllers.scenario.law_registry` (``"paper"``, ``"gvf"``, ``"gvf-cbf"``,
+``"potential"`` and any registered later)."""
 
 
 @dataclass(frozen=True)

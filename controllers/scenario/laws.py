@@ -1,5 +1,8 @@
 """The baseline feedback laws of a resolved scenario (``[control] law``, ``bench compare``).
 
+Each is registered in :data:`controllers.scenario.law_registry.LAWS` (its builder
+below); :func:`baseline_law` builds any registered baseline, a test's own included.
+
 A baseline patrols in the paper's direction (the tangent ``g`` of Algorithm 1) at the
 speed the paper's law patrols the same path (``[control] speed`` when set, else the
 median of ``|u_p g|`` on the path), so a comparison asks the same of every law; the
@@ -8,7 +11,11 @@ CBF keeps the robust rule's safety buffer (``docs/baselines.md``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TypedDict
+
 import numpy as np
+import sympy as sp
 
 from controllers.fields.baseline_laws import (
     GuidingVectorField,
@@ -17,11 +24,10 @@ from controllers.fields.baseline_laws import (
     buffer_levels,
 )
 from controllers.fields.switching_law import Out
-from controllers.scenario.config import LAWS
+from controllers.geometry.obstacles import Ellipse
+from controllers.scenario.law_registry import LAWS, PAPER_LAW, LawSetting
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
-
-BASELINE_LAWS = tuple(name for name in LAWS if name != "paper")
 
 
 def path_points(problem: ResolvedScenario, count: int = 256) -> np.ndarray:
@@ -57,19 +63,54 @@ def patrol_direction(problem: ResolvedScenario) -> int:
 
 
 def baseline_law(problem: ResolvedScenario, name: str, cap: float | None = None) -> VirtualLaw:
-    """The baseline ``name`` (of :data:`BASELINE_LAWS`) for ``problem``; speed capped at ``cap``."""
-    common = {
-        "p": problem.polynomials[0],
-        "variables": problem.variables,
-        "obstacles": problem.obstacles,
-        "speed": requested_speed(problem, cap),
-        "direction": patrol_direction(problem),
-    }
-    if name == "gvf":
-        return GuidingVectorField(**common, alpha=None, name="gvf")
-    if name == "gvf-cbf":
-        levels = buffer_levels(problem.obstacles, problem.scenario.control.safety_buffer)
-        return GuidingVectorField(**common, levels=levels, name="gvf-cbf")
-    if name == "potential":
-        return PotentialField(**common)
-    raise InputError(f"unknown law {name!r} (choose from {', '.join(LAWS)})")
+    """The registered baseline ``name`` for ``problem``; speed capped at ``cap``."""
+    entry = LAWS.entry(name)
+    if entry.builder is None:
+        raise InputError(f"law {PAPER_LAW!r} is the paper's own chain, not a baseline")
+    setting = LawSetting(
+        problem=problem,
+        speed=requested_speed(problem, cap),
+        direction=patrol_direction(problem),
+        cap=cap,
+    )
+    return entry.builder(setting)
+
+
+class _Common(TypedDict):
+    p: sp.Expr
+    variables: Sequence[sp.Symbol]
+    obstacles: Sequence[Ellipse]
+    speed: float
+    direction: int
+
+
+def _common(setting: LawSetting) -> _Common:
+    problem = setting.problem
+    return _Common(
+        p=problem.polynomials[0],
+        variables=problem.variables,
+        obstacles=problem.obstacles,
+        speed=setting.speed,
+        direction=setting.direction,
+    )
+
+
+@LAWS.add("gvf", description="the guiding vector field alone (no obstacle handling)")
+def _gvf(setting: LawSetting) -> VirtualLaw:
+    return GuidingVectorField(**_common(setting), alpha=None, name="gvf")
+
+
+@LAWS.add("gvf-cbf", description="the guiding vector field behind the exact CBF filter")
+def _gvf_cbf(setting: LawSetting) -> VirtualLaw:
+    problem = setting.problem
+    levels = buffer_levels(problem.obstacles, problem.scenario.control.safety_buffer)
+    return GuidingVectorField(**_common(setting), levels=levels, name="gvf-cbf")
+
+
+@LAWS.add("potential", description="an artificial potential field")
+def _potential(setting: LawSetting) -> VirtualLaw:
+    return PotentialField(**_common(setting))
+
+
+BASELINE_LAWS = LAWS.baselines()
+"""The built-in baselines (the registry's :meth:`~LawRegistry.baselines` sees later ones too)."""

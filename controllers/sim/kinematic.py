@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.robots.kinematic_models import PointLift, UnicycleLift
+from controllers.scenario.law_registry import PAPER_LAW
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.filippov import HybridTrajectory, IntegratorOptions, simulate
 from controllers.sim.metrics import (
@@ -90,7 +91,7 @@ def run_kinematic(
     duration = scenario.duration_s if duration is None else float(duration)
     if options is None:
         options = IntegratorOptions(speed_limit=scenario.control.speed_limit)
-    if scenario.control.law != "paper":
+    if scenario.control.law != PAPER_LAW:
         # a baseline law (smooth): adaptive Runge-Kutta, the same metrics and files
         from controllers.scenario.laws import baseline_law
         from controllers.sim.law_runs import law_trajectory

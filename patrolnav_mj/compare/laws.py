@@ -15,10 +15,13 @@ patrols the same path, and every law is capped at the MuJoCo chain's speed.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator, Sequence
+from typing import overload
 
 from controllers.fields.baseline_laws import VirtualLaw
 from controllers.robots.law_controller import LawController
-from controllers.scenario.laws import BASELINE_LAWS
+from controllers.scenario.law_registry import LAWS as SCENARIO_LAWS
+from controllers.scenario.law_registry import PAPER_LAW
 from controllers.scenario.laws import baseline_law as scenario_baseline_law
 from controllers.scenario.laws import requested_speed as scenario_speed
 from controllers.scenario.resolved import ResolvedScenario, resolve
@@ -26,8 +29,33 @@ from controllers.support.errors import InputError
 from patrolnav_mj.mujoco.controller_setup import python_controller
 
 PAPER_LAWS = ("paper", "paper-rule14")
-LAWS = (*PAPER_LAWS, *BASELINE_LAWS)
-"""Every law name ``bench compare`` knows."""
+
+
+class _CompareLaws(Sequence[str]):
+    """:data:`PAPER_LAWS`, then every registered baseline (a live sequence)."""
+
+    def _names(self) -> tuple[str, ...]:
+        return (*PAPER_LAWS, *SCENARIO_LAWS.baselines())
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names())
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    @overload
+    def __getitem__(self, index: int) -> str: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> Sequence[str]: ...
+
+    def __getitem__(self, index: int | slice) -> str | Sequence[str]:
+        return self._names()[index]
+
+
+LAWS: Sequence[str] = _CompareLaws()
+"""Every law name ``bench compare`` knows: the paper's two rules and the registry's baselines
+(:data:`controllers.scenario.law_registry.LAWS`, a test's own law included)."""
 
 
 def speed_cap(problem: ResolvedScenario) -> float:
@@ -41,7 +69,7 @@ def requested_speed(problem: ResolvedScenario) -> float:
 
 
 def baseline_law(problem: ResolvedScenario, name: str) -> VirtualLaw:
-    """A baseline law for ``problem`` (``name`` in :data:`BASELINE_LAWS`)."""
+    """A registered baseline law for ``problem``, capped like every law."""
     return scenario_baseline_law(problem, name, speed_cap(problem))
 
 
@@ -51,9 +79,9 @@ def paper_problem(problem: ResolvedScenario, name: str) -> ResolvedScenario:
     if rule is None:
         raise InputError(f"unknown law {name!r} (choose from {', '.join(LAWS)})")
     control = problem.scenario.control
-    if control.rule == rule and control.law == "paper":
+    if control.rule == rule and control.law == PAPER_LAW:
         return problem
-    control = dataclasses.replace(control, rule=rule, law="paper")
+    control = dataclasses.replace(control, rule=rule, law=PAPER_LAW)
     resolved = resolve(dataclasses.replace(problem.scenario, control=control))
     if problem.path_samples is not None:
         resolved = resolved.with_path_samples(problem.path_samples)

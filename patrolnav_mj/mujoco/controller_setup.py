@@ -29,6 +29,7 @@ from controllers.robots.c_controller import NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
 from controllers.robots.law_controller import LawController
+from controllers.scenario.law_registry import PAPER_LAW
 from controllers.scenario.laws import baseline_law
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.outcome import PATROL_SPEED_FRACTION
@@ -335,7 +336,7 @@ def control_decimation(problem: ResolvedScenario, model: mujoco.MjModel) -> int:
 def law_controller(problem: ResolvedScenario) -> LawController | None:
     """The scenario's baseline law (``[control] law``) on the robot chain, or ``None`` (paper)."""
     name = problem.scenario.control.law
-    if name == "paper":
+    if name == PAPER_LAW:
         return None
     paper = python_controller(problem)
     law = baseline_law(problem, name, paper.speed_cap)

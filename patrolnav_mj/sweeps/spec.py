@@ -305,7 +305,7 @@ class _Reader:
         if kind == "rule":
             return self.string(raw, key, RULES)
         if kind == "law":
-            return self.string(raw, key, LAWS)
+            return self.string(raw, key, tuple(LAWS))
         if kind == "count":
             return self.integer(raw, key, 0, MAX_OBSTACLES)
         value = self.number(raw, key)
