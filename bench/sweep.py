@@ -16,7 +16,21 @@ in-process caches (Algorithm 1, the path program, the path's samples):
   chunked C loop (the default) in 1 and 2 threads (what the GIL allows);
 * the per-scenario overhead after the first scenario: the scene build and the
   controller set-up (the library is compiled once per path, so after the first
-  scenario this is its loading and the data), and the validation apart.
+  scenario this is its loading and the data), and the validation apart;
+* **the floor** (:mod:`patrolnav_mj.sweeps.floor`): the same scenes stepped through
+  the same motions with nothing else per step (each run's logged wheel commands
+  replayed by a two-store C callback, bit for bit the rollout's trajectory), in one
+  thread per core; measured before and after the configurations, and each
+  configuration's ratio to the mean of the two. The physics-alone rows compare the
+  chunked C loop with the floor of the same thread count, alternating repetitions,
+  the median of the ratios (target >= 0.85 per thread).
+
+``python -m bench.sweep --large [--runs N] [--workers W] [--backend B]`` (not in the
+default run): a ``patrolnav sweep`` of :data:`LARGE_FAMILY` (10 000 runs of 20 s by
+default) end to end, from the spec to the summary, against the floor of its first
+:data:`LARGE_FLOOR_SAMPLE` runs on all cores (the floor's time for all the sweep's
+steps at the sample's rate; target: the sweep within 7 minutes on 2 cores, at least
+0.8 of the floor).
 
 Throughput is physics steps per second of wall time (``steps`` = simulated steps
 of every run). The machine is shared: absolute numbers are for context, the
@@ -62,6 +76,73 @@ distance = {{ uniform = [2.0, 3.5] }}
 angle_deg = {{ uniform = [0, 180] }}
 """
 """The benchmark's family: generated obstacles, starts, gains, robots and rules on one path."""
+
+LARGE_FAMILY = """
+name = "large"
+base = "paper-fig1"
+seed = 2029
+samples = {runs}
+duration_s = 20.0
+chunk_size = 50
+
+[axes]
+"start.radius" = {{ uniform = [3.5, 5.0] }}
+"start.bearing_deg" = {{ uniform = [0, 360] }}
+"start.theta_deg" = {{ uniform = [-180, 180] }}
+"control.u_p" = {{ choice = [0.5, 1.0, -1.0] }}
+"control.rule" = {{ choice = ["robust", "paper"] }}
+"robot.footprint_radius" = {{ choice = [0.12, 0.14] }}
+
+[obstacles]
+count = {{ integers = [1, 4] }}
+semi_major = {{ uniform = [0.4, 0.8] }}
+semi_minor = {{ uniform = [0.35, 0.6] }}
+distance = {{ uniform = [2.0, 3.5] }}
+angle_deg = {{ uniform = [0, 180] }}
+"""
+"""The ``--large`` sweep (issue #29): 1-4 generated obstacles, random starts and headings."""
+
+LARGE_RUNS = 10_000
+LARGE_FLOOR_SAMPLE = 128
+"""Runs of the ``--large`` sweep whose floor is measured (the first ones that simulate)."""
+
+PHYSICS_COUNT = 64
+"""Scenes of the physics-alone comparison (the first of the family)."""
+PHYSICS_REPEATS = 3
+
+
+def floor_items(problems: list[Any], scenes: list[Any], commands: list[Any]) -> list[Any]:
+    """``(model, data, commands, left, right)`` per run, ``data`` at the run's initial state."""
+    import mujoco
+
+    from patrolnav_mj.mujoco.controller_setup import set_initial_state
+
+    items = []
+    for problem, scene, wheels in zip(problems, scenes, commands, strict=True):
+        data = mujoco.MjData(scene.model)
+        set_initial_state(scene, data, problem)
+        items.append((scene.model, data, wheels, scene.left_actuator, scene.right_actuator))
+    return items
+
+
+def floor_rate(problems: list[Any], scenes: list[Any], commands: list[Any], workers: int) -> float:
+    """The floor's physics steps/s (wall) over these runs on ``workers`` threads."""
+    from patrolnav_mj.sweeps import floor
+
+    items = floor_items(problems, scenes, commands)
+    begin = time.perf_counter()
+    steps = floor.replay_all(items, workers)
+    return steps / (time.perf_counter() - begin)
+
+
+def logged_commands(problems: list[Any], scenes: list[Any]) -> list[Any]:
+    """Each run's ``(K, 2)`` wheel commands (one chunked rollout each): what the floor replays."""
+    from patrolnav_mj.mujoco.rollout import rollout
+
+    return [
+        rollout(problem, scene=scene).wheel_commands[:-1]
+        for problem, scene in zip(problems, scenes, strict=True)
+    ]
 
 
 def clear_memory_caches() -> None:
@@ -143,7 +224,7 @@ def run(quick: bool) -> str:
     from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.mujoco.scene import build_scene
     from patrolnav_mj.scenarios.validation import validated_problem
-    from patrolnav_mj.sweeps.engine import run_local
+    from patrolnav_mj.sweeps.engine import default_workers, run_local
     from patrolnav_mj.sweeps.lean_scene import lean_scene
     from patrolnav_mj.sweeps.ray_engine import ray_available, run_ray
 
@@ -152,7 +233,13 @@ def run(quick: bool) -> str:
     plan, problems = _family(count, duration)
     scenes = [run.scenario for run in plan.runs]
     step_library()  # built once per machine, outside the timings
+    cores = default_workers()
+    # the floor: the same runs' motions replayed, one thread per core (before and after)
+    built = [lean_scene(problem) for problem in problems]
+    commands = logged_commands(problems, built)
+    floors = [floor_rate(problems, built, commands, cores)]
     rows: list[tuple[str, ...]] = []
+    rates_in_order: list[tuple[str, float, float]] = []
     today_rate: list[float] = []
 
     def steps_of(row: dict[str, Any]) -> int:
@@ -160,8 +247,9 @@ def run(quick: bool) -> str:
 
     def record(label: str, seconds: float, steps: int) -> float:
         rate = steps / seconds
-        base = today_rate[0] if today_rate else rate
-        rows.append((label, f"{rate:,.0f}", f"{seconds:.1f}", f"{rate / base:.2f}"))
+        if not today_rate:
+            today_rate.append(rate)
+        rates_in_order.append((label, rate, seconds))
         return rate
 
     def today() -> int:
@@ -172,7 +260,7 @@ def run(quick: bool) -> str:
         return total
 
     seconds, steps = _timed(today)
-    today_rate.append(record("today: validate + rollout, one after the other", seconds, steps))
+    record("today: validate + rollout, one after the other", seconds, steps)
 
     def engine(workers: int, backend: str, which: Any = plan) -> Callable[[], int]:
         def go() -> int:
@@ -230,27 +318,59 @@ def run(quick: bool) -> str:
             ray.shutdown()
         rates[warm_label] = record(warm_label, seconds, steps)
 
+    floors.append(floor_rate(problems, built, commands, cores))
+    floor_all = statistics.mean(floors)
+    for label, rate, seconds in rates_in_order:
+        rows.append(
+            (
+                label,
+                f"{rate:,.0f}",
+                f"{seconds:.1f}",
+                f"{rate / today_rate[0]:.2f}",
+                f"{rate / floor_all:.2f}",
+            )
+        )
+
     # physics alone: validated problems, built scenes, compiled controllers (warm cache)
-    built = [lean_scene(problem) for problem in problems]
     for problem in problems:
         native_controller(python_controller(problem))
     physics_rows: list[tuple[str, ...]] = []
     physics: dict[str, float] = {}
-    loops = (("rollout, step-by-step loop", "python"), ("rollout, chunked C loop", "auto"))
-    for name, loop in loops:
+    some = slice(0, min(PHYSICS_COUNT, len(problems)))
+    sub_problems, sub_scenes, sub_commands = problems[some], built[some], commands[some]
+
+    def rollouts(workers: int, loop: str) -> float:
+        def simulate(index: int) -> int:
+            return len(rollout(sub_problems[index], scene=sub_scenes[index], loop=loop).t) - 1
+
+        begin = time.perf_counter()
+        with ThreadPoolExecutor(workers) as pool:
+            steps = sum(pool.map(simulate, range(len(sub_problems))))
+        return steps / (time.perf_counter() - begin)
+
+    per_thread: dict[int, float] = {}
+    for workers in (1, 2):
+        floor_rates, chunked_rates = [], []
+        for _ in range(1 if quick else PHYSICS_REPEATS):  # alternating, the median ratio
+            floor_rates.append(floor_rate(sub_problems, sub_scenes, sub_commands, workers))
+            chunked_rates.append(rollouts(workers, "auto"))
+        per_thread[workers] = statistics.median(
+            c / f for c, f in zip(chunked_rates, floor_rates, strict=True)
+        )
+        physics[f"floor x{workers}"] = statistics.median(floor_rates)
+        physics[f"auto x{workers}"] = statistics.median(chunked_rates)
+        physics[f"python x{workers}"] = rollouts(workers, "python")
+    for name, key in (
+        ("floor: the same motions replayed, nothing else per step", "floor"),
+        ("rollout, chunked C loop", "auto"),
+        ("rollout, step-by-step loop", "python"),
+    ):
         for workers in (1, 2):
-
-            def simulate(index: int, loop: str = loop) -> int:
-                return len(rollout(problems[index], scene=built[index], loop=loop).t) - 1
-
-            begin = time.perf_counter()
-            with ThreadPoolExecutor(workers) as pool:
-                steps = sum(pool.map(simulate, range(len(problems))))
-            seconds = time.perf_counter() - begin
-            physics[f"{loop} x{workers}"] = steps / seconds
-            physics_rows.append(
-                (f"{name}, {workers} thread(s)", f"{steps / seconds:,.0f}", f"{seconds:.1f}")
-            )
+            rate = physics[f"{key} x{workers}"]
+            ratio = rate / physics[f"floor x{workers}"]
+            if key == "auto":
+                ratio = per_thread[workers]
+            physics_rows.append((f"{name}, {workers} thread(s)", f"{rate:,.0f}", f"{ratio:.2f}"))
     # the share of rollout's time spent inside mj_step(nstep), where the GIL is free
     stepping = [0.0]
     original = mujoco.mj_step
@@ -300,8 +420,12 @@ def run(quick: bool) -> str:
 
     lines = [
         f"Sweep of {len(scenes)} different MuJoCo scenarios on one path, {duration:g} s each "
-        "(physics steps/s of wall time; ratio to today's loop; fresh controller cache each)",
-        table(rows, ("configuration", "steps/s", "wall s", "ratio")),
+        "(physics steps/s of wall time; ratio to today's loop and to the floor; fresh "
+        "controller cache each)",
+        table(rows, ("configuration", "steps/s", "wall s", "ratio", "/ floor")),
+        f"floor: the same {len(scenes)} runs' motions replayed on {cores} core(s), nothing "
+        f"else per step: {floor_all:,.0f} steps/s (before {floors[0]:,.0f}, after "
+        f"{floors[1]:,.0f})",
     ]
     if ray_label in rates:
         for label, name in ((ray_label, "its start included"), (warm_label, "started before")):
@@ -312,8 +436,10 @@ def run(quick: bool) -> str:
             )
     lines += [
         "",
-        "Physics alone (validated, scenes built, controllers compiled): threads and the GIL",
-        table(physics_rows, ("configuration", "steps/s", "wall s")),
+        f"Physics alone on the first {len(sub_problems)} scenes (validated, scenes built, "
+        "controllers compiled): ratio to the floor of the same thread count (chunked loop: "
+        f"the median of {1 if quick else PHYSICS_REPEATS} alternating repetitions)",
+        table(physics_rows, ("configuration", "steps/s", "/ floor")),
         f"2 threads / 1 thread: step-by-step loop "
         f"{physics['python x2'] / physics['python x1']:.2f}, chunked C loop "
         f"{physics['auto x2'] / physics['auto x1']:.2f}; the chunked loop spends "
@@ -336,3 +462,94 @@ def run(quick: bool) -> str:
 
 def _ms(value: float) -> str:
     return f"{value:.1f}"
+
+
+def run_large(runs: int = LARGE_RUNS, workers: int | None = None, backend: str = "auto") -> str:
+    """``patrolnav sweep`` of :data:`LARGE_FAMILY` end to end, against the floor of its runs.
+
+    The sweep runs as the command does (:func:`patrolnav_mj.sweeps.sweep.run_sweep`: spec,
+    placement probe, workers expanding their chunks, Parquet parts, summary), from a
+    fresh controller cache. Then the floor of its first :data:`LARGE_FLOOR_SAMPLE` runs
+    that simulate is measured on ``workers`` threads; the floor's time for the sweep is
+    its steps at that rate.
+    """
+    from patrolnav_mj.scenarios.validation import validated_problem
+    from patrolnav_mj.sweeps.engine import default_workers
+    from patrolnav_mj.sweeps.expand import expand
+    from patrolnav_mj.sweeps.lean_scene import lean_scene
+    from patrolnav_mj.sweeps.spec import parse_spec
+    from patrolnav_mj.sweeps.sweep import run_sweep
+    from patrolnav_mj.sweeps.table import read_rows
+
+    workers = default_workers() if workers is None else workers
+    text = LARGE_FAMILY.format(runs=runs)
+    with tempfile.TemporaryDirectory(prefix="patrolnav-large-") as folder, fresh_cache():
+        spec_path = os.path.join(folder, "large.toml")
+        with open(spec_path, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        begin = time.perf_counter()
+        report = run_sweep(
+            spec_path, os.path.join(folder, "out"), workers=workers, backend=backend, progress=False
+        )
+        wall = time.perf_counter() - begin
+        rows = read_rows(report.folder).to_pylist()
+    steps = sum(round(float(row.get("duration_s") or 0.0) / 0.002) for row in rows)
+    simulated = [row for row in rows if row.get("duration_s")]
+    # the floor of the first runs that simulate, on the same number of cores
+    plan = expand(parse_spec(text))
+    problems, scenes = [], []
+    for row in simulated[:LARGE_FLOOR_SAMPLE]:
+        scenario = plan.run(int(row["run_index"])).scenario
+        assert scenario is not None
+        problem = validated_problem(scenario, source=scenario.name)
+        problems.append(problem)
+        scenes.append(lean_scene(problem))
+    commands = logged_commands(problems, scenes)
+    floor = floor_rate(problems, scenes, commands, workers)
+    floor_s = steps / floor
+    lines = [
+        f"patrolnav sweep of {runs} runs x 20 s end to end ({report.summary.get('runs', runs)} "
+        f"rows, {len(simulated)} simulated, {steps:,} physics steps; {workers} workers, "
+        f"backend {backend})",
+        table(
+            [
+                (
+                    "sweep, end to end",
+                    f"{steps / wall:,.0f}",
+                    f"{wall:.0f}",
+                    f"{floor_s / wall:.2f}",
+                ),
+                (
+                    f"floor of its first {len(problems)} simulated runs, {workers} thread(s)",
+                    f"{floor:,.0f}",
+                    f"{floor_s:.0f}",
+                    "1.00",
+                ),
+            ],
+            ("configuration", "steps/s", "wall s (floor: for all steps)", "/ floor"),
+        ),
+        f"runs/s {len(rows) / wall:.1f}; target: under 420 s and at least 0.8 of the floor",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m bench.sweep [--quick] [--large [--runs N] [--workers W] [--backend B]]``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m bench.sweep", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="tiny sizes")
+    parser.add_argument("--large", action="store_true", help="the 10 000-run sweep end to end")
+    parser.add_argument("--runs", type=int, default=LARGE_RUNS, help="--large: runs")
+    parser.add_argument("--workers", type=int, default=None, help="--large: workers")
+    parser.add_argument("--backend", default="auto", help="--large: the sweep's backend")
+    args = parser.parse_args(argv)
+    if args.large:
+        print(run_large(args.runs, args.workers, args.backend))
+    else:
+        print(run(args.quick))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

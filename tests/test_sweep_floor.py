@@ -82,3 +82,17 @@ def test_the_callback_is_put_back(runs):
     with floor.installed():
         assert mujoco.get_mjcb_control() is not None
     assert mujoco.get_mjcb_control() == before
+
+
+@pytest.mark.slow
+def test_the_large_bench_reports_its_ratio_to_the_floor():
+    """``python -m bench.sweep --large`` (here 4 runs): the sweep end to end against its floor."""
+    from bench.sweep import run_large
+
+    if not floor.available():
+        pytest.skip("no C compiler")
+    text = run_large(runs=4, workers=1, backend="threads")
+    assert "sweep, end to end" in text and "floor of its first" in text
+    line = next(line for line in text.splitlines() if line.startswith("sweep, end to end"))
+    ratio = float(line.split()[-1])
+    assert 0.0 < ratio < 1.5
