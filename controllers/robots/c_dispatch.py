@@ -9,8 +9,9 @@ stepped it calls ``step(context)`` (``controllers.robots.c_controller``'s
 calls it), and for any other ``MjData`` it does nothing. The table holds
 ``DISPATCH_SLOTS`` rollouts at once.
 
-The library is compiled once (:func:`controllers.robots.c_build.compile_library`,
-the private cache) and loaded with ``ctypes``. Installing it as MuJoCo's
+The C is ``csrc/dispatch.c`` (package data). The library is compiled once
+(:func:`controllers.robots.c_build.compile_library`, the private cache) and loaded
+with ``ctypes``. Installing it as MuJoCo's
 callback is the caller's job (:mod:`patrolnav_mj.mujoco.rollout`): this module never
 imports mujoco.
 """
@@ -21,61 +22,15 @@ import ctypes
 import threading
 
 from controllers.robots.c_build import compile_library
+from controllers.robots.c_layout import source_text
 
 DISPATCH_SLOTS = 4096
 """How many rollouts can be registered at the same time."""
 
-_SOURCE = r"""
-#include <pthread.h>
-#include <stddef.h>
 
-#define SLOTS @SLOTS@
-typedef void (*step_fn)(void *);
-static struct { const void *data; step_fn step; void *context; } slots[SLOTS];
-static long high = 0;  /* slots[high..] are all free */
-static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
-
-int dispatch_register(const void *data, void *step, void *context) {
-  int result = -1;
-  pthread_mutex_lock(&lock);
-  for (long i = 0; i < SLOTS; i++) {
-    if (slots[i].data == NULL || slots[i].data == data) {
-      slots[i].data = data; slots[i].step = (step_fn)step; slots[i].context = context;
-      if (i >= high) high = i + 1;
-      result = 0;
-      break;
-    }
-  }
-  pthread_mutex_unlock(&lock);
-  return result;
-}
-
-void dispatch_unregister(const void *data) {
-  pthread_mutex_lock(&lock);
-  for (long i = 0; i < high; i++)
-    if (slots[i].data == data) { slots[i].data = NULL; slots[i].step = NULL; }
-  while (high > 0 && slots[high - 1].data == NULL) high--;
-  pthread_mutex_unlock(&lock);
-}
-
-long dispatch_registered(void) {
-  long count = 0;
-  pthread_mutex_lock(&lock);
-  for (long i = 0; i < high; i++) count += slots[i].data != NULL;
-  pthread_mutex_unlock(&lock);
-  return count;
-}
-
-void dispatch_callback(const void *model, void *data) {
-  (void)model;
-  step_fn step = NULL; void *context = NULL;
-  pthread_mutex_lock(&lock);
-  for (long i = 0; i < high; i++)
-    if (slots[i].data == data) { step = slots[i].step; context = slots[i].context; break; }
-  pthread_mutex_unlock(&lock);
-  if (step != NULL) step(context);
-}
-""".replace("@SLOTS@", str(DISPATCH_SLOTS))
+def dispatch_source() -> str:
+    """The dispatcher's translation unit: ``SLOTS``, then ``csrc/dispatch.c``."""
+    return f"#define SLOTS {DISPATCH_SLOTS}\n" + source_text("dispatch.c")
 
 
 class Dispatcher:
@@ -117,6 +72,6 @@ def dispatcher() -> Dispatcher | None:
     """The process's dispatcher (compiled on first use), or ``None`` without a C compiler."""
     with _LOCK:
         if not _DISPATCHER:
-            path = compile_library(_SOURCE)
+            path = compile_library(dispatch_source())
             _DISPATCHER.append(None if path is None else Dispatcher(ctypes.CDLL(str(path))))
         return _DISPATCHER[0]

@@ -1,0 +1,134 @@
+"""The one layout the Python chain and its C twin share: printed, never restated by hand.
+
+The C sources of the compiled controller live in real files
+(``controllers/robots/csrc/*.c``, shipped as package data) and name every index they
+read through ``patrol_layout.h``, which :func:`layout_header` prints from the Python
+definitions:
+
+* ``CHAIN_PARAMETERS`` (below): the chain's parameters, ``enum { CAP, ..., NPARAM }``;
+* :class:`~controllers.fields.switching_law.Out`: the field's outputs,
+  ``enum { F0X, ..., NFIELD }``;
+* :data:`~controllers.fields.path_program.PATH_OUTPUTS`: the path program's outputs,
+  ``enum { PATH_FX, ..., NPATH }``;
+* :data:`~controllers.fields.field_composition.FIELD_HEADER` and
+  :data:`~controllers.fields.field_composition.OBSTACLE_DATA`: the field's data,
+  ``enum { FU_P, ..., FHEAD }`` and ``enum { O_MX, ..., NOBSTACLE }``;
+* :data:`~controllers.robots.braking_governor.ELLIPSE_GEOMETRY`: the governor's rows
+  (``NGEOMETRY``);
+* ``LOG_COLUMNS``, ``COMMAND_OUTPUTS``, ``CONTROLLER_STATE`` (below): the rollout log's
+  row, one command's outputs and the controller's state (``LOG_X``, ``CMD_LEFT``,
+  ``STATE_BRANCH`` ...);
+* the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``BRAKE_DISTANCE_M``,
+  ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``).
+
+A C source that reads a name the Python definitions no longer have does not compile
+(tested, with ``-Wall -Wextra -Werror``). ``python -m controllers.robots.c_layout``
+prints the header (to compile a source file on its own: ``cc -include`` it).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+
+from controllers.fields.field_composition import FIELD_HEADER, OBSTACLE_DATA
+from controllers.fields.path_program import PATH_OUTPUTS
+from controllers.fields.switching_law import (
+    BRAKE_DISTANCE_M,
+    MIN_SPEED_FRACTION,
+    NORMAL_RATE,
+    Out,
+)
+from controllers.robots.braking_governor import BISECTION_STEPS, ELLIPSE_GEOMETRY, SCALE_STEPS
+
+CHAIN_PARAMETERS = (
+    "CAP",
+    "GAIN",
+    "BAND",
+    "HYST",
+    "OFFSET",
+    "RADIUS",
+    "HALF_TRACK",
+    "WMAX",
+    "SWITCHING",
+    "SAFETY",
+    "LEVEL",
+    "KAPPA",
+    "COMMIT",
+    "GOVERNOR",
+    "ALPHA",
+    "YAW_MAX",
+    "LATERAL_MAX",
+    "WHEEL_TOP",
+    "PERIOD",
+    "SERVO_ERROR",
+    "SPEED_ERROR",
+    "ERROR_DISTANCE",
+    "HEADING_DRIFT",
+    "TAIL",
+)
+"""The chain's own parameters, in order; the field's data follows them, then (with the
+braking governor) one :data:`~controllers.robots.braking_governor.ELLIPSE_GEOMETRY` row
+per obstacle."""
+
+NPARAM_CHAIN = len(CHAIN_PARAMETERS)
+"""Index of the field's data in the controller's parameters (``NPARAM`` of the C)."""
+
+LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
+"""Columns of the trajectory log the control step fills (one row per physics step)."""
+
+COMMAND_OUTPUTS = ("left", "right", "sigma", "braking")
+"""What one command returns (``patrol_command``'s ``out``): the wheel commands (rad/s), the
+branch ``sigma`` and whether the governor braked (1 or 0)."""
+
+CONTROLLER_STATE = ("branch", "committed", "left", "right")
+"""The controller's state between commands: the branch in force, whether the robust rule
+committed to it, the governor's last wheel commands (rad/s)."""
+
+SOURCES = ("field_composition.c", "patrol_chain.c", "dispatch.c")
+"""The C files (``controllers/robots/csrc``): the controller's two, in the order of its
+translation unit (after the path), and the control-callback dispatcher's."""
+
+
+def _enum(names: list[str], count: str) -> str:
+    return "enum { " + ", ".join([*names, count]) + " };"
+
+
+def layout_header(
+    parameters: tuple[str, ...] = CHAIN_PARAMETERS,
+    log_columns: tuple[str, ...] = LOG_COLUMNS,
+) -> str:
+    """The text of ``patrol_layout.h`` (the arguments: only for the tests' mismatches)."""
+    lines = [
+        "/* patrol_layout.h: printed by controllers.robots.c_layout; do not edit */",
+        "#ifndef PATROL_LAYOUT_H",
+        "#define PATROL_LAYOUT_H",
+        _enum(list(parameters), "NPARAM"),
+        _enum([name.name for name in Out], "NFIELD"),
+        _enum([f"PATH_{name.upper()}" for name in PATH_OUTPUTS], "NPATH"),
+        _enum([f"F{name.upper()}" for name in FIELD_HEADER], "FHEAD"),
+        _enum([f"O_{name.upper()}" for name in OBSTACLE_DATA], "NOBSTACLE"),
+        _enum([f"LOG_{name.upper()}" for name in log_columns], "NLOG"),
+        _enum([f"CMD_{name.upper()}" for name in COMMAND_OUTPUTS], "NCMD"),
+        _enum([f"STATE_{name.upper()}" for name in CONTROLLER_STATE], "NSTATE"),
+        f"#define NHEADER {len(FIELD_HEADER)}",
+        f"#define NROW {len(OBSTACLE_DATA)}",
+        f"#define NGEOMETRY {len(ELLIPSE_GEOMETRY)}",
+        f"#define BISECTION_STEPS {BISECTION_STEPS}",
+        f"#define SCALE_STEPS {SCALE_STEPS}",
+        f"#define BRAKE_DISTANCE_M {BRAKE_DISTANCE_M!r}",
+        f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}",
+        f"#define NORMAL_RATE {NORMAL_RATE!r}",
+        "#endif",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def source_text(name: str) -> str:
+    """The text of one of :data:`SOURCES` (package data)."""
+    if name not in SOURCES:
+        raise ValueError(f"no C source {name!r} (the sources: {', '.join(SOURCES)})")
+    return resources.files("controllers.robots").joinpath("csrc", name).read_text()
+
+
+if __name__ == "__main__":
+    print(layout_header(), end="")

@@ -1,0 +1,340 @@
+/* The paper's controller chain (controllers.robots.differential_drive and
+   controllers.robots.braking_governor), line for line the Python one: the sampled
+   sliding, hysteresis, speed cap, safety filter, point-offset feedback linearization,
+   wheel saturation and the braking governor; the rollout's context and control step.
+   `field` (field_composition.c) comes before this file in the translation unit. */
+#include <math.h>
+#ifndef PATROL_LAYOUT_H
+#include "patrol_layout.h" /* printed by controllers.robots.c_layout */
+#endif
+#ifndef PATROL_FIELD
+static void field(const double *fp, double x, double y, double *out);
+#endif
+/* the chain of controllers.robots.differential_drive, in the same order of operations */
+
+/* sqrt(x^2 + y^2): as controllers.fields.switching_law.length (math.hypot is not libm's hypot) */
+static double norm2d(double x, double y) { return sqrt(x * x + y * y); }
+
+static void capped(double *ux, double *uy, double cap) {
+  double speed = norm2d(*ux, *uy);
+  if (speed > cap) { *ux = *ux * cap / speed; *uy = *uy * cap / speed; }
+}
+
+/* controllers.fields.switching_law.safety_excess */
+static double safety_excess(double ux, double uy, double dbx, double dby, double allowed) {
+  return dbx * ux + dby * uy - allowed * norm2d(ux, uy);
+}
+
+/* controllers.fields.switching_law.filtered */
+static void filtered(double *ux, double *uy, double dbx, double dby, double allowed) {
+  double excess = dbx * *ux + dby * *uy - allowed * norm2d(*ux, *uy);
+  if (excess <= 0) return;
+  double norm2 = dbx * dbx + dby * dby;
+  if (norm2 == 0) return;
+  double scale = excess / norm2;
+  *ux = *ux - scale * dbx; *uy = *uy - scale * dby;
+}
+
+/* controllers.fields.switching_law.normal_limited */
+static void normal_limited(double *ux, double *uy, double p, double dpx, double dpy) {
+  double norm2 = dpx * dpx + dpy * dpy;
+  if (norm2 == 0) return;
+  double norm = sqrt(norm2);
+  double normal = (*ux * dpx + *uy * dpy) / norm;
+  double limit = NORMAL_RATE * fabs(p) / norm;
+  if (fabs(normal) <= limit) return;
+  double excess = (normal - copysign(limit, normal)) / norm;
+  *ux = *ux - excess * dpx; *uy = *uy - excess * dpy;
+}
+
+/* controllers.fields.switching_law.braking_cap */
+static double braking_cap(double cap, double shield, double dbx, double dby, double level,
+                          double ux, double uy) {
+  double norm = norm2d(dbx, dby), speed = norm2d(ux, uy);
+  if (norm == 0 || speed == 0 || !isfinite(level)) return cap;
+  double heading_in = fmax(0.0, (dbx * ux + dby * uy) / (norm * speed));
+  double distance = shield > 0 ? shield * (1.0 - shield / level) / norm : 0.0;
+  double closeness = 1.0 - fmin(1.0, fmax(0.0, distance / BRAKE_DISTANCE_M));
+  return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness);
+}
+
+/* controllers.fields.switching_law.guarded: filter the nominal command, brake from it */
+static void guarded(double *ux, double *uy, double *cap, double shield, double dbx, double dby,
+                    double allowed, double level) {
+  double nux = *ux, nuy = *uy;
+  filtered(ux, uy, dbx, dby, allowed);
+  *cap = braking_cap(*cap, shield, dbx, dby, level, nux, nuy);
+}
+
+/* controllers.robots.braking_governor.ellipse_distance: distance and unit normal */
+static double ellipse_distance(double x, double y, const double *geo, double *nx, double *ny) {
+  double mx = geo[0], my = geo[1], c = geo[2], s = geo[3], a = geo[4], b = geo[5];
+  double dx = x - mx, dy = y - my;
+  double u = c * dx + s * dy, v = -s * dx + c * dy;
+  double y0 = fabs(u), y1 = fabs(v);
+  double z0 = y0 / a, z1 = y1 / b;
+  double g = z0 * z0 + z1 * z1 - 1.0;
+  double x0, x1;
+  if (g <= 0.0) {
+    double gu = u / (a * a), gv = v / (b * b);
+    double norm = sqrt(gu * gu + gv * gv);
+    if (norm == 0.0) { *nx = 1.0; *ny = 0.0; return 0.0; }
+    *nx = (c * gu - s * gv) / norm; *ny = (s * gu + c * gv) / norm;
+    return 0.0;
+  }
+  if (y1 == 0.0) { x0 = a; x1 = 0.0; }
+  else if (y0 == 0.0) { x0 = 0.0; x1 = b; }
+  else {
+    double r0 = (a / b) * (a / b);
+    double n0 = r0 * z0;
+    double s0 = z1 - 1.0;
+    double s1 = sqrt(n0 * n0 + z1 * z1) - 1.0;
+    double root = s0;
+    for (int i = 0; i < BISECTION_STEPS; i++) {
+      root = 0.5 * (s0 + s1);
+      if (root == s0 || root == s1) break;
+      double ratio0 = n0 / (root + r0), ratio1 = z1 / (root + 1.0);
+      double value = ratio0 * ratio0 + ratio1 * ratio1 - 1.0;
+      if (value > 0.0) s0 = root;
+      else if (value < 0.0) s1 = root;
+      else break;
+    }
+    x0 = r0 * y0 / (root + r0);
+    x1 = y1 / (root + 1.0);
+  }
+  double ex = copysign(y0 - x0, u), ey = copysign(y1 - x1, v);
+  double distance = sqrt(ex * ex + ey * ey);
+  *nx = (c * ex - s * ey) / distance; *ny = (s * ex + c * ey) / distance;
+  return distance;
+}
+
+/* controllers.robots.braking_governor.ellipse_lower_bound */
+static double ellipse_lower_bound(double x, double y, const double *geo) {
+  double dx = x - geo[0], dy = y - geo[1];
+  double z0 = (geo[2] * dx + geo[3] * dy) / geo[4];
+  double z1 = (-geo[3] * dx + geo[2] * dy) / geo[5];
+  return geo[5] * (sqrt(z0 * z0 + z1 * z1) - 1.0);
+}
+
+/* controllers.robots.braking_governor.BrakingGovernor.certified */
+static int certified(const double *prm, const double *geo, long count, double x, double y,
+                     double theta, const double *wheels, double cl, double cr,
+                     const double *bounds, double *exact, int *known) {
+  double r = prm[RADIUS], half = prm[HALF_TRACK];
+  double ratio = prm[OFFSET] * r / (2.0 * half);
+  double turning = r / (2.0 * half);
+  double es = prm[SERVO_ERROR];
+  double forward = 0.5 * r * (cl + cr);
+  double lateral = ratio * (cr - cl);
+  double norm = sqrt(forward * forward + lateral * lateral);
+  double fw = 0.5 * r * (wheels[0] + wheels[1]);
+  double lw = ratio * (wheels[1] - wheels[0]);
+  double measured = sqrt(fw * fw + lw * lw);
+  double yaw = fabs(turning * (cr - cl));
+  double yaw_now = fmax(yaw, fabs(turning * (wheels[1] - wheels[0])));
+  double largest = fmax(fabs(cl), fabs(cr));
+  double step = prm[ALPHA] * prm[PERIOD];
+  double n = 0.0, braking = 0.0;
+  if (largest > 0.0) {
+    double q = step / largest;
+    n = ceil(largest / step) - 1.0;
+    braking = n - q * n * (n + 1.0) * 0.5;
+  }
+  double travel = prm[PERIOD] * (fmax(measured, norm) + norm * braking);
+  double error = fmin(prm[PERIOD] * prm[SPEED_ERROR] * (n + 2.0), prm[ERROR_DISTANCE]) + prm[TAIL];
+  double reach = travel + error;
+  double spread = 1.0;
+  if (norm > 0.0) {
+    double gap = sqrt((fw - forward) * (fw - forward) + (lw - lateral) * (lw - lateral));
+    double duration = prm[PERIOD] * (n + 2.0) + es / prm[ALPHA];
+    double drift = fmin((r * es / half) * duration, prm[HEADING_DRIFT]);
+    double turn = prm[PERIOD] * (yaw_now + yaw * braking) + drift;
+    spread = (gap + prm[SPEED_ERROR]) / norm + turn;
+  }
+  double c = cos(theta), s = sin(theta);
+  double vx = forward * c - lateral * s, vy = forward * s + lateral * c;
+  for (long i = 0; i < count; i++) {
+    const double *g = geo + NGEOMETRY * i;
+    if (bounds[i] > reach) continue;
+    if (!known[i]) {
+      exact[3 * i] = ellipse_distance(x, y, g, &exact[3 * i + 1], &exact[3 * i + 2]);
+      known[i] = 1;
+    }
+    double distance = exact[3 * i], nx = exact[3 * i + 1], ny = exact[3 * i + 2];
+    double closing = 1.0;
+    if (spread < 1.0) closing = fmin(1.0, fmax(0.0, -(nx * vx + ny * vy) / norm) + spread);
+    if (distance <= travel * closing + error) return 0;
+  }
+  return 1;
+}
+
+/* controllers.robots.braking_governor.BrakingGovernor.command: *braking = 1 or 0 */
+static void governed(const double *prm, double x, double y, double theta, const double *wheels,
+                     const double *previous, double *left, double *right, double *braking) {
+  long count = (long)prm[NPARAM + NHEADER - 1];
+  const double *geo = prm + NPARAM + NHEADER + NROW * count;
+  double l = *left, rr = *right;
+  double top = fmax(fabs(l), fabs(rr));
+  if (top > prm[WHEEL_TOP]) {
+    double scale = prm[WHEEL_TOP] / top;
+    l = l * scale; rr = rr * scale;
+  }
+  double yaw = prm[RADIUS] * (rr - l) / (2.0 * prm[HALF_TRACK]);
+  if (fabs(yaw) > prm[YAW_MAX]) {
+    double scale = prm[YAW_MAX] / fabs(yaw);
+    l = l * scale; rr = rr * scale; yaw = yaw * scale;
+  }
+  double lateral = fabs(0.5 * prm[RADIUS] * (l + rr) * yaw);
+  if (lateral > prm[LATERAL_MAX]) {
+    double scale = sqrt(prm[LATERAL_MAX] / lateral);
+    l = l * scale; rr = rr * scale;
+  }
+  /* the distances depend on P alone: computed once a step, the exact ones when needed */
+  long slots = count > 0 ? count : 1;
+  double bounds[slots], exact[3 * slots];
+  int known[slots];
+  for (long i = 0; i < count; i++) {
+    bounds[i] = ellipse_lower_bound(x, y, geo + NGEOMETRY * i);
+    known[i] = 0;
+  }
+  for (int k = 0; k < SCALE_STEPS + 1; k++) {
+    if (certified(prm, geo, count, x, y, theta, wheels, l, rr, bounds, exact, known)) {
+      *left = l; *right = rr; *braking = 0.0;
+      return;
+    }
+    l = 0.5 * l; rr = 0.5 * rr;
+  }
+  double largest = fmax(fabs(previous[0]), fabs(previous[1]));
+  double step = prm[ALPHA] * prm[PERIOD];
+  if (largest <= step) { *left = 0.0; *right = 0.0; }
+  else {
+    double scale = 1.0 - step / largest;
+    *left = previous[0] * scale; *right = previous[1] * scale;
+  }
+  *braking = 1.0;
+}
+
+/* state[STATE_BRANCH]: the branch in force (0: none yet / sliding); state[STATE_COMMITTED]:
+   committed (robust rule); state[STATE_LEFT], state[STATE_RIGHT]: the governor's last
+   wheel commands;
+   wheels: the measured wheel speeds (the governor's input); out: left, right, sigma, braking */
+void patrol_command(const double *prm, double x, double y, double theta,
+                    double *state, const double *wheels, double *out) {
+  double v[NFIELD];
+  field(prm + NPARAM, x, y, v);
+  double F0x = v[F0X], F0y = v[F0Y], Kx = v[KX], Ky = v[KY], phi = v[PHI];
+  normal_limited(&F0x, &F0y, v[P], v[DP_X], v[DP_Y]);
+  double dpx = v[DPHI_X], dpy = v[DPHI_Y];
+  double cap = prm[CAP], ux, uy, sigma;
+  int safety = prm[SAFETY] != 0.0;
+  double allowed = 0.0, dbx = 0.0, dby = 0.0;
+  if (safety) {
+    allowed = prm[KAPPA] * (prm[LEVEL] - v[SHIELD]);
+    dbx = v[DSHIELD_X]; dby = v[DSHIELD_Y];
+  }
+  if (prm[SWITCHING] == 0.0) {
+    ux = F0x + Kx; uy = F0y + Ky;
+    if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+    capped(&ux, &uy, cap); sigma = 1.0;
+  } else {
+    double nF0 = dpx * F0x + dpy * F0y;
+    double nK = dpx * Kx + dpy * Ky;
+    double g2 = dpx * dpx + dpy * dpy;
+    int slid = 0;
+    if (state[STATE_COMMITTED] == 0.0 && nK > 0 && nF0 + nK > 0 && 0 > nF0 - nK
+        && phi * phi < prm[BAND] * prm[BAND] * g2) {
+      sigma = -nF0 / nK;
+      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      if (!safety || safety_excess(ux, uy, dbx, dby, allowed) < 0) {
+        capped(&ux, &uy, cap);
+        double pull = prm[GAIN] * phi / g2;
+        ux = ux - pull * dpx; uy = uy - pull * dpy;
+        if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+        capped(&ux, &uy, cap);
+        state[STATE_BRANCH] = 0.0;
+        slid = 1;
+      } else {
+        state[STATE_BRANCH] = prm[COMMIT]; state[STATE_COMMITTED] = 1.0;
+      }
+    }
+    if (!slid) {
+      double rule = phi <= 0 ? 1.0 : -1.0;
+      int clear = phi * phi > prm[HYST] * prm[HYST] * g2;
+      if (state[STATE_COMMITTED] != 0.0) {
+        if (rule == state[STATE_BRANCH] && clear) state[STATE_COMMITTED] = 0.0;
+      } else if (state[STATE_BRANCH] == 0.0 || clear) {
+        state[STATE_BRANCH] = rule;
+      }
+      sigma = state[STATE_BRANCH];
+      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+      capped(&ux, &uy, cap);
+    }
+  }
+  double c = cos(theta), s = sin(theta);
+  double speed = ux * c + uy * s, omega = (-ux * s + uy * c) / prm[OFFSET];
+  double left = (speed - omega * prm[HALF_TRACK]) / prm[RADIUS];
+  double right = (speed + omega * prm[HALF_TRACK]) / prm[RADIUS];
+  double largest = fmax(fabs(left), fabs(right));
+  if (largest > prm[WMAX]) {
+    double scale = prm[WMAX] / largest;
+    left = left * scale; right = right * scale;
+  }
+  out[CMD_BRAKING] = 0.0;
+  if (prm[GOVERNOR] != 0.0) {
+    governed(prm, x, y, theta, wheels, state + STATE_LEFT, &left, &right, &out[CMD_BRAKING]);
+    state[STATE_LEFT] = left; state[STATE_RIGHT] = right;
+  }
+  out[CMD_LEFT] = left; out[CMD_RIGHT] = right; out[CMD_SIGMA] = sigma;
+}
+
+/* One rollout's context: which MjData arrays the step reads and writes, the branch
+   state, the trajectory log. Allocated by the caller (patrol_ctx_size bytes), one per
+   rollout, so any number of rollouts run at once (in threads) without sharing state. */
+struct patrol_ctx {
+  const double *prm, *site, *xmat, *qvel;
+  double *ctrl, *state, *log;
+  long left, right, left_dof, right_dof, decimation, capacity, calls;
+  double last[NCMD];
+};
+
+long patrol_ctx_size(void) { return (long)sizeof(struct patrol_ctx); }
+
+void patrol_bind(struct patrol_ctx *ctx, const double *prm, const double *site,
+                 const double *xmat, const double *qvel, double *ctrl, long left, long right,
+                 long left_dof, long right_dof, double *state, double *log, long capacity,
+                 long decimation) {
+  ctx->prm = prm; ctx->site = site; ctx->xmat = xmat; ctx->qvel = qvel; ctx->ctrl = ctrl;
+  ctx->left = left; ctx->right = right; ctx->left_dof = left_dof; ctx->right_dof = right_dof;
+  ctx->state = state; ctx->log = log;
+  ctx->capacity = capacity; ctx->decimation = decimation; ctx->calls = 0;
+  ctx->last[CMD_LEFT] = ctx->last[CMD_RIGHT] = 0.0; ctx->last[CMD_SIGMA] = 1.0; ctx->last[CMD_BRAKING] = 0.0;
+}
+
+long patrol_calls(const struct patrol_ctx *ctx) { return ctx->calls; }
+
+/* the field alone: the outputs of controllers.fields.supervisory.FIELD_OUTPUTS (for the tests) */
+void patrol_field(const double *prm, double x, double y, double *out) {
+  field(prm + NPARAM, x, y, out);
+}
+
+/* One control step of one rollout: MuJoCo's control callback (through the dispatcher of
+   controllers.robots.c_dispatch) calls it inside mj_step, after the kinematics of the
+   current state; it logs the state and (every `decimation` calls) the command. */
+void patrol_step(void *opaque) {
+  struct patrol_ctx *ctx = (struct patrol_ctx *)opaque;
+  double x = ctx->site[0], y = ctx->site[1];
+  double theta = atan2(ctx->xmat[3], ctx->xmat[0]);
+  if (ctx->calls % ctx->decimation == 0) {
+    double wheels[2] = {ctx->qvel[ctx->left_dof], ctx->qvel[ctx->right_dof]};
+    patrol_command(ctx->prm, x, y, theta, ctx->state, wheels, ctx->last);
+    ctx->ctrl[ctx->left] = ctx->last[CMD_LEFT];
+    ctx->ctrl[ctx->right] = ctx->last[CMD_RIGHT];
+  }
+  if (ctx->calls < ctx->capacity) {
+    double *row = ctx->log + NLOG * ctx->calls;
+    row[LOG_X] = x; row[LOG_Y] = y; row[LOG_THETA] = theta; row[LOG_SIGMA] = ctx->last[CMD_SIGMA];
+    row[LOG_LEFT] = ctx->ctrl[ctx->left]; row[LOG_RIGHT] = ctx->ctrl[ctx->right];
+  }
+  ctx->calls++;
+}
