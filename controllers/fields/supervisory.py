@@ -79,6 +79,7 @@ from controllers.fields.switching_law import (
     Out,
     SafetyFilter,
     commit_sign,
+    rule_sigma,
 )
 from controllers.fields.symbolic_field import symbolic_phi
 from controllers.geometry.obstacles import Ellipse
@@ -120,8 +121,8 @@ class FieldValues:
 
     @property
     def rule_sigma(self) -> int:
-        """The branch chosen by rule (14): +1 where ``phi <= 0``, else -1."""
-        return 1 if self.phi <= 0 else -1
+        """The branch chosen by rule (14): +1 where ``phi <= 0``, else -1 (:func:`rule_sigma`)."""
+        return int(rule_sigma(self.phi))
 
 
 class SupervisoryField:

@@ -48,7 +48,14 @@ import numpy as np
 from scipy.integrate import OdeSolution, solve_ivp
 
 from controllers.fields.supervisory import SupervisoryField
-from controllers.fields.switching_law import BRANCH_OUTPUTS, Out, capped, filtered, safety_excess
+from controllers.fields.switching_law import (
+    BRANCH_OUTPUTS,
+    Out,
+    capped,
+    equivalent_sigma,
+    filtered,
+    safety_excess,
+)
 from controllers.robots.kinematic_models import Lift
 from controllers.support.errors import InputError
 
@@ -268,11 +275,16 @@ class _Dynamics:
     def sliding_sigma_from(
         self, F0x: float, F0y: float, Kx: float, Ky: float, phi: float, dpx: float, dpy: float
     ) -> float:
-        """``sigma_eq`` of the equivalent field (with the drift correction)."""
+        """``sigma_eq`` of the equivalent field (with the drift correction ``k phi``).
+
+        :func:`~controllers.fields.switching_law.equivalent_sigma`, the sampled
+        controller's definition, with the correction that pulls back onto ``phi = 0``.
+        """
+        normal_F0 = dpx * F0x + dpy * F0y
         normal_K = dpx * Kx + dpy * Ky
         if normal_K == 0:
-            return math.copysign(math.inf, -(dpx * F0x + dpy * F0y))
-        return -(dpx * F0x + dpy * F0y + self.gain * phi) / normal_K
+            return math.copysign(math.inf, -normal_F0)
+        return equivalent_sigma(normal_F0, normal_K, self.gain * phi)
 
     def rates(self, t: float, state: np.ndarray, mode: int) -> np.ndarray:
         """``d state / dt`` in ``mode`` (and the budget check, every 256 evaluations)."""
