@@ -124,13 +124,21 @@ class DriveModel:
             gyroscopic = r * coupling * v * omega / b
             # per wheel: the implicit gain (servo unless saturated, plus damping) and force
             servo_l, servo_r = kv * (u_left - left), kv * (u_right - right)
-            gain_l, force_l = (kv + d, kv * u_left) if abs(servo_l) <= limit else (
-                d,
-                math.copysign(limit, servo_l),
+            gain_l, force_l = (
+                (kv + d, kv * u_left)
+                if abs(servo_l) <= limit
+                else (
+                    d,
+                    math.copysign(limit, servo_l),
+                )
             )
-            gain_r, force_r = (kv + d, kv * u_right) if abs(servo_r) <= limit else (
-                d,
-                math.copysign(limit, servo_r),
+            gain_r, force_r = (
+                (kv + d, kv * u_right)
+                if abs(servo_r) <= limit
+                else (
+                    d,
+                    math.copysign(limit, servo_r),
+                )
             )
             # (M + h G) q' = M q + h (f + Q), with G = diag(gain) (f holds k_v u, not -k_v q)
             a11, a12, a22 = m11 + h * gain_l, m12, m11 + h * gain_r
