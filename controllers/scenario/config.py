@@ -133,12 +133,23 @@ class RobotConfig:
     """The differential-drive robot (MuJoCo mode; ``offset`` also for the kinematic unicycle).
 
     Attributes (metres, rad/s):
-      wheel_radius, track_width: wheel radius and distance between the wheel centres.
+      wheel_radius, track_width: wheel radius and distance between the wheel centres
+        (a skid-steer's: between the two sides' mean wheel centres).
       footprint_radius: ``R``, every body point lies within ``R`` of the axle centre.
       offset: ``l``, distance of the controlled point ``P`` ahead of the axle.
       max_wheel_speed: actuator limit (rad/s); wheels are scaled together below it.
       margin: extra clearance between the physical obstacle grown by ``R + l`` and
         the C-space ellipse (m).
+      mjcf: the user's own robot (``docs/robots.md``): the absolute path of its MJCF file
+        (relative to the scenario file in TOML), or ``None`` for ``models/robot.xml``. With
+        it, ``wheel_radius``, ``track_width``, ``footprint_radius`` and ``max_wheel_speed``
+        are read from the model (:mod:`patrolnav_mj.robots.inference`), and ``offset``
+        defaults to ``R / 2``.
+      base_body: hint: the robot's base body (the body of its free joint).
+      left_wheels, right_wheels: hints: the wheel joints (or their actuators) of each side,
+        several for a skid-steer.
+      forward: hint: the heading in the base body's frame, ``"+x"``, ``"-x"``, ``"+y"`` or
+        ``"-y"``.
     """
 
     wheel_radius: float = 0.04
@@ -147,6 +158,11 @@ class RobotConfig:
     offset: float = 0.06
     max_wheel_speed: float = 50.0
     margin: float = 0.02
+    mjcf: str | None = None
+    base_body: str | None = None
+    left_wheels: tuple[str, ...] | None = None
+    right_wheels: tuple[str, ...] | None = None
+    forward: str | None = None
 
     @property
     def reach(self) -> float:

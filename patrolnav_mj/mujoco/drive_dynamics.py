@@ -128,13 +128,9 @@ def drive_dynamics(
     mujoco.mj_forward(model, data)
     mass = float(model.body_subtreemass[base_body])
     yaw = _yaw_inertia_about(model, data, base_body)
-    joint = int(model.actuator_trnid[left_actuator, 0])
-    wheel_body = int(model.jnt_bodyid[joint])
-    axis = model.jnt_axis[joint]
-    rotation = data.ximat[wheel_body].reshape(3, 3)
-    hinge = data.xmat[wheel_body].reshape(3, 3) @ axis
-    inertia = rotation @ np.diag(model.body_inertia[wheel_body]) @ rotation.T
-    wheel = float(hinge @ inertia @ hinge) + float(model.dof_armature[left_joint_dof])
+    joints = _driven_joints(model, left_actuator)
+    wheel_body = int(model.jnt_bodyid[joints[0]])
+    wheel = sum(_hinge_inertia(model, data, j) for j in joints)
     gear = abs(float(model.actuator_gear[left_actuator, 0])) or 1.0
     torque = gear * min(
         abs(float(model.actuator_forcerange[a, i]))
@@ -143,6 +139,8 @@ def drive_dynamics(
     )
     gain = gear * gear * float(model.actuator_gainprm[left_actuator, 0])
     damping = float(model.dof_damping[left_joint_dof])
+    if len(joints) > 1:  # a skid-steer side's tendon servo drives them all alike
+        damping = sum(float(model.dof_damping[model.jnt_dofadr[j]]) for j in joints)
     common = mass * wheel_radius * wheel_radius / 2.0 + wheel
     differential = wheel + 2.0 * yaw * wheel_radius * wheel_radius / (track_width * track_width)
     largest = max(common, differential)
@@ -165,6 +163,8 @@ def drive_dynamics(
     lag = (largest * alpha + damping * top_wheel + velocity_terms) / gain
     error = 2.0 * lag + alpha * period
     tyre = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.LEFT_WHEEL_GEOM)
+    if tyre < 0:  # another robot (patrolnav_mj.robots): the driven wheel's collision geom
+        tyre = _collision_geom(model, wheel_body)
     friction = float(model.geom_friction[tyre, 0]) if tyre >= 0 else 0.0
     share = _wheel_load_share(model, data, base_body, wheel_body)
     return DriveDynamics(
@@ -185,11 +185,39 @@ def drive_dynamics(
     )
 
 
+def _driven_joints(model: mujoco.MjModel, actuator: int) -> list[int]:
+    """The joints an actuator turns: its joint, or the joints of its fixed tendon."""
+    if model.actuator_trntype[actuator] != mujoco.mjtTrn.mjTRN_TENDON:
+        return [int(model.actuator_trnid[actuator, 0])]
+    tendon = int(model.actuator_trnid[actuator, 0])
+    start, count = int(model.tendon_adr[tendon]), int(model.tendon_num[tendon])
+    return [int(model.wrap_objid[k]) for k in range(start, start + count)]
+
+
+def _hinge_inertia(model: mujoco.MjModel, data: mujoco.MjData, joint: int) -> float:
+    """``J_w`` (kg m^2): the joint's body's inertia about the hinge, plus its armature."""
+    body = int(model.jnt_bodyid[joint])
+    rotation = data.ximat[body].reshape(3, 3)
+    hinge = data.xmat[body].reshape(3, 3) @ model.jnt_axis[joint]
+    inertia = rotation @ np.diag(model.body_inertia[body]) @ rotation.T
+    return float(hinge @ inertia @ hinge) + float(model.dof_armature[model.jnt_dofadr[joint]])
+
+
+def _collision_geom(model: mujoco.MjModel, body: int) -> int:
+    """The first collision geom of ``body``, or -1."""
+    for geom in range(model.ngeom):
+        if model.geom_bodyid[geom] == body and (
+            model.geom_contype[geom] or model.geom_conaffinity[geom]
+        ):
+            return geom
+    return -1
+
+
 def signed_com_offset(model: mujoco.MjModel, base_body: int, left_actuator: int) -> float:
     """``c`` (m), signed: the centre of mass ahead of the axle along the heading (< 0 behind)."""
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    wheel_body = int(model.jnt_bodyid[int(model.actuator_trnid[left_actuator, 0])])
+    wheel_body = int(model.jnt_bodyid[_driven_joints(model, left_actuator)[0]])
     heading = data.xmat[base_body].reshape(3, 3)[:, 0]
     return float(np.dot(data.subtree_com[base_body] - data.xpos[wheel_body], heading))
 
@@ -214,8 +242,11 @@ def _wheel_load_share(
     heading = data.xmat[base_body].reshape(3, 3)[:, 0]
     behind = float(np.dot(axle - com, heading))
     rear = math.inf
+    weld = model.body_weldid[base_body]  # the base and the bodies welded to it
     for geom in range(model.ngeom):
-        if model.geom_bodyid[geom] != base_body or model.geom_contype[geom] == 0:
+        if model.body_weldid[model.geom_bodyid[geom]] != weld or not (
+            model.geom_contype[geom] or model.geom_conaffinity[geom]
+        ):
             continue
         offset = float(np.dot(axle - data.geom_xpos[geom], heading))
         if offset > 0 and data.geom_xpos[geom, 2] - model.geom_rbound[geom] < axle[2]:

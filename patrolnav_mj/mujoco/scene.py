@@ -32,6 +32,7 @@ from controllers.geometry.obstacles import Ellipse
 from controllers.scenario.config import RobotConfig
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco import names
+from patrolnav_mj.robots import in_scene
 
 OBSTACLE_HEIGHT = 0.4
 """Height of the obstacle prisms (m)."""
@@ -294,7 +295,11 @@ def scene_spec_of(
             spec.delete(texture)
         for material in spec.materials:
             material.textures = [""] * len(material.textures)
-    apply_robot(spec, robot)
+    if robot.mjcf is None:
+        apply_robot(spec, robot)
+    else:
+        in_scene.swap_robot(spec, robot)  # [robot] mjcf: the user's robot (docs/robots.md)
+    bits = in_scene.obstacle_bits(robot)
     physical = problem.physical_obstacles
     obstacles_body = spec.body(names.OBSTACLES_BODY)
     for cspace, shape in zip(problem.obstacles, physical, strict=True):
@@ -307,6 +312,9 @@ def scene_spec_of(
             rgba=(0.82, 0.42, 0.32, 1.0),
             collides=True,
         )
+        if bits != 1:
+            obstacle = spec.geom(names.obstacle_geom(cspace.name))
+            obstacle.contype = obstacle.conaffinity = bits
         if not visuals:
             continue
         _add_mesh_geom(
@@ -342,6 +350,17 @@ def _scene_model(model: mujoco.MjModel, problem: ResolvedScenario, physical: tup
         return mujoco.mj_name2id(model, kind, name)
 
     joint, geom = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_GEOM
+    robot = problem.scenario.robot
+    if robot.mjcf is not None:
+        return SceneModel(
+            model=model,
+            obstacle_geoms=tuple(
+                index(geom, names.obstacle_geom(w.name)) for w in problem.obstacles
+            ),
+            physical=physical,
+            cspace=problem.obstacles,
+            **in_scene.robot_ids(model, robot),  # type: ignore[arg-type]
+        )
     return SceneModel(
         model=model,
         robot_geoms=tuple(index(geom, n) for n in names.ROBOT_GEOMS),

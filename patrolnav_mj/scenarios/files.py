@@ -152,7 +152,7 @@ def load_scenario(name_or_path: str) -> Scenario:
         text = data.decode("utf-8")
     except UnicodeDecodeError as error:
         raise ScenarioFileError(f"{_shown(path)}: not UTF-8 text (byte {error.start})") from None
-    return parse_scenario(text, source=_shown(path))
+    return parse_scenario(text, source=_shown(path), folder=path.resolve().parent)
 
 
 def read_bounded(path: Path, limit: int) -> bytes:
@@ -214,15 +214,18 @@ def _shown(path: object) -> str:
     return text if text.isprintable() else repr(text)[1:-1]
 
 
-def parse_scenario(text: str, *, source: str = "<scenario>") -> Scenario:
+def parse_scenario(
+    text: str, *, source: str = "<scenario>", folder: Path | None = None
+) -> Scenario:
     """Parse and type-check scenario TOML text.
 
-    The semantic checks are in :mod:`patrolnav_mj.scenarios.validation`.
+    The semantic checks are in :mod:`patrolnav_mj.scenarios.validation`. ``folder``: where
+    a relative ``[robot] mjcf`` is (the scenario file's folder; default the working one).
 
     A UTF-8 byte order mark at the start of the text is ignored.
     """
     text = text.removeprefix("\ufeff")
-    return scenario_from_document(loads_toml(text, source), source=source)
+    return scenario_from_document(loads_toml(text, source), source=source, folder=folder)
 
 
 MAX_DEPTH = 32
@@ -268,7 +271,9 @@ def check_depth(document: Any, source: str, limit: int = MAX_DEPTH) -> None:
                 stack.append((item, f"{key}[{index}]", depth + 1))
 
 
-def scenario_from_document(document: dict[str, Any], *, source: str = "<scenario>") -> Scenario:
+def scenario_from_document(
+    document: dict[str, Any], *, source: str = "<scenario>", folder: Path | None = None
+) -> Scenario:
     """Type-check a scenario given as the dict a TOML file reads as (same keys, same checks)."""
     if not isinstance(document, dict):
         raise ScenarioFileError(
@@ -299,6 +304,12 @@ def scenario_from_document(document: dict[str, Any], *, source: str = "<scenario
                 raise ScenarioFileError(f"{source}: {section}: expected a [{section}] table")
             _check_exclusive(table, section, source)
             values[section] = context.dataclass(config_type, table, section)
+            if section == "robot" and values[section].mjcf is not None:
+                from patrolnav_mj.robots.config import configured
+
+                values[section] = configured(  # the sizes from the user's MJCF
+                    values[section], folder=folder, given=set(table), where=f"{source}: robot"
+                )
     if "obstacles" in document:
         items = document["obstacles"]
         if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
@@ -497,11 +508,16 @@ def _table_lines(config: Any) -> list[str]:
         value = getattr(config, f.name)
         if value is None:
             continue  # TOML has no null: an absent key is the default None
+        if isinstance(config, RobotConfig) and config.mjcf is not None and f.name in _INFERRED:
+            continue  # read from the MJCF again
         if f.name in _SUPERSEDED.get(type(config), ()) and _superseded(config):
             continue  # the form that replaces it is written instead (it keeps its default)
         lines.append(f"{f.name} = {_toml(value)}")
     return lines
 
+
+_INFERRED = ("wheel_radius", "track_width", "footprint_radius", "max_wheel_speed")
+"""``[robot]`` keys read from ``mjcf`` when it is given (``patrolnav_mj.robots.config``)."""
 
 _SUPERSEDED: dict[type, tuple[str, ...]] = {
     PathConfig: ("expressions",),
