@@ -263,8 +263,8 @@ def test_the_caption_says_what_the_controller_does(runs):
 
 
 def test_trail_coverage_is_anti_aliased_and_area_true():
+    from patrolnav_mj.video.coverage import Coverage
     from patrolnav_mj.video.glview import View
-    from patrolnav_mj.video.trail import Coverage
 
     view = View(0, 0, 0, 64, 32)
     coverage = Coverage(64, 32)
@@ -288,7 +288,8 @@ def test_trail_coverage_is_anti_aliased_and_area_true():
 @needs_gl
 def test_the_trail_never_covers_the_robot(runs):
     """The trail's pixels avoid every pixel of the robot (MuJoCo's segmentation)."""
-    from patrolnav_mj.video.trail import TRAIL_STRIDE, blend, project, trail_points
+    from patrolnav_mj.video.occlusion import blend
+    from patrolnav_mj.video.trail import TRAIL_STRIDE, project, trail_points
 
     run = runs["paper-fig2"]
     settings = RenderSettings(width=320, height=240, camera="chase", legend=False)
@@ -373,7 +374,7 @@ def test_render_command_without_inset_and_legend(tmp_path, capsys):
 def test_prisms_hide_exactly_what_stands_in_the_way():
     """Against sampling each segment: inside an ellipse and below the prisms' height."""
     from controllers.geometry.obstacles import Ellipse
-    from patrolnav_mj.video.trail import Prisms
+    from patrolnav_mj.video.occlusion import Prisms
 
     ellipses = [
         Ellipse.from_axes("a", (1.0, 0.5), (0.8, 0.3), 0.4),

@@ -30,9 +30,11 @@ import numpy as np
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco import names
 from patrolnav_mj.scenarios.render_settings import RenderSettings
+from patrolnav_mj.video.coverage import CameraPose, Coverage
 from patrolnav_mj.video.framing import OverviewFrame, content_points, frame_overview
 from patrolnav_mj.video.glview import SceneRenderer, View
 from patrolnav_mj.video.narration import Narration, narrate
+from patrolnav_mj.video.occlusion import RGB, Prisms, Silhouette, blend, pixels_of
 from patrolnav_mj.video.overlay import (
     ALERT_RGB,
     COLLISION_RGB,
@@ -45,19 +47,8 @@ from patrolnav_mj.video.overlay import (
     frame_box,
     legend_strip,
 )
-from patrolnav_mj.video.trail import (
-    RGB,
-    CameraPose,
-    Coverage,
-    FixedTrail,
-    MovingTrail,
-    PathDashes,
-    Prisms,
-    Silhouette,
-    blend,
-    pixels_of,
-    project,
-)
+from patrolnav_mj.video.path_dashes import PathDashes
+from patrolnav_mj.video.trail import FixedTrail, MovingTrail, project
 
 DEFAULT_FOOTPRINT_M = 0.12
 """The footprint radius the chase and follow cameras of ``robot.xml`` are placed for."""
