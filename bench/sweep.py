@@ -469,10 +469,12 @@ def run_large(runs: int = LARGE_RUNS, workers: int | None = None, backend: str =
 
     The sweep runs as the command does (:func:`patrolnav_mj.sweeps.sweep.run_sweep`: spec,
     placement probe, workers expanding their chunks, Parquet parts, summary), from a
-    fresh controller cache. Then the floor of its first :data:`LARGE_FLOOR_SAMPLE` runs
-    that simulate is measured on ``workers`` threads; the floor's time for the sweep is
-    its steps at that rate.
+    fresh controller cache. The floor of its first :data:`LARGE_FLOOR_SAMPLE` runs that
+    simulate is measured on ``workers`` threads before and after the sweep (the machine's
+    load changes over a quarter of an hour); the floor's time for the sweep is all its
+    steps at the mean of the two rates.
     """
+    from controllers.support.errors import InputError
     from patrolnav_mj.scenarios.validation import validated_problem
     from patrolnav_mj.sweeps.engine import default_workers
     from patrolnav_mj.sweeps.expand import expand
@@ -483,34 +485,42 @@ def run_large(runs: int = LARGE_RUNS, workers: int | None = None, backend: str =
 
     workers = default_workers() if workers is None else workers
     text = LARGE_FAMILY.format(runs=runs)
+    # the floor's sample: the first runs that simulate, and their logged motions
+    plan = expand(parse_spec(text))
+    problems: list[Any] = []
+    scenes: list[Any] = []
+    for index in range(plan.total):
+        if len(problems) == min(LARGE_FLOOR_SAMPLE, runs):
+            break
+        scenario = plan.run(index).scenario
+        if scenario is None:
+            continue
+        try:
+            problem = validated_problem(scenario, source=scenario.name)
+        except InputError:
+            continue
+        problems.append(problem)
+        scenes.append(lean_scene(problem))
+    commands = logged_commands(problems, scenes)
+    floors = [floor_rate(problems, scenes, commands, workers)]
     with tempfile.TemporaryDirectory(prefix="patrolnav-large-") as folder, fresh_cache():
         spec_path = os.path.join(folder, "large.toml")
         with open(spec_path, "w", encoding="utf-8") as handle:
             handle.write(text)
         begin = time.perf_counter()
-        report = run_sweep(
+        run_sweep(
             spec_path, os.path.join(folder, "out"), workers=workers, backend=backend, progress=False
         )
         wall = time.perf_counter() - begin
-        rows = read_rows(report.folder).to_pylist()
+        rows = read_rows(os.path.join(folder, "out")).to_pylist()
+    floors.append(floor_rate(problems, scenes, commands, workers))
+    floor = statistics.mean(floors)
     steps = sum(round(float(row.get("duration_s") or 0.0) / 0.002) for row in rows)
-    simulated = [row for row in rows if row.get("duration_s")]
-    # the floor of the first runs that simulate, on the same number of cores
-    plan = expand(parse_spec(text))
-    problems, scenes = [], []
-    for row in simulated[:LARGE_FLOOR_SAMPLE]:
-        scenario = plan.run(int(row["run_index"])).scenario
-        assert scenario is not None
-        problem = validated_problem(scenario, source=scenario.name)
-        problems.append(problem)
-        scenes.append(lean_scene(problem))
-    commands = logged_commands(problems, scenes)
-    floor = floor_rate(problems, scenes, commands, workers)
+    simulated = sum(1 for row in rows if row.get("duration_s"))
     floor_s = steps / floor
     lines = [
-        f"patrolnav sweep of {runs} runs x 20 s end to end ({report.summary.get('runs', runs)} "
-        f"rows, {len(simulated)} simulated, {steps:,} physics steps; {workers} workers, "
-        f"backend {backend})",
+        f"patrolnav sweep of {runs} runs x 20 s end to end ({len(rows)} rows, {simulated} "
+        f"simulated, {steps:,} physics steps; {workers} workers, backend {backend})",
         table(
             [
                 (
@@ -528,7 +538,8 @@ def run_large(runs: int = LARGE_RUNS, workers: int | None = None, backend: str =
             ],
             ("configuration", "steps/s", "wall s (floor: for all steps)", "/ floor"),
         ),
-        f"runs/s {len(rows) / wall:.1f}; target: under 420 s and at least 0.8 of the floor",
+        f"floor before the sweep {floors[0]:,.0f} steps/s, after {floors[1]:,.0f}; runs/s "
+        f"{len(rows) / wall:.1f}; target: under 420 s and at least 0.8 of the floor",
     ]
     return "\n".join(lines)
 
