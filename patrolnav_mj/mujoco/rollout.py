@@ -4,7 +4,9 @@ One loop, in two implementations with the same results bit for bit (tested): the
 controller runs at the control rate on the measured pose of the controlled point,
 contacts are checked at every physics step, the trajectory is logged at every
 step, the clearance between robot and obstacle geoms (``mujoco.mj_geomDistance``)
-every ``CLEARANCE_EVERY`` steps. With the compiled controller this per-step work
+every ``CLEARANCE_EVERY`` steps (the C step leaves out the distances a conservative
+bound proves cannot change it: the same clearance bit for bit, see
+:mod:`patrolnav_mj.mujoco.c_step`). With the compiled controller this per-step work
 runs in C inside ``mj_step`` and Python steps long chunks without the GIL
 (:mod:`patrolnav_mj.mujoco.c_step`, the default); the step-by-step Python loop
 (``loop="python"``; always with the Python controller) calls ``mj_step`` once a step.
