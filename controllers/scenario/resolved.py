@@ -258,7 +258,7 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedSce
     else:
         variables, polynomials = closed_loop_path(scenario)
     robot = scenario.robot
-    if not robot_fits_footprint(robot):
+    if robot.mjcf is None and not robot_fits_footprint(robot):  # an own robot's R is measured
         raise InputError(
             f"robot: the wheels (track_width {robot.track_width}, wheel_radius "
             f"{robot.wheel_radius}) stick out of footprint_radius {robot.footprint_radius}"

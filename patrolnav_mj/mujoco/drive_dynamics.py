@@ -148,7 +148,8 @@ def drive_dynamics(
     if damping > 0:
         top_wheel = min(max_wheel_speed, HOLDING_SHARE * torque / damping)
     spare = torque - damping * top_wheel
-    com_offset = _com_offset(data, base_body, wheel_body)
+    axle = _axle(model, data, joints)
+    com_offset = _com_offset(data, base_body, axle)
     top_speed = wheel_radius * top_wheel
     kinematic_yaw = 2.0 * wheel_radius * top_wheel / track_width
     coupling = wheel_radius * mass * com_offset
@@ -166,7 +167,7 @@ def drive_dynamics(
     if tyre < 0:  # another robot (patrolnav_mj.robots): the driven wheel's collision geom
         tyre = _collision_geom(model, wheel_body)
     friction = float(model.geom_friction[tyre, 0]) if tyre >= 0 else 0.0
-    share = _wheel_load_share(model, data, base_body, wheel_body)
+    share = _wheel_load_share(model, data, base_body, axle)
     return DriveDynamics(
         mass=mass,
         yaw_inertia=yaw,
@@ -217,19 +218,26 @@ def signed_com_offset(model: mujoco.MjModel, base_body: int, left_actuator: int)
     """``c`` (m), signed: the centre of mass ahead of the axle along the heading (< 0 behind)."""
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    wheel_body = int(model.jnt_bodyid[_driven_joints(model, left_actuator)[0]])
+    axle = _axle(model, data, _driven_joints(model, left_actuator))
     heading = data.xmat[base_body].reshape(3, 3)[:, 0]
-    return float(np.dot(data.subtree_com[base_body] - data.xpos[wheel_body], heading))
+    return float(np.dot(data.subtree_com[base_body] - axle, heading))
 
 
-def _com_offset(data: mujoco.MjData, base_body: int, wheel_body: int) -> float:
+def _axle(model: mujoco.MjModel, data: mujoco.MjData, joints: list[int]) -> np.ndarray:
+    """``(3,)`` (m): the mean position of the driven wheels' bodies (one wheel: its own)."""
+    if len(joints) == 1:
+        return data.xpos[int(model.jnt_bodyid[joints[0]])]
+    return np.mean([data.xpos[int(model.jnt_bodyid[j])] for j in joints], axis=0)
+
+
+def _com_offset(data: mujoco.MjData, base_body: int, axle: np.ndarray) -> float:
     """``|c|`` (m): the distance from the axle to the robot's centre of mass along the heading."""
     heading = data.xmat[base_body].reshape(3, 3)[:, 0]
-    return abs(float(np.dot(data.subtree_com[base_body] - data.xpos[wheel_body], heading)))
+    return abs(float(np.dot(data.subtree_com[base_body] - axle, heading)))
 
 
 def _wheel_load_share(
-    model: mujoco.MjModel, data: mujoco.MjData, base_body: int, wheel_body: int
+    model: mujoco.MjModel, data: mujoco.MjData, base_body: int, axle: np.ndarray
 ) -> float:
     """The share of the weight on the driven wheels: the lever rule about the casters.
 
@@ -238,7 +246,6 @@ def _wheel_load_share(
     is on the axle or ahead of the rear support's lever).
     """
     com = data.subtree_com[base_body]
-    axle = data.xpos[wheel_body]
     heading = data.xmat[base_body].reshape(3, 3)[:, 0]
     behind = float(np.dot(axle - com, heading))
     rear = math.inf
@@ -249,16 +256,28 @@ def _wheel_load_share(
         ):
             continue
         offset = float(np.dot(axle - data.geom_xpos[geom], heading))
-        if offset > 0 and data.geom_xpos[geom, 2] - model.geom_rbound[geom] < axle[2]:
+        if (
+            offset > SUPPORT_TOLERANCE
+            and data.geom_xpos[geom, 2] - model.geom_rbound[geom] < axle[2]
+        ):
             rear = min(rear, offset)
     if behind <= 0 or not math.isfinite(rear):
         return 1.0
     return max(0.0, 1.0 - behind / rear)
 
 
+SUPPORT_TOLERANCE = 1e-9
+"""A support less than this (m) behind the axle is on it (rounding, not a lever)."""
+
+
 def drive_problems(dynamics: DriveDynamics, wheel_radius: float) -> list[str]:
     """The assumptions of the robot's guarantee that fail, each as its inequality."""
     problems: list[str] = []
+    if not dynamics.wheel_load_share > 0:
+        return [
+            "the driven wheels must carry some of the weight (the centre of mass is at or "
+            "behind the rear support)"
+        ]
     if not dynamics.servo_gain > 0:
         problems.append(
             f"the wheel servos need a velocity gain kv > 0 (got {dynamics.servo_gain:g})"

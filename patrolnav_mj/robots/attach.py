@@ -14,7 +14,8 @@ one joint per side and the commands into one actuator per side. So:
   ``ctrlrange / g``, ``forcerange |g|``);
 * a skid-steer side's wheel actuators are replaced by one velocity servo on a fixed tendon
   ``L = mean(q_i)`` of the side's wheels (gain ``n kv``, force range ``n`` times a wheel's:
-  each wheel gets the torque one of its own servos would give at the side's mean speed);
+  each wheel gets the torque one of its own servos would give at the side's mean speed), and
+  the side's wheels are coupled to turn together (joint equalities, as on a chain drive);
 * the robot's ``<option>`` (timestep, integrator, solver) becomes the scene's;
 * a site at the controlled point (``l`` ahead of the axle centre, :data:`SITE_LIFT` above the
   robot's top, rounded to the micrometre) and the ``chase`` and
@@ -78,6 +79,11 @@ class AttachedRobot:
     notes: tuple[str, ...]
 
 
+def _free_name(layout: DriveLayout) -> str:
+    """The free joint's name (``patrolnav_free`` when the model gives it none)."""
+    return layout.free_joint if layout.free_joint else "patrolnav_free"
+
+
 def _axle_pose(layout: DriveLayout) -> tuple[list[float], list[float]]:
     """``(pos, quat)`` of the base body in the axle frame."""
     forward, up = np.array(layout.forward), np.array(layout.up)
@@ -112,6 +118,13 @@ def _tendon_servo(spec: mujoco.MjSpec, wheels: tuple[Wheel, ...], side: str) -> 
     for wheel in wheels:
         tendon.wrap_joint(PREFIX + wheel.joint, 1.0 / n)
         spec.delete(spec.actuator(PREFIX + wheel.actuator))
+    for wheel in wheels[1:]:  # the side's wheels turn together, as on a chain
+        coupling = spec.add_equality()
+        coupling.type = mujoco.mjtEq.mjEQ_JOINT
+        coupling.objtype = mujoco.mjtObj.mjOBJ_JOINT
+        coupling.name1 = PREFIX + wheels[0].joint
+        coupling.name2 = PREFIX + wheel.joint
+        coupling.data[:5] = [0.0, 1.0, 0.0, 0.0, 0.0]
     kv = n * min(w.kv * w.gear * w.gear for w in wheels)
     limit = min(w.ctrl_limit / abs(w.gear) for w in wheels)
     actuator = spec.add_actuator()
@@ -130,7 +143,7 @@ def _tendon_servo(spec: mujoco.MjSpec, wheels: tuple[Wheel, ...], side: str) -> 
 def names_of(layout: DriveLayout) -> AttachedRobot:
     """The names :func:`attach_robot` gives the robot of ``layout`` in the scene."""
     root = PREFIX + layout.base_body if layout.canonical else ROOT_BODY
-    free = PREFIX + layout.free_joint if layout.canonical else f"{ROOT_BODY}_free"
+    free = PREFIX + _free_name(layout) if layout.canonical else f"{ROOT_BODY}_free"
     notes: list[str] = []
     if not layout.canonical:
         notes.append(
@@ -149,7 +162,7 @@ def names_of(layout: DriveLayout) -> AttachedRobot:
             commanded.append(f"{PREFIX}patrolnav_{side}_servo")
             notes.append(
                 f"{side} side: {len(wheels)} wheel servos driven as one velocity servo on the "
-                "tendon mean(q) of the side's wheels"
+                "tendon mean(q) of the side's wheels, coupled to turn together (joint equality)"
             )
             continue
         commanded.append(PREFIX + wheels[0].actuator)
@@ -177,19 +190,22 @@ def attach_robot(scene: mujoco.MjSpec, layout: DriveLayout, offset: float) -> At
     """
     names = names_of(layout)
     child = robot_spec(layout.path)
+    base = child.body(layout.base_body)
+    free_joint = next(j for j in base.joints if j.type == mujoco.mjtJoint.mjJNT_FREE)
+    free_joint.name = _free_name(layout)
     for name in OPTION_FIELDS:
         setattr(scene.option, name, getattr(child.option, name))
     if layout.canonical:
-        root = scene.worldbody.add_frame().attach_body(child.body(layout.base_body), PREFIX, "")
+        root = scene.worldbody.add_frame().attach_body(base, PREFIX, "")
     else:
-        child.delete(child.joint(layout.free_joint))
+        child.delete(free_joint)
         root = scene.worldbody.add_body()
         root.name = ROOT_BODY
         root.pos = [0.0, 0.0, layout.wheel_radius]
         root.add_freejoint().name = names.free_joint
-        frame = root.add_frame()
-        frame.pos, frame.quat = _axle_pose(layout)
-        frame.attach_body(child.body(layout.base_body), PREFIX, "")
+        welded = root.add_frame().attach_body(base, PREFIX, "")
+        welded.pos, welded.quat = _axle_pose(layout)  # replaces its pose in the file
+        welded.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
     for wheel in layout.wheels:
         if wheel.flip:
             joint = scene.joint(PREFIX + wheel.joint)

@@ -2,8 +2,10 @@
 
 :func:`configured` (called when a scenario file is read) reads the model once and writes
 ``wheel_radius``, ``track_width``, ``footprint_radius`` and ``max_wheel_speed`` from it, and
-``offset = R / 2`` unless the file gives one; the path, the geometry, the controller and
-the governor then see the user's robot like the shipped one. :func:`layout_of` gives the
+``offset = R / 2`` unless the file gives one (a skid-steer's ``track_width`` is the
+effective track its calibration rollout measures, :mod:`patrolnav_mj.robots.calibration`);
+the path, the geometry, the controller and the governor then see the user's robot like the
+shipped one. :func:`layout_of` gives the
 model's :class:`~patrolnav_mj.robots.inference.DriveLayout` again (cached per file
 version and hints), for the scene.
 """
@@ -17,6 +19,7 @@ from pathlib import Path
 
 from controllers.scenario.config import RobotConfig
 from controllers.support.errors import InputError
+from patrolnav_mj.robots.calibration import Calibration, calibrate
 from patrolnav_mj.robots.inference import DriveLayout, infer
 
 INFERRED = ("wheel_radius", "track_width", "footprint_radius", "max_wheel_speed")
@@ -34,6 +37,12 @@ def _cached(
 ) -> DriveLayout:
     del version  # part of the key only: an edited file is read again
     return infer(path, base_body=base_body, left_wheels=left, right_wheels=right, forward=forward)
+
+
+@functools.lru_cache(maxsize=32)
+def calibration_of(layout: DriveLayout) -> Calibration:
+    """:func:`~patrolnav_mj.robots.calibration.calibrate`, once per layout."""
+    return calibrate(layout)
 
 
 def layout_of(robot: RobotConfig) -> DriveLayout:
@@ -68,11 +77,15 @@ def configured(
         path = (folder or Path.cwd()) / path
     robot = dataclasses.replace(robot, mjcf=os.fspath(path.resolve()))
     layout = layout_of(robot)
+    footprint = layout.footprint_radius
+    track = layout.track_width
+    if layout.skid_steer:  # the wheels slide in a turn: the track the robot turns with
+        track = calibration_of(layout).effective_track
     return dataclasses.replace(
         robot,
         wheel_radius=layout.wheel_radius,
-        track_width=layout.track_width,
-        footprint_radius=layout.footprint_radius,
+        track_width=track,
+        footprint_radius=footprint,
         max_wheel_speed=layout.max_wheel_speed,
-        offset=robot.offset if "offset" in given else layout.footprint_radius / 2,
+        offset=robot.offset if "offset" in given else footprint / 2,
     )

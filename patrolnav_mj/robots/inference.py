@@ -57,7 +57,8 @@ class DriveLayout:
     """The drive a robot MJCF describes (the module docstring).
 
     Attributes:
-      path: the MJCF file. base_body, free_joint: names. left, right: the wheels per side.
+      path: the MJCF file. base_body, free_joint: names (``""``: the joint has none).
+      left, right: the wheels per side.
       wheel_radius, track_width, footprint_radius, height: m. max_wheel_speed: rad/s.
       forward, up: ``(3,)``, the heading and the vertical in the base body's frame.
       axle_centre: ``(3,)`` m in the base body's frame. canonical: the base already is
@@ -185,7 +186,15 @@ def infer(
     model = compiled(spec, path, f"{where}.mjcf")
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
+    if model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+        raise InputError(
+            f"{where}.mjcf: {path}: option integrator RK4 is not supported (it calls the "
+            "controller four times per step; the rollout's controller runs once): use Euler, "
+            "implicit or implicitfast"
+        )
     base, free = _base(model, base_body, where)
+    if not mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, base):
+        raise InputError(f"{where}.mjcf: {path}: the base body (of the free joint) needs a name")
     if (left_wheels is None) != (right_wheels is None):
         raise InputError(f"{where}: give both left_wheels and right_wheels, or neither")
     if left_wheels is not None and right_wheels is not None:
@@ -284,7 +293,7 @@ def _layout(
     return DriveLayout(
         path=path,
         base_body=name_of(model, mujoco.mjtObj.mjOBJ_BODY, base),
-        free_joint=name_of(model, mujoco.mjtObj.mjOBJ_JOINT, free),
+        free_joint=mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, free) or "",
         left=tuple(left),
         right=tuple(right),
         wheel_radius=radius,

@@ -28,7 +28,7 @@ def _points(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> tuple[np.n
     Spheres and capsules are their centres / segment ends with ``pad`` = the radius (a reach
     adds it exactly); the others have the radius in ``pad`` only for the sampling error.
     """
-    kind = model.geom_type[geom]
+    kind = mujoco.mjtGeom(int(model.geom_type[geom]))
     size = model.geom_size[geom]
     centre, rotation = _frame(data, geom)
     if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
@@ -67,12 +67,13 @@ def _points(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> tuple[np.n
 
 
 def _round(model: mujoco.MjModel, geom: int) -> bool:
-    return model.geom_type[geom] in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_CAPSULE)
+    kind = mujoco.mjtGeom(int(model.geom_type[geom]))
+    return kind in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_CAPSULE)
 
 
 def geom_bottom(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> float:
     """The geom's lowest height (m); ``inf`` for an unsupported shape."""
-    kind = model.geom_type[geom]
+    kind = mujoco.mjtGeom(int(model.geom_type[geom]))
     size = model.geom_size[geom]
     centre, rotation = _frame(data, geom)
     if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:  # exact: the lower rim's lowest point
@@ -89,7 +90,7 @@ def geom_bottom(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> float:
 
 def geom_top(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> float:
     """The geom's highest point (m); ``-inf`` for an unsupported shape."""
-    kind = model.geom_type[geom]
+    kind = mujoco.mjtGeom(int(model.geom_type[geom]))
     size = model.geom_size[geom]
     centre, rotation = _frame(data, geom)
     if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
@@ -110,7 +111,7 @@ def geom_reach(model: mujoco.MjModel, data: mujoco.MjData, geom: int, centre: np
     An upright cylinder reaches ``|c - centre| + radius`` exactly; ``0`` for an unsupported
     shape.
     """
-    kind = model.geom_type[geom]
+    kind = mujoco.mjtGeom(int(model.geom_type[geom]))
     size = model.geom_size[geom]
     position, rotation = _frame(data, geom)
     if kind == mujoco.mjtGeom.mjGEOM_CYLINDER and abs(rotation[2, 2]) == 1.0:

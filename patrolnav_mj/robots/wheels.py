@@ -77,7 +77,7 @@ def _wheel_radius(
     model: mujoco.MjModel, data: mujoco.MjData, geom: int, axis: np.ndarray
 ) -> float | None:
     """Rolling radius (m) of a geom turning about ``axis`` through its body's hinge, or None."""
-    kind = model.geom_type[geom]
+    kind = mujoco.mjtGeom(int(model.geom_type[geom]))
     size = model.geom_size[geom]
     local_z = data.geom_xmat[geom].reshape(3, 3)[:, 2]
     along = abs(float(local_z @ axis)) > 1 - AXIS_TOLERANCE
