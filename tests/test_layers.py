@@ -28,7 +28,12 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("controllers.sim",),
     ("patrolnav_mj.support", "patrolnav_mj.models"),
     ("patrolnav_mj.scenarios", "patrolnav_mj.robots"),
-    ("patrolnav_mj.mujoco", "patrolnav_mj.learning.features", "patrolnav_mj.robots.in_scene"),
+    (
+        "patrolnav_mj.mujoco",
+        "patrolnav_mj.learning.features",
+        "patrolnav_mj.robots.in_scene",
+        "patrolnav_mj.robots.report",
+    ),
     ("patrolnav_mj.video", "patrolnav_mj.figures"),
     ("patrolnav_mj.api", "patrolnav_mj"),
     ("patrolnav_mj.sweeps", "patrolnav_mj.compare"),

@@ -487,3 +487,25 @@ def sweep(args: argparse.Namespace) -> int:
     print(report.text, end="")
     print(f"dataset: {report.folder} ({report.summary['runs']} rows; summary.md, summary.png)")
     return 0
+
+
+def robot(args: argparse.Namespace) -> int:
+    """``patrolnav robot``: what was inferred and measured of a robot MJCF; problems exit 2."""
+    from controllers.scenario.config import RobotConfig
+    from patrolnav_mj.robots.report import robot_report
+
+    def wheels(text: str | None) -> tuple[str, ...] | None:
+        return None if text is None else tuple(n.strip() for n in text.split(",") if n.strip())
+
+    config = RobotConfig(
+        mjcf=os.path.abspath(args.mjcf),
+        base_body=args.base_body,
+        left_wheels=wheels(args.left_wheels),
+        right_wheels=wheels(args.right_wheels),
+        forward=args.forward,
+    )
+    lines, problems = robot_report(config)
+    print("\n".join(lines))
+    for problem in problems:
+        print(f"problem: {' '.join(problem.split())}", file=sys.stderr)
+    return 2 if problems else 0

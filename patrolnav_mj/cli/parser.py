@@ -321,6 +321,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(handler=commands.sweep)
+
+    robot = sub.add_parser(
+        "robot",
+        help="what patrolnav infers and measures of your own robot's MJCF (docs/robots.md)",
+        description=(
+            "Read a robot MJCF (a differential-drive or skid-steer base): print the base, the "
+            "wheels, radius, track, footprint, servos, the calibration rollout's top speed and "
+            "effective track, and the robot's guarantee in paper-fig4's scene; each problem "
+            "on one line (exit 2)."
+        ),
+    )
+    robot.add_argument("mjcf", metavar="ROBOT.xml", help="the robot's MJCF file")
+    robot.add_argument("--base-body", metavar="BODY", help="the base body (of the free joint)")
+    robot.add_argument(
+        "--left-wheels", metavar="J[,J]", help="the left wheel joints or actuators, comma-separated"
+    )
+    robot.add_argument(
+        "--right-wheels", metavar="J[,J]", help="the right wheel joints or actuators"
+    )
+    robot.add_argument(
+        "--forward", choices=("+x", "-x", "+y", "-y"), help="the heading in the base's frame"
+    )
+    robot.set_defaults(handler=commands.robot)
     return parser
 
 
