@@ -3,7 +3,8 @@
   Conventions that differ: it drives along +y of its base; its wheels are ellipsoids turning
   about +x with actuators of gear -1 (a positive command turns them about -x, which rolls the
   robot along +y); the implicit integrator at 4 ms with 8 solver iterations; a cylinder chassis
-  whose origin is 1 cm above the axle.
+  whose origin is 1 cm above the axle; the
+  rear ball rides on the floor, the front one 3 mm above it.
   Known values: wheel radius 0.045 m, track 0.22 m (wheel centres x = +-0.11), footprint 0.13 m
   (the chassis radius), wheel-speed limit 35 rad/s.
 -->
@@ -14,9 +15,9 @@
     <body name="body" pos="0 0 0.055">
       <freejoint name="float"/>
       <geom name="drum" type="cylinder" size="0.13 0.025" pos="0 0 0.02" mass="1.4"/>
-      <geom name="front_ball" type="sphere" size="0.012" pos="0 0.09 -0.033" friction="0 0 0"
+      <geom name="front_ball" type="sphere" size="0.012" pos="0 0.09 -0.04" friction="0 0 0"
         condim="1" priority="1" mass="0.02"/>
-      <geom name="rear_ball" type="sphere" size="0.012" pos="0 -0.09 -0.033" friction="0 0 0"
+      <geom name="rear_ball" type="sphere" size="0.012" pos="0 -0.09 -0.043" friction="0 0 0"
         condim="1" priority="1" mass="0.02"/>
       <body name="w_a" pos="0.11 0 -0.01">
         <joint name="hinge_a" type="hinge" axis="1 0 0" damping="0.0005" armature="0.0001"/>

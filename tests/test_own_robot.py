@@ -1,0 +1,262 @@
+"""Your own robot (issue 25): ``[robot] mjcf``, the inference, the scene, the runs, the errors.
+
+The three test robots of ``tests/robots/`` were written for these tests, independently of
+``models/robot.xml`` (their headers list how they differ and their known values).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.scenario.config import RobotConfig, Scenario
+from controllers.sim.outcome import outcome
+from controllers.support.errors import InputError
+from patrolnav_mj.cli import main
+from patrolnav_mj.mujoco.rollout import rollout
+from patrolnav_mj.mujoco.scene import build_scene
+from patrolnav_mj.robots.config import configured
+from patrolnav_mj.robots.inference import infer
+from patrolnav_mj.scenarios.files import dump_scenario, load_builtin, load_scenario, parse_scenario
+from patrolnav_mj.scenarios.validation import validated_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOTS = ROOT / "tests" / "robots"
+SHIPPED = ROOT / "models" / "robot.xml"
+
+# file, hints, known: radius, track, footprint R, wheel-speed limit, heading in the base frame
+KNOWN = {
+    "sideways": (
+        {"forward": "-y"},
+        (0.05, 0.24, math.hypot(0.135, 0.05), 20.0, (0.0, -1.0, 0.0)),
+    ),
+    "backwards": ({}, (0.045, 0.22, 0.13, 35.0, (0.0, 1.0, 0.0))),
+    "skid4": ({}, (0.035, 0.2, 0.035 + math.hypot(0.06, 0.1), 30.0, (1.0, 0.0, 0.0))),
+}
+
+
+def own(name: str) -> RobotConfig:
+    """The test robot ``name`` as a configured ``[robot]`` section."""
+    hints, _ = KNOWN[name]
+    robot = RobotConfig(mjcf=str(ROBOTS / f"{name}.xml"), **hints)
+    return configured(robot, folder=None, given=set())
+
+
+def with_robot(scene: str, robot: RobotConfig, **changes: object) -> Scenario:
+    return dataclasses.replace(load_builtin(scene), robot=robot, **changes)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", sorted(KNOWN))
+def test_inference_matches_the_known_values(name: str) -> None:
+    hints, (radius, track, footprint, limit, forward) = KNOWN[name]
+    layout = infer(str(ROBOTS / f"{name}.xml"), **hints)  # type: ignore[arg-type]
+    assert layout.wheel_radius == pytest.approx(radius, abs=1e-12)
+    assert layout.track_width == pytest.approx(track, abs=1e-12)
+    assert layout.footprint_radius == pytest.approx(footprint, rel=1e-4)
+    assert layout.footprint_radius >= footprint - 1e-12  # sampled reaches are padded outwards
+    assert layout.max_wheel_speed == pytest.approx(limit)
+    assert layout.forward == pytest.approx(forward, abs=1e-12)
+    assert not layout.canonical
+    assert layout.skid_steer == (name == "skid4")
+
+
+def test_the_known_conventions_are_read() -> None:
+    sideways = infer(str(ROBOTS / "sideways.xml"), forward="-y")
+    assert [(w.joint, w.flip, w.gear) for w in sideways.wheels] == [
+        ("port_axle", False, 2.0),
+        ("starboard_axle", True, 2.0),
+    ]
+    assert (sideways.timestep, sideways.integrator) == (0.005, "euler")
+    assert sideways.axle_centre == pytest.approx((0.0, 0.01, 0.0))
+    backwards = infer(str(ROBOTS / "backwards.xml"))
+    assert all(w.flip and w.gear == -1.0 for w in backwards.wheels)
+    assert [w.joint for w in backwards.left] == ["hinge_b"]  # -x is left when heading +y
+    skid = infer(str(ROBOTS / "skid4.xml"))
+    assert [w.joint for w in skid.left] == ["fl_j", "rl_j"]
+    assert [w.joint for w in skid.right] == ["fr_j", "rr_j"]
+
+
+def test_the_shipped_robot_is_inferred_exactly() -> None:
+    layout = infer(str(SHIPPED))
+    shipped = RobotConfig()
+    assert layout.canonical
+    assert layout.wheel_radius == shipped.wheel_radius
+    assert layout.track_width == shipped.track_width
+    assert layout.footprint_radius == shipped.footprint_radius
+    assert layout.max_wheel_speed == shipped.max_wheel_speed
+    robot = configured(RobotConfig(mjcf=str(SHIPPED)), folder=None, given=set())
+    assert dataclasses.replace(robot, mjcf=None) == shipped
+
+
+def test_the_shipped_robot_through_the_new_path_is_bit_for_bit() -> None:
+    base = load_builtin("paper-fig4")
+    robot = configured(RobotConfig(mjcf=str(SHIPPED)), folder=None, given=set())
+    problems = [
+        validated_problem(dataclasses.replace(base, duration_s=3.0)),
+        validated_problem(dataclasses.replace(base, duration_s=3.0, robot=robot)),
+    ]
+    scenes = [build_scene(p, visuals=False) for p in problems]
+    for field in ("body_mass", "geom_size", "geom_pos", "actuator_gainprm", "dof_damping"):
+        assert np.array_equal(getattr(scenes[0].model, field), getattr(scenes[1].model, field))
+    runs = [rollout(p) for p in problems]
+    for field in ("t", "positions", "headings", "wheel_commands", "sigma", "min_w"):
+        assert np.array_equal(getattr(runs[0], field), getattr(runs[1], field)), field
+    assert runs[0].metrics == dataclasses.replace(runs[1].metrics)
+
+
+@pytest.mark.parametrize("name", sorted(KNOWN))
+def test_each_robot_patrols_paper_fig4_without_contact(name: str) -> None:
+    result = rollout(validated_problem(with_robot("paper-fig4", own(name))))
+    assert result.metrics.contact_steps == 0
+    assert not result.metrics.collided
+    verdict = outcome(result.metrics)
+    assert verdict.ok, verdict.message
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["paper-fig1", "paper-fig2", "paper-fig3", "paper-fig4"])
+@pytest.mark.parametrize("name", sorted(KNOWN))
+def test_each_robot_patrols_the_paper_scenes(name: str, scene: str) -> None:
+    result = rollout(validated_problem(with_robot(scene, own(name))))
+    assert result.metrics.contact_steps == 0
+    assert outcome(result.metrics).ok
+
+
+def test_the_scene_carries_the_robot_and_its_collision_bits(tmp_path: Path) -> None:
+    text = (ROBOTS / "backwards.xml").read_text()
+    file = tmp_path / "bits.xml"
+    file.write_text(
+        text.replace(
+            'name="drum" type="cylinder"', 'name="drum" contype="2" conaffinity="2" type="cylinder"'
+        )
+    )
+    robot = configured(RobotConfig(mjcf=str(file)), folder=None, given=set())
+    scene = build_scene(validated_problem(with_robot("paper-fig2", robot)), visuals=False)
+    model = scene.model
+    for geom in scene.obstacle_geoms:
+        assert model.geom_contype[geom] & 2 and model.geom_conaffinity[geom] & 2
+    assert mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, scene.robot_geoms[0]) == "robot/drum"
+    assert model.opt.timestep == 0.004
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICIT
+    skid = build_scene(validated_problem(with_robot("paper-fig2", own("skid4"))), visuals=False)
+    assert skid.model.actuator_trntype[skid.left_actuator] == mujoco.mjtTrn.mjTRN_TENDON
+    assert skid.model.neq == 2  # each side's wheels turn together
+
+
+def test_a_scenario_file_names_its_robot_relative_to_itself(tmp_path: Path) -> None:
+    (tmp_path / "bot.xml").write_text((ROBOTS / "backwards.xml").read_text())
+    text = dump_scenario(load_builtin("paper-fig2"))
+    start = text.index("[robot]")
+    end = text.index("[render]")
+    file = tmp_path / "mine.toml"
+    file.write_text(text[:start] + '[robot]\nmjcf = "bot.xml"\noffset = 0.05\n\n' + text[end:])
+    scenario = load_scenario(str(file))
+    assert scenario.robot.mjcf == str((tmp_path / "bot.xml").resolve())
+    assert (scenario.robot.wheel_radius, scenario.robot.offset) == (0.045, 0.05)
+    assert parse_scenario(dump_scenario(scenario)) == scenario  # absolute path written back
+
+
+def _variant(tmp_path: Path, name: str, old: str, new: str) -> str:
+    text = (ROBOTS / f"{name}.xml").read_text()
+    assert old in text
+    file = tmp_path / f"{name}-variant.xml"
+    file.write_text(text.replace(old, new))
+    return str(file)
+
+
+MOTOR_A = '<velocity name="motor_a" joint="hinge_a" gear="-1" kv="1"'
+LIMITS_A = 'ctrlrange="-35 35" forcerange="-0.25 0.25"/>\n    <velocity name="motor_b"'
+NEGATIVE = [
+    ("sideways", '<freejoint name="root"/>', "", {"forward": "-y"}, "no free joint"),
+    ("backwards", "<actuator>", "<actuator/><!--", {}, "no pair of wheels found"),
+    (
+        "skid4",
+        '<general name="rr_m" class="wheel" joint="rr_j"/>',
+        "",
+        {},
+        "ambiguous wheels: 2 on the left (fl_j, rl_j), 1 on the right (fr_j)",
+    ),
+    ("sideways", "forward", "forward", {}, "ambiguous heading: a positive speed drives wheels"),
+    (
+        "backwards",
+        'pos="0 -0.09 -0.043"',
+        'pos="0 -0.09 -0.053"',
+        {},
+        "wheels not on the floor: wheel 'hinge_a' (geom 'tyre_a') is 10 mm above",
+    ),
+    (
+        "sideways",
+        'vertex="-0.06 -0.05 0  0.06 -0.05 0  0 0.06 0  0 0 0.03"',
+        'file="hood.stl"',
+        {"forward": "-y"},
+        "mesh 'hood': file 'hood.stl' not found",
+    ),
+    (
+        "backwards",
+        MOTOR_A,
+        '<motor name="motor_a" joint="hinge_a" gear="-1"',
+        {},
+        "actuator 'motor_a' is a torque motor: not supported yet",
+    ),
+    ("skid4", 'integrator="implicitfast"', 'integrator="RK4"', {}, "integrator RK4 is not"),
+    (
+        "backwards",
+        LIMITS_A,
+        LIMITS_A.replace('ctrlrange="-35 35" ', ""),
+        {},
+        "actuator 'motor_a' has no ctrlrange",
+    ),
+]
+
+
+@pytest.mark.parametrize(("name", "old", "new", "hints", "message"), NEGATIVE)
+def test_each_error_is_one_line_naming_the_element(
+    tmp_path: Path, name: str, old: str, new: str, hints: dict[str, str], message: str
+) -> None:
+    if old.startswith("<actuator>"):
+        new = "<actuator/><!--"
+        path = _variant(tmp_path, name, "<actuator>", new)
+        Path(path).write_text(Path(path).read_text().replace("</actuator>", "-->"))
+    else:
+        path = _variant(tmp_path, name, old, new)
+    with pytest.raises(InputError) as error:
+        infer(path, **hints)  # type: ignore[arg-type]
+    assert message in str(error.value)
+    assert "\n" not in str(error.value)
+
+
+def test_the_negative_controls_pass_unchanged() -> None:
+    for name, _, _, hints, _ in NEGATIVE:
+        infer(str(ROBOTS / f"{name}.xml"), **(hints or KNOWN[name][0]))  # type: ignore[arg-type]
+
+
+def test_a_robot_too_big_for_the_obstacles_is_refused(tmp_path: Path) -> None:
+    path = _variant(tmp_path, "backwards", 'size="0.13 0.025"', 'size="0.9 0.025"')
+    robot = configured(RobotConfig(mjcf=path), folder=None, given=set())
+    with pytest.raises(InputError, match="too thin for a robot of reach R \\+ l \\+ margin"):
+        validated_problem(with_robot("paper-fig4", robot))
+
+
+def test_sizes_read_from_the_model_may_not_be_set_too(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match=r"robot\.wheel_radius: read from robot\.mjcf"):
+        configured(RobotConfig(mjcf=str(SHIPPED)), folder=None, given={"wheel_radius"})
+    with pytest.raises(InputError, match="no such file"):
+        configured(RobotConfig(mjcf=str(tmp_path / "none.xml")), folder=None, given=set())
+
+
+def test_patrolnav_robot_prints_what_it_inferred_and_measured(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["robot", str(ROBOTS / "skid4.xml")]) == 0
+    out = capsys.readouterr().out
+    assert "radius r = 0.035 m, track b = 0.2 m (skid-steer)" in out
+    assert "effective track" in out and "guarantee:  in paper-fig4" in out
+    assert main(["robot", str(ROBOTS / "sideways.xml")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "ambiguous heading" in err
+    assert main(["robot", str(ROBOTS / "sideways.xml"), "--forward=-y"]) == 0
