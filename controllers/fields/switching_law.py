@@ -147,6 +147,52 @@ def equivalent_sigma(normal_F0: float, normal_K: float, correction: float = 0.0)
     return -(normal_F0 + correction) / normal_K
 
 
+APPROACH_SHARE = 0.5
+"""Under the speed cap the approach to the path keeps at least this share of the rate it
+has without the patrol term (:func:`approach_first`)."""
+
+
+def approach_first(
+    F0x: float,
+    F0y: float,
+    Kx: float,
+    Ky: float,
+    sigma: float,
+    cap: float,
+    dp_x: float,
+    dp_y: float,
+) -> tuple[float, float]:
+    """``F0 + sigma K``, its patrol share shortened where the speed cap would stall the approach.
+
+    With ``F0 = F0_n + F0_t`` (along ``grad p`` and across it: the patrol term ``u_p g``
+    and ``f``'s tangential share) and ``n = F0_n + sigma K``, the command is
+    ``n + s F0_t`` with the largest ``s`` in ``[0, 1]`` such that
+    ``|n + s F0_t| <= max(cap, |n|) / APPROACH_SHARE``. ``K`` and ``F0_t`` are tangent to
+    the level sets of ``p``, so once the caller scales the command to the cap
+    (:func:`capped`) ``dp/dt`` is at least ``APPROACH_SHARE`` of its value without the
+    patrol term: the approach of Theorem 1 keeps its rate whatever ``u_p`` (scaling
+    ``F0 + sigma K`` as a whole slows it by ``|F0 + sigma K| / cap``, and a large
+    ``|u_p|`` would never reach the path within a run). Where the cap does not bind,
+    or the patrol term is small beside ``n`` (the paper's scenes), ``s = 1``: the
+    command is ``F0 + sigma K`` exactly and the orbit is the paper's.
+    """
+    ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
+    norm2 = dp_x * dp_x + dp_y * dp_y
+    if length(ux, uy) <= cap or norm2 == 0:
+        return ux, uy
+    k = (F0x * dp_x + F0y * dp_y) / norm2
+    nx, ny = k * dp_x + sigma * Kx, k * dp_y + sigma * Ky
+    bound = max(cap, length(nx, ny)) / APPROACH_SHARE
+    if length(ux, uy) <= bound:
+        return ux, uy
+    tx, ty = F0x - k * dp_x, F0y - k * dp_y
+    a = tx * tx + ty * ty
+    b = nx * tx + ny * ty
+    c = nx * nx + ny * ny - bound * bound
+    s = min(1.0, max(0.0, (-b + math.sqrt(b * b - a * c)) / a))
+    return nx + s * tx, ny + s * ty
+
+
 def capped(ux: float, uy: float, cap: float) -> tuple[float, float]:
     """Scale ``u`` to ``|u| <= cap`` keeping its direction (a time reparametrisation)."""
     speed = length(ux, uy)

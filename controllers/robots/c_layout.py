@@ -19,7 +19,7 @@ definitions:
   row, one command's outputs and the controller's state (``LOG_X``, ``CMD_LEFT``,
   ``STATE_BRANCH`` ...);
 * the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``BRAKE_DISTANCE_M``,
-  ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``).
+  ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``).
 
 A C source that reads a name the Python definitions no longer have does not compile
 (tested, with ``-Wall -Wextra -Werror``). ``python -m controllers.robots.c_layout``
@@ -33,6 +33,7 @@ from importlib import resources
 from controllers.fields.field_composition import FIELD_HEADER, OBSTACLE_DATA
 from controllers.fields.path_program import PATH_OUTPUTS
 from controllers.fields.switching_law import (
+    APPROACH_SHARE,
     BRAKE_DISTANCE_M,
     MIN_SPEED_FRACTION,
     NORMAL_RATE,
@@ -118,6 +119,7 @@ def layout_header(
         f"#define BRAKE_DISTANCE_M {BRAKE_DISTANCE_M!r}",
         f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}",
         f"#define NORMAL_RATE {NORMAL_RATE!r}",
+        f"#define APPROACH_SHARE {APPROACH_SHARE!r}",
         "#endif",
     ]
     return "\n".join(lines) + "\n"

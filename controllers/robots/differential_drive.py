@@ -8,8 +8,9 @@ The chain, evaluated at every control step from the measured pose
    normal gain is beyond what the sampled robot can follow; inactive on the
    paper's circle);
 1. the supervisory closed loop (17): ``u = F0 + sigma K`` with ``sigma`` from
-   rule (14), scaled as a whole to ``|u| <= speed_cap`` (a time
-   reparametrisation: the orbit is kept);
+   rule (14); above ``speed_cap`` the share of ``F0`` along the path is shortened
+   first (:func:`controllers.fields.switching_law.approach_first`: the approach to
+   the path keeps its rate whatever ``u_p``), then the command is scaled as a whole;
    *sampled-data sliding*: inside the band ``|phi| / |grad phi| < band`` of the
    switching curve where both one-sided fields point at it (``a+ > 0 > a-``),
    the command is the Filippov equivalent field ``F0 + sigma_eq K``,
@@ -45,6 +46,7 @@ from controllers.fields.supervisory import SupervisoryField
 from controllers.fields.switching_law import (
     BRANCH_OUTPUTS,
     Out,
+    approach_first,
     capped,
     equivalent_sigma,
     guarded,
@@ -156,8 +158,9 @@ class PatrolController:
         if safety is not None:
             allowed = safety.bound(values[Out.SHIELD])
             dbx, dby = values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
+        px, py = values[Out.DP_X], values[Out.DP_Y]
         if not self._switching:
-            ux, uy = F0x + Kx, F0y + Ky
+            ux, uy = approach_first(F0x, F0y, Kx, Ky, 1.0, cap, px, py)
             if safety is not None:
                 ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
             return (*capped(ux, uy, cap), 1.0)
@@ -190,7 +193,7 @@ class PatrolController:
         elif self._sigma == NO_BRANCH or clear:
             self._sigma = rule  # first step, after sliding, or clearly on one side
         sigma = self._sigma
-        ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
+        ux, uy = approach_first(F0x, F0y, Kx, Ky, sigma, cap, px, py)
         if safety is not None:
             ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
         return (*capped(ux, uy, cap), sigma)

@@ -20,6 +20,25 @@ static void capped(double *ux, double *uy, double cap) {
   if (speed > cap) { *ux = *ux * cap / speed; *uy = *uy * cap / speed; }
 }
 
+/* controllers.fields.switching_law.approach_first: the patrol share shortened where the
+   speed cap would stall the approach to the path */
+static void approach_first(double F0x, double F0y, double Kx, double Ky, double sigma,
+                           double cap, double dpx, double dpy, double *ux, double *uy) {
+  *ux = F0x + sigma * Kx; *uy = F0y + sigma * Ky;
+  double norm2 = dpx * dpx + dpy * dpy;
+  if (norm2d(*ux, *uy) <= cap || norm2 == 0) return;
+  double k = (F0x * dpx + F0y * dpy) / norm2;
+  double nx = k * dpx + sigma * Kx, ny = k * dpy + sigma * Ky;
+  double bound = fmax(cap, norm2d(nx, ny)) / APPROACH_SHARE;
+  if (norm2d(*ux, *uy) <= bound) return;
+  double tx = F0x - k * dpx, ty = F0y - k * dpy;
+  double a = tx * tx + ty * ty;
+  double b = nx * tx + ny * ty;
+  double c = nx * nx + ny * ny - bound * bound;
+  double s = fmin(1.0, fmax(0.0, (-b + sqrt(b * b - a * c)) / a));
+  *ux = nx + s * tx; *uy = ny + s * ty;
+}
+
 /* controllers.fields.switching_law.safety_excess */
 static double safety_excess(double ux, double uy, double dbx, double dby, double allowed) {
   return dbx * ux + dby * uy - allowed * norm2d(ux, uy);
@@ -233,7 +252,7 @@ void patrol_command(const double *prm, double x, double y, double theta,
     dbx = v[DSHIELD_X]; dby = v[DSHIELD_Y];
   }
   if (prm[SWITCHING] == 0.0) {
-    ux = F0x + Kx; uy = F0y + Ky;
+    approach_first(F0x, F0y, Kx, Ky, 1.0, cap, v[DP_X], v[DP_Y], &ux, &uy);
     if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
     capped(&ux, &uy, cap); sigma = 1.0;
   } else {
@@ -266,7 +285,7 @@ void patrol_command(const double *prm, double x, double y, double theta,
         state[STATE_BRANCH] = rule;
       }
       sigma = state[STATE_BRANCH];
-      ux = F0x + sigma * Kx; uy = F0y + sigma * Ky;
+      approach_first(F0x, F0y, Kx, Ky, sigma, cap, v[DP_X], v[DP_Y], &ux, &uy);
       if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
       capped(&ux, &uy, cap);
     }
