@@ -6,7 +6,8 @@ The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
 * sizes the robot to the scenario's ``[robot]`` section (wheel radius, track
   width, footprint radius, offset of the controlled point, wheel speed limit),
   changing only the sizes that differ from ``robot.xml`` (the XML is the source of
-  truth: :func:`apply_robot`);
+  truth: :func:`apply_robot`), or swaps in the user's ``[robot] mjcf`` robot
+  (:mod:`patrolnav_mj.robots.in_scene`, ``docs/robots.md``);
 * adds one static obstacle per C-space ellipse ``W_i``: a vertical prism whose
   cross-section is a polygon inscribed in the *physical* ellipse of
   :func:`controllers.geometry.footprint.physical_obstacle` (``W_i`` shrunk by
@@ -299,7 +300,6 @@ def scene_spec_of(
         apply_robot(spec, robot)
     else:
         in_scene.swap_robot(spec, robot)  # [robot] mjcf: the user's robot (docs/robots.md)
-    bits = in_scene.obstacle_bits(robot)
     physical = problem.physical_obstacles
     obstacles_body = spec.body(names.OBSTACLES_BODY)
     for cspace, shape in zip(problem.obstacles, physical, strict=True):
@@ -312,9 +312,7 @@ def scene_spec_of(
             rgba=(0.82, 0.42, 0.32, 1.0),
             collides=True,
         )
-        if bits != 1:
-            obstacle = spec.geom(names.obstacle_geom(cspace.name))
-            obstacle.contype = obstacle.conaffinity = bits
+        in_scene.collide_with_robot(spec.geom(names.obstacle_geom(cspace.name)), robot)
         if not visuals:
             continue
         _add_mesh_geom(
@@ -350,21 +348,15 @@ def _scene_model(model: mujoco.MjModel, problem: ResolvedScenario, physical: tup
         return mujoco.mj_name2id(model, kind, name)
 
     joint, geom = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_GEOM
-    robot = problem.scenario.robot
-    if robot.mjcf is not None:
-        return SceneModel(
-            model=model,
-            obstacle_geoms=tuple(
-                index(geom, names.obstacle_geom(w.name)) for w in problem.obstacles
-            ),
-            physical=physical,
-            cspace=problem.obstacles,
-            **in_scene.robot_ids(model, robot),  # type: ignore[arg-type]
-        )
+    obstacles = tuple(index(geom, names.obstacle_geom(w.name)) for w in problem.obstacles)
+    if problem.scenario.robot.mjcf is not None:  # the user's robot (patrolnav_mj.robots)
+        ids = in_scene.robot_ids(model, problem.scenario.robot)
+        cspace = problem.obstacles
+        return SceneModel(model, obstacle_geoms=obstacles, physical=physical, cspace=cspace, **ids)
     return SceneModel(
         model=model,
         robot_geoms=tuple(index(geom, n) for n in names.ROBOT_GEOMS),
-        obstacle_geoms=tuple(index(geom, names.obstacle_geom(w.name)) for w in problem.obstacles),
+        obstacle_geoms=obstacles,
         physical=physical,
         cspace=problem.obstacles,
         control_site=index(mujoco.mjtObj.mjOBJ_SITE, names.CONTROL_SITE),

@@ -16,6 +16,8 @@ geoms have, so they collide with whatever the robot collides with.
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 
 from controllers.scenario.config import RobotConfig
@@ -60,12 +62,13 @@ def swap_robot(spec: mujoco.MjSpec, robot: RobotConfig) -> AttachedRobot:
     return attached
 
 
-def obstacle_bits(robot: RobotConfig) -> int:
-    """``contype`` = ``conaffinity`` of the obstacle geoms for ``robot`` (1: the shipped one)."""
-    return 1 if robot.mjcf is None else layout_of(robot).collision_bits | 1
+def collide_with_robot(geom: mujoco.MjsGeom, robot: RobotConfig) -> None:
+    """Give an obstacle geom every collision bit of ``robot``'s geoms (the shipped: as is)."""
+    if robot.mjcf is not None:
+        geom.contype = geom.conaffinity = layout_of(robot).collision_bits | 1
 
 
-def robot_ids(model: mujoco.MjModel, robot: RobotConfig) -> dict[str, object]:
+def robot_ids(model: mujoco.MjModel, robot: RobotConfig) -> dict[str, Any]:
     """The :class:`~patrolnav_mj.mujoco.scene.SceneModel` fields of the attached robot.
 
     ``robot_geoms``: the collision geoms of the robot's subtree, the one reaching farthest

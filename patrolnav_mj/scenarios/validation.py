@@ -341,7 +341,8 @@ def describe(problem: ResolvedScenario, source: str) -> str:
         f"  duration:    {scenario.duration_s:g} s",
         f"  robot:       wheels r = {robot.wheel_radius:g} m, track {robot.track_width:g} m, "
         f"footprint R = {robot.footprint_radius:g} m, offset l = {robot.offset:g} m, "
-        f"margin {robot.margin:g} m, wheel limit {robot.max_wheel_speed:g} rad/s",
+        f"margin {robot.margin:g} m, wheel limit {robot.max_wheel_speed:g} rad/s"
+        + (f" (read from {robot.mjcf}: docs/robots.md)" if robot.mjcf else ""),
         f"  checks:      {_path_checks_line(problem)}",
         f"  obstacles:   {len(problem.obstacles)}",
     ]
