@@ -19,6 +19,7 @@ from bench import (
     compare,
     gym_env,
     kinematic,
+    own_robot,
     predict,
     render,
     robot_guarantee,
@@ -37,6 +38,7 @@ SECTIONS: dict[str, Callable[[bool], str]] = {
     "sweep": sweep.run,
     "robot": robot_guarantee.run,
     "gym": gym_env.run,
+    "own-robot": own_robot.run,
 }
 
 MODULES: dict[str, ModuleType] = {
@@ -50,6 +52,7 @@ MODULES: dict[str, ModuleType] = {
     "sweep": sweep,
     "robot": robot_guarantee,
     "gym": gym_env,
+    "own-robot": own_robot,
 }
 """The module whose docstring describes each section (``--help``)."""
 
