@@ -100,4 +100,3 @@ def predicted_robot_metrics(problem: ResolvedScenario, *, duration: float | None
         problem, t, log[:, :2], log[:, 2], log[:, 3], [], 0, None, status, message
     )
     return dataclasses.replace(metrics, mode=PREDICTION_MODE, contact_steps=None)
-
