@@ -37,6 +37,7 @@ KNOWN = {
     ),
     "backwards": ({}, (0.045, 0.22, 0.13, 35.0, (0.0, 1.0, 0.0))),
     "skid4": ({}, (0.035, 0.2, 0.035 + math.hypot(0.06, 0.1), 30.0, (1.0, 0.0, 0.0))),
+    "motorbot": ({}, (0.038, 0.18, math.hypot(0.12, 0.1), 25.0, (1.0, 0.0, 0.0))),
 }
 
 
@@ -79,6 +80,25 @@ def test_the_known_conventions_are_read() -> None:
     skid = infer(str(ROBOTS / "skid4.xml"))
     assert [w.joint for w in skid.left] == ["fl_j", "rl_j"]
     assert [w.joint for w in skid.right] == ["fr_j", "rr_j"]
+    motors = infer(str(ROBOTS / "motorbot.xml"))
+    assert all(w.motor for w in motors.wheels)
+    for w in motors.wheels:  # the loop: J_eff / (4 dt), the motor's own torque limit
+        wheel_inertia = 0.12 * (3 * 0.038**2 + 4 * 0.038 * 0.008) / 12 + 0.0001  # approx.
+        effective = 1.78 * 0.038**2 / 2 + wheel_inertia
+        assert w.kv == pytest.approx(effective / (4 * 0.002), rel=0.05)
+        assert w.force_limit == 0.3
+
+
+def test_a_torque_motor_runs_behind_its_stated_wheel_speed_loop() -> None:
+    scene = build_scene(validated_problem(with_robot("paper-fig2", own("motorbot"))))
+    model, actuator = scene.model, scene.left_actuator
+    layout = infer(str(ROBOTS / "motorbot.xml"))
+    k = layout.left[0].kv
+    assert model.actuator_biastype[actuator] == mujoco.mjtBias.mjBIAS_AFFINE
+    assert model.actuator_gainprm[actuator, 0] == pytest.approx(k)
+    assert model.actuator_biasprm[actuator, 2] == pytest.approx(-k)
+    assert list(model.actuator_forcerange[actuator]) == [-0.3, 0.3]
+    assert list(model.actuator_ctrlrange[actuator]) == [-25.0, 25.0]
 
 
 def test_the_shipped_robot_is_inferred_exactly() -> None:
@@ -197,11 +217,25 @@ NEGATIVE = [
         "mesh 'hood': file 'hood.stl' not found",
     ),
     (
+        "motorbot",
+        'damping="0.006" armature="0.0001"/>\n        <geom name="tyre_l"',
+        'armature="0.0001"/>\n        <geom name="tyre_l"',
+        {},
+        "torque motor 'drive_l': its joint has no damping",
+    ),
+    (
+        "motorbot",
+        '<motor name="drive_l" joint="axle_l" ctrlrange="-0.3 0.3"/>',
+        '<motor name="drive_l" joint="axle_l"/>',
+        {},
+        "torque motor 'drive_l' has no torque limit",
+    ),
+    (
         "backwards",
         MOTOR_A,
-        '<motor name="motor_a" joint="hinge_a" gear="-1"',
+        '<position name="motor_a" joint="hinge_a" gear="-1" kp="1"',
         {},
-        "actuator 'motor_a' is a torque motor: not supported yet",
+        "actuator 'motor_a' is not a velocity servo",
     ),
     ("skid4", 'integrator="implicitfast"', 'integrator="RK4"', {}, "integrator RK4 is not"),
     (

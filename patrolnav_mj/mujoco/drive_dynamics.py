@@ -38,6 +38,7 @@ import mujoco
 import numpy as np
 
 from patrolnav_mj.mujoco import names
+from patrolnav_mj.robots.reach import geom_bottom
 
 TORQUE_SHARE = 0.8
 """``eta``: the share of the servo's spare torque the commanded acceleration uses."""
@@ -167,7 +168,7 @@ def drive_dynamics(
     if tyre < 0:  # another robot (patrolnav_mj.robots): the driven wheel's collision geom
         tyre = _collision_geom(model, wheel_body)
     friction = float(model.geom_friction[tyre, 0]) if tyre >= 0 else 0.0
-    share = _wheel_load_share(model, data, base_body, axle)
+    share = _wheel_load_share(model, data, base_body, axle, wheel_radius)
     return DriveDynamics(
         mass=mass,
         yaw_inertia=yaw,
@@ -237,9 +238,16 @@ def _com_offset(data: mujoco.MjData, base_body: int, axle: np.ndarray) -> float:
 
 
 def _wheel_load_share(
-    model: mujoco.MjModel, data: mujoco.MjData, base_body: int, axle: np.ndarray
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    base_body: int,
+    axle: np.ndarray,
+    wheel_radius: float,
 ) -> float:
     """The share of the weight on the driven wheels: the lever rule about the casters.
+
+    A support is a collision geom of the base (or welded to it) behind the axle whose lowest
+    point is within :data:`SUPPORT_LIFT` wheel radii of the floor (``axle z - r``).
 
     With the centre of mass a distance ``c`` behind the axle and the rear support a
     distance ``k`` behind it, the wheels carry ``1 - c / k`` (1 when the centre of mass
@@ -256,15 +264,21 @@ def _wheel_load_share(
         ):
             continue
         offset = float(np.dot(axle - data.geom_xpos[geom], heading))
+        floor = axle[2] - wheel_radius
         if (
             offset > SUPPORT_TOLERANCE
             and data.geom_xpos[geom, 2] - model.geom_rbound[geom] < axle[2]
+            and geom_bottom(model, data, geom) < floor + SUPPORT_LIFT * wheel_radius
         ):
             rear = min(rear, offset)
     if behind <= 0 or not math.isfinite(rear):
         return 1.0
     return max(0.0, 1.0 - behind / rear)
 
+
+SUPPORT_LIFT = 0.25
+"""How high (in wheel radii) above the floor a geom's lowest point may be to count as a
+support (a chassis above the floor is not one)."""
 
 SUPPORT_TOLERANCE = 1e-9
 """A support less than this (m) behind the axle is on it (rounding, not a lever)."""

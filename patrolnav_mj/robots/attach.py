@@ -34,7 +34,7 @@ import numpy as np
 
 from patrolnav_mj.robots.inference import DriveLayout
 from patrolnav_mj.robots.model_file import robot_spec
-from patrolnav_mj.robots.wheels import Wheel
+from patrolnav_mj.robots.wheels import LOOP_STEPS, Wheel
 
 PREFIX = "robot/"
 """Prefix of every attached element's name."""
@@ -95,14 +95,25 @@ def _axle_pose(layout: DriveLayout) -> tuple[list[float], list[float]]:
     return position.tolist(), quat.tolist()
 
 
-def _normalise_gear(spec: mujoco.MjSpec, wheel: Wheel) -> None:
-    """Rewrite a wheel servo with ``|gear| != 1`` as gear 1 with the same dynamics."""
+def _as_servo(spec: mujoco.MjSpec, wheel: Wheel) -> None:
+    """Rewrite a wheel's actuator as gear 1 with the same dynamics, or a motor as its loop.
+
+    A velocity servo gets ``kv g^2``, ``ctrlrange / g``, ``forcerange |g|``; a torque motor
+    its wheel-speed loop (:func:`patrolnav_mj.robots.wheels._motor`).
+    """
     g = wheel.gear
-    if g == 1.0:
+    if g == 1.0 and not wheel.motor:
         return
     actuator = spec.actuator(PREFIX + wheel.actuator)
     kv = wheel.kv * g * g
     actuator.gear = [1.0, 0, 0, 0, 0, 0]
+    if wheel.motor:
+        actuator.set_to_velocity(kv=kv)
+        limit = wheel.ctrl_limit / abs(g)
+        actuator.ctrllimited = actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.ctrlrange = [-limit, limit]
+        actuator.forcerange = [-wheel.force_limit * abs(g), wheel.force_limit * abs(g)]
+        return
     actuator.gainprm[0] = kv
     actuator.biasprm[2] = -kv
     low, high = (float(v) / g for v in actuator.ctrlrange)
@@ -140,6 +151,16 @@ def _tendon_servo(spec: mujoco.MjSpec, wheels: tuple[Wheel, ...], side: str) -> 
         actuator.forcerange = [-n * force, n * force]
 
 
+def _motor_note(wheel: Wheel) -> str:
+    g = abs(wheel.gear)
+    return (
+        f"actuator '{wheel.actuator}': torque motor run behind a wheel-speed loop tau = "
+        f"k (w* - w), k = {wheel.kv * g * g:.4g} N m s/rad (J_eff / ({LOOP_STEPS} dt)), |tau| <= "
+        f"{wheel.force_limit * g:.4g} N m, |w*| <= {wheel.ctrl_limit / g:.4g} rad/s (half "
+        "tau_max / damping)"
+    )
+
+
 def names_of(layout: DriveLayout) -> AttachedRobot:
     """The names :func:`attach_robot` gives the robot of ``layout`` in the scene."""
     root = PREFIX + layout.base_body if layout.canonical else ROOT_BODY
@@ -158,6 +179,7 @@ def names_of(layout: DriveLayout) -> AttachedRobot:
     ]
     commanded = []
     for side, wheels in (("left", layout.left), ("right", layout.right)):
+        notes += [_motor_note(w) for w in wheels if w.motor]
         if len(wheels) > 1:
             commanded.append(f"{PREFIX}patrolnav_{side}_servo")
             notes.append(
@@ -166,7 +188,7 @@ def names_of(layout: DriveLayout) -> AttachedRobot:
             )
             continue
         commanded.append(PREFIX + wheels[0].actuator)
-        if wheels[0].gear != 1.0:
+        if wheels[0].gear != 1.0 and not wheels[0].motor:
             notes.append(
                 f"actuator '{wheels[0].actuator}': gear {wheels[0].gear:g} rewritten as gear 1, "
                 f"kv {wheels[0].kv * wheels[0].gear ** 2:g} (the same dynamics)"
@@ -214,7 +236,7 @@ def attach_robot(scene: mujoco.MjSpec, layout: DriveLayout, offset: float) -> At
         if len(wheels) > 1:
             _tendon_servo(scene, wheels, side)
         else:
-            _normalise_gear(scene, wheels[0])
+            _as_servo(scene, wheels[0])
     height = round(layout.height - layout.wheel_radius + SITE_LIFT, 6)  # to the micrometre
     root.add_site(name=CONTROL_SITE, pos=[offset, 0.0, height], size=[0.012, 0, 0])
     scale = max(1.0, layout.footprint_radius / 0.12)

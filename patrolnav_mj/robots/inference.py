@@ -21,12 +21,13 @@ Read from the model compiled alone, at its ``qpos0`` (the pose the file writes):
 * the **wheel-speed limit** (rad/s): the velocity actuators' ``ctrlrange`` (over ``|gear|``).
 
 Velocity servos (``<velocity>``, or ``<general>`` with ``biasprm = (0, 0, -kv)``,
-``gainprm[0] = kv``) are accepted; a torque motor is refused, with the reason (it needs a
-wheel-speed loop the rollout does not run: ``docs/robots.md``).
+``gainprm[0] = kv``) are commanded directly; a torque motor (``<motor>``) is run behind a
+stated wheel-speed loop (:func:`patrolnav_mj.robots.wheels._motor`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -232,18 +233,7 @@ def _layout(
     axes = [data.xaxis[j].copy() for j in joints]
     ahead = heading(wheels, [d for _, d in pairs], axes, hint, rotation, where)
     wheels = [
-        Wheel(
-            w.joint,
-            w.actuator,
-            w.geom,
-            w.radius,
-            w.centre,
-            bool(math.copysign(1.0, w.gear) * float(d @ ahead) < 0),
-            w.gear,
-            w.kv,
-            w.ctrl_limit,
-            w.force_limit,
-        )
+        dataclasses.replace(w, flip=bool(math.copysign(1.0, w.gear) * float(d @ ahead) < 0))
         for w, (_, d) in zip(wheels, pairs, strict=True)
     ]
     geoms = [

@@ -37,7 +37,8 @@ class Wheel:
         be reversed for a positive speed to drive forwards. gear: the actuator's gear.
       kv: the velocity servo's gain (N m s/rad at the actuator). ctrl_limit: rad/s at the
         actuator, the smaller end of ``ctrlrange``. force_limit: N m at the actuator
-        (``inf`` when not force-limited).
+        (``inf`` when not force-limited). motor: a torque motor, run behind the
+        wheel-speed loop whose servo values these are (:func:`_motor`).
     """
 
     joint: str
@@ -50,6 +51,7 @@ class Wheel:
     kv: float
     ctrl_limit: float
     force_limit: float
+    motor: bool = False
 
 
 def name_of(model: mujoco.MjModel, kind: mujoco.mjtObj, index: int) -> str:
@@ -104,10 +106,74 @@ def _wheel_radius(
     return None
 
 
+LOOP_STEPS = 4
+"""A torque motor's wheel-speed loop: its time constant ``J_eff / k`` in physics steps."""
+
+
+def _motor(
+    model: mujoco.MjModel, actuator: int, name: str, where: str
+) -> tuple[float, float, float, float]:
+    """A torque motor behind a wheel-speed loop, as the velocity servo it becomes.
+
+    The loop is ``tau = k (w* - w)`` on the joint, ``|tau| <= tau_max`` (the motor's own
+    limit: ``gear`` times its ``ctrlrange`` (times ``gainprm[0]``) or ``forcerange``), with
+    ``k = J_eff / (LOOP_STEPS dt)``, ``J_eff = m r^2 / 2 + J_w`` (the robot's mass ``m`` on
+    the wheel's radius, the wheel's inertia about the hinge with its armature; the
+    explicit Euler integrator: at most ``J_w / dt``), and ``w*`` within half the no-load
+    speed ``tau_max / d`` of the joint's damping ``d``. Returned in a velocity servo's
+    actuator units: ``(gear, k / g^2, w_max |g|, tau_max / |g|)``; the scene rewrites the
+    actuator so (:mod:`patrolnav_mj.robots.attach`, stated by ``patrolnav robot``).
+    """
+    gear = float(model.actuator_gear[actuator, 0])
+    limits = []
+    if model.actuator_ctrllimited[actuator]:
+        gain = abs(float(model.actuator_gainprm[actuator, 0]))
+        limits.append(gain * min(abs(float(v)) for v in model.actuator_ctrlrange[actuator]))
+    if model.actuator_forcelimited[actuator]:
+        limits.append(min(abs(float(v)) for v in model.actuator_forcerange[actuator]))
+    if not limits or min(limits) <= 0:
+        raise InputError(
+            f"{where}: torque motor '{name}' has no torque limit (ctrlrange or forcerange)"
+        )
+    torque = abs(gear) * min(limits)
+    joint = int(model.actuator_trnid[actuator, 0])
+    damping = float(model.dof_damping[model.jnt_dofadr[joint]])
+    if not damping > 0:
+        raise InputError(
+            f"{where}: torque motor '{name}': its joint has no damping, so the model gives no "
+            "top wheel speed (tau_max / damping): give the wheel joint a damping"
+        )
+    top = 0.5 * torque / damping
+    return gear, math.nan, top * abs(gear), torque / abs(gear)
+
+
+def motor_gain(model: mujoco.MjModel, data: mujoco.MjData, joint: int, radius: float) -> float:
+    """``k`` (N m s/rad) of a torque motor's wheel-speed loop (:func:`_motor`)."""
+    body = int(model.jnt_bodyid[joint])
+    root = body
+    while model.body_parentid[root] != 0:
+        root = int(model.body_parentid[root])
+    rotation = data.ximat[body].reshape(3, 3)
+    hinge = data.xaxis[joint]
+    inertia = rotation @ np.diag(model.body_inertia[body]) @ rotation.T
+    wheel_inertia = float(hinge @ inertia @ hinge) + float(
+        model.dof_armature[model.jnt_dofadr[joint]]
+    )
+    effective = float(model.body_subtreemass[root]) * radius * radius / 2.0 + wheel_inertia
+    gain = effective / (LOOP_STEPS * model.opt.timestep)
+    if model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER:
+        gain = min(gain, wheel_inertia / model.opt.timestep)
+    return gain
+
+
 def _servo(
     model: mujoco.MjModel, actuator: int, name: str, where: str
 ) -> tuple[float, float, float, float]:
-    """``(gear, kv, ctrl_limit, force_limit)`` of a velocity servo; refuses other kinds."""
+    """``(gear, kv, ctrl_limit, force_limit)`` of a velocity servo; refuses other kinds.
+
+    A torque motor gives its loop's values (:func:`_motor`), ``kv`` NaN until
+    :func:`motor_gain`.
+    """
     gain, bias = model.actuator_gainprm[actuator], model.actuator_biasprm[actuator]
     gear = model.actuator_gear[actuator]
     if model.actuator_dyntype[actuator] != mujoco.mjtDyn.mjDYN_NONE:
@@ -115,20 +181,16 @@ def _servo(
     if model.actuator_gaintype[actuator] != mujoco.mjtGain.mjGAIN_FIXED:
         raise InputError(f"{where}: actuator '{name}': only a fixed gain is supported")
     biastype = model.actuator_biastype[actuator]
+    if any(gear[1:]) or gear[0] == 0:
+        raise InputError(f"{where}: actuator '{name}': gear must be one number, not zero")
     if biastype == mujoco.mjtBias.mjBIAS_NONE:
-        raise InputError(
-            f"{where}: actuator '{name}' is a torque motor: not supported yet (the robot's "
-            "guarantee needs a wheel-speed servo; the rollout runs no wheel-speed loop of its "
-            "own): use a <velocity> actuator with a forcerange (docs/robots.md)"
-        )
+        return _motor(model, actuator, name, where)
     velocity = bias[0] == 0 and bias[1] == 0 and bias[2] < 0 and math.isclose(-bias[2], gain[0])
     if biastype != mujoco.mjtBias.mjBIAS_AFFINE or not velocity:
         raise InputError(
             f"{where}: actuator '{name}' is not a velocity servo (gainprm[0] = kv, biasprm = "
             "(0, 0, -kv)): only velocity actuators are supported"
         )
-    if any(gear[1:]) or gear[0] == 0:
-        raise InputError(f"{where}: actuator '{name}': gear must be one number, not zero")
     if not model.actuator_ctrllimited[actuator]:
         raise InputError(
             f"{where}: actuator '{name}' has no ctrlrange: the wheel-speed limit is read from it"
@@ -174,8 +236,21 @@ def wheel(
             )
         drive = math.copysign(1.0, gear) * np.cross(axis, [0.0, 0.0, 1.0])
         drive /= np.linalg.norm(drive)
+        motor = math.isnan(kv)
+        if motor:
+            kv = motor_gain(model, data, joint, radius) / (gear * gear)
         wheel = Wheel(
-            name, actuator_name, geom_name, radius, tuple(centre), False, gear, kv, ctrl, force
+            name,
+            actuator_name,
+            geom_name,
+            radius,
+            tuple(centre),
+            False,
+            gear,
+            kv,
+            ctrl,
+            force,
+            motor,
         )
         return wheel, drive
     raise InputError(
