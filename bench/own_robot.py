@@ -1,6 +1,7 @@
 """Benchmark: each test robot's closed loop against its own bare ``mj_step`` loop.
 
-For each robot of ``tests/robots/`` (issue 25: ``sideways``, ``backwards``, ``skid4``) and
+For each robot of ``tests/robots/`` (issue 25: ``sideways``, ``backwards``, ``skid4``,
+``motorbot``) and
 the shipped ``models/robot.xml`` through ``[robot] mjcf``, in ``paper-fig4``'s scene:
 
 * bare: ``for _ in range(n): mujoco.mj_step(model, data)`` on the same compiled scene (the
@@ -28,6 +29,7 @@ ROBOTS = {
     "sideways (-y, Euler 5 ms)": ("tests/robots/sideways.xml", "-y"),
     "backwards (+y, implicit 4 ms)": ("tests/robots/backwards.xml", None),
     "skid4 (4 wheels, implicitfast 1 ms)": ("tests/robots/skid4.xml", None),
+    "motorbot (torque motors, implicitfast 2 ms)": ("tests/robots/motorbot.xml", None),
     "models/robot.xml via mjcf (2 ms)": ("models/robot.xml", None),
 }
 
