@@ -294,3 +294,28 @@ def test_patrolnav_robot_prints_what_it_inferred_and_measured(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "ambiguous heading" in err
     assert main(["robot", str(ROBOTS / "sideways.xml"), "--forward=-y"]) == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(KNOWN))
+def test_each_robot_in_a_generated_family_never_touches_an_obstacle(name: str) -> None:
+    """Eight random scenarios (``random_scenarios``, 20 s): no contact, no W_i entered.
+
+    Measured (this release): every run ok, but motorbot on seed 0 (the path not reached in
+    20 s, no contact); a refused scenario would be fine too (validate gives the reason).
+    """
+    from patrolnav_mj.scenarios.random_scenarios import random_scenario
+
+    robot = own(name)
+    verdicts = []
+    for seed in range(8):
+        scenario = dataclasses.replace(random_scenario(seed, duration_s=20.0), robot=robot)
+        try:
+            problem = validated_problem(scenario)
+        except InputError as error:
+            verdicts.append(f"refused: {error}")
+            continue
+        metrics = rollout(problem).metrics
+        assert metrics.contact_steps == 0 and not metrics.entered_obstacle, (name, seed)
+        verdicts.append(outcome(metrics).name)
+    assert verdicts.count("ok") >= 7, verdicts
