@@ -319,3 +319,31 @@ def test_each_robot_in_a_generated_family_never_touches_an_obstacle(name: str) -
         assert metrics.contact_steps == 0 and not metrics.entered_obstacle, (name, seed)
         verdicts.append(outcome(metrics).name)
     assert verdicts.count("ok") >= 7, verdicts
+
+
+def test_a_mesh_file_is_found_beside_the_robot_wherever_the_scene_is_built(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "hood.obj").write_text(
+        "v -0.06 -0.05 0\nv 0.06 -0.05 0\nv 0 0.06 0\nv 0 0 0.03\n"
+        "f 1 2 3\nf 1 2 4\nf 2 3 4\nf 3 1 4\n"
+    )
+    path = _variant(
+        tmp_path,
+        "sideways",
+        'vertex="-0.06 -0.05 0  0.06 -0.05 0  0 0.06 0  0 0 0.03"',
+        'file="hood.obj"',
+    )
+    Path(path).write_text(
+        Path(path)
+        .read_text()
+        .replace(
+            '<mujoco model="sideways">', '<mujoco model="sideways">\n  <compiler meshdir="parts"/>'
+        )
+    )
+    monkeypatch.chdir(ROOT)  # not the robot's folder
+    robot = configured(RobotConfig(mjcf=path, forward="-y"), folder=None, given=set())
+    model = build_scene(validated_problem(with_robot("paper-fig1", robot))).model
+    mesh = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MESH, "robot/hood")
+    assert mesh >= 0 and model.mesh_vertnum[mesh] == 4

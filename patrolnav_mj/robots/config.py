@@ -34,9 +34,17 @@ def _cached(
     left: tuple[str, ...] | None,
     right: tuple[str, ...] | None,
     forward: str | None,
+    where: str,
 ) -> DriveLayout:
     del version  # part of the key only: an edited file is read again
-    return infer(path, base_body=base_body, left_wheels=left, right_wheels=right, forward=forward)
+    return infer(
+        path,
+        base_body=base_body,
+        left_wheels=left,
+        right_wheels=right,
+        forward=forward,
+        where=where,
+    )
 
 
 @functools.lru_cache(maxsize=32)
@@ -45,8 +53,11 @@ def calibration_of(layout: DriveLayout) -> Calibration:
     return calibrate(layout)
 
 
-def layout_of(robot: RobotConfig) -> DriveLayout:
-    """The drive of ``robot.mjcf`` (an absolute path) with the config's hints."""
+def layout_of(robot: RobotConfig, where: str = "robot") -> DriveLayout:
+    """The drive of ``robot.mjcf`` (an absolute path) with the config's hints.
+
+    ``where`` starts its error messages (the scenario file and the section).
+    """
     if robot.mjcf is None:
         raise InputError("robot.mjcf: not set")
     try:
@@ -55,7 +66,13 @@ def layout_of(robot: RobotConfig) -> DriveLayout:
     except OSError:
         version = (0, 0)  # infer() reports the missing file
     return _cached(
-        robot.mjcf, version, robot.base_body, robot.left_wheels, robot.right_wheels, robot.forward
+        robot.mjcf,
+        version,
+        robot.base_body,
+        robot.left_wheels,
+        robot.right_wheels,
+        robot.forward,
+        where,
     )
 
 
@@ -76,7 +93,7 @@ def configured(
     if not path.is_absolute():
         path = (folder or Path.cwd()) / path
     robot = dataclasses.replace(robot, mjcf=os.fspath(path.resolve()))
-    layout = layout_of(robot)
+    layout = layout_of(robot, where)
     footprint = layout.footprint_radius
     track = layout.track_width
     if layout.skid_steer:  # the wheels slide in a turn: the track the robot turns with
