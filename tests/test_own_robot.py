@@ -347,3 +347,23 @@ def test_a_mesh_file_is_found_beside_the_robot_wherever_the_scene_is_built(
     model = build_scene(validated_problem(with_robot("paper-fig1", robot))).model
     mesh = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MESH, "robot/hood")
     assert mesh >= 0 and model.mesh_vertnum[mesh] == 4
+
+
+def test_the_dm_control_environment_reads_an_own_robot_by_name() -> None:
+    from patrolnav_mj.mujoco.env import load, paper_policy
+
+    environment = load(with_robot("paper-fig4", own("sideways"), duration_s=2.0))
+    policy = paper_policy(environment)
+    time_step = environment.reset()
+    for _ in range(100):
+        time_step = environment.step(policy(time_step))
+    physics = environment.physics
+    scene = physics.scene
+    data = physics.data
+    x, y, theta = physics.pose()
+    assert (x, y) == tuple(data.site_xpos[scene.control_site][:2])
+    xmat = data.xmat[scene.base_body]
+    assert theta == pytest.approx(math.atan2(xmat[3], xmat[0]), abs=1e-12)
+    speeds = (data.qvel[scene.left_joint_dof], data.qvel[scene.right_joint_dof])
+    assert tuple(physics.wheel_speeds()) == speeds
+    assert environment.action_spec().shape == (2,)

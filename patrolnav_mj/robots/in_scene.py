@@ -7,9 +7,10 @@ the rest of :mod:`patrolnav_mj.robots` sits below the scenario files, which read
 removes the shipped robot (its body, actuators and sensors) and the obstacle container,
 attaches the robot of ``[robot] mjcf`` (:func:`patrolnav_mj.robots.attach.attach_robot`),
 adds the container back after it (the shipped robot's place in the body order: the built-in
-robot through this path compiles to the same model), and the robot-obstacle contact sensor
-on the new robot's subtree. The floor and the obstacles get every collision bit the robot's
-geoms have, so they collide with whatever the robot collides with.
+robot through this path compiles to the same model), the robot-obstacle contact sensor on
+the new robot's subtree and the sensors the dm_control environment reads by name. The floor
+and the obstacles get every collision bit the robot's geoms have, so they collide with
+whatever the robot collides with.
 
 :func:`robot_ids` gives the ids :class:`patrolnav_mj.mujoco.scene.SceneModel` holds.
 """
@@ -56,10 +57,39 @@ def swap_robot(spec: mujoco.MjSpec, robot: RobotConfig) -> AttachedRobot:
     contact.reftype = mujoco.mjtObj.mjOBJ_BODY
     contact.refname = names.OBSTACLES_BODY
     contact.intprm = [1, 0, 1]  # data="found", as scene.xml's
+    _add_named_sensors(spec, attached)
     bits = layout.collision_bits | 1
     floor = spec.geom("floor")
     floor.contype = floor.conaffinity = bits
     return attached
+
+
+def _add_named_sensors(spec: mujoco.MjSpec, attached: AttachedRobot) -> None:
+    """The sensors the dm_control environment reads by name, on the attached robot.
+
+    As ``models/robot.xml``'s: the two wheel speeds (the joints the governor reads), the
+    controlled point, the heading and the planar velocity of the free body (its own frame).
+    """
+    sensor, obj = mujoco.mjtSensor, mujoco.mjtObj
+    for name, kind, objtype, objname in (
+        (
+            names.SENSOR_LEFT_WHEEL_SPEED,
+            sensor.mjSENS_JOINTVEL,
+            obj.mjOBJ_JOINT,
+            attached.left_joint,
+        ),
+        (
+            names.SENSOR_RIGHT_WHEEL_SPEED,
+            sensor.mjSENS_JOINTVEL,
+            obj.mjOBJ_JOINT,
+            attached.right_joint,
+        ),
+        (names.SENSOR_CONTROL_POINT, sensor.mjSENS_FRAMEPOS, obj.mjOBJ_SITE, attached.control_site),
+        (names.SENSOR_HEADING, sensor.mjSENS_FRAMEXAXIS, obj.mjOBJ_XBODY, attached.root),
+        (names.SENSOR_BASE_VELOCITY, sensor.mjSENS_FRAMELINVEL, obj.mjOBJ_XBODY, attached.root),
+    ):
+        element = spec.add_sensor()
+        element.name, element.type, element.objtype, element.objname = name, kind, objtype, objname
 
 
 def collide_with_robot(geom: mujoco.MjsGeom, robot: RobotConfig) -> None:
