@@ -367,3 +367,13 @@ def test_the_dm_control_environment_reads_an_own_robot_by_name() -> None:
     speeds = (data.qvel[scene.left_joint_dof], data.qvel[scene.right_joint_dof])
     assert tuple(physics.wheel_speeds()) == speeds
     assert environment.action_spec().shape == (2,)
+
+
+def test_a_config_built_in_python_gets_its_sizes_from_the_model(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.chdir(ROOT)
+    scenario = with_robot("paper-fig4", RobotConfig(mjcf="tests/robots/backwards.xml", offset=0.07))
+    robot = validated_problem(scenario).scenario.robot
+    assert (robot.wheel_radius, robot.track_width, robot.max_wheel_speed) == (0.045, 0.22, 35.0)
+    assert robot.offset == 0.07 and robot.mjcf == str(ROBOTS / "backwards.xml")

@@ -15,6 +15,7 @@ and ``docs/validation.md``; both run under one work budget (counted steps,
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -75,6 +76,11 @@ def validated_problem(
       InputError: the first problem found, as one line.
     """
     source = source or scenario.name
+    if scenario.robot.mjcf is not None:  # the sizes from the model (a config built in Python)
+        from patrolnav_mj.robots.config import configured
+
+        robot = configured(scenario.robot, folder=None, given={"offset"}, where=f"{source}: robot")
+        scenario = dataclasses.replace(scenario, robot=robot)
     _check_numbers(scenario, source)
     _check_obstacle_entries(scenario, source)
     try:
