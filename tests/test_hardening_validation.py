@@ -278,7 +278,8 @@ def test_the_assumption_1_certificate_agrees_with_the_exact_distance(power):
     import numpy as np
     import sympy as sp
 
-    from controllers.algebra.polynomial_numerics import NumericPolynomial, obstacle_clearance
+    from controllers.algebra.obstacle_certificate import obstacle_clearance
+    from controllers.algebra.polynomial_numerics import NumericPolynomial
     from controllers.support.budget import Deadline
 
     x, y = sp.symbols("x y")

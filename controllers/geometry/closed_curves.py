@@ -60,7 +60,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.algebra.polynomial_numerics import Clearance
+from controllers.algebra.obstacle_certificate import Clearance
 from controllers.algebra.star_paths import FourierRadius
 from controllers.geometry.obstacles import Ellipse
 from controllers.support.budget import Deadline, TooHardError

@@ -12,7 +12,7 @@ found and a point where:
   finite, else where ``|grad p|`` is below ``SINGULAR_RATIO`` times its rounding scale
   at a sample;
 * an unbounded path: certified bounded when the top-degree form of ``p`` has no
-  real zero on the unit circle (:func:`controllers.algebra.polynomial_numerics.bounding_radius`);
+  real zero on the unit circle (:func:`controllers.algebra.curve_bounds.bounding_radius`);
   otherwise ``V`` must stay off the edge of a square, checked exactly
   (Sturm counts), grown by 4 up to ``MAX_HALF``;
 * several components (cells of the sampling grid joined through the crossings);
@@ -21,7 +21,7 @@ found and a point where:
   certified clear down to ``ASSUMPTION_RESOLUTION`` (a touch or a smaller gap).
 
 The samples of ``V`` are the crossings of the curve with ``PATH_LINES``
-horizontal and vertical lines (:func:`controllers.algebra.polynomial_numerics.sample_curve`): a
+horizontal and vertical lines (:func:`controllers.algebra.curve_sampling.sample_curve`): a
 coarse pass over the search box, then a fine pass over the bounding box of what
 it found. All of it runs under one :class:`~controllers.support.budget.Deadline` of
 :data:`~controllers.support.budget.CERTIFY_STEPS` and a box budget.
@@ -44,14 +44,10 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from controllers.algebra.polynomial_numerics import (
-    CurveSample,
-    NumericPolynomial,
-    bounding_radius,
-    edge_point,
-    obstacle_clearance,
-    sample_curve,
-)
+from controllers.algebra.curve_bounds import bounding_radius, edge_point
+from controllers.algebra.curve_sampling import CurveSample, sample_curve
+from controllers.algebra.obstacle_certificate import obstacle_clearance
+from controllers.algebra.polynomial_numerics import NumericPolynomial
 from controllers.algebra.star_paths import FourierRadius
 from controllers.geometry.closed_curves import (
     SAMPLES,
