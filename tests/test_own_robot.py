@@ -377,3 +377,27 @@ def test_a_config_built_in_python_gets_its_sizes_from_the_model(
     robot = validated_problem(scenario).scenario.robot
     assert (robot.wheel_radius, robot.track_width, robot.max_wheel_speed) == (0.045, 0.22, 35.0)
     assert robot.offset == 0.07 and robot.mjcf == str(ROBOTS / "backwards.xml")
+
+
+def test_hints_name_joints_or_actuators_and_are_checked(tmp_path: Path) -> None:
+    skid = str(ROBOTS / "skid4.xml")
+    by_joint = infer(skid, left_wheels=("fl_j", "rl_j"), right_wheels=("fr_j", "rr_j"))
+    by_actuator = infer(skid, left_wheels=("fl_m", "rl_m"), right_wheels=("fr_m", "rr_m"))
+    assert by_joint == by_actuator == infer(skid)
+    with pytest.raises(InputError, match=r"robot\.left_wheels: wheel 'fr_j' is on the other side"):
+        infer(skid, left_wheels=("fl_j", "fr_j"), right_wheels=("rl_j", "rr_j"))
+    with pytest.raises(InputError, match="no joint or joint actuator 'nope'"):
+        infer(skid, left_wheels=("nope",), right_wheels=("fr_j",))
+    with pytest.raises(InputError, match="give both left_wheels and right_wheels"):
+        infer(skid, left_wheels=("fl_j",))
+    with pytest.raises(InputError, match="base_body: no body 'deck'"):
+        infer(skid, base_body="deck")
+    staggered = _variant(tmp_path, "backwards", 'pos="0.11 0 -0.01"', 'pos="0.11 0.03 -0.01"')
+    with pytest.raises(InputError, match="wheels are 30 mm apart along the heading"):
+        infer(staggered)
+    single = _variant(tmp_path, "sideways", '<velocity name="starboard_drive"', "<!--")
+    Path(single).write_text(
+        Path(single).read_text().replace('0.2"/>\n  </actuator>', '0.2"/>-->\n  </actuator>')
+    )
+    with pytest.raises(InputError, match="one driven wheel \\('port_axle'\\) only"):
+        infer(single, forward="-y")

@@ -312,6 +312,10 @@ def sides(
                 key = "left_wheels" if index < count else "right_wheels"
                 raise InputError(f"{where}.{key}: wheel '{wheel.joint}' is on the other side")
         return wheels[:count], wheels[count:]
+    if len(wheels) == 1:
+        raise InputError(
+            f"{where}: no pair of wheels found: one driven wheel ('{wheels[0].joint}') only"
+        )
     if any(abs(y) < 1e-6 for y in side):
         raise InputError(f"{where}: ambiguous wheels: a driven wheel sits on the centre line")
     left = [w for w, y in zip(wheels, side, strict=True) if y > 0]
