@@ -401,3 +401,22 @@ def test_hints_name_joints_or_actuators_and_are_checked(tmp_path: Path) -> None:
     )
     with pytest.raises(InputError, match="one driven wheel \\('port_axle'\\) only"):
         infer(single, forward="-y")
+
+
+def test_a_sweep_over_a_folder_of_scenarios_runs_each_with_its_robot(tmp_path: Path) -> None:
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    for name in ("backwards", "skid4"):
+        text = dump_scenario(load_builtin("paper-fig4"))
+        text = text.replace('name = "paper-fig4"', f'name = "{name}"', 1)
+        start, end = text.index("[robot]"), text.index("[render]")
+        robot = f'[robot]\nmjcf = "{ROBOTS / name}.xml"\n\n'
+        (scenes / f"{name}.toml").write_text(text[:start] + robot + text[end:])
+    spec = tmp_path / "spec.toml"
+    spec.write_text('name = "robots"\nscenarios = "scenes/"\nduration_s = 3.0\n')
+    assert main(["sweep", str(spec), "-o", str(tmp_path / "out"), "-q"]) == 0
+    import pyarrow.parquet as pq
+
+    rows = pq.read_table(next((tmp_path / "out").glob("part-*.parquet"))).to_pydict()
+    assert 2 not in rows["exit_status"]  # both valid and run (3 s: not yet on the path)
+    assert rows["contact_steps"] == [0, 0]
