@@ -48,6 +48,8 @@ Format (every section and key optional except ``name`` and ``path``)::
     offset = 0.06
     max_wheel_speed = 50.0
     margin = 0.02
+    # mjcf = "my_robot.xml"             # your own robot (relative to this file): the four sizes
+                                        # above are read from it (patrolnav_mj.robots, docs/robots.md)
 
     [render]
     width = 640
