@@ -49,7 +49,7 @@ Format (every section and key optional except ``name`` and ``path``)::
     max_wheel_speed = 50.0
     margin = 0.02
     # mjcf = "my_robot.xml"             # your own robot (relative to this file): the four sizes
-                                        # above are read from it (patrolnav_mj.robots, docs/robots.md)
+                                        # above are read from it (docs/robots.md)
 
     [render]
     width = 640
