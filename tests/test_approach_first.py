@@ -30,7 +30,7 @@ def normal_speed(u: tuple[float, float], gradient: np.ndarray) -> float:
 
 
 def test_below_the_cap_the_command_is_the_fields():
-    u = approach_first(0.3, -0.2, 0.1, 0.4, -1.0, CAP, 2.0, 1.0)
+    u = approach_first(0.3, -0.2, 0.1, 0.4, -1.0, CAP, 0.5, 2.0, 1.0, 60.0)
     assert u == (0.3 - 0.1, -0.2 - 0.4)
 
 
@@ -38,8 +38,19 @@ def test_a_small_patrol_term_leaves_the_command_as_it_is():
     """The paper's start: the attraction dwarfs ``u_p g``: the orbit is the paper's."""
     gradient = np.array([10.0, 0.0])  # the circle of radius 5 at (5, 0)
     F0 = -240.0 * gradient / 10.0 + np.array([0.0, 5.0])  # delta f (normal) + u_p g
-    u = approach_first(*F0, 0.0, 0.0, 1.0, CAP, *gradient)
+    u = approach_first(*F0, 0.0, 0.0, 1.0, CAP, 24.0, *gradient, 60.0)
     assert u == (F0[0], F0[1])
+
+
+def test_near_the_path_the_normal_part_is_limited_to_the_approach_rate():
+    """Where the patrol share is shortened, ``F0``'s normal part is at most ``rate d``."""
+    gradient = np.array([0.0, 360.0])  # x^4 + y^4 - 400 near (0, 4.47)
+    p, rate = 3.6, 3.5  # d = |p| / |grad p| = 1 cm
+    F0 = np.array([300.0, -60.0 * 0.01 * 360.0 / 360.0])  # u_p g and a 60/s normal part
+    u = approach_first(*F0, 0.0, 0.0, 1.0, CAP, p, *gradient, rate)
+    normal = normal_speed(u, gradient)
+    assert normal == pytest.approx(-rate * abs(p) / 360.0)
+    assert math.hypot(*u) == pytest.approx(2 * CAP)  # the patrol share fills the rest
 
 
 def test_the_approach_keeps_its_share_of_the_rate_on_random_inputs():
@@ -55,7 +66,7 @@ def test_the_approach_keeps_its_share_of_the_rate_on_random_inputs():
         )
         K = rng.normal() * rng.uniform(0, 3) * tangent
         sigma = rng.choice([-1.0, 1.0])
-        u = capped(*approach_first(*F0, *K, sigma, CAP, *gradient), CAP)
+        u = capped(*approach_first(*F0, *K, sigma, CAP, 0.0, *gradient, math.inf), CAP)
         whole = capped(*(F0 + sigma * K), CAP)
         without_patrol = capped(*(F0 @ normal * normal + sigma * K), CAP)
         assert math.hypot(*u) <= CAP * (1 + 1e-12)
@@ -95,15 +106,17 @@ def test_scaling_the_whole_command_does_not_reach_it(monkeypatch):
     monkeypatch.setattr(
         drive,
         "approach_first",
-        lambda F0x, F0y, Kx, Ky, sigma, cap, dx, dy: (F0x + sigma * Kx, F0y + sigma * Ky),
+        lambda F0x, F0y, Kx, Ky, sigma, *_: (F0x + sigma * Kx, F0y + sigma * Ky),
     )
     metrics = rollout(pn.validate(SCENE), native=False).metrics
     assert not metrics.reached_path
     assert outcome(metrics).name == "path not reached"
 
 
-@pytest.mark.parametrize("native", [True, False])
-def test_python_and_compiled_controllers_agree_under_a_large_u_p(native):
-    """The C twin applies the same rule (bit for bit: tests/test_compiled.py)."""
-    metrics = rollout(pn.validate(SCENE), native=native, duration=4.0).metrics
-    assert metrics.time_to_path_s == pytest.approx(3.062, abs=0.05)
+def test_python_and_compiled_controllers_agree_under_a_large_u_p():
+    """The C twin applies the same rule: the same run bit for bit."""
+    problem = pn.validate(SCENE)
+    runs = [rollout(problem, native=native, duration=5.0) for native in (True, False)]
+    assert runs[0].native and not runs[1].native
+    assert np.array_equal(runs[0].positions, runs[1].positions)
+    assert runs[0].metrics.time_to_path_s < 5.0

@@ -159,8 +159,10 @@ def approach_first(
     Ky: float,
     sigma: float,
     cap: float,
+    p: float,
     dp_x: float,
     dp_y: float,
+    rate: float,
 ) -> tuple[float, float]:
     """``F0 + sigma K``, its patrol share shortened where the speed cap would stall the approach.
 
@@ -175,6 +177,14 @@ def approach_first(
     ``|u_p|`` would never reach the path within a run). Where the cap does not bind,
     or the patrol term is small beside ``n`` (the paper's scenes), ``s = 1``: the
     command is ``F0 + sigma K`` exactly and the orbit is the paper's.
+
+    Where the patrol share is shortened, ``F0_n`` is also limited to ``rate`` (1/s) times
+    the first-order distance ``|p| / |grad p|``, as :func:`normal_limited` limits it
+    at ``NORMAL_RATE``: the robot's approach rate (half its yaw-rate limit,
+    :func:`patrolnav_mj.mujoco.governor_setup.approach_rate`). Scaling the whole
+    command had lowered the normal gain by ``|F0 + sigma K| / cap``; without this
+    limit a steep path's gain would come back in full and the robot would oscillate
+    across the path.
     """
     ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
     norm2 = dp_x * dp_x + dp_y * dp_y
@@ -186,6 +196,12 @@ def approach_first(
     if length(ux, uy) <= bound:
         return ux, uy
     tx, ty = F0x - k * dp_x, F0y - k * dp_y
+    norm = math.sqrt(norm2)
+    limit = rate * abs(p) / norm
+    if abs(k) * norm > limit:
+        k = math.copysign(limit, k) / norm
+        nx, ny = k * dp_x + sigma * Kx, k * dp_y + sigma * Ky
+        bound = max(cap, length(nx, ny)) / APPROACH_SHARE
     a = tx * tx + ty * ty
     b = nx * tx + ny * ty
     c = nx * nx + ny * ny - bound * bound

@@ -121,6 +121,7 @@ class NativeController:
                 0.0 if safety is None else safety.level,
                 0.0 if safety is None else safety.rate,
                 controller.field.commit_sign,
+                controller.approach_rate,
                 *governor_parameters(controller.governor),
                 *controller.field.data,
                 *governor_geometry(controller.governor),

@@ -55,6 +55,7 @@ CHAIN_PARAMETERS = (
     "LEVEL",
     "KAPPA",
     "COMMIT",
+    "APPROACH_RATE",
     "GOVERNOR",
     "ALPHA",
     "YAW_MAX",

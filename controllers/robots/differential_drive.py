@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from controllers.fields.supervisory import SupervisoryField
 from controllers.fields.switching_law import (
     BRANCH_OUTPUTS,
+    NORMAL_RATE,
     Out,
     approach_first,
     capped,
@@ -115,6 +116,8 @@ class PatrolController:
       hysteresis: the branch changes only once the point is this far (m) past the
         curve, so sensor noise cannot flip it (the start sits on a repulsive part
         of the curve in the paper's scenarios).
+      approach_rate: the normal gain (1/s) where the speed cap shortens the patrol share
+        (:func:`controllers.fields.switching_law.approach_first`); default ``NORMAL_RATE``.
       governor: the physical robot's last stage (limited, certified wheel commands and
         braking, :mod:`controllers.robots.braking_governor`); ``None``: the wheel
         commands of the chain are applied as they are.
@@ -128,6 +131,7 @@ class PatrolController:
     band: float = 0.05
     hysteresis: float = 0.01
     governor: BrakingGovernor | None = None
+    approach_rate: float = NORMAL_RATE
 
     def __post_init__(self) -> None:
         self._evaluate = self.field.evaluate
@@ -158,9 +162,9 @@ class PatrolController:
         if safety is not None:
             allowed = safety.bound(values[Out.SHIELD])
             dbx, dby = values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
-        px, py = values[Out.DP_X], values[Out.DP_Y]
+        p, px, py = values[Out.P], values[Out.DP_X], values[Out.DP_Y]
         if not self._switching:
-            ux, uy = approach_first(F0x, F0y, Kx, Ky, 1.0, cap, px, py)
+            ux, uy = approach_first(F0x, F0y, Kx, Ky, 1.0, cap, p, px, py, self.approach_rate)
             if safety is not None:
                 ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
             return (*capped(ux, uy, cap), 1.0)
@@ -193,7 +197,7 @@ class PatrolController:
         elif self._sigma == NO_BRANCH or clear:
             self._sigma = rule  # first step, after sliding, or clearly on one side
         sigma = self._sigma
-        ux, uy = approach_first(F0x, F0y, Kx, Ky, sigma, cap, px, py)
+        ux, uy = approach_first(F0x, F0y, Kx, Ky, sigma, cap, p, px, py, self.approach_rate)
         if safety is not None:
             ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
         return (*capped(ux, uy, cap), sigma)

@@ -22,6 +22,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from controllers.fields.switching_law import NORMAL_RATE
 from controllers.robots.c_controller import NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
@@ -31,6 +32,7 @@ from controllers.scenario.laws import baseline_law
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.governor_setup import (
     SPEED_CAP_FRACTION,
+    approach_rate,
     braking_governor,
     control_decimation,
     patrol_speed_problem,
@@ -62,7 +64,8 @@ def python_controller(
     """The paper's sampled controller (Python) for the scenario's robot and speed cap.
 
     With the ``scene`` the robot runs in, the robust rule's controller gets the braking
-    governor of that robot (:func:`braking_governor`).
+    governor of that robot (:func:`braking_governor`) and every rule the robot's
+    approach rate (:func:`~patrolnav_mj.mujoco.governor_setup.approach_rate`).
     """
     robot = problem.scenario.robot
     return PatrolController(
@@ -71,6 +74,7 @@ def python_controller(
         offset=robot.offset,
         speed_cap=python_cap(problem),
         governor=None if scene is None else braking_governor(problem, scene),
+        approach_rate=NORMAL_RATE if scene is None else approach_rate(problem, scene),
     )
 
 

@@ -24,6 +24,7 @@ from controllers.sim.outcome import PATROL_SPEED_FRACTION
 from controllers.support.errors import InputError
 from patrolnav_mj.mujoco.drive_dynamics import (
     ERROR_MARGIN,
+    DriveDynamics,
     drive_dynamics,
     drive_problems,
     measured_servo_error,
@@ -42,6 +43,41 @@ def control_decimation(problem: ResolvedScenario, model: mujoco.MjModel) -> int:
     return max(1, round(1.0 / (rate * model.opt.timestep)))
 
 
+APPROACH_YAW_SHARE = 0.5
+"""The approach rate under the speed cap is this share of the robot's yaw-rate limit."""
+
+
+def scene_dynamics(problem: ResolvedScenario, scene: SceneModel) -> DriveDynamics:
+    """The drive of the scene's robot at the scenario's control period."""
+    robot = problem.scenario.robot
+    model = scene.model
+    period = control_decimation(problem, model) * model.opt.timestep
+    return drive_dynamics(
+        model,
+        base_body=scene.base_body,
+        left_actuator=scene.left_actuator,
+        right_actuator=scene.right_actuator,
+        left_joint_dof=scene.left_joint_dof,
+        wheel_radius=robot.wheel_radius,
+        track_width=robot.track_width,
+        max_wheel_speed=robot.max_wheel_speed,
+        period=period,
+    )
+
+
+def approach_rate(problem: ResolvedScenario, scene: SceneModel) -> float:
+    """The normal gain (1/s) where the speed cap shortens the patrol share of ``F0``.
+
+    :data:`APPROACH_YAW_SHARE` of the robot's yaw-rate limit ``omega_max``
+    (:mod:`patrolnav_mj.mujoco.drive_dynamics`): a point-offset robot correcting a
+    normal offset at rate ``k`` turns its heading at about ``k`` times its heading
+    error, so ``k <= omega_max / 2`` asks at most half of the yaw rate the wheels
+    can give with torque to spare (the rest is the governor's)
+    (:func:`controllers.fields.switching_law.approach_first`).
+    """
+    return APPROACH_YAW_SHARE * scene_dynamics(problem, scene).max_yaw_rate
+
+
 def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGovernor | None:
     """The robot's braking governor, from the scene's model; ``None`` off the robust rule.
 
@@ -55,17 +91,7 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
     robot = problem.scenario.robot
     model = scene.model
     period = control_decimation(problem, model) * model.opt.timestep
-    dynamics = drive_dynamics(
-        model,
-        base_body=scene.base_body,
-        left_actuator=scene.left_actuator,
-        right_actuator=scene.right_actuator,
-        left_joint_dof=scene.left_joint_dof,
-        wheel_radius=robot.wheel_radius,
-        track_width=robot.track_width,
-        max_wheel_speed=robot.max_wheel_speed,
-        period=period,
-    )
+    dynamics = scene_dynamics(problem, scene)
     problems = drive_problems(dynamics, robot.wheel_radius)
     if problems:
         raise InputError(

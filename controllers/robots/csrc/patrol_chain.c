@@ -23,7 +23,8 @@ static void capped(double *ux, double *uy, double cap) {
 /* controllers.fields.switching_law.approach_first: the patrol share shortened where the
    speed cap would stall the approach to the path */
 static void approach_first(double F0x, double F0y, double Kx, double Ky, double sigma,
-                           double cap, double dpx, double dpy, double *ux, double *uy) {
+                           double cap, double p, double dpx, double dpy, double rate,
+                           double *ux, double *uy) {
   *ux = F0x + sigma * Kx; *uy = F0y + sigma * Ky;
   double norm2 = dpx * dpx + dpy * dpy;
   if (norm2d(*ux, *uy) <= cap || norm2 == 0) return;
@@ -32,6 +33,13 @@ static void approach_first(double F0x, double F0y, double Kx, double Ky, double 
   double bound = fmax(cap, norm2d(nx, ny)) / APPROACH_SHARE;
   if (norm2d(*ux, *uy) <= bound) return;
   double tx = F0x - k * dpx, ty = F0y - k * dpy;
+  double norm = sqrt(norm2);
+  double limit = rate * fabs(p) / norm;
+  if (fabs(k) * norm > limit) {
+    k = copysign(limit, k) / norm;
+    nx = k * dpx + sigma * Kx; ny = k * dpy + sigma * Ky;
+    bound = fmax(cap, norm2d(nx, ny)) / APPROACH_SHARE;
+  }
   double a = tx * tx + ty * ty;
   double b = nx * tx + ny * ty;
   double c = nx * nx + ny * ny - bound * bound;
@@ -252,7 +260,8 @@ void patrol_command(const double *prm, double x, double y, double theta,
     dbx = v[DSHIELD_X]; dby = v[DSHIELD_Y];
   }
   if (prm[SWITCHING] == 0.0) {
-    approach_first(F0x, F0y, Kx, Ky, 1.0, cap, v[DP_X], v[DP_Y], &ux, &uy);
+    approach_first(F0x, F0y, Kx, Ky, 1.0, cap, v[P], v[DP_X], v[DP_Y], prm[APPROACH_RATE], &ux,
+                   &uy);
     if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
     capped(&ux, &uy, cap); sigma = 1.0;
   } else {
@@ -285,7 +294,8 @@ void patrol_command(const double *prm, double x, double y, double theta,
         state[STATE_BRANCH] = rule;
       }
       sigma = state[STATE_BRANCH];
-      approach_first(F0x, F0y, Kx, Ky, sigma, cap, v[DP_X], v[DP_Y], &ux, &uy);
+      approach_first(F0x, F0y, Kx, Ky, sigma, cap, v[P], v[DP_X], v[DP_Y], prm[APPROACH_RATE],
+                     &ux, &uy);
       if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
       capped(&ux, &uy, cap);
     }
