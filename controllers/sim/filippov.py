@@ -41,275 +41,41 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
-from scipy.integrate import OdeSolution, solve_ivp
+from scipy.integrate import solve_ivp
 
 from controllers.fields.supervisory import SupervisoryField
 from controllers.fields.switching_law import (
-    BRANCH_OUTPUTS,
     Out,
-    capped,
-    equivalent_sigma,
-    filtered,
-    safety_excess,
 )
 from controllers.robots.kinematic_models import Lift
+from controllers.sim.filippov_dynamics import ModeDynamics
+from controllers.sim.hybrid_trajectory import (
+    BRANCH_MINUS,
+    BRANCH_PLUS,
+    COMMITTED_MINUS,
+    COMMITTED_PLUS,
+    SLIDING,
+    Event,
+    HybridTrajectory,
+    IntegratorOptions,
+    IvpResult,
+    Segment,
+    SimulationError,
+    branch_sign,
+)
+
+__all__ = [
+    "SLIDING",
+    "Event",
+    "HybridTrajectory",
+    "IntegratorOptions",
+    "Segment",
+    "SimulationError",
+    "simulate",
+]
 from controllers.support.errors import InputError
-
-BRANCH_PLUS = 1
-BRANCH_MINUS = -1
-SLIDING = 0
-COMMITTED_PLUS = 2
-"""Robust rule: branch +1 held on the side ``phi > 0`` where rule (14) says -1."""
-COMMITTED_MINUS = -2
-"""Robust rule: branch -1 held on the side ``phi <= 0`` where rule (14) says +1."""
-
-
-def branch_sign(mode: int) -> int:
-    """The switching sign ``sigma`` of a branch or committed mode (+-1)."""
-    return 1 if mode > 0 else -1
-
-
-_NON_FINITE = (math.nan,) * 9 + (1.0, math.nan, math.nan)
-
-
-class SimulationError(RuntimeError):
-    """The simulation could not continue (Zeno switching, non-finite state, delta <= 0)."""
-
-
-@dataclass(frozen=True)
-class Event:
-    """A mode change or an obstacle entry.
-
-    ``kind``: ``"cross"`` (transversal crossing of ``phi = 0``), ``"slide_in"``,
-    ``"slide_out"``, ``"commit"`` (robust rule: a committed branch entered instead of
-    sliding into the barrier constraint), ``"release"`` (back to rule (14)), or
-    ``"enter_obstacle"`` (with ``obstacle`` its index).
-    """
-
-    t: float
-    kind: str
-    position: tuple[float, float]
-    obstacle: int | None = None
-
-
-@dataclass
-class Segment:
-    """One mode interval with its dense output."""
-
-    t0: float
-    t1: float
-    mode: int
-    solution: OdeSolution
-    steps: np.ndarray
-
-
-class IvpResult(Protocol):
-    """What :func:`simulate` reads of ``solve_ivp``'s result (scipy ships no types for it).
-
-    ``status``: -1 failed, 0 reached the end of the interval, 1 a terminal event.
-    """
-
-    t: np.ndarray
-    y: np.ndarray
-    sol: OdeSolution
-    t_events: list[np.ndarray]
-    y_events: list[np.ndarray]
-    status: int
-    message: str
-
-
-@dataclass
-class HybridTrajectory:
-    """A simulated run: mode segments, events and samples.
-
-    Attributes:
-      t: sample times ``(K,)``, paper time units (solver steps, a uniform grid of
-        ``sample_dt`` and every event, merged and sorted).
-      states: lift states ``(K, d)``.
-      positions: the controlled point ``(K, 2)``.
-      modes: ``(K,)``: +1, -1, 0 (sliding) or +-2 (committed, robust rule) in force right
-        after each sample.
-      velocities: the controlled point's velocity ``(K, 2)`` (the command ``u``; the
-        feedback linearization makes it exact for the unicycle too).
-      headings: ``(K,)`` rad (direction of motion for the point model).
-    """
-
-    segments: list[Segment]
-    events: list[Event]
-    t: np.ndarray = field(default_factory=lambda: np.empty(0))
-    states: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
-    positions: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
-    modes: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=int))
-    velocities: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
-    headings: np.ndarray = field(default_factory=lambda: np.empty(0))
-
-    def count(self, kind: str) -> int:
-        """Number of events of ``kind``."""
-        return sum(1 for event in self.events if event.kind == kind)
-
-    @property
-    def sliding_time(self) -> float:
-        """Total time spent sliding on ``phi = 0``."""
-        return float(sum(s.t1 - s.t0 for s in self.segments if s.mode == SLIDING))
-
-    def state_at(self, times: np.ndarray) -> np.ndarray:
-        """Dense-output states at arbitrary times ``(M,)`` within the run -> ``(M, d)``."""
-        times = np.asarray(times, float)
-        dimension = self.segments[0].solution(self.segments[0].t0).shape[0]
-        out = np.empty((len(times), dimension))
-        starts = np.array([s.t0 for s in self.segments])
-        index = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(starts) - 1)
-        for k in np.unique(index):
-            mask = index == k
-            segment = self.segments[k]
-            out[mask] = segment.solution(np.clip(times[mask], segment.t0, segment.t1)).T
-        return out
-
-
-@dataclass(frozen=True)
-class IntegratorOptions:
-    """Accuracy and safety settings of :func:`simulate`.
-
-    Attributes:
-      rtol, atol: solve_ivp tolerances (relative; absolute in path units).
-      speed_limit: ``v_max`` for the command (path units per time unit) or ``None``.
-      sliding_gain: ``k`` of the drift correction while sliding (1 / time unit).
-      sample_dt: spacing of the uniform output grid (time units).
-      max_events: guard against Zeno behaviour.
-      max_evaluations: the budget of one simulation, in right-hand-side evaluations: a
-        run that needs more (a cusp, an obstacle a hair from the path: the steps
-        collapse) stops with a :class:`SimulationError` saying so, which the command
-        line reports as ``unstable`` (exit status 6), instead of running for minutes.
-        It counts work, not seconds, so the verdict is the same on a loaded machine
-        (an ordinary 20 s run takes 2 000 - 5 000 evaluations; the budget allows about
-        100 s of a collapsing run on a quiet machine).
-    """
-
-    rtol: float = 1e-10
-    atol: float = 1e-12
-    speed_limit: float | None = None
-    sliding_gain: float = 20.0
-    sample_dt: float = 0.01
-    max_events: int = 20000
-    max_evaluations: int = 1_000_000
-
-    def __post_init__(self) -> None:
-        if not (0 < self.rtol < 1 and self.atol > 0):
-            raise InputError(f"bad tolerances rtol={self.rtol}, atol={self.atol}")
-        if self.speed_limit is not None and not (
-            math.isfinite(self.speed_limit) and self.speed_limit > 0
-        ):
-            raise InputError(f"speed_limit must be > 0 (got {self.speed_limit})")
-        if not self.sample_dt > 0:
-            raise InputError(f"sample_dt must be > 0 (got {self.sample_dt})")
-
-
-class _Dynamics:
-    """Right-hand sides and event functions of each mode, on a lift."""
-
-    def __init__(self, field: SupervisoryField, lift: Lift, options: IntegratorOptions) -> None:
-        self.field = field
-        self.lift = lift
-        self.options = options
-        self.evaluate = field.evaluate
-        self.limit = options.speed_limit
-        self.gain = options.sliding_gain
-        self.safety = field.safety
-        self.evaluations = 0
-
-    def _check_budget(self, t: float) -> None:
-        options = self.options
-        if self.evaluations > options.max_evaluations:
-            raise SimulationError(
-                f"budget exhausted at t = {t:.6g}: more than {options.max_evaluations} field "
-                "evaluations (the integrator's steps collapsed: a cusp or a near-contact?)"
-            )
-
-    def _values(self, state: np.ndarray) -> tuple[float, ...]:
-        x, y = self.lift.position(state)
-        try:
-            values = self.evaluate(x, y)
-        except (OverflowError, ZeroDivisionError):
-            # a trial step far outside the scene: non-finite values make the solver
-            # reject the step and shrink it
-            return _NON_FINITE
-        if values[Out.DELTA] <= 0:
-            raise SimulationError(f"delta(x) = {values[Out.DELTA]:.6g} <= 0 at ({x:.6g}, {y:.6g})")
-        return values
-
-    def _scaled(self, ux: float, uy: float) -> tuple[float, float]:
-        if self.limit is None:
-            return ux, uy
-        return capped(ux, uy, self.limit)
-
-    def command(self, state: np.ndarray, mode: int) -> tuple[float, float]:
-        """The (filtered, speed-limited) virtual command in ``mode``."""
-        values = self._values(state)
-        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[BRANCH_OUTPUTS]
-        if mode == SLIDING:
-            sigma = self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
-            return self._scaled(F0x + sigma * Kx, F0y + sigma * Ky)
-        sigma = branch_sign(mode) if self.field.has_switching else 1
-        return self._scaled(*self._safe(values, F0x + sigma * Kx, F0y + sigma * Ky))
-
-    def _safe(self, values: tuple[float, ...], ux: float, uy: float) -> tuple[float, float]:
-        """The robust rule's safety filter (identity under the paper's rule)."""
-        if self.safety is None:
-            return ux, uy
-        allowed = self.safety.bound(values[Out.SHIELD])
-        return filtered(ux, uy, values[Out.DSHIELD_X], values[Out.DSHIELD_Y], allowed)
-
-    def safety_excess(self, state: np.ndarray) -> float:
-        """Robust rule: how far the sliding (equivalent) field breaks the barrier constraint."""
-        values = self._values(state)
-        F0x, F0y, Kx, Ky, phi, dpx, dpy = values[BRANCH_OUTPUTS]
-        sigma = self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
-        allowed = self.safety.bound(values[Out.SHIELD]) if self.safety else math.inf
-        ux, uy = F0x + sigma * Kx, F0y + sigma * Ky
-        return safety_excess(ux, uy, values[Out.DSHIELD_X], values[Out.DSHIELD_Y], allowed)
-
-    def sliding_sigma_from(
-        self, F0x: float, F0y: float, Kx: float, Ky: float, phi: float, dpx: float, dpy: float
-    ) -> float:
-        """``sigma_eq`` of the equivalent field (with the drift correction ``k phi``).
-
-        :func:`~controllers.fields.switching_law.equivalent_sigma`, the sampled
-        controller's definition, with the correction that pulls back onto ``phi = 0``.
-        """
-        normal_F0 = dpx * F0x + dpy * F0y
-        normal_K = dpx * Kx + dpy * Ky
-        if normal_K == 0:
-            return math.copysign(math.inf, -normal_F0)
-        return equivalent_sigma(normal_F0, normal_K, self.gain * phi)
-
-    def rates(self, t: float, state: np.ndarray, mode: int) -> np.ndarray:
-        """``d state / dt`` in ``mode`` (and the budget check, every 256 evaluations)."""
-        self.evaluations += 1
-        if self.evaluations & 255 == 0:
-            self._check_budget(t)
-        ux, uy = self.command(state, mode)
-        return self.lift.rates(state, ux, uy)
-
-    def phi(self, state: np.ndarray) -> float:
-        """The switching function ``dbeta/dx . g`` at the state's controlled point."""
-        return self._values(state)[Out.PHI]
-
-    def one_sided(self, state: np.ndarray) -> tuple[float, float]:
-        """``(a+, a-) = (grad phi . F+, grad phi . F-)`` of the (filtered) branch fields."""
-        values = self._values(state)
-        F0x, F0y, Kx, Ky, _, dpx, dpy = values[BRANCH_OUTPUTS]
-        plus = self._safe(values, F0x + Kx, F0y + Ky)
-        minus = self._safe(values, F0x - Kx, F0y - Ky)
-        return dpx * plus[0] + dpy * plus[1], dpx * minus[0] + dpy * minus[1]
-
-    def sliding_sigma(self, state: np.ndarray) -> float:
-        """``sigma_eq`` at a state."""
-        F0x, F0y, Kx, Ky, phi, dpx, dpy = self._values(state)[BRANCH_OUTPUTS]
-        return self.sliding_sigma_from(F0x, F0y, Kx, Ky, phi, dpx, dpy)
 
 
 def _mode_at_curve(a_plus: float, a_minus: float) -> int:
@@ -350,7 +116,7 @@ def simulate(
     options = options or IntegratorOptions()
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"duration must be > 0 (got {duration})")
-    dynamics = _Dynamics(field, lift, options)
+    dynamics = ModeDynamics(field, lift, options)
     state = np.asarray(initial_state, dtype=float)
     t = 0.0
     segments: list[Segment] = []
@@ -452,7 +218,7 @@ class EventFunction:
         return self.value(state)
 
 
-def _switch_events(dynamics: _Dynamics, mode: int) -> list[EventFunction]:
+def _switch_events(dynamics: ModeDynamics, mode: int) -> list[EventFunction]:
     """Terminal event functions of a mode (see the module docstring)."""
     if mode == SLIDING:
 
@@ -490,7 +256,7 @@ def _switch_events(dynamics: _Dynamics, mode: int) -> list[EventFunction]:
 
 
 def _integrate_mode(
-    dynamics: _Dynamics,
+    dynamics: ModeDynamics,
     mode: int,
     t: float,
     duration: float,
@@ -541,7 +307,7 @@ REFINEMENTS = 40
 
 
 def _slide_or_commit(
-    dynamics: _Dynamics,
+    dynamics: ModeDynamics,
     state: np.ndarray,
     t: float,
     position: tuple[float, float],
@@ -577,7 +343,7 @@ def _obstacle_events(field: SupervisoryField, lift: Lift) -> list[EventFunction]
 
 
 def _sample(
-    trajectory: HybridTrajectory, dynamics: _Dynamics, duration: float, sample_dt: float
+    trajectory: HybridTrajectory, dynamics: ModeDynamics, duration: float, sample_dt: float
 ) -> None:
     """Fill ``t``, ``states``, ``positions``, ``modes``: solver steps, a uniform grid, events."""
     grid = np.arange(0.0, duration + 0.5 * sample_dt, sample_dt)
