@@ -73,12 +73,15 @@ def test_the_quick_comparison_writes_to_the_stated_folder_and_prints_it(tmp_path
     monkeypatch.setattr(study, "run_study", lambda scenes: [])
     monkeypatch.setattr(study, "family", lambda **options: ["scene"] * (2 if options else 40))
     monkeypatch.setattr(study, "write_outputs", write_outputs)
+    monkeypatch.setattr(bench.compare, "independent_scenes", lambda count: ["scene"] * count)
     monkeypatch.chdir(tmp_path)
     quick = bench.compare.run(True)
     full = bench.compare.run(False)
     chosen = bench.compare.run(True, output=tmp_path / "mine")
     assert written == [Path("bench-output/quick"), Path("bench-output"), tmp_path / "mine"]
-    assert quick.startswith("compare: 2 scenes") and full.startswith("compare: 40 scenes")
+    assert quick.startswith("compare: 2 scenes") and full.startswith(
+        f"compare: {40 + bench.compare.INDEPENDENT_SCENES} scenes"
+    )
     assert f"written to {tmp_path / 'bench-output' / 'quick'}/compare.md" in quick
     assert f"written to {tmp_path / 'bench-output'}/compare.md" in full
     assert f"written to {tmp_path / 'mine'}/compare.md" in chosen
