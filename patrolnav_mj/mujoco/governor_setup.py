@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -22,6 +23,7 @@ from controllers.robots.braking_governor import BrakingGovernor, geometry_row
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.outcome import PATROL_SPEED_FRACTION
 from controllers.support.errors import InputError
+from controllers.support.regular_files import file_sha256
 from patrolnav_mj.mujoco.drive_dynamics import (
     ERROR_MARGIN,
     DriveDynamics,
@@ -247,8 +249,18 @@ def patrol_speed_problem(
     )
 
 
-_SERVO_ERRORS: dict[tuple[float, ...], tuple[float, float, float]] = {}
+_SERVO_ERRORS: dict[tuple[object, ...], tuple[float, float, float]] = {}
 _SERVO_LOCK = threading.Lock()
+
+
+def _model_identity(mjcf: str | None) -> str | None:
+    """What tells two robot models apart in the calibration cache: the MJCF's path and bytes."""
+    if mjcf is None:
+        return None
+    try:
+        return f"{mjcf}:{file_sha256(Path(mjcf))}"
+    except OSError:
+        return mjcf
 
 
 def _servo_error(
@@ -258,12 +270,13 @@ def _servo_error(
 
     ``E_w`` over windows as long as the longest braking, ``w_top / alpha + T``.
 
-    :func:`~patrolnav_mj.mujoco.drive_dynamics.measured_servo_error`, cached per robot,
-    timestep and limits: a sweep over obstacles measures once.
+    :func:`~patrolnav_mj.mujoco.drive_dynamics.measured_servo_error`, cached per robot
+    (its model file and sizes), timestep and limits: a sweep over obstacles measures once.
     """
     robot = problem.scenario.robot
     model = scene.model
     key = (
+        _model_identity(robot.mjcf),
         robot.wheel_radius,
         robot.track_width,
         robot.footprint_radius,
