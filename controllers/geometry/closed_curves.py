@@ -60,11 +60,38 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.algebra.obstacle_certificate import Clearance
 from controllers.algebra.star_paths import FourierRadius
-from controllers.geometry.obstacles import Ellipse
-from controllers.support.budget import Deadline, TooHardError
+from controllers.geometry.curve_certificates import (
+    ASSUMPTION_RESOLUTION,
+    MIN_RADIUS_RATIO,
+    check_positive_radius,
+    curve_clearance,
+)
+from controllers.geometry.polygon_checks import (
+    centroid,
+    check_duplicates,
+    check_simple_polygon,
+    check_star_shaped,
+    named_point,
+    point_text,
+    segments_meet,
+    signed_area,
+)
 from controllers.support.errors import InputError
+
+__all__ = [
+    "ASSUMPTION_RESOLUTION",
+    "MAX_HARMONICS",
+    "MAX_WAYPOINTS",
+    "MIN_RADIUS_RATIO",
+    "SAMPLES",
+    "check_positive_radius",
+    "curve_clearance",
+    "curve_from_fourier",
+    "curve_from_waypoints",
+    "segments_meet",
+    "waypoint_tolerance",
+]
 
 MIN_WAYPOINTS = 4
 """Fewest waypoints of a closed path."""
@@ -84,24 +111,6 @@ MAX_WAYPOINT_HARMONICS = 256
 MAX_HARMONICS = 256
 """Most harmonics of a ``radius_fourier`` path (``2 M + 1`` coefficients)."""
 
-DUPLICATE_DISTANCE = 1e-6
-"""Two waypoints closer than this times the set's size (at least 1 path unit) are duplicates."""
-
-MIN_RADIUS_RATIO = 1e-3
-"""The curve must keep ``r >= MIN_RADIUS_RATIO max r`` from its centre (the singular point)."""
-
-POSITIVITY_INTERVALS = 4096
-"""Intervals of angle of the first pass of the ``r > 0`` certificate."""
-
-POSITIVITY_MAX_INTERVALS = 200_000
-"""Intervals the ``r > 0`` certificate may examine."""
-
-ASSUMPTION_RESOLUTION = 1e-6
-"""Shortest piece of curve (path units) of the Assumption 1 certificate: closer is refused."""
-
-ASSUMPTION_INTERVALS = 1024
-"""Intervals of angle of the first pass of the Assumption 1 certificate."""
-
 SAMPLES = 4096
 """Points of the curve kept as the path's samples (scene markers, buffer check, bounds)."""
 
@@ -112,14 +121,6 @@ MAX_COORDINATE = 1e4
 def waypoint_tolerance(radius: FourierRadius) -> float:
     """How close (path units) the curve passes to its waypoints: ``1e-9 (1 + max r)``."""
     return 1e-9 * (1.0 + radius.bound(0) + float(np.hypot(*radius.center)))
-
-
-def _point(values: Sequence[float] | np.ndarray) -> str:
-    return f"({values[0] + 0.0:.6g}, {values[1] + 0.0:.6g})"
-
-
-def _named(key: str, index: int, points: np.ndarray) -> str:
-    return f"{key}[{index}] {_point(points[index])}"
 
 
 def curve_from_waypoints(
@@ -154,11 +155,11 @@ def curve_from_waypoints(
                 f"{key}[{index}]: coordinates must be finite and within {MAX_COORDINATE:g}, "
                 f"got [{point[0]:g}, {point[1]:g}]"
             )
-    _check_duplicates(points, key)
-    _check_simple_polygon(points, key)
-    area = _signed_area(points)
+    check_duplicates(points, key)
+    check_simple_polygon(points, key)
+    area = signed_area(points)
     if center is None:
-        centre = _centroid(points, area)
+        centre = centroid(points, area)
         centre_key = "the polygon's centroid"
     else:
         centre = np.asarray(center, dtype=float)
@@ -170,7 +171,7 @@ def curve_from_waypoints(
         centre_key = "path.center"
     # listed clockwise: the same curve, traversed counterclockwise
     order = np.arange(count)[::-1] if area < 0 else np.arange(count)
-    _check_star_shaped(points, order, centre, centre_key, key)
+    check_star_shaped(points, order, centre, centre_key, key)
     angles = np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0])
     radii = np.hypot(points[:, 0] - centre[0], points[:, 1] - centre[1])
     radius = _spline_radius(points, order, centre, centre_key, key)
@@ -178,9 +179,9 @@ def curve_from_waypoints(
     worst = int(np.argmax(residual))
     if not residual[worst] <= waypoint_tolerance(radius):
         raise InputError(
-            f"{key}: the smooth curve misses {_named(key, worst, points)} by "
+            f"{key}: the smooth curve misses {named_point(key, worst, points)} by "
             f"{residual[worst]:.3g}: the points lie too close to one ray from the centre "
-            f"{_point(centre)} (spread them in angle or move path.center)"
+            f"{point_text(centre)} (spread them in angle or move path.center)"
         )
     check_positive_radius(radius, key, points=points, angles=angles)
     return radius
@@ -223,130 +224,6 @@ def curve_from_fourier(
     return radius
 
 
-def _check_duplicates(points: np.ndarray, key: str) -> None:
-    size = max(1.0, float(np.max(np.ptp(points, axis=0))))
-    gaps = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
-    np.fill_diagonal(gaps, np.inf)
-    first, second = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
-    if gaps[first, second] <= DUPLICATE_DISTANCE * size:
-        low, high = sorted((int(first), int(second)))
-        if (low, high) == (0, len(points) - 1):
-            raise InputError(
-                f"{key}: the last waypoint, {_named(key, high, points)}, repeats the first: "
-                "leave it out (the path closes by itself)"
-            )
-        raise InputError(
-            f"{key}: duplicate waypoints: {_named(key, low, points)} and "
-            f"{_named(key, high, points)} (a closed path visits each point once)"
-        )
-
-
-def _orientation(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
-    return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
-
-
-def _on_segment(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> bool:
-    """``c`` (collinear with ``a``, ``b``) lies on the segment ``ab``."""
-    return bool(
-        min(a[0], b[0]) <= c[0] <= max(a[0], b[0]) and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
-    )
-
-
-def segments_meet(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
-    """Whether the closed segments ``ab`` and ``cd`` share a point (orientation tests)."""
-    o1, o2 = _orientation(a, b, c), _orientation(a, b, d)
-    o3, o4 = _orientation(c, d, a), _orientation(c, d, b)
-    if ((o1 > 0 and o2 < 0) or (o1 < 0 and o2 > 0)) and (
-        (o3 > 0 and o4 < 0) or (o3 < 0 and o4 > 0)
-    ):
-        return True
-    return (
-        (o1 == 0 and _on_segment(a, b, c))
-        or (o2 == 0 and _on_segment(a, b, d))
-        or (o3 == 0 and _on_segment(c, d, a))
-        or (o4 == 0 and _on_segment(c, d, b))
-    )
-
-
-def _check_simple_polygon(points: np.ndarray, key: str) -> None:
-    """The closed polygon through the points in order has no self-intersection."""
-    count = len(points)
-    for i in range(count):
-        # adjacent edges share a vertex; collinear and turning back, they overlap
-        a, b, d = points[i], points[(i + 1) % count], points[(i + 2) % count]
-        if _orientation(a, b, d) == 0 and float(np.dot(a - b, d - b)) > 0:
-            raise InputError(
-                f"{key}: the polygon through the points crosses itself: it turns back on "
-                f"itself at {_named(key, (i + 1) % count, points)}"
-            )
-    for i in range(count):
-        a, b = points[i], points[(i + 1) % count]
-        for j in range(i + 2, count):
-            if i == 0 and j == count - 1:
-                continue  # adjacent through the closing edge
-            c, d = points[j], points[(j + 1) % count]
-            if segments_meet(a, b, c, d):
-                raise InputError(
-                    f"{key}: the polygon through the points crosses itself: the edge "
-                    f"{_named(key, i, points)} -> {_named(key, (i + 1) % count, points)} meets "
-                    f"the edge {_named(key, j, points)} -> {_named(key, (j + 1) % count, points)} "
-                    "(list the points in their order along the path)"
-                )
-
-
-def _signed_area(points: np.ndarray) -> float:
-    x, y = points[:, 0], points[:, 1]
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-
-
-def _centroid(points: np.ndarray, area: float) -> np.ndarray:
-    x, y = points[:, 0], points[:, 1]
-    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
-    if area == 0:
-        return points.mean(axis=0)
-    return np.array(
-        [
-            float(np.sum((x + np.roll(x, -1)) * cross)) / (6.0 * area),
-            float(np.sum((y + np.roll(y, -1)) * cross)) / (6.0 * area),
-        ]
-    )
-
-
-def _check_star_shaped(
-    points: np.ndarray, order: np.ndarray, centre: np.ndarray, centre_key: str, key: str
-) -> None:
-    """Seen from the centre, the points (in ``order``) turn counterclockwise once around."""
-    size = max(1.0, float(np.max(np.ptp(points, axis=0))))
-    gaps = np.hypot(points[:, 0] - centre[0], points[:, 1] - centre[1])
-    nearest = int(np.argmin(gaps))
-    if gaps[nearest] <= DUPLICATE_DISTANCE * size:
-        raise InputError(
-            f"{key}: {_named(key, nearest, points)} is the centre of the radial map "
-            f"({centre_key} {_point(centre)}): move path.center inside the path"
-        )
-    if abs(_signed_area(points)) <= 1e-12 * size**2:
-        raise InputError(f"{key}: the waypoints enclose no area (they lie on one line)")
-    angles = np.arctan2(points[order, 1] - centre[1], points[order, 0] - centre[0])
-    steps = np.mod(np.roll(angles, -1) - angles, 2 * math.pi)  # each in [0, 2 pi)
-    for position, step in enumerate(steps):
-        if step <= 0 or step >= math.pi:
-            here = int(order[position])
-            there = int(order[(position + 1) % len(order)])
-            turn = math.degrees(step if step < math.pi else step - 2 * math.pi)
-            raise InputError(
-                f"{key}: the waypoints are not star-shaped about {centre_key} {_point(centre)}: "
-                f"seen from it, {_named(key, there, points)} is {turn:+.1f} degrees from "
-                f"{_named(key, here, points)} (each step must turn the same way by less than "
-                "180 degrees); give a path.center from which every point of the path is seen "
-                "along its own ray"
-            )
-    if abs(float(np.sum(steps)) - 2 * math.pi) > 1e-9:
-        raise InputError(
-            f"{key}: the waypoints wind {float(np.sum(steps)) / (2 * math.pi):.0f} times about "
-            f"{centre_key} {_point(centre)}: a star-shaped path winds once"
-        )
-
-
 def _spline_radius(
     points: np.ndarray,
     order: np.ndarray,
@@ -387,9 +264,9 @@ def _spline_radius(
         second = int(order[(segment[where] + 1) % count])
         raise InputError(
             f"{key}: the smooth curve through the waypoints is not star-shaped about "
-            f"{centre_key} {_point(centre)}: between {_named(key, first, points)} and "
-            f"{_named(key, second, points)}, at {_point(dense[where])}, it turns back around "
-            "the centre; add waypoints there or move path.center"
+            f"{centre_key} {point_text(centre)}: between {named_point(key, first, points)} and "
+            f"{named_point(key, second, points)}, at {point_text(dense[where])}, it turns back "
+            "around the centre; add waypoints there or move path.center"
         )
     radii = np.hypot(dense[:, 0] - centre[0], dense[:, 1] - centre[1])
     weights = 0.5 * (turn + np.roll(turn, 1))  # the angle each sample stands for
@@ -417,122 +294,3 @@ def _spline_radius(
         tuple(float(v) for v in coefficients[1 : harmonics + 1]),
         tuple(float(v) for v in coefficients[harmonics + 1 :]),
     )
-
-
-def check_positive_radius(
-    radius: FourierRadius,
-    key: str,
-    *,
-    points: np.ndarray | None = None,
-    angles: np.ndarray | None = None,
-) -> float:
-    """Certify ``r(theta) >= MIN_RADIUS_RATIO max r > 0`` for every angle; the least ``r`` found.
-
-    Raises:
-      InputError: naming the angle, the point of the curve and (for waypoints) the two
-        waypoints around it.
-    """
-    largest = float(np.max(radius.radius(np.linspace(0, 2 * math.pi, 512, endpoint=False))))
-    floor = MIN_RADIUS_RATIO * max(largest, 0.0)
-    slope = radius.bound(1)
-    rounding = 1e-12 * (1.0 + radius.bound(0))
-    low = np.linspace(0.0, 2 * math.pi, POSITIVITY_INTERVALS, endpoint=False)
-    width = 2 * math.pi / POSITIVITY_INTERVALS
-    examined = 0
-    least = math.inf
-    while len(low):
-        examined += len(low)
-        middle = low + width / 2
-        values = radius.radius(middle)
-        least = min(least, float(values.min()))
-        bad = values <= floor
-        if largest <= 0 or np.any(bad):
-            where = float(middle[int(np.argmax(bad))]) if largest > 0 else 0.0
-            _refuse_radius(radius, where, floor, key, points, angles)
-        open_ = values - slope * width / 2 - rounding <= floor
-        if not np.any(open_):
-            break
-        if examined > POSITIVITY_MAX_INTERVALS or width < 1e-9:
-            where = float(middle[int(np.argmax(open_))])
-            _refuse_radius(radius, where, floor, key, points, angles)
-        low = low[open_]
-        low = np.concatenate([low, low + width / 2])
-        width /= 2
-    return least
-
-
-def _refuse_radius(
-    radius: FourierRadius,
-    angle: float,
-    floor: float,
-    key: str,
-    points: np.ndarray | None,
-    angles: np.ndarray | None,
-) -> None:
-    here = radius.points(np.array([angle]))[0]
-    between = ""
-    if points is not None and angles is not None:
-        ahead = np.mod(angles - angle, 2 * math.pi)
-        after = int(np.argmin(ahead))
-        before = int(np.argmax(ahead))
-        between = (
-            f", between {_named(key, before, points)} and {_named(key, after, points)}"
-            "; add waypoints there or move path.center"
-        )
-    raise InputError(
-        f"{key}: the smooth curve is not star-shaped about its centre "
-        f"{_point(radius.center)}: r(theta) <= {floor:.3g} near theta = "
-        f"{math.degrees(angle):.1f} degrees (at {_point(here)}){between}"
-    )
-
-
-def curve_clearance(
-    radius: FourierRadius,
-    obstacle: Ellipse,
-    *,
-    resolution: float = ASSUMPTION_RESOLUTION,
-    max_intervals: int,
-    deadline: Deadline,
-    what: str,
-) -> Clearance:
-    """Assumption 1 for one ellipse against the curve (module docstring): clear, meets or close.
-
-    Raises:
-      TooHardError: more than ``max_intervals`` intervals, or the deadline passed.
-    """
-    E = obstacle.matrix
-    m = np.asarray(obstacle.center, dtype=float)
-    rho = obstacle.rho
-    stretch = math.sqrt(float(np.linalg.eigvalsh(E)[-1]))
-    speed = radius.speed_bound()
-    rounding = 1e-12 * (1.0 + radius.bound(0) + float(np.hypot(*radius.center)))
-    low = np.linspace(0.0, 2 * math.pi, ASSUMPTION_INTERVALS, endpoint=False)
-    width = 2 * math.pi / ASSUMPTION_INTERVALS
-    examined = 0
-    while len(low):
-        deadline.check(what)
-        examined += len(low)
-        if examined > max_intervals:
-            raise TooHardError(
-                f"too hard to check within {max_intervals} intervals: {what} (the path runs "
-                f"within about {speed * width:.2g} of the obstacle)"
-            )
-        middle = radius.points(low + width / 2)
-        d = middle - m
-        norm = np.sqrt(np.einsum("ni,ij,nj->n", d, E, d))
-        inside = norm < rho - stretch * rounding
-        if np.any(inside):
-            x, y = middle[int(np.argmax(inside))]
-            return Clearance("meets", (float(x), float(y)), examined)
-        gap = (norm - rho) / stretch
-        open_ = gap <= speed * width / 2 + rounding
-        if not np.any(open_):
-            break
-        if speed * width <= resolution:
-            index = int(np.argmin(np.where(open_, gap, np.inf)))
-            x, y = middle[index]
-            return Clearance("close", (float(x), float(y)), examined)
-        low = low[open_]
-        low = np.concatenate([low, low + width / 2])
-        width /= 2
-    return Clearance("clear", None, examined)
