@@ -41,6 +41,13 @@ from typing import TYPE_CHECKING, Any
 from controllers.scenario.config import Scenario
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
+from patrolnav_mj.api_inputs import (
+    MAX_FRAME_BYTES,
+    check_plain_document,
+    checked_duration,
+    checked_flag,
+    shown,
+)
 from patrolnav_mj.video.gl import default_backend
 
 if TYPE_CHECKING:
@@ -59,68 +66,6 @@ default_backend()
 ScenarioLike = Scenario | ResolvedScenario | str | os.PathLike[str] | Mapping[str, Any]
 """Anything the API accepts as a scenario."""
 
-MAX_DURATION_S = 3600.0
-"""The longest run the API simulates (s, or paper time units kinematically), as the CLI."""
-
-MAX_FRAME_BYTES = 2 * 2**30
-"""The most memory :func:`render` fills with returned frames (bytes, 2 GiB: 77 s of
-640x480 at 30 fps); longer videos are streamed to a file (``output=``)."""
-
-MAX_DOCUMENT_DEPTH = 32
-"""How deeply a scenario dict may nest (a scenario file needs 3 levels)."""
-
-
-def _shown(value: object) -> str:
-    """``repr(value)``, cut to 40 characters."""
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-def _duration(value: object, function: str) -> float | None:
-    """``duration`` checked: ``None``, or a real number in ``(0, MAX_DURATION_S]``."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(
-            f"{function}(duration={_shown(value)}): duration must be a number "
-            f"(simulated seconds), not {type(value).__name__}"
-        )
-    number = float(value)
-    if not 0 < number <= MAX_DURATION_S:  # NaN fails too
-        raise InputError(
-            f"{function}(duration={number!r}): duration must be in (0, {MAX_DURATION_S:g}] "
-            "simulated seconds"
-        )
-    return number
-
-
-def _flag(value: object, name: str, function: str) -> bool:
-    """A keyword that must be ``True`` or ``False`` (not 0, 1 or a string)."""
-    if not isinstance(value, bool):
-        raise InputError(f"{function}({name}={_shown(value)}): {name} must be True or False")
-    return value
-
-
-def _plain_document(document: Mapping[Any, Any]) -> None:
-    """A scenario dict's keys are strings at every level, and it nests at most 32 deep."""
-    pending: list[tuple[object, str, int]] = [(document, "", 1)]
-    while pending:
-        value, where, depth = pending.pop()
-        if depth > MAX_DOCUMENT_DEPTH:
-            raise InputError(
-                f"scenario dict: nested more than {MAX_DOCUMENT_DEPTH} levels deep at {where}"
-            )
-        if isinstance(value, Mapping):
-            for key, item in value.items():
-                if not isinstance(key, str):
-                    raise InputError(
-                        f"scenario dict: keys must be strings, got {_shown(key)} "
-                        f"({type(key).__name__}) at {where or 'the top level'}"
-                    )
-                pending.append((item, f"{where}.{key}" if where else key, depth + 1))
-        elif isinstance(value, list | tuple):
-            pending.extend((item, f"{where}[{i}]", depth + 1) for i, item in enumerate(value))
-
 
 def scenario(source: ScenarioLike) -> Scenario:
     """The :class:`Scenario` of any accepted form (parsed and type-checked, not validated).
@@ -135,7 +80,7 @@ def scenario(source: ScenarioLike) -> Scenario:
     if isinstance(source, Scenario):
         return source
     if isinstance(source, Mapping):
-        _plain_document(source)
+        check_plain_document(source)
         return scenario_from_document(dict(source), source="<dict>")
     if isinstance(source, os.PathLike):
         return load_scenario(os.fspath(source))
@@ -163,7 +108,7 @@ def validate(
     from patrolnav_mj.scenarios.validation import validated_problem
 
     if avoidance is not None:
-        _flag(avoidance, "avoidance", "validate")
+        checked_flag(avoidance, "avoidance", "validate")
     if isinstance(source, ResolvedScenario) and rule is None and avoidance is None:
         return source
     config = scenario(source)
@@ -199,9 +144,9 @@ def rollout(
       ``contacts`` (time, robot geom, obstacle geom, distance), ``metrics`` and
       ``outcome`` (the verdict and exit status of the command line).
     """
-    seconds = _duration(duration, "rollout")
-    record = _flag(record_states, "record_states", "rollout")
-    bar = _flag(progress, "progress", "rollout")
+    seconds = checked_duration(duration, "rollout")
+    record = checked_flag(record_states, "record_states", "rollout")
+    bar = checked_flag(progress, "progress", "rollout")
     problem = validate(source, rule=rule)
     from patrolnav_mj.mujoco.rollout import rollout as simulate
 
@@ -233,10 +178,10 @@ def kinematic(
       ``trajectory`` also has ``modes (K,)``, ``velocities (K, 2)`` and a dense output
       ``state_at(times)``.
     """
-    seconds = _duration(duration, "kinematic")
+    seconds = checked_duration(duration, "kinematic")
     if model not in ("integrator", "unicycle"):
         raise InputError(
-            f"kinematic(model={_shown(model)}): model must be 'integrator' or 'unicycle'"
+            f"kinematic(model={shown(model)}): model must be 'integrator' or 'unicycle'"
         )
     from controllers.sim.kinematic import run_kinematic
 
@@ -295,9 +240,9 @@ def render(
     from patrolnav_mj.video.frames import FrameRenderer, RecordedRun, frame_steps
     from patrolnav_mj.video.render import render_video
 
-    seconds = _duration(duration, "render")
+    seconds = checked_duration(duration, "render")
     for name, value in (("inset", inset), ("legend", legend)):
-        _flag(value, name, "render")
+        checked_flag(value, name, "render")
     if isinstance(source, RolloutResult):
         if seconds is not None:
             raise InputError(
@@ -324,7 +269,7 @@ def render(
     wrong = render_problem(*chosen.values(), key="")
     if wrong is not None:
         name = wrong.split(" ", 1)[0].rstrip(":")
-        raise InputError(f"render({name}={_shown(chosen.get(name))}): {wrong}")
+        raise InputError(f"render({name}={shown(chosen.get(name))}): {wrong}")
     target = None if output is None else video_target(output)
     settings = settings_from_scenario(problem, inset=inset, legend=legend, **chosen)
     if target is None:
@@ -386,10 +331,10 @@ def shield(
     from patrolnav_mj.learning.shield import shield_of, shield_scenario
 
     parsed = scenario(source)
-    _flag(barrier, "barrier", "shield")
+    checked_flag(barrier, "barrier", "shield")
     if control_rate_hz is not None:
         if isinstance(control_rate_hz, bool) or not isinstance(control_rate_hz, numbers.Real):
-            raise InputError(f"shield(control_rate_hz={_shown(control_rate_hz)}): not a number")
+            raise InputError(f"shield(control_rate_hz={shown(control_rate_hz)}): not a number")
         control = dataclasses.replace(parsed.control, control_rate_hz=float(control_rate_hz))
         parsed = dataclasses.replace(parsed, control=control)
     return shield_of(validate(shield_scenario(parsed)), barrier=barrier)
@@ -433,7 +378,7 @@ def assert_safe(
     from controllers.sim.metrics import Metrics
     from controllers.sim.outcome import outcome
 
-    _flag(require_path, "require_path", "assert_safe")
+    checked_flag(require_path, "require_path", "assert_safe")
     # a RolloutResult exists only once its module is imported: recognised without importing mujoco
     simulated = sys.modules.get("patrolnav_mj.mujoco.rollout")
     runs = (KinematicRun,) if simulated is None else (KinematicRun, simulated.RolloutResult)
@@ -443,7 +388,7 @@ def assert_safe(
         metrics = result.metrics
     else:
         raise InputError(
-            f"assert_safe(result={_shown(result)}): expected a RolloutResult, a KinematicRun "
+            f"assert_safe(result={shown(result)}): expected a RolloutResult, a KinematicRun "
             f"or their metrics, not {type(result).__name__}"
         )
     verdict = outcome(metrics)

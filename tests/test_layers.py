@@ -35,7 +35,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "patrolnav_mj.robots.report",
     ),
     ("patrolnav_mj.video", "patrolnav_mj.figures"),
-    ("patrolnav_mj.api", "patrolnav_mj"),
+    ("patrolnav_mj.api", "patrolnav_mj.api_inputs", "patrolnav_mj"),
     ("patrolnav_mj.sweeps", "patrolnav_mj.compare"),
     ("patrolnav_mj.cli", "patrolnav_mj.pytest_plugin", "patrolnav_mj.__main__"),
     ("patrolnav_mj.learning.registration",),

@@ -43,7 +43,7 @@ from gymnasium import spaces
 
 from controllers.robots.differential_drive import DifferentialDrive
 from controllers.support.errors import InputError
-from patrolnav_mj import api
+from patrolnav_mj import api, api_inputs
 from patrolnav_mj.learning.features import (
     DEFAULT_NEAREST,
     DISTANCE_CLIP,
@@ -133,7 +133,7 @@ class PatrolEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         ):
             raise InputError(f"control_rate_hz must be in [50, 500] Hz (got {control_rate_hz!r})")
         if duration is not None:
-            duration = api._duration(duration, "PatrolEnv")
+            duration = api_inputs.checked_duration(duration, "PatrolEnv")
         if randomize is not None and not (
             hasattr(randomize, "run") and hasattr(randomize, "total")
         ):
