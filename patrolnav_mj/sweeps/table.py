@@ -16,6 +16,10 @@ The row schema is fixed (:func:`schema`) so that every part agrees: the run's
 identity (``run_index``, ``scenario``, ``scenario_hash``, ``version``, ...), its
 parameters (``param.<key>``), the outcome and every field of
 :class:`controllers.sim.metrics.Metrics` as ``patrolnav run --json`` writes it.
+
+This module holds the folder (:class:`SweepFolder`) and reads the dataset; the schema
+is :mod:`patrolnav_mj.sweeps.table_schema`'s and the checksum records
+:mod:`patrolnav_mj.sweeps.part_records`' (both re-exported here).
 """
 
 from __future__ import annotations
@@ -28,114 +32,60 @@ import os
 import re
 import shutil
 import stat
-import types
-import typing
 from collections.abc import Iterable, Iterator
-from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from controllers.sim.metrics import Metrics
 from controllers.support.errors import InputError
-from controllers.support.regular_files import (
-    UnreadableFileError,
-    file_sha256,
-    read_regular,
-)
+from controllers.support.regular_files import file_sha256
 from patrolnav_mj.sweeps.expand import Plan
-from patrolnav_mj.sweeps.spec import AXIS_KEYS
+from patrolnav_mj.sweeps.part_records import (
+    CHECKSUMS,
+    RECORD_BYTES,
+    append_record,
+    read_records,
+    read_small,
+)
+from patrolnav_mj.sweeps.table_schema import (
+    IDENTITY_COLUMNS,
+    SCENARIO_COLUMN,
+    columns,
+    metric_columns,
+    param_kind,
+    schema,
+    version,
+)
 
-
-def version() -> str:
-    """The package version (recorded in the manifest and in every row)."""
-    from patrolnav_mj import __version__
-
-    return __version__
+__all__ = [
+    "CHECKSUMS",
+    "FORMAT",
+    "IDENTITY_COLUMNS",
+    "LOCK",
+    "MANIFEST",
+    "MAX_MANIFEST_BYTES",
+    "PART_PATTERN",
+    "RECORD_BYTES",
+    "SCENARIO_COLUMN",
+    "FolderBusyError",
+    "SweepFolder",
+    "columns",
+    "metric_columns",
+    "param_kind",
+    "part_name",
+    "read_records",
+    "read_rows",
+    "read_small",
+    "schema",
+    "version",
+]
 
 
 MANIFEST = "sweep.json"
-CHECKSUMS = "parts.sha256"
-"""One ``SHA-256  part-NNNNN.parquet`` line per written part (``sha256sum``'s format)."""
 LOCK = "sweep.lock"
 """The lock file (``fcntl.flock``) held by the sweep writing the folder."""
 PART_PATTERN = re.compile(r"part-(\d{5,})\.parquet")
 FORMAT = 2
 """2: the manifest records the version, and each part its SHA-256 in ``parts.sha256``."""
-
-IDENTITY_COLUMNS = (
-    ("run_index", "int64"),
-    ("sweep", "string"),
-    ("seed", "int64"),
-    ("scenario", "string"),
-    ("scenario_hash", "string"),
-    ("version", "string"),
-    ("outcome", "string"),
-    ("exit_status", "int64"),
-)
-"""The columns that say which run a row is and how it ended."""
-
-SCENARIO_COLUMN = ("scenario_toml", "string")
-"""The run's canonical scenario file (``patrolnav run`` reads it back)."""
-
-
-def _arrow_type(kind: str) -> Any:
-    import pyarrow as pa
-
-    return {
-        "int64": pa.int64(),
-        "float64": pa.float64(),
-        "string": pa.string(),
-        "bool": pa.bool_(),
-        "floats": pa.list_(pa.float64()),
-        "strings": pa.list_(pa.string()),
-    }[kind]
-
-
-def metric_columns() -> list[tuple[str, str]]:
-    """``(name, kind)`` of each :class:`Metrics` field (lists for the tuple fields)."""
-    hints = typing.get_type_hints(Metrics)
-    columns = []
-    for item in fields(Metrics):
-        if item.name in ("scenario",):
-            continue
-        columns.append((item.name, _kind_of(hints[item.name])))
-    return columns
-
-
-def _kind_of(hint: Any) -> str:
-    origin = typing.get_origin(hint)
-    if origin in (typing.Union, types.UnionType):
-        concrete = [a for a in typing.get_args(hint) if a is not type(None)]
-        return _kind_of(concrete[0])
-    if origin is tuple:
-        args = [a for a in typing.get_args(hint) if a is not Ellipsis]
-        return "strings" if args and args[0] is str else "floats"
-    return {bool: "bool", int: "int64", float: "float64", str: "string"}.get(hint, "string")
-
-
-def param_kind(key: str) -> str:
-    """The column kind of a parameter key (``control.u_p`` -> float64, ...)."""
-    if key == "source":
-        return "string"
-    if key in ("obstacles.count", "obstacles.count_placed"):
-        return "int64"
-    if key.startswith("obstacles."):
-        return "float64"
-    kinds = {"bool": "bool", "rule": "string", "law": "string"}
-    return kinds.get(AXIS_KEYS.get(key, "number"), "float64")
-
-
-def columns(plan: Plan) -> list[tuple[str, str]]:
-    """Every column of the sweep's rows, in order."""
-    params = [(f"param.{key}", param_kind(key)) for key in plan.param_keys]
-    return [*IDENTITY_COLUMNS, *params, *metric_columns(), SCENARIO_COLUMN]
-
-
-def schema(plan: Plan) -> Any:
-    """The ``pyarrow.Schema`` of the sweep's rows."""
-    import pyarrow as pa
-
-    return pa.schema([(name, _arrow_type(kind)) for name, kind in columns(plan)])
 
 
 def part_name(chunk: int) -> str:
@@ -143,68 +93,8 @@ def part_name(chunk: int) -> str:
     return f"part-{chunk:05d}.parquet"
 
 
-def read_small(path: Path, limit: int) -> bytes | None:
-    """The bytes of the regular file ``path`` if it has at most ``limit``; ``None`` if absent.
-
-    Never follows a link, never opens a FIFO or a device, never reads more than
-    ``limit + 1`` bytes (:func:`~controllers.support.regular_files.read_regular`).
-
-    Raises:
-      InputError: not a regular file, or larger than ``limit`` (one line naming it).
-    """
-    try:
-        return read_regular(path, limit)
-    except FileNotFoundError:
-        return None
-    except UnreadableFileError as error:
-        reason = str(error)
-        if reason.startswith("larger than"):
-            reason += ": not written by patrolnav"
-        raise InputError(f"{path}: {reason}") from None
-
-
 MAX_MANIFEST_BYTES = 65_536
 """Largest ``sweep.json`` read (it holds a few keys)."""
-
-RECORD_BYTES = 96
-"""Largest line of ``parts.sha256`` (64 hex digits, two spaces, a part's name)."""
-
-_RECORD = re.compile(r"([0-9a-f]{64})  (part-\d{5,}\.parquet)")
-
-
-def read_records(folder: Path, chunks: int) -> dict[str, str]:
-    """``parts.sha256`` of ``folder``: part name -> SHA-256 (hex); ``{}`` when there is none.
-
-    One line per written part, ``sha256sum``'s format (``sha256sum -c parts.sha256``
-    checks the folder); the last line of a part wins (a rerun part is appended again);
-    a torn line (a write cut by ``kill -9``) matches nothing and is skipped.
-    """
-    data = read_small(folder / CHECKSUMS, RECORD_BYTES * (2 * chunks + 64))
-    records: dict[str, str] = {}
-    for line in (data or b"").decode("ascii", errors="replace").splitlines():
-        match = _RECORD.fullmatch(line)
-        if match is not None:
-            records[match.group(2)] = match.group(1)
-    return records
-
-
-def _append_record(folder: Path, name: str, digest: str) -> None:
-    """Append ``digest  name`` to ``parts.sha256`` (after a newline if the last line is torn)."""
-    line = f"{digest}  {name}\n".encode("ascii")
-    handle = os.open(
-        folder / CHECKSUMS,
-        os.O_RDWR | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC,
-        0o644,
-    )
-    try:
-        info = os.fstat(handle)
-        if not stat.S_ISREG(info.st_mode):
-            raise InputError(f"{folder / CHECKSUMS}: not a regular file")
-        if info.st_size and os.pread(handle, 1, info.st_size - 1) != b"\n":
-            line = b"\n" + line
-        os.write(handle, line)
-    finally:
-        os.close(handle)
 
 
 class FolderBusyError(InputError):
@@ -451,7 +341,7 @@ class SweepFolder:
         target = self.folder / part_name(chunk)
         with atomic_path(target) as temporary:
             pq.write_table(table, temporary)
-            _append_record(self.folder, target.name, file_sha256(temporary))
+            append_record(self.folder, target.name, file_sha256(temporary))
         return target
 
 
