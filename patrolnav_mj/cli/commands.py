@@ -1,109 +1,49 @@
-"""Handlers of the ``patrolnav`` subcommands (the parser: :mod:`patrolnav_mj.cli.parser`)."""
+"""Handlers of the ``patrolnav`` subcommands (the parser: :mod:`patrolnav_mj.cli.parser`).
+
+The scenario, synthesis, export, sweep and robot commands are here; ``run`` and
+``figures`` are in :mod:`patrolnav_mj.cli.run_commands`, ``render`` and ``demo`` in
+:mod:`patrolnav_mj.cli.video_commands`, what they share in
+:mod:`patrolnav_mj.cli.command_support` (all importable from here).
+"""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import dataclasses
-import functools
 import json
 import os
 import sys
-from collections.abc import Callable, Iterator
-from pathlib import Path
-from typing import TYPE_CHECKING
 
 from controllers.support.errors import InputError
-from patrolnav_mj.scenarios.render_settings import video_target
+from patrolnav_mj.cli.command_support import (
+    creates_output_folder,
+    exit_status,
+    failed_run_metrics,
+    outcome,
+    output_folder,
+    with_rule,
+)
+from patrolnav_mj.cli.run_commands import figures, kinematic_channels, mujoco_channels, run
+from patrolnav_mj.cli.video_commands import DEMO_VIDEO, demo, render
 
-if TYPE_CHECKING:
-    import numpy as np
-
-    from controllers.scenario.config import Scenario
-    from controllers.scenario.resolved import ResolvedScenario
-    from controllers.sim.kinematic import KinematicRun
-    from controllers.sim.metrics import Metrics
-    from controllers.sim.outcome import Outcome
-    from patrolnav_mj.mujoco.rollout import RolloutResult
-
-
-def outcome(metrics: Metrics) -> Outcome:
-    """:func:`controllers.sim.outcome.outcome` (imported when first needed)."""
-    from controllers.sim.outcome import outcome as verdict
-
-    return verdict(metrics)
-
-
-def failed_run_metrics(problem: ResolvedScenario, status: str, message: str) -> Metrics:
-    """:func:`controllers.sim.metrics.failed_run_metrics` (imported when first needed)."""
-    from controllers.sim.metrics import failed_run_metrics as record
-
-    return record(problem, status, message)
-
-
-@contextlib.contextmanager
-def output_folder(folder: str | os.PathLike[str] | None) -> Iterator[None]:
-    """Create ``folder`` and its missing parents for a command's output; undo it on failure.
-
-    A user's ``-o runs/obstacles/x.mp4`` (or ``-o runs/obstacles`` for a sweep, whose
-    parent is passed here) needs no ``mkdir``. The folders this creates are removed
-    again, deepest first and only while empty, when the command fails (bad input,
-    Ctrl-C): a refused command leaves nothing behind. A folder that cannot be
-    created is one line (``InputError``); a name the output checks refuse anyway
-    (empty, a NUL character, an existing file) creates nothing and is left to them.
-    """
-    created: list[Path] = []
-    text = os.fspath(folder) if folder is not None else ""
-    if isinstance(text, str) and text.strip() and "\x00" not in text:
-        missing = []
-        current = Path(text)
-        try:
-            while not current.exists() and not current.is_symlink():
-                missing.append(current)
-                if current.parent == current:
-                    break
-                current = current.parent
-        except (OSError, ValueError):
-            missing = []
-        for path in reversed(missing):
-            try:
-                path.mkdir()
-            except FileExistsError:
-                continue
-            except OSError as error:
-                _remove_empty(created)
-                raise InputError(f"{text}: cannot create folder {path}: {error.strerror}") from None
-            created.append(path)
-    try:
-        yield
-    except BaseException:
-        _remove_empty(created)
-        raise
-
-
-def _remove_empty(folders: list[Path]) -> None:
-    """Remove ``folders`` (created in this order) deepest first, each only while empty."""
-    for path in reversed(folders):
-        with contextlib.suppress(OSError):
-            path.rmdir()
-
-
-Handler = Callable[[argparse.Namespace], int]
-
-
-def creates_output_folder(handler: Handler) -> Handler:
-    """A command whose ``-o`` names a file (or a sweep's folder): its parents are created.
-
-    :func:`output_folder` around the whole command, for ``Path(args.output).parent``.
-    """
-
-    @functools.wraps(handler)
-    def command(args: argparse.Namespace) -> int:
-        output = getattr(args, "output", None)
-        with output_folder(Path(output).parent if output else None):
-            return handler(args)
-
-    return command
+__all__ = [
+    "DEMO_VIDEO",
+    "creates_output_folder",
+    "demo",
+    "export",
+    "failed_run_metrics",
+    "figures",
+    "kinematic_channels",
+    "mujoco_channels",
+    "outcome",
+    "output_folder",
+    "render",
+    "robot",
+    "run",
+    "scenarios",
+    "sweep",
+    "synth",
+    "validate",
+]
 
 
 def synth(args: argparse.Namespace) -> int:
@@ -162,7 +102,7 @@ def validate(args: argparse.Namespace) -> int:
     from patrolnav_mj.scenarios.files import load_scenario
     from patrolnav_mj.scenarios.validation import describe, validated_problem
 
-    scenario = _with_rule(load_scenario(args.scenario), args.rule)
+    scenario = with_rule(load_scenario(args.scenario), args.rule)
     problem = validated_problem(scenario, source=args.scenario)
     from patrolnav_mj.mujoco.controller_setup import robot_guarantee
 
@@ -191,73 +131,7 @@ def validate(args: argparse.Namespace) -> int:
             )
         )
     failed = [verdict for verdict in verdicts if not verdict.ok]
-    return _exit_status(failed[0] if failed else verdicts[0], exit_zero=False, stream_message=False)
-
-
-def _with_rule(scenario: Scenario, rule: str | None) -> Scenario:
-    """The scenario with ``[control] rule`` replaced by a command-line ``--rule``."""
-    if rule is None:
-        return scenario
-    return dataclasses.replace(scenario, control=dataclasses.replace(scenario.control, rule=rule))
-
-
-def _exit_status(verdict: Outcome, *, exit_zero: bool, stream_message: bool = True) -> int:
-    """The exit status of a completed run, with its one line on stderr when it failed."""
-    if verdict.ok:
-        return 0
-    if stream_message:
-        print(f"patrolnav: run failed ({verdict.name}): {verdict.message}", file=sys.stderr)
-    return 0 if exit_zero else verdict.exit_status
-
-
-def run(args: argparse.Namespace) -> int:
-    """``patrolnav run``: one rollout, metrics printed and optionally written."""
-    from patrolnav_mj.scenarios.files import load_scenario
-    from patrolnav_mj.scenarios.validation import validated_problem
-    from patrolnav_mj.support.atomic import (
-        check_output_targets,
-        write_csv_atomic,
-        write_text_atomic,
-    )
-
-    check_output_targets({"--json": args.json, "--csv": args.csv}, inputs=[args.scenario])
-    if args.model is not None and not args.kinematic:
-        raise InputError("--model chooses the kinematic model: use it with --kinematic")
-    model = args.model or "integrator"
-    if args.duration is not None and not (0 < args.duration <= 3600):
-        raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
-    scenario = _with_rule(load_scenario(args.scenario), args.rule)
-    problem = validated_problem(
-        scenario, avoidance=False if args.no_avoidance else None, source=args.scenario
-    )
-    if args.kinematic:
-        from controllers.sim.filippov import SimulationError
-        from controllers.sim.kinematic import run_kinematic
-
-        try:
-            kinematic_run = run_kinematic(problem, duration=args.duration, model=model)
-        except SimulationError as error:
-            metrics = failed_run_metrics(problem, "unstable", str(error))
-            if not args.quiet:
-                print(metrics.summary())
-            if args.json:
-                write_text_atomic(args.json, metrics.to_json_text() + "\n")
-            return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
-        metrics = kinematic_run.metrics
-        header, columns = kinematic_channels(kinematic_run)
-    else:
-        from patrolnav_mj.mujoco.rollout import rollout
-
-        mujoco_run = rollout(problem, duration=args.duration, progress=not args.quiet)
-        metrics = mujoco_run.metrics
-        header, columns = mujoco_channels(mujoco_run)
-    if not args.quiet:  # -q: only errors and the failure line
-        print(metrics.summary())
-    if args.csv:
-        write_csv_atomic(args.csv, header, columns)
-    if args.json:
-        write_text_atomic(args.json, metrics.to_json_text() + "\n")
-    return _exit_status(outcome(metrics), exit_zero=args.exit_zero)
+    return exit_status(failed[0] if failed else verdicts[0], exit_zero=False, stream_message=False)
 
 
 @creates_output_folder
@@ -269,203 +143,6 @@ def export(args: argparse.Namespace) -> int:
     check_output_target(args.output, inputs=[args.scenario])
     print(export_mjcf(args.scenario, args.output))
     return 0
-
-
-def kinematic_channels(result: KinematicRun) -> tuple[list[str], list[np.ndarray]]:
-    """The columns of a kinematic run's CSV (README, "Trajectory files")."""
-    trajectory = result.trajectory
-    problem = result.problem
-    from controllers.geometry.obstacles import min_w
-
-    smallest = min_w(problem.obstacles, trajectory.positions)
-    inside = (smallest < 0).astype(int)
-    header = ["t", "x", "y", "theta", "mode", "ux", "uy", "min_w", "inside_w"]
-    columns = [
-        trajectory.t,
-        trajectory.positions[:, 0],
-        trajectory.positions[:, 1],
-        trajectory.headings,
-        trajectory.modes,
-        trajectory.velocities[:, 0],
-        trajectory.velocities[:, 1],
-        smallest,
-        inside,
-    ]
-    return header, columns
-
-
-def mujoco_channels(result: RolloutResult) -> tuple[list[str], list[np.ndarray]]:
-    """The columns of a MuJoCo rollout's CSV (README, "Trajectory files")."""
-    import numpy as np
-
-    pose = result.pose
-    t = result.t
-    contact = np.zeros(len(t), dtype=int)
-    dt = t[1] - t[0] if len(t) > 1 else 1.0
-    for time_s, *_ in result.contacts:
-        contact[min(len(t) - 1, round(time_s / dt))] = 1
-    smallest = result.min_w
-    header = [
-        "t",
-        "x",
-        "y",
-        "theta",
-        "axle_x",
-        "axle_y",
-        "sigma",
-        "wheel_left",
-        "wheel_right",
-        "min_w",
-        "inside_w",
-        "contact",
-    ]
-    columns = [
-        t,
-        result.positions[:, 0],
-        result.positions[:, 1],
-        pose[:, 2],
-        pose[:, 0],
-        pose[:, 1],
-        result.sigma,
-        result.wheel_commands[:, 0],
-        result.wheel_commands[:, 1],
-        smallest,
-        (smallest < 0).astype(int),
-        contact,
-    ]
-    return header, columns
-
-
-def figures(args: argparse.Namespace) -> int:
-    """``patrolnav figures``: the paper-style figures of a kinematic (and MuJoCo) run."""
-    from controllers.sim.kinematic import run_kinematic
-    from patrolnav_mj.figures.plots import (
-        FigureOptions,
-        barrier_lyapunov_figure,
-        kinematic_run,
-        mujoco_run,
-        trajectory_figure,
-    )
-    from patrolnav_mj.scenarios.files import load_scenario
-    from patrolnav_mj.scenarios.validation import validated_problem
-    from patrolnav_mj.support.atomic import check_output_target
-
-    options = FigureOptions(format=args.format, dpi=args.dpi)
-    folder = Path(args.output)
-    if folder.exists() and not folder.is_dir():
-        raise InputError(f"{folder}: not a folder")
-    if args.duration is not None and not (0 < args.duration <= 3600):
-        raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
-    scenario = load_scenario(args.scenario)
-    problem = validated_problem(scenario, source=args.scenario)
-    targets = [
-        folder / f"{scenario.name}-{kind}.{options.format}" for kind in ("trajectory", "beta-V")
-    ]
-    try:
-        folder.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be good
-    except OSError as error:  # an unwritable parent, /proc, a file on the way
-        raise InputError(f"-o {folder}: cannot create the folder: {error.strerror}") from None
-    for target in targets:
-        check_output_target(target, inputs=[args.scenario])
-    runs = [kinematic_run(run_kinematic(problem, duration=args.duration))]
-    if args.mujoco:
-        from patrolnav_mj.mujoco.rollout import rollout
-
-        runs.append(mujoco_run(rollout(problem, duration=args.duration, progress=True)))
-    start = problem.start_point
-    trajectory = trajectory_figure(
-        problem,
-        runs,
-        targets[0],
-        title=f"{scenario.name}: trajectory from x0 = ({start[0]:g}, {start[1]:g}) m",
-        options=options,
-    )
-    curves, check = barrier_lyapunov_figure(
-        problem,
-        runs,
-        targets[1],
-        title=f"{scenario.name}: barrier beta and Lyapunov V along the run",
-        options=options,
-    )
-    print(trajectory)
-    print(curves)
-    print(check.sentence())
-    return 0
-
-
-DEMO_VIDEO = Path("videos") / "paper-fig4.mp4"
-
-
-@creates_output_folder
-def render(args: argparse.Namespace) -> int:
-    """``patrolnav render``: a MuJoCo rollout to mp4, with a progress bar."""
-    from patrolnav_mj.video.gl import select_backend
-
-    select_backend()  # before anything imports mujoco: MUJOCO_GL is read at import
-    from patrolnav_mj.scenarios.files import load_scenario
-    from patrolnav_mj.scenarios.validation import validated_problem
-
-    if not 0 <= args.workers <= 256:
-        raise InputError(f"--workers must be in [0, 256], got {args.workers}")
-    scenario = _with_rule(load_scenario(args.scenario), args.rule)
-    output = Path(args.output) if args.output is not None else Path(f"{scenario.name}.mp4")
-    video_target(output)
-    if args.duration is not None and not (0 < args.duration <= 3600):
-        raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
-    problem = validated_problem(scenario, source=args.scenario)
-    from patrolnav_mj.scenarios.render_settings import settings_from_scenario
-
-    settings = settings_from_scenario(
-        problem,
-        width=args.width,
-        height=args.height,
-        fps=args.fps,
-        camera=args.camera,
-        inset=False if args.no_inset else None,
-        legend=False if args.no_legend else None,
-    )
-    from patrolnav_mj.mujoco.rollout import rollout
-    from patrolnav_mj.video.render import render_video
-
-    result = rollout(problem, duration=args.duration, progress=not args.quiet, record_states=True)
-    report = render_video(
-        problem,
-        output,
-        settings,
-        duration=args.duration,
-        progress=not args.quiet,
-        workers=args.workers or None,
-        rollout_result=result,
-    )
-    print(
-        f"wrote {report.path} ({report.frames} frames, {report.width}x{report.height}, "
-        f"{report.fps} fps, {report.duration_s:g} s)"
-    )
-    return _exit_status(outcome(result.metrics), exit_zero=args.exit_zero)
-
-
-def demo(args: argparse.Namespace) -> int:
-    """``patrolnav demo``: paper-fig4 in MuJoCo, its video and its metrics."""
-    from patrolnav_mj.video.gl import select_backend
-
-    select_backend()  # before anything imports mujoco: MUJOCO_GL is read at import
-    from patrolnav_mj.scenarios.files import load_builtin
-    from patrolnav_mj.scenarios.validation import validated_problem
-
-    DEMO_VIDEO.parent.mkdir(parents=True, exist_ok=True)
-    video_target(DEMO_VIDEO)
-    problem = validated_problem(load_builtin("paper-fig4"), source="paper-fig4")
-    from patrolnav_mj.mujoco.rollout import rollout
-    from patrolnav_mj.scenarios.render_settings import settings_from_scenario
-    from patrolnav_mj.video.render import render_video
-
-    result = rollout(problem, progress=True, record_states=True)
-    report = render_video(
-        problem, DEMO_VIDEO, settings_from_scenario(problem), progress=True, rollout_result=result
-    )
-    print(result.metrics.summary())
-    print(f"video: {report.path} ({report.frames} frames, {report.duration_s:g} s)")
-    return _exit_status(outcome(result.metrics), exit_zero=False)
 
 
 @creates_output_folder

@@ -3,9 +3,9 @@
 :func:`patrolnav_mj.mujoco.rollout.rollout` with the compiled controller calls
 ``mujoco.mj_step(model, data, nstep)`` for long chunks of steps; inside each step
 MuJoCo's control callback (the process-wide dispatcher of
-:mod:`controllers.robots.c_dispatch`) runs :data:`_SOURCE`'s ``step_run``: the
-compiled controller's ``patrol_step`` and then, for the state of that step, exactly
-what the step-by-step loop reads after ``mj_step`` returns:
+:mod:`controllers.robots.c_dispatch`) runs ``step_run`` of ``csrc/step.c``
+(:func:`source_text`): the compiled controller's ``patrol_step`` and then, for the
+state of that step, exactly what the step-by-step loop reads after ``mj_step`` returns:
 
 * the contact sensor (a position-stage sensor: the same value inside the callback
   as after the step) and the robot-obstacle pairs of MuJoCo's contact list;
@@ -75,6 +75,7 @@ from __future__ import annotations
 import ctypes
 import threading
 from collections.abc import Callable
+from importlib import resources
 from pathlib import Path
 
 import mujoco
@@ -99,142 +100,11 @@ STUCK_MARGIN = 1.0 + 1e-6
 """The C step flags a possible stall below ``STUCK_MARGIN`` times the stuck distance; the
 replay decides with the loop's own test."""
 
-_SOURCE = r"""
-/* patrolnav rollout step, built against MuJoCo @VERSION@ (@INCLUDE@) */
-#include <math.h>
-#include <string.h>
-#include <mujoco/mujoco.h>
 
-typedef void (*step_fn)(void *);
-typedef mjtNum (*distance_fn)(const mjModel *, const mjData *, int, int, mjtNum, mjtNum *);
+def source_text() -> str:
+    """The C source of the step (package data, ``csrc/step.c``), its placeholders unfilled."""
+    return resources.files("patrolnav_mj.mujoco").joinpath("csrc", "step.c").read_text()
 
-struct step_ctx {
-  step_fn inner; void *inner_ctx;
-  const mjModel *m; const mjData *d; distance_fn distance;
-  const int *robot; long nrobot; const int *obstacle; long nobstacle;
-  long sensor, every, calls, contact_steps, npairs, capacity;
-  double distmax, clearance;
-  double *pairs;
-  /* record_states: qpos and qvel of every step (NULL: not recorded) */
-  double *qpos_log, *qvel_log; long nq, nv, state_capacity;
-  /* the stuck screen on the controller's trajectory log (6 columns) */
-  const double *log; long log_capacity, check_every, window, stuck_flag;
-  double stuck_limit;
-  /* the clearance's lower bounds: per obstacle (cx, cy, a, b, cos, sin) of an ellipse
-     whose vertical cylinder holds it (NULL: no bounds, every distance computed) */
-  const double *bounds; double tolerance, rbound; long distance_calls;
-};
-
-long step_ctx_size(void) { return (long)sizeof(struct step_ctx); }
-
-void step_bind(struct step_ctx *c, void *inner, void *inner_ctx, const mjModel *m,
-               const mjData *d, void *distance, const int *robot, long nrobot,
-               const int *obstacle, long nobstacle, long sensor, long every, double distmax,
-               double *pairs, long capacity) {
-  memset(c, 0, sizeof(*c));
-  c->inner = (step_fn)inner; c->inner_ctx = inner_ctx; c->m = m; c->d = d;
-  c->distance = (distance_fn)distance; c->robot = robot; c->nrobot = nrobot;
-  c->obstacle = obstacle; c->nobstacle = nobstacle; c->sensor = sensor; c->every = every;
-  c->capacity = capacity; c->distmax = distmax; c->clearance = INFINITY; c->pairs = pairs;
-  c->rbound = nrobot > 0 ? m->geom_rbound[robot[0]] : 0.0;
-}
-
-void step_bind_bounds(struct step_ctx *c, const double *bounds, double tolerance) {
-  c->bounds = bounds; c->tolerance = tolerance;
-}
-
-/* a lower bound (m) on the distance from the chassis to obstacle i (NaN: none) */
-double clearance_bound(const struct step_ctx *c, long i) {
-  const double *e = c->bounds + 6 * i, *p = c->d->geom_xpos + 3 * c->robot[0];
-  double dx = p[0] - e[0], dy = p[1] - e[1];
-  double u = dx * e[4] + dy * e[5], v = dy * e[4] - dx * e[5];
-  double s = sqrt((u / e[2]) * (u / e[2]) + (v / e[3]) * (v / e[3]));
-  if (!(s >= 1.0)) return -INFINITY; /* the centre inside the ellipse (or NaN): no bound */
-  double scaled = (s - 1.0) * e[3], radial = hypot(dx, dy) - e[2];
-  return (radial > scaled ? radial : scaled) - c->rbound;
-}
-
-long step_distance_calls(const struct step_ctx *c) { return c->distance_calls; }
-
-void step_bind_states(struct step_ctx *c, double *qpos_log, double *qvel_log, long nq,
-                      long nv, long state_capacity) {
-  c->qpos_log = qpos_log; c->qvel_log = qvel_log; c->nq = nq; c->nv = nv;
-  c->state_capacity = state_capacity;
-}
-
-void step_bind_stuck(struct step_ctx *c, const double *log, long log_capacity,
-                     long check_every, long window, double stuck_limit) {
-  c->log = log; c->log_capacity = log_capacity; c->check_every = check_every;
-  c->window = window; c->stuck_limit = stuck_limit; c->stuck_flag = 0;
-}
-
-static int member(const int *set, long n, int g) {
-  for (long i = 0; i < n; i++) if (set[i] == g) return 1;
-  return 0;
-}
-
-/* counts[0] = steps, [1] = contact steps, [2] = pairs seen (some may not fit the log),
-   [3] = the stuck screen fired */
-void step_results(const struct step_ctx *c, long *counts, double *clearance) {
-  counts[0] = c->calls; counts[1] = c->contact_steps; counts[2] = c->npairs;
-  counts[3] = c->stuck_flag;
-  *clearance = c->clearance;
-}
-
-void step_clear_stuck(struct step_ctx *c) { c->stuck_flag = 0; }
-
-/* one physics step: the controller, then what the step-by-step loop reads after mj_step */
-void step_run(void *opaque) {
-  struct step_ctx *c = (struct step_ctx *)opaque;
-  const mjData *d = c->d;
-  long k = c->calls;
-  if (c->qpos_log != NULL && k < c->state_capacity) {
-    memcpy(c->qpos_log + c->nq * k, d->qpos, sizeof(double) * c->nq);
-    memcpy(c->qvel_log + c->nv * k, d->qvel, sizeof(double) * c->nv);
-  }
-  c->inner(c->inner_ctx);
-  if (d->sensordata[c->sensor]) {
-    c->contact_steps++;
-    for (int i = 0; i < d->ncon; i++) {
-      int g1 = d->contact[i].geom[0], g2 = d->contact[i].geom[1];
-      int robot1 = member(c->robot, c->nrobot, g1), robot2 = member(c->robot, c->nrobot, g2);
-      int obstacle1 = member(c->obstacle, c->nobstacle, g1);
-      int obstacle2 = member(c->obstacle, c->nobstacle, g2);
-      if ((robot1 && obstacle2) || (robot2 && obstacle1)) {
-        if (c->npairs < c->capacity) {
-          double *row = c->pairs + 4 * c->npairs;
-          row[0] = (double)k; row[1] = g1; row[2] = g2; row[3] = d->contact[i].dist;
-        }
-        c->npairs++;
-      }
-    }
-  }
-  if (c->nobstacle > 0 && k % c->every == 0) {
-    /* skip the step when every obstacle is provably no nearer than the clearance so far,
-       and, in a step computed, each obstacle provably no nearer than the step's best
-       (c_step.py: CLEARANCE_BOUND_TOLERANCE; NaN bounds never skip) */
-    int near = c->bounds == NULL;
-    for (long i = 0; i < c->nobstacle && !near; i++)
-      if (!(clearance_bound(c, i) >= c->clearance + c->tolerance)) near = 1;
-    if (near) {
-      double best = c->distmax;
-      for (long i = 0; i < c->nobstacle; i++) {
-        if (c->bounds != NULL && clearance_bound(c, i) >= best + c->tolerance) continue;
-        double x = c->distance(c->m, d, c->robot[0], c->obstacle[i], best, NULL);
-        c->distance_calls++;
-        if (x < best) best = x;
-      }
-      if (best < c->clearance) c->clearance = best;
-    }
-  }
-  if (c->log != NULL && c->check_every > 0 && k % c->check_every == 0 && k >= c->window
-      && k < c->log_capacity) {
-    const double *now = c->log + 6 * k, *then = c->log + 6 * (k - c->window);
-    if (!(hypot(now[0] - then[0], now[1] - then[1]) >= c->stuck_limit)) c->stuck_flag = 1;
-  }
-  c->calls++;
-}
-"""
 
 _LONG = ctypes.c_long
 _P = ctypes.c_void_p
@@ -295,8 +165,10 @@ def step_library() -> StepLibrary | None:
     with _LOCK:
         if not _LIBRARY:
             include = _mujoco_folder() / "include"
-            source = _SOURCE.replace("@VERSION@", mujoco.__version__).replace(
-                "@INCLUDE@", str(include)
+            source = (
+                source_text()
+                .replace("@VERSION@", mujoco.__version__)
+                .replace("@INCLUDE@", str(include))
             )
             # the source names the include folder, so the cache key covers it
             path = compile_library(source, include=include) if include.is_dir() else None

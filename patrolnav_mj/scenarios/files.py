@@ -60,32 +60,45 @@ Format (every section and key optional except ``name`` and ``path``)::
 
 from __future__ import annotations
 
-import dataclasses
 import difflib
 import importlib.resources
-import json
-import math
 import os
-import re
 import stat
 import tomllib
-import types
-import typing
-import unicodedata
 from pathlib import Path
 from typing import Any
 
 from controllers.geometry.closed_curves import MAX_HARMONICS, MAX_WAYPOINTS
-from controllers.scenario.config import (
-    ControlConfig,
-    ObstacleConfig,
-    PathConfig,
-    RenderConfig,
-    RobotConfig,
-    Scenario,
-    StartConfig,
+from controllers.scenario.config import ObstacleConfig, Scenario
+from patrolnav_mj.scenarios.document_checks import (
+    SAFE_NAME,
+    SECTIONS,
+    ScenarioFileError,
+    ValueChecker,
+    check_safe_name,
+    check_text,
 )
-from controllers.support.errors import InputError
+from patrolnav_mj.scenarios.scenario_writing import dump_scenario
+
+__all__ = [
+    "MAX_DEPTH",
+    "MAX_FILE_BYTES",
+    "MAX_OBSTACLES",
+    "MAX_PATH_LISTS",
+    "SAFE_NAME",
+    "ScenarioFileError",
+    "builtin_names",
+    "check_depth",
+    "check_safe_name",
+    "check_text",
+    "dump_scenario",
+    "load_builtin",
+    "load_scenario",
+    "loads_toml",
+    "parse_scenario",
+    "read_bounded",
+    "scenario_from_document",
+]
 
 MAX_FILE_BYTES = 1_000_000
 MAX_OBSTACLES = 64
@@ -94,34 +107,6 @@ MAX_PATH_LISTS = {"waypoints": MAX_WAYPOINTS, "radius_fourier": 2 * MAX_HARMONIC
 
 _PATH_FORMS = ("expressions", "waypoints", "radius_fourier")
 """The keys of ``[path]`` that each give the whole path: at most one."""
-
-SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
-"""What a scenario ``name`` may be: it names output files (``render``, ``figures``)."""
-
-_LINE_BREAKS = {"\t", "\n", "\r"}
-"""The only control characters a string value may hold (multi-line expressions)."""
-
-_NAME_KEYS = re.compile(r"(name|description|obstacles\[\d+\]\.name)")
-"""Keys printed on one line: no control character at all."""
-
-_SECTIONS: dict[str, type] = {
-    "path": PathConfig,
-    "start": StartConfig,
-    "control": ControlConfig,
-    "robot": RobotConfig,
-    "render": RenderConfig,
-}
-
-
-_FIELD_TYPES: dict[type, dict[str, Any]] = {
-    config_type: typing.get_type_hints(config_type)
-    for config_type in (*_SECTIONS.values(), ObstacleConfig)
-}
-"""Field types of every config dataclass, resolved once at import (not while reading a file)."""
-
-
-class ScenarioFileError(InputError):
-    """A scenario file was rejected; the message names the file, the key and the value."""
 
 
 def builtin_names() -> list[str]:
@@ -234,9 +219,6 @@ MAX_DEPTH = 32
 """Deepest nesting of tables and arrays accepted (a scenario needs 3: a table, a list of
 points, a point)."""
 
-MAX_INTEGER = 2**63 - 1
-"""Largest magnitude of an integer value (a wider one cannot be a count or a size)."""
-
 
 def loads_toml(text: str, source: str) -> dict[str, Any]:
     """``tomllib.loads``, with one-line errors naming ``source`` (also for deep nesting).
@@ -282,8 +264,8 @@ def scenario_from_document(
             f"{source}: a scenario is a table (dict), got {type(document).__name__}"
         )
     check_depth(document, source)
-    context = _Context(source)
-    allowed = {"name", "description", "duration_s", "obstacles", *_SECTIONS}
+    context = ValueChecker(source)
+    allowed = {"name", "description", "duration_s", "obstacles", *SECTIONS}
     context.reject_unknown(document, allowed, "")
     if "name" not in document:
         raise ScenarioFileError(f"{source}: missing key 'name'")
@@ -299,7 +281,7 @@ def scenario_from_document(
         values["description"] = context.value(document, "description", str, "")
     if "duration_s" in document:
         values["duration_s"] = context.value(document, "duration_s", float, "")
-    for section, config_type in _SECTIONS.items():
+    for section, config_type in SECTIONS.items():
         if section in document:
             table = document[section]
             if not isinstance(table, dict):
@@ -347,204 +329,3 @@ def _check_exclusive(table: dict[str, Any], section: str, source: str) -> None:
         raise ScenarioFileError(
             f"{source}: control: give u_p (the paper's gain) or speed (m/s), not both"
         )
-
-
-def check_safe_name(name: str, where: str = "name") -> None:
-    """Refuse a scenario name that is not safe in a file name (``SAFE_NAME``, no ``..``)."""
-    if not SAFE_NAME.fullmatch(name) or ".." in name:
-        raise ScenarioFileError(
-            f"{where}: {_show(name)} is not allowed: a name is used in output file names, so "
-            "it may only use ASCII letters, digits, '.', '_' and '-', must start with a "
-            "letter or digit and may not contain '..'"
-        )
-
-
-def check_text(raw: str, key: str, *, one_line: bool) -> None:
-    """Refuse control characters (ANSI escapes, bidi overrides, line separators) in ``raw``.
-
-    ``one_line``: tabs and line breaks are refused too (names and descriptions).
-    """
-    for position, char in enumerate(raw, start=1):
-        category = unicodedata.category(char)
-        if category in ("Cc", "Cf", "Cs", "Co", "Zl", "Zp") and (
-            one_line or char not in _LINE_BREAKS
-        ):
-            label = unicodedata.name(char, "control character")
-            raise ScenarioFileError(
-                f"{key}: character U+{ord(char):04X} ({label}) at position {position} "
-                "is not allowed"
-            )
-
-
-class _Context:
-    """Type checking of TOML values against dataclass field types, with located messages."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, key: str, message: str) -> typing.NoReturn:
-        raise ScenarioFileError(f"{self.source}: {key}: {message}")
-
-    def reject_unknown(self, table: dict, allowed: set[str], prefix: str) -> None:
-        for key in table:
-            if key not in allowed:
-                close = difflib.get_close_matches(key, sorted(allowed), n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                where = f"{prefix}.{key}" if prefix else key
-                self.fail(where, f"unknown key{hint}")
-
-    def dataclass(self, config_type: type, table: dict, prefix: str) -> Any:
-        fields = {f.name: f for f in dataclasses.fields(config_type)}
-        self.reject_unknown(table, set(fields), prefix)
-        hints = _FIELD_TYPES[config_type]
-        values = {
-            name: self.value(table, name, hints[name], prefix) for name in fields if name in table
-        }
-        missing = [
-            name
-            for name, f in fields.items()
-            if name not in table
-            and f.default is dataclasses.MISSING
-            and f.default_factory is dataclasses.MISSING
-        ]
-        if missing:
-            self.fail(f"{prefix}.{missing[0]}", "missing key")
-        return config_type(**values)
-
-    def value(self, table: dict, name: str, expected: Any, prefix: str) -> Any:
-        key = f"{prefix}.{name}" if prefix else name
-        return self.convert(table[name], expected, key)
-
-    def convert(self, raw: Any, expected: Any, key: str) -> Any:
-        origin = typing.get_origin(expected)
-        if origin in (typing.Union, types.UnionType):
-            options = typing.get_args(expected)
-            concrete = [o for o in options if o is not type(None)]
-            if len(concrete) == 1:
-                return self.convert(raw, concrete[0], key)  # Optional[X]: X's own message
-            errors = []
-            for option in options:
-                if option is type(None):
-                    continue
-                try:
-                    return self.convert(raw, option, key)
-                except ScenarioFileError as error:
-                    errors.append(str(error))
-            names = " or ".join(_type_name(o) for o in options if o is not type(None))
-            self.fail(key, f"expected {names}, got {_show(raw)}")
-        if origin is tuple:
-            args = typing.get_args(expected)
-            if not isinstance(raw, list):
-                self.fail(key, f"expected a list, got {_show(raw)}")
-            if len(args) == 2 and args[1] is Ellipsis:
-                if not raw:
-                    self.fail(key, "expected a non-empty list")
-                return tuple(self.convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(raw))
-            if len(raw) != len(args):
-                self.fail(key, f"expected {len(args)} values, got {len(raw)}")
-            return tuple(
-                self.convert(v, t, f"{key}[{i}]")
-                for i, (v, t) in enumerate(zip(raw, args, strict=True))
-            )
-        if expected is bool:
-            if not isinstance(raw, bool):
-                self.fail(key, f"expected true or false, got {_show(raw)}")
-            return raw
-        if expected is float:
-            if isinstance(raw, bool) or not isinstance(raw, int | float):
-                self.fail(key, f"expected a number, got {_show(raw)}")
-            if isinstance(raw, int) and abs(raw) > MAX_INTEGER:  # float(raw) would overflow
-                self.fail(key, f"number too large ({len(str(abs(raw)))} digits)")
-            if not math.isfinite(raw):
-                self.fail(key, f"expected a finite number, got {_show(raw)}")
-            return float(raw)
-        if expected is int:
-            if isinstance(raw, bool) or not isinstance(raw, int):
-                self.fail(key, f"expected an integer, got {_show(raw)}")
-            if abs(raw) > MAX_INTEGER:
-                self.fail(key, f"integer too large ({len(str(abs(raw)))} digits)")
-            return raw
-        if expected is str:
-            if not isinstance(raw, str):
-                self.fail(key, f"expected a string, got {_show(raw)}")
-            if len(raw) > 4000:
-                self.fail(key, "string too long")
-            check_text(raw, f"{self.source}: {key}", one_line=bool(_NAME_KEYS.fullmatch(key)))
-            return raw
-        self.fail(key, f"unsupported type {expected}")
-
-
-def _type_name(option: Any) -> str:
-    return {float: "a number", str: "a string", int: "an integer", bool: "true/false"}.get(
-        option, str(option)
-    )
-
-
-def _show(raw: Any) -> str:
-    try:
-        text = json.dumps(raw) if not isinstance(raw, float) else repr(raw)
-    except (TypeError, ValueError, RecursionError):  # not TOML data, or nested too deeply
-        text = type(raw).__name__
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-# -- writing -------------------------------------------------------------------------------
-
-
-def dump_scenario(scenario: Scenario) -> str:
-    """Canonical TOML for a scenario; :func:`parse_scenario` reads it back to an equal config."""
-    lines = [f"name = {_toml(scenario.name)}"]
-    if scenario.description:
-        lines.append(f"description = {_toml(scenario.description)}")
-    lines.append(f"duration_s = {_toml(scenario.duration_s)}")
-    for section in ("path", "start", "control", "robot", "render"):
-        lines += ["", f"[{section}]", *_table_lines(getattr(scenario, section))]
-    for obstacle in scenario.obstacles:
-        lines += ["", "[[obstacles]]", *_table_lines(obstacle)]
-    return "\n".join(lines) + "\n"
-
-
-def _table_lines(config: Any) -> list[str]:
-    lines = []
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        if value is None:
-            continue  # TOML has no null: an absent key is the default None
-        if isinstance(config, RobotConfig) and config.mjcf is not None and f.name in _INFERRED:
-            continue  # read from the MJCF again
-        if f.name in _SUPERSEDED.get(type(config), ()) and _superseded(config):
-            continue  # the form that replaces it is written instead (it keeps its default)
-        lines.append(f"{f.name} = {_toml(value)}")
-    return lines
-
-
-_INFERRED = ("wheel_radius", "track_width", "footprint_radius", "max_wheel_speed")
-"""``[robot]`` keys read from ``mjcf`` when it is given (``patrolnav_mj.robots.config``)."""
-
-_SUPERSEDED: dict[type, tuple[str, ...]] = {
-    PathConfig: ("expressions",),
-    ControlConfig: ("u_p",),
-}
-"""Keys not written when the form that excludes them is given (waypoints, speed)."""
-
-
-def _superseded(config: Any) -> bool:
-    if isinstance(config, PathConfig):
-        return config.star_shaped
-    if isinstance(config, ControlConfig):
-        return config.speed is not None
-    return False
-
-
-def _toml(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)  # a valid TOML basic string
-    if isinstance(value, tuple | list):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} to TOML")
