@@ -134,3 +134,27 @@ def test_a_map_pointing_at_a_missing_function_is_caught():
     """Negative control."""
     line = "| (17) | `controllers/fields/supervisory.py` `no_such_function` |"
     assert broken_references(line) == ["controllers/fields/supervisory.py: no no_such_function"]
+
+
+MAX_MODULE_LINES = 420
+"""No module of the two packages is longer (issue 24: small modules with one job)."""
+
+
+def long_modules(limit: int = MAX_MODULE_LINES) -> list[str]:
+    """``path (lines)`` of every module of the two packages over ``limit`` lines."""
+    found = []
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            count = len(path.read_text().splitlines())
+            if count > limit:
+                found.append(f"{path.relative_to(ROOT)} ({count})")
+    return found
+
+
+def test_no_module_is_over_420_lines():
+    assert long_modules() == []
+
+
+def test_a_long_module_is_caught():
+    """Negative control: a lower limit finds the longest modules."""
+    assert long_modules(300)
