@@ -22,7 +22,8 @@ from controllers.robots.drive_model import DriveModel
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.metrics import Metrics, failed_run_metrics
 from patrolnav_mj.mujoco.controller_setup import control_decimation, patrol_controller
-from patrolnav_mj.mujoco.drive_dynamics import drive_dynamics, signed_com_offset
+from patrolnav_mj.mujoco.drive_dynamics import signed_com_offset
+from patrolnav_mj.mujoco.governor_setup import scene_dynamics
 from patrolnav_mj.mujoco.rollout_metrics import rollout_metrics
 from patrolnav_mj.mujoco.run_checks import STUCK_TIME_S, WARNING_CHECK_EVERY, stuck_message
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
@@ -35,17 +36,7 @@ def drive_model(problem: ResolvedScenario, scene: SceneModel) -> DriveModel:
     """The scene's robot as a :class:`DriveModel` (every quantity read from the MJCF)."""
     robot = problem.scenario.robot
     model = scene.model
-    dynamics = drive_dynamics(
-        model,
-        base_body=scene.base_body,
-        left_actuator=scene.left_actuator,
-        right_actuator=scene.right_actuator,
-        left_joint_dof=scene.left_joint_dof,
-        wheel_radius=robot.wheel_radius,
-        track_width=robot.track_width,
-        max_wheel_speed=robot.max_wheel_speed,
-        period=control_decimation(problem, model) * model.opt.timestep,
-    )
+    dynamics = scene_dynamics(problem, scene)
     return DriveModel(
         wheel_radius=robot.wheel_radius,
         track_width=robot.track_width,

@@ -32,12 +32,9 @@ def _vector(values: tuple[float, float, float]) -> str:
 
 def robot_report(robot: RobotConfig) -> tuple[list[str], list[str]]:
     """``(lines, problems)`` for ``robot`` (its ``mjcf`` set; the module docstring)."""
-    from patrolnav_mj.mujoco.controller_setup import (
-        braking_governor,
-        control_decimation,
-        python_cap,
-    )
-    from patrolnav_mj.mujoco.drive_dynamics import drive_dynamics, drive_problems
+    from patrolnav_mj.mujoco.controller_setup import braking_governor, python_cap
+    from patrolnav_mj.mujoco.drive_dynamics import drive_problems
+    from patrolnav_mj.mujoco.governor_setup import scene_dynamics
     from patrolnav_mj.mujoco.scene import build_scene
     from patrolnav_mj.scenarios.files import load_builtin
     from patrolnav_mj.scenarios.validation import validated_problem
@@ -77,19 +74,7 @@ def robot_report(robot: RobotConfig) -> tuple[list[str], list[str]]:
     scenario = load_builtin(REFERENCE_SCENE)
     problem = validated_problem(dataclasses.replace(scenario, robot=robot))
     scene = build_scene(problem, visuals=False)
-    model = scene.model
-    period = control_decimation(problem, model) * model.opt.timestep
-    dynamics = drive_dynamics(
-        model,
-        base_body=scene.base_body,
-        left_actuator=scene.left_actuator,
-        right_actuator=scene.right_actuator,
-        left_joint_dof=scene.left_joint_dof,
-        wheel_radius=robot.wheel_radius,
-        track_width=robot.track_width,
-        max_wheel_speed=robot.max_wheel_speed,
-        period=period,
-    )
+    dynamics = scene_dynamics(problem, scene)
     problems = drive_problems(dynamics, robot.wheel_radius)
     cap = python_cap(problem)
     if calibration.top_speed < cap:
