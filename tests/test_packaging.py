@@ -107,3 +107,25 @@ def test_the_install_ships_every_sub_package_and_py_typed_but_not_bench(installe
     assert (installed / "controllers" / "py.typed").exists()
     assert (installed / "patrolnav_mj" / "py.typed").exists()
     assert (installed / "patrolnav_mj" / "models" / "robot.xml").exists()
+
+
+def test_the_c_sources_ship_and_the_installed_controller_compiles(installed, tmp_path):
+    """The controller's and the C step's C files are package data: a wheel's rollout runs in C."""
+    from controllers.robots.c_build import compiler
+
+    code = (
+        "import importlib.resources as r;"
+        "print(' '.join(sorted(p.name for p in r.files('controllers.robots').joinpath('csrc')"
+        ".iterdir())));"
+        "print(' '.join(sorted(p.name for p in r.files('patrolnav_mj.mujoco').joinpath('csrc')"
+        ".iterdir())));"
+        "import patrolnav_mj as pn;"
+        "from patrolnav_mj.mujoco.rollout import rollout;"
+        "print(rollout(pn.validate('paper-fig1'), duration=0.1).native)"
+    )
+    process = _run_installed(installed, code, tmp_path)
+    assert process.returncode == 0, process.stderr
+    robots, mujoco, native = process.stdout.splitlines()
+    assert {"field_composition.c", "patrol_chain.c", "dispatch.c"} <= set(robots.split())
+    assert "step.c" in mujoco.split()
+    assert native == str(compiler() is not None)
