@@ -300,6 +300,11 @@ def _make_run(
     for key, value in spec.axes.items():
         params[key] = _value(key, value, point, rng)
     scenario = _apply_axes(base, params, spec, index)
+    if params.get("robot.mjcf") is not None:
+        try:
+            scenario = _with_robot_model(scenario, params)
+        except InputError as failure:
+            return Run(index, None, params, canonical_hash(scenario, spec.variant), str(failure))
     error = ""
     if spec.obstacles is not None:
         generator = spec.obstacles
@@ -321,6 +326,20 @@ def _make_run(
     if error:
         return Run(index, None, params, canonical_hash(scenario, spec.variant), error)
     return Run(index, scenario, params, canonical_hash(scenario, spec.variant))
+
+
+def _with_robot_model(scenario: Scenario, params: dict[str, Any]) -> Scenario:
+    """The run's robot read from its ``robot.mjcf`` axis value (an absolute path).
+
+    The sizes come from the model (:func:`patrolnav_mj.robots.config.configured`); an
+    axis that also sets one of them is refused for that run, as a scenario file is.
+    """
+    from patrolnav_mj.robots.config import configured
+
+    given = {key.split(".", 1)[1] for key, value in params.items() if key.startswith("robot.")}
+    given.discard("mjcf")
+    robot = configured(scenario.robot, folder=None, given=given, where="axes.robot")
+    return dataclasses.replace(scenario, robot=robot)
 
 
 def _apply_axes(base: Scenario, params: dict[str, Any], spec: SweepSpec, index: int) -> Scenario:

@@ -125,6 +125,7 @@ def parse_spec(text: str, *, source: str = "<sweep>", folder: Path | None = None
 class _Reader:
     def __init__(self, source: str) -> None:
         self.source = source
+        self.folder = Path.cwd()
 
     def fail(self, key: str, message: str) -> SweepSpecError:
         return SweepSpecError(f"{self.source}: {key}: {message}")
@@ -172,6 +173,11 @@ class _Reader:
             return self.string(raw, key, RULES)
         if kind == "law":
             return self.string(raw, key, tuple(LAWS))
+        if kind == "mjcf":
+            path = self.folder / self.string(raw, key)
+            if not path.is_file():
+                raise self.fail(key, f"no robot model file {_show(raw)} (relative to the spec)")
+            return str(path.resolve())
         if kind == "count":
             return self.integer(raw, key, 0, MAX_OBSTACLES)
         value = self.number(raw, key)
@@ -245,6 +251,7 @@ class _Reader:
         return Distribution(name, (low, high))
 
     def spec(self, document: dict[str, Any], folder: Path, text: str) -> SweepSpec:
+        self.folder = folder
         self.unknown(document, TOP_KEYS, "")
         if "name" not in document:
             raise SweepSpecError(f"{self.source}: missing key 'name'")
@@ -313,6 +320,13 @@ class _Reader:
                 raise self.fail(f"axes.{missing}", "start.radius and start.bearing_deg go together")
             if polar and {"start.x", "start.y"} & set(axes):
                 raise self.fail("axes.start.radius", "give start.x/start.y or the polar start")
+            read_from_model = {
+                f"robot.{key}"
+                for key in ("wheel_radius", "track_width", "footprint_radius", "max_wheel_speed")
+            }
+            if "robot.mjcf" in axes and read_from_model & set(axes):
+                clash = sorted(read_from_model & set(axes))[0]
+                raise self.fail(f"axes.{clash}", "read from robot.mjcf; do not vary it as well")
         obstacles = None
         if "obstacles" in document:
             obstacles = self.obstacle_axes(document["obstacles"])

@@ -61,8 +61,11 @@ AXIS_KEYS: dict[str, str] = {
     "robot.offset": "number",
     "robot.max_wheel_speed": "number",
     "robot.margin": "number",
+    "robot.mjcf": "mjcf",
 }
-"""The keys an axis may vary and their kinds. ``start.radius`` and ``start.bearing_deg``
+"""The keys an axis may vary and their kinds. ``robot.mjcf``: robot model files (relative to
+the spec's folder; each run's sizes are read from its model, ``docs/robots.md``).
+``start.radius`` and ``start.bearing_deg``
 (degrees) place the start in polar coordinates; they go together and replace
 ``start.x``/``start.y``."""
 

@@ -86,7 +86,7 @@ def param_kind(key: str) -> str:
         return "int64"
     if key.startswith("obstacles."):
         return "float64"
-    kinds = {"bool": "bool", "rule": "string", "law": "string"}
+    kinds = {"bool": "bool", "rule": "string", "law": "string", "mjcf": "string"}
     return kinds.get(AXIS_KEYS.get(key, "number"), "float64")
 
 
