@@ -106,23 +106,29 @@ class NativeController:
         self.library = ctypes.CDLL(str(library_path))
         drive = controller.drive
         safety = controller.field.safety
+        governed = CHAIN_PARAMETERS[CHAIN_PARAMETERS.index("GOVERNOR") :]
+        chain = {
+            "CAP": controller.speed_cap,
+            "GAIN": controller.sliding_gain,
+            "BAND": controller.band,
+            "HYST": controller.hysteresis,
+            "OFFSET": controller.offset,
+            "RADIUS": drive.wheel_radius,
+            "HALF_TRACK": 0.5 * drive.track_width,
+            "WMAX": drive.max_wheel_speed,
+            "SWITCHING": 1.0 if controller.field.has_switching else 0.0,
+            "SAFETY": 0.0 if safety is None else 1.0,
+            "LEVEL": 0.0 if safety is None else safety.level,
+            "KAPPA": 0.0 if safety is None else safety.rate,
+            "COMMIT": controller.field.commit_sign,
+            "APPROACH_RATE": controller.approach_rate,
+            **dict(zip(governed, governor_parameters(controller.governor), strict=True)),
+        }
+        if tuple(chain) != CHAIN_PARAMETERS:  # the C reads them by these names, in this order
+            raise RuntimeError("the controller's parameters are not CHAIN_PARAMETERS")
         self.params = np.array(
             [
-                controller.speed_cap,
-                controller.sliding_gain,
-                controller.band,
-                controller.hysteresis,
-                controller.offset,
-                drive.wheel_radius,
-                0.5 * drive.track_width,
-                drive.max_wheel_speed,
-                1.0 if controller.field.has_switching else 0.0,
-                0.0 if safety is None else 1.0,
-                0.0 if safety is None else safety.level,
-                0.0 if safety is None else safety.rate,
-                controller.field.commit_sign,
-                controller.approach_rate,
-                *governor_parameters(controller.governor),
+                *chain.values(),
                 *controller.field.data,
                 *governor_geometry(controller.governor),
             ]
