@@ -9,7 +9,9 @@ under the same budget (so the budget is not simply "refuse everything slow"),
 and the budget machinery itself is checked on a function that would never end.
 
 Before the budget: ``validate`` on the first path ran over 300 s and ``synth``
-over 120 s; now both stop after 20 CPU seconds of Algorithm 1 (4 s before 0.3.0, which
+over 120 s; now both stop when Algorithm 1 has done 2 million coefficient words of
+polynomial arithmetic (a count, about 1.5 CPU seconds here; a CPU-seconds budget
+before 0.4.1: 20 s, and 4 s before 0.3.0, which
 refused the valid degree-60 path under load).
 """
 
@@ -23,11 +25,13 @@ from pathlib import Path
 
 import pytest
 
+from controllers.algebra.algebra_work import ALGORITHM1_WORK
 from controllers.support import budget
 from controllers.support.errors import InputError
 from tests.hardening_helpers import run_measured
 
 OFFENDER = "(x^2+y^2-1)*(1 + (x^2 + y^2)^7/1000) + x^5*y^5/1000"
+WORK_LINE = f"too hard to check within {ALGORITHM1_WORK} coefficient words of polynomial arithmetic"
 
 
 def scenario(path: str, extra: str = "") -> str:
@@ -40,16 +44,16 @@ REFUSED = [
         "synth-offender",
         ["synth", OFFENDER],
         None,
-        ["too hard to check within 20 s", "Algorithm 1", "did not finish for x**16/1000"],
-        budget.ALGORITHM1_SECONDS + 3.0,
+        [WORK_LINE, "Algorithm 1", "did not finish for x**16/1000"],
+        12.0,
         90.0,
     ),
     (
         "validate-offender",
         ["validate", "s.toml"],
         scenario(OFFENDER),
-        ["s.toml: too hard to check within 20 s", "Algorithm 1", "x**16/1000"],
-        budget.ALGORITHM1_SECONDS + 3.0,
+        [f"s.toml: {WORK_LINE}", "Algorithm 1", "x**16/1000"],
+        12.0,
         90.0,
     ),
     (

@@ -50,6 +50,7 @@ from sympy.polys.distributedmodules import (
     sdm_zero,
 )
 
+from controllers.algebra.algebra_work import ALGORITHM1_WORK, AlgebraWork
 from controllers.algebra.expressions import ExpressionError
 from controllers.algebra.programs import CompiledArray
 from controllers.algebra.singular_set import (
@@ -138,20 +139,30 @@ def synthesize(polynomials: Sequence[sp.Expr], variables: Sequence[sp.Symbol]) -
     Raises:
       ExpressionError: a polynomial is zero, constant, not polynomial in
         ``variables``, has non-rational coefficients, or ``s > n``.
-      TooHardError: the computation did not finish within
-        :data:`~controllers.support.budget.ALGORITHM1_SECONDS` (it runs in a forked
-        child process that is killed then, see :mod:`controllers.support.budget`).
+      TooHardError: the computation needed more than
+        :data:`~controllers.algebra.algebra_work.ALGORITHM1_WORK` coefficient words of
+        polynomial arithmetic (a count, the same on any machine), or, as a backstop
+        for work that count does not see, more than
+        :data:`~controllers.support.budget.ALGORITHM1_SECONDS` of CPU time (it runs in
+        a forked child process that is killed then, see
+        :mod:`controllers.support.budget`).
     """
     variables = tuple(variables)
     p = tuple(sp.expand(q) for q in polynomials)
     _check_input(p, variables)
-    return run_with_time_limit(
-        _synthesize,
-        (p, variables),
-        ALGORITHM1_SECONDS,
+    what = (
         "Algorithm 1 (sympy's module Groebner bases and the singular set) did not finish for "
-        + _clip(", ".join(str(q) for q in p)),
+        + _clip(", ".join(str(q) for q in p))
     )
+    return run_with_time_limit(_metered_synthesize, (p, variables, what), ALGORITHM1_SECONDS, what)
+
+
+def _metered_synthesize(
+    p: tuple[sp.Expr, ...], variables: tuple[sp.Symbol, ...], what: str
+) -> Synthesis:
+    """:func:`_synthesize` under Algorithm 1's work budget (run in the forked child)."""
+    with AlgebraWork(ALGORITHM1_WORK, what).metering():
+        return _synthesize(p, variables)
 
 
 def _clip(text: str, length: int = 60) -> str:

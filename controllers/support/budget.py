@@ -1,13 +1,17 @@
 """Budgets for the symbolic and certified checks: stop with one line instead of running on.
 
 Loops we control count their **steps** (:class:`Deadline`: a budget of checks, so
-the verdict is a function of the input). Algorithm 1 and the report's factoring run
-in sympy, whose work is mostly big-integer arithmetic in C: a count of Python calls
-does not see it (the refused input of ``tests/test_hardening_budget.py`` made fewer
-than 6 million calls in 237 CPU seconds), so their budgets stay CPU seconds, set with
-a wide margin over the heaviest accepted input (the degree-60 circle: 3 s quiet,
-up to 8 s with the 2 cores loaded; budget 20 s), so that the load does not change a
-verdict in practice.
+the verdict is a function of the input). Algorithm 1 runs in sympy, whose work is
+mostly big-integer arithmetic in C: a count of Python calls does not see it (the
+refused input of ``tests/test_hardening_budget.py`` made fewer than 6 million calls
+in 237 CPU seconds), so :mod:`controllers.algebra.algebra_work` counts the
+coefficient words its Groebner arithmetic produces, and that count decides.
+:data:`ALGORITHM1_SECONDS` stays behind it as a **backstop** in CPU seconds for work
+the count does not see (sympy's root finding, expansion), far above what any input
+within the count needs (the degree-60 circle: 3 s quiet, up to 8 s with the 2 cores
+loaded; backstop 120 s), so the load does not decide a verdict. The report's
+factoring is display only: over its CPU budget the report shows the expressions
+expanded, and its verdict does not change.
 
 sympy's Groebner code cannot be interrupted reliably from inside the process
 (signal handlers only run in the main thread, which may not be the one
@@ -40,13 +44,14 @@ from typing import Any
 
 from controllers.support.errors import InputError
 
-ALGORITHM1_SECONDS = 20.0
-"""CPU seconds for Algorithm 1 (Groebner bases, syzygies, singular set, D_V).
+ALGORITHM1_SECONDS = 120.0
+"""CPU seconds after which Algorithm 1's child is killed: a backstop only.
 
-The largest accepted inputs of the tests, ``(x^2 + y^2)^30 - 1`` and the 3-D
-circle, take about 3 s and 1 s of CPU time here on a quiet machine, and the first up
-to 8 s with both cores loaded by other processes (4 s, the budget before 0.3.0,
-refused it under load).
+Algorithm 1's verdict is its work count
+(:data:`controllers.algebra.algebra_work.ALGORITHM1_WORK`). The largest accepted
+inputs of the tests, ``(x^2 + y^2)^30 - 1`` and the 3-D circle, take about 3 s and
+1 s of CPU time here on a quiet machine, and the first up to 8 s with both cores
+loaded; the inputs the count refuses are refused within about 3 CPU seconds.
 """
 
 CERTIFY_STEPS = 1000
