@@ -65,7 +65,7 @@ chunk_size = 8
 "start.radius" = {{ uniform = [3.5, 5.0] }}
 "start.bearing_deg" = {{ uniform = [0, 360] }}
 "control.u_p" = {{ choice = [0.5, 1.0, -1.0] }}
-"control.rule" = {{ choice = ["robust", "paper"] }}
+"control.rule" = {{ choice = ["robust", "rule14"] }}
 "robot.footprint_radius" = {{ choice = [0.12, 0.14] }}
 
 [obstacles]
@@ -90,7 +90,7 @@ chunk_size = 50
 "start.bearing_deg" = {{ uniform = [0, 360] }}
 "start.theta_deg" = {{ uniform = [-180, 180] }}
 "control.u_p" = {{ choice = [0.5, 1.0, -1.0] }}
-"control.rule" = {{ choice = ["robust", "paper"] }}
+"control.rule" = {{ choice = ["robust", "rule14"] }}
 "robot.footprint_radius" = {{ choice = [0.12, 0.14] }}
 
 [obstacles]

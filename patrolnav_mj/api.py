@@ -99,7 +99,8 @@ def validate(
 
     Args:
       source: the scenario.
-      rule: override ``[control] rule`` (``"robust"`` or ``"paper"``).
+      rule: override ``[control] rule`` (``"robust"`` or ``"rule14"``; the old
+        ``"paper"`` still works, with a ``RenamedWarning``).
       avoidance: override ``[control] avoidance`` (``False``: the negative control).
 
     Returns:

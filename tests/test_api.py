@@ -92,14 +92,14 @@ def test_assert_safe_fails_readably_on_a_collision_and_passes_a_safe_run():
     text = _scenario_text()
     safe = pn.rollout(text)
     pn.assert_safe(safe)
-    colliding = pn.rollout(text, rule="paper")
+    colliding = pn.rollout(text, rule="rule14")
     with pytest.raises(AssertionError) as caught:
         pn.assert_safe(colliding)
     message = str(caught.value)
     assert "scenario 'ellipse-patrol' (mujoco) is not safe: collision at t = " in message
     assert "first contact: t = " in message and "chassis - obstacle_W1" in message
     assert "min clearance: -" in message and "entered W_i: W1 at t = " in message
-    kinematic = pn.kinematic(text, rule="paper")
+    kinematic = pn.kinematic(text, rule="rule14")
     with pytest.raises(AssertionError, match="entered the C-space obstacle W1"):
         pn.assert_safe(kinematic)
 
@@ -125,8 +125,8 @@ def test_the_readme_user_test_file_passes(tmp_path):
 
 def test_the_readme_user_test_file_fails_readably_on_an_unsafe_scene(tmp_path):
     """Negative control: the same file on the README scene under the paper's rule."""
-    unsafe = _scenario_text().replace('rule = "robust"', 'rule = "paper"')
-    assert 'rule = "paper"' in unsafe
+    unsafe = _scenario_text().replace('rule = "robust"', 'rule = "rule14"')
+    assert 'rule = "rule14"' in unsafe
     process = _user_suite(tmp_path, unsafe)
     assert process.returncode == 1
     assert "2 failed" in process.stdout
@@ -171,7 +171,7 @@ def test_the_exported_mjcf_loads_and_steps_like_the_rollout(tmp_path):
 
 def test_csv_has_every_channel_consistent_with_the_result(tmp_path):
     target = tmp_path / "run.csv"
-    text = _scenario_text().replace('rule = "robust"', 'rule = "paper"')
+    text = _scenario_text().replace('rule = "robust"', 'rule = "rule14"')
     scene = tmp_path / "scene.toml"
     scene.write_text(text)
     assert main(["run", str(scene), "-q", "--duration", "2", "--csv", str(target)]) == 3

@@ -81,7 +81,7 @@ def test_controller_caps_the_command_and_keeps_its_direction(paper_problems):
     robust = paper_problems["paper-fig2"]
     scenario = robust.scenario
     paper = validated_problem(
-        dataclasses.replace(scenario, control=dataclasses.replace(scenario.control, rule="paper"))
+        dataclasses.replace(scenario, control=dataclasses.replace(scenario.control, rule="rule14"))
     )
     raw = paper.field.rule_field((5.0, 0.0))
     controller = python_controller(paper)

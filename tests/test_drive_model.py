@@ -143,10 +143,10 @@ def readme_example(tmp_path: Path) -> Path:
 
 def test_the_paper_rule_failure_is_predicted_for_the_robot(tmp_path, capsys):
     path = readme_example(tmp_path)
-    assert main(["validate", str(path), "--predict", "--rule", "paper"]) == 4
+    assert main(["validate", str(path), "--predict", "--rule", "rule14"]) == 4
     out = capsys.readouterr().out
-    assert "prediction (kinematic, rule paper): FAILS (entered W_i)" in out
-    assert "prediction (robot, drive model, rule paper): FAILS (entered W_i)" in out
+    assert "prediction (kinematic, rule rule14): FAILS (entered W_i)" in out
+    assert "prediction (robot, drive model, rule rule14): FAILS (entered W_i)" in out
     assert main(["validate", str(path), "--predict"]) == 0
     out = capsys.readouterr().out
     assert "prediction (robot, drive model, rule robust): reaches the path safely" in out

@@ -61,7 +61,7 @@ OPTIONS = {
     "reverse": {"u_p": -0.7, "delta": 2.5},
     "speed": {"speed": 1.3},
     "polynomial delta": {"u_p": 0.5, "delta": "1 + x^2/10"},
-    "paper rule": {"u_p": 1.0, "rule": "paper"},
+    "paper rule": {"u_p": 1.0, "rule": "rule14"},
     "no avoidance": {"u_p": 1.0, "avoidance": False},
 }
 
@@ -145,7 +145,7 @@ def test_one_program_per_path_whatever_the_obstacles_and_gains(syntheses):
         SupervisoryField(synthesis, _obstacles(rng, count), **options)
         for count, options in [(1, {}), (3, {"u_p": -2.0, "delta": 3.0}), (2, {"speed": 0.5})]
     ]
-    fields.append(SupervisoryField(synthesis, (), u_p=1.0, rule="paper"))
+    fields.append(SupervisoryField(synthesis, (), u_p=1.0, rule="rule14"))
     assert len({id(field.program) for field in fields}) == 1
     # the same path synthesised again (a new object) finds the program by its text
     again = synthesize([X**2 / 9 + Y**2 / 4 - 1], (X, Y))

@@ -90,7 +90,7 @@ ACCEPTED = [
             name = "inner"
             w = "x^2 + y^2 - 0.998"
             [control]
-            rule = "paper"  # Assumption 1 only: the robust rule's buffer refuses it
+            rule = "rule14"  # Assumption 1 only: the robust rule's buffer refuses it
             """,
         ),
         4.0,

@@ -198,7 +198,7 @@ ACCEPTED = [
     # (Assumption 1 only: the robust rule's 5 cm buffer would refuse it, by design)
     (
         "obstacle-1e-3-from-the-path",
-        scene("x^2 + y^2 - 1", obstacle((2.5, 0.0), 1.499) + '\n[control]\nrule = "paper"\n'),
+        scene("x^2 + y^2 - 1", obstacle((2.5, 0.0), 1.499) + '\n[control]\nrule = "rule14"\n'),
     ),
     ("low-ends-of-the-ranges", scene("x^2 + y^2 - 1", LOW_ENDS)),
     ("high-ends-of-the-ranges", scene("x^2/100 + y^2/100 - 1", HIGH_ENDS)),

@@ -150,12 +150,12 @@ def test_readme_example_in_mujoco_exit_statuses(tmp_path, capsys):
     assert data["entered_obstacle"] is False and data["rule"] == "robust"
     # the paper's rule: the failure is detected and reported (regression test of detection)
     capsys.readouterr()
-    assert main(["run", str(path), "-q", "--rule", "paper"]) == 3
+    assert main(["run", str(path), "-q", "--rule", "rule14"]) == 3
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "collision at t = " in err and "obstacle_W1" in err
-    assert main(["run", str(path), "-q", "--rule", "paper", "--kinematic"]) == 4
+    assert main(["run", str(path), "-q", "--rule", "rule14", "--kinematic"]) == 4
     assert "entered the C-space obstacle W1" in capsys.readouterr().err
-    assert main(["validate", str(path), "--predict", "--rule", "paper"]) == 4
+    assert main(["validate", str(path), "--predict", "--rule", "rule14"]) == 4
     assert "FAILS (entered W_i)" in capsys.readouterr().out
     assert main(["validate", str(path), "--predict"]) == 0
     assert "reaches the path safely" in capsys.readouterr().out
@@ -176,7 +176,7 @@ def test_family_kinematic_robust_never_enters_a_w_i(scene):
 def test_family_breaks_the_paper_rule():
     """Negative control: the family does what it was built for under rule (14) alone."""
     verdicts = [
-        outcome(kinematic_outcome_metrics(validated_problem(_with_rule(s, "paper")))).name
+        outcome(kinematic_outcome_metrics(validated_problem(_with_rule(s, "rule14")))).name
         for s in FAMILY[::4]
     ]
     assert verdicts.count("entered W_i") >= 3
@@ -208,7 +208,7 @@ def test_family_mujoco_robust_all(scene):
 
 @pytest.mark.parametrize("name", ["paper-fig1", "paper-fig2", "paper-fig3", "paper-fig4"])
 def test_paper_scenarios_kinematic_identical_under_both_rules(name):
-    rules = ("paper", "robust")
+    rules = ("rule14", "robust")
     runs = [run_kinematic(validated_problem(_with_rule(load_builtin(name), r))) for r in rules]
     assert np.array_equal(runs[0].trajectory.positions, runs[1].trajectory.positions)
 
@@ -311,9 +311,9 @@ rule = "{rule}"
     ("x", "rule", "status", "fragment"),
     [
         (3.54, "robust", 2, "closer than 0.05 m: the robot has no room to stop and turn"),
-        (3.54, "paper", 2, "closer than 0.06 m: the robot has no room to stop and turn"),
+        (3.54, "rule14", 2, "closer than 0.06 m: the robot has no room to stop and turn"),
         (3.57, "robust", 0, ""),  # negative controls: 7 cm is room enough for both
-        (3.57, "paper", 0, ""),
+        (3.57, "rule14", 0, ""),
     ],
 )
 def test_a_start_without_room_to_turn_is_refused(tmp_path, capsys, x, rule, status, fragment):
@@ -327,7 +327,7 @@ def test_a_start_without_room_to_turn_is_refused(tmp_path, capsys, x, rule, stat
 @pytest.mark.parametrize(
     ("line", "fragment"),
     [
-        ('rule = "bogus"', "rule must be one of robust, paper (got 'bogus')"),
+        ('rule = "bogus"', "rule must be one of robust, rule14 (got 'bogus')"),
         ("safety_buffer = -1.0", "safety_buffer must be in (0, 10] m"),
         ("safety_buffer = 11.0", "safety_buffer must be in (0, 10] m"),
         ("safety_rate = 0.0", "safety_rate must be in (0, 1e6] 1/m"),
@@ -366,12 +366,12 @@ def test_a_switching_function_that_vanishes_everywhere_is_recognised(tmp_path, c
     It used to end in 20000 'crossings' at t = 0 (Zeno); rule (14) says sigma = +1 there.
     """
     path = tmp_path / "filled.toml"
-    path.write_text(CONCENTRIC.format(cx=0.0, rule="paper", buffer=0.05))
+    path.write_text(CONCENTRIC.format(cx=0.0, rule="rule14", buffer=0.05))
     problem = validated_problem(parse_scenario(path.read_text()))
     assert problem.field.phi_vanishes and not problem.field.has_switching
     assert main(["run", str(path), "--kinematic", "-q"]) == 0
     # negative control: moved off centre, phi is a real switching function
-    path.write_text(CONCENTRIC.format(cx=0.0005, rule="paper", buffer=0.05))
+    path.write_text(CONCENTRIC.format(cx=0.0005, rule="rule14", buffer=0.05))
     assert not validated_problem(parse_scenario(path.read_text())).field.phi_vanishes
 
 

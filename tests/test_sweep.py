@@ -116,7 +116,7 @@ BAD_SPECS = [
     (
         "bad rule",
         'name = "s"\nbase = "paper-fig1"\n[axes]\n"control.rule" = ["robust", "magic"]\n',
-        "expected one of robust, paper",
+        "expected one of robust, rule14",
     ),
     ("unsafe name", 'name = "../x"\nbase = "paper-fig1"\n', "is not allowed"),
     (

@@ -14,6 +14,7 @@ scenario file (the single run's outcome and metrics).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 
@@ -120,9 +121,33 @@ def sweep_rows(text: str) -> list[dict]:
 
 
 def row_digest(row: dict) -> str:
-    """SHA-256 of the row's JSON without its ``version``."""
+    """SHA-256 of the row's JSON without its ``version``, rule (14) alone spelled as pinned.
+
+    Before 0.4.1 the rows said ``"rule": "paper"`` and ``rule = "paper"`` in their TOML
+    (now ``"rule14"``, ``tests/test_renamed_rule.py``): the digest is taken with those
+    two spelled as then, so nothing else in a row may move.
+    """
     kept = {key: value for key, value in row.items() if key != "version"}
+    if kept.get("rule") == "rule14":
+        kept["rule"] = "paper"
+    if isinstance(kept.get("scenario_toml"), str):
+        kept["scenario_hash"] = _pinned_hash(kept["scenario_toml"], kept["scenario_hash"])
+        kept["scenario_toml"] = kept["scenario_toml"].replace('rule = "rule14"', 'rule = "paper"')
     return hashlib.sha256(row_json(kept).encode()).hexdigest()
+
+
+def _pinned_hash(scenario_toml: str, scenario_hash: str) -> str:
+    """``scenario_hash`` recomputed with ``rule = "paper"`` (checked to be the row's own first)."""
+    from patrolnav_mj.scenarios.files import dump_scenario, parse_scenario
+
+    scenario = parse_scenario(scenario_toml)
+    anonymous = dump_scenario(dataclasses.replace(scenario, name="run", description=""))
+    for variant in ("mujoco", "kinematic/integrator", "kinematic/unicycle"):
+        text = f"# mode {variant}\n" + anonymous
+        if hashlib.sha256(text.encode()).hexdigest() == scenario_hash:
+            text = text.replace('rule = "rule14"', 'rule = "paper"')
+            return hashlib.sha256(text.encode()).hexdigest()
+    raise AssertionError("the row's scenario_hash is not its TOML's")
 
 
 @pytest.fixture(scope="module")

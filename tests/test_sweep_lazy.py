@@ -44,10 +44,14 @@ angle_deg = { uniform = [0, 180] }
 attempts = 2
 """
 
-EAGER_DIGEST = "7cf5e9556b1eaec077a58d36d9091b5ff01250ffa04c048fc3b7b1b80b9b1cbb"
+EAGER_DIGEST = "abc1eff134176115d6a207f5fd789bd17b9c53af3f1b5ebf91d68588ab9d1bac"
 """SHA-256 of ``[[index, scenario_hash, error, sorted(params)], ...]`` of SAMPLE's 24 runs
 (9 of them unplaceable) from the eager expansion of commit 03dfc2e. The scenario hash is
-of the canonical TOML, so this moves only if the expansion (or the scenario format) does."""
+of the canonical TOML, so this moves only if the expansion (or the scenario format) does.
+Re-pinned once, at 0.4.1, when the canonical TOML began to spell rule (14) alone
+``rule = "rule14"`` (``tests/test_renamed_rule.py``; it was ``7cf5e955...``): the per-run
+documents were compared with 0.4.0's, and only the scenario hashes of the 12 runs with
+``control.rule = "paper"`` differed."""
 
 
 def _digest(runs) -> str:

@@ -39,17 +39,17 @@ def test_the_breakdown_and_the_cap_count_what_the_rows_say():
     rows = (
         [_row("robust", "ok", 1.0)] * 5
         + [_row("robust", "ok", 0.4)] * 3
-        + [_row("paper", "collision", -0.01)] * 2
-        + [_row("paper", "ok", 1.0)]
-        + [_row("paper", "invalid", None)]
-        + [_row("paper", "ok", 1.0, mode="kinematic")]  # not capped: kinematic
+        + [_row("rule14", "collision", -0.01)] * 2
+        + [_row("rule14", "ok", 1.0)]
+        + [_row("rule14", "invalid", None)]
+        + [_row("rule14", "ok", 1.0, mode="kinematic")]  # not capped: kinematic
     )
     document = summarize(rows, axes=("control.rule", "control.u_p"))
     assert document["clearance_m"]["at_cap"] == 6 and document["clearance_m"]["cap_m"] == 1.0
     by_rule = {entry["value"]: entry for entry in document["by_axis"]["control.rule"]}
-    assert list(by_rule) == ["robust", "paper"]  # first-appearance (grid) order
+    assert list(by_rule) == ["robust", "rule14"]  # first-appearance (grid) order
     assert "control.u_p" not in document["by_axis"]  # no such column: one value (None)
-    robust, paper = by_rule["robust"], by_rule["paper"]
+    robust, paper = by_rule["robust"], by_rule["rule14"]
     assert (robust["runs"], robust["simulated"], robust["at_cap"]) == (8, 8, 5)
     assert (paper["runs"], paper["simulated"], paper["at_cap"]) == (5, 4, 1)
     assert robust["rates"]["success"]["count"] == 8
@@ -59,9 +59,9 @@ def test_the_breakdown_and_the_cap_count_what_the_rows_say():
     assert paper["median_clearance_m"] == pytest.approx((-0.01 + 1.0) / 2)  # -.01 -.01 1 1
     text = markdown(document, "t")
     assert "6 runs never came closer and count as 1 m" in text
-    assert "| robust | 8 | 1.000 [" in text and "| paper | 4 | 0.500 [" in text
+    assert "| robust | 8 | 1.000 [" in text and "| rule14 | 4 | 0.500 [" in text
     # negative control: no MuJoCo run at the cap, no sentence about it
-    quiet = summarize([_row("robust", "ok", 0.5), _row("paper", "ok", 1.0, "kinematic")])
+    quiet = summarize([_row("robust", "ok", 0.5), _row("rule14", "ok", 1.0, "kinematic")])
     assert quiet["clearance_m"]["at_cap"] == 0
     assert "never came closer" not in markdown(quiet, "t")
 
@@ -75,7 +75,7 @@ duration_s = 1.0
 chunk_size = 4
 
 [axes]
-"control.rule" = ["robust", "paper"]
+"control.rule" = ["robust", "rule14"]
 "control.u_p" = { choice = [0.5, 1.0] }
 
 [obstacles]
@@ -96,7 +96,7 @@ def test_a_mujoco_sweep_reports_its_capped_runs_and_the_rules_side_by_side(tmp_p
     document = json.loads((report.folder / "summary.json").read_text())
     assert document["clearance_m"]["at_cap"] == len(at_cap)
     by_rule = {entry["value"]: entry for entry in document["by_axis"]["control.rule"]}
-    for rule in ("robust", "paper"):
+    for rule in ("robust", "rule14"):
         mine = [row for row in rows if row["param.control.rule"] == rule]
         assert by_rule[rule]["runs"] == len(mine) == 2
         assert by_rule[rule]["at_cap"] == sum(row in at_cap for row in mine)

@@ -132,7 +132,7 @@ def test_a_kinematic_run_has_the_accessors_of_a_mujoco_result():
     section = readme[readme.index("## Scenario files") :]
     start = section.index("```toml") + len("```toml")
     example = section[start : section.index("```", start)]  # collides under the paper's rule
-    trapped = pn.kinematic(example, rule="paper")
+    trapped = pn.kinematic(example, rule="rule14")
     assert trapped.outcome.name == outcome(trapped.metrics).name == "entered W_i"
     assert trapped.outcome.exit_status == 4
 

@@ -87,7 +87,7 @@ def _dark(image: np.ndarray, rows: tuple[int, int], robot: tuple[int, int, int, 
 
 @pytest.fixture(scope="module")
 def colliding():
-    problem = pn.validate(_readme_scene(), rule="paper")
+    problem = pn.validate(_readme_scene(), rule="rule14")
     result = pn.rollout(problem, duration=1.0, record_states=True)
     assert result.outcome.name == "collision" and 0.3 < result.metrics.first_contact_s < 0.45
     return problem, result

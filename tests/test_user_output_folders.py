@@ -28,7 +28,7 @@ samples = 1
 duration_s = 1.0
 
 [axes]
-"control.rule" = ["robust", "paper"]
+"control.rule" = ["robust", "rule14"]
 """
 
 

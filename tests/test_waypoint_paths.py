@@ -255,7 +255,7 @@ def _obstacle_scene():
 
 def test_obstacles_avoided_on_a_waypoint_path_kinematic():
     path, obstacles = _obstacle_scene()
-    for control in ({"speed": 1.0}, {"speed": -1.0}, {"u_p": 1.0, "rule": "paper"}):
+    for control in ({"speed": 1.0}, {"speed": -1.0}, {"u_p": 1.0, "rule": "rule14"}):
         problem = problem_of(path, obstacles=obstacles, control=control)
         run = run_kinematic(problem)
         metrics = run.metrics

@@ -78,6 +78,7 @@ from controllers.fields.switching_law import (
     RULES,
     Out,
     SafetyFilter,
+    canonical_rule,
     commit_sign,
     rule_sigma,
 )
@@ -173,7 +174,7 @@ class SupervisoryField:
         if speed is not None and not (math.isfinite(speed) and 0 < abs(speed) <= MAX_SPEED):
             raise InputError(f"speed must be nonzero with |speed| <= {MAX_SPEED:g} (got {speed})")
         if rule not in RULES:
-            raise InputError(f"rule must be one of {', '.join(RULES)} (got {rule!r})")
+            rule = canonical_rule(rule, "rule")
         if not (math.isfinite(safety_buffer) and 0 < safety_buffer <= 10):
             raise InputError(f"safety_buffer must be in (0, 10] m (got {safety_buffer})")
         if not (math.isfinite(safety_rate) and 0 < safety_rate <= 1e6):
@@ -204,7 +205,7 @@ class SupervisoryField:
         """The robust rule's barrier constraint (``None``: paper rule, or nothing to avoid)."""
         self.shield_weights: tuple[float, ...] = tuple(shielding.weights) if avoiding else ()
         """The shield weights ``c_i`` of the obstacles avoided (``()``: no avoidance)."""
-        # the shield is an output under both rules (idle under the paper rule)
+        # the shield is an output under both rules (idle under rule14)
         self.data: np.ndarray = field_data(
             self.u_p,
             delta_value if numeric_delta else 1.0,

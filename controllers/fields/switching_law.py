@@ -43,8 +43,37 @@ from enum import IntEnum
 from controllers.geometry.obstacles import Ellipse
 from controllers.support.errors import InputError
 
-RULES = ("robust", "paper")
-"""The switching rules: ``"robust"`` (default) and ``"paper"`` (rule (14) alone)."""
+RULES = ("robust", "rule14")
+"""The switching rules: ``"robust"`` (default) and ``"rule14"`` (the paper's rule (14) alone)."""
+
+RENAMED_RULES = {"paper": "rule14"}
+"""Old spellings of a rule that still work (with a :class:`RenamedWarning`): before
+0.4.1 rule (14) alone was ``"paper"``, also the name of a law."""
+
+
+class RenamedWarning(FutureWarning):
+    """An old spelling was used and still works; the message says what replaced it."""
+
+
+def canonical_rule(rule: str, where: str = "control.rule") -> str:
+    """``rule`` with an old spelling replaced by its new name (a :class:`RenamedWarning`).
+
+    Raises:
+      InputError: ``rule`` is neither a rule of :data:`RULES` nor an old spelling.
+    """
+    import warnings
+
+    if rule in RENAMED_RULES:
+        new = RENAMED_RULES[rule]
+        warnings.warn(
+            RenamedWarning(f'{where} = "{rule}" is now "{new}" (the old name still works)'),
+            stacklevel=3,
+        )
+        return new
+    if rule not in RULES:
+        raise InputError(f"{where} must be one of {', '.join(RULES)} (got {rule!r})")
+    return rule
+
 
 DEFAULT_BUFFER_M = 0.05
 """Default safety buffer (m): the robust rule keeps the controlled point this far from every W_i."""

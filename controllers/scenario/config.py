@@ -14,7 +14,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from controllers.fields.switching_law import DEFAULT_BUFFER_M, DEFAULT_SAFETY_RATE
+from controllers.fields.switching_law import (
+    DEFAULT_BUFFER_M,
+    DEFAULT_SAFETY_RATE,
+    RENAMED_RULES,
+    canonical_rule,
+)
 from controllers.scenario import law_registry as _law_registry
 
 DEFAULT_PATH_EXPRESSIONS = ("x^2 + y^2 - 1",)
@@ -102,7 +107,8 @@ class ControlConfig:
       control_rate_hz: MuJoCo mode: how often the controller runs (Hz); ``None``
         means every physics step.
       rule: the switching rule: ``"robust"`` (rule (14) with the safety filter and the
-        commitment, ``docs/safety.md``) or ``"paper"`` (rule (14) alone).
+        commitment, ``docs/safety.md``) or ``"rule14"`` (rule (14) alone; the old
+        spelling ``"paper"`` still works, with a ``RenamedWarning``).
       safety_buffer: robust rule: the distance (m) kept from every C-space ellipse.
       safety_rate: robust rule: ``kappa`` (1/m) of ``grad h . u <= kappa (1 - h) |u|``.
       law: the feedback law: ``"paper"`` (the closed loop (17) with ``rule``) or a
@@ -120,6 +126,10 @@ class ControlConfig:
     safety_buffer: float = DEFAULT_BUFFER_M
     safety_rate: float = DEFAULT_SAFETY_RATE
     law: str = "paper"
+
+    def __post_init__(self) -> None:
+        if self.rule in RENAMED_RULES:  # an old spelling: stored under its new name
+            object.__setattr__(self, "rule", canonical_rule(self.rule))
 
 
 LAWS = _law_registry.LAWS

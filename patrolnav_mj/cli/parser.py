@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
+from controllers.fields.switching_law import RenamedWarning
 from controllers.support.errors import InputError
 from patrolnav_mj import __version__
 from patrolnav_mj.cli import commands
@@ -40,7 +42,7 @@ def _positive_float(text: str) -> float:
 SCENARIO_HELP = "a built-in name (see 'patrolnav scenarios') or a scenario TOML file"
 
 
-RULE_CHOICES = ("robust", "paper")
+RULE_CHOICES = ("robust", "rule14", "paper")  # "paper": the old name of "rule14"
 
 EXIT_EPILOG = (
     "exit status: 0 safe and successful; 2 bad input; 3 collision (MuJoCo contact); "
@@ -55,8 +57,9 @@ def _add_outcome_options(command: argparse.ArgumentParser) -> None:
     command.add_argument(
         "--rule",
         choices=RULE_CHOICES,
-        help="switching rule: robust (rule (14) with the barrier filter; default) or paper "
-        "(rule (14) alone); default: the scenario's [control] rule",
+        help="switching rule: robust (rule (14) with the barrier filter; default) or rule14 "
+        "(rule (14) alone; 'paper', its old name, still works); default: the scenario's "
+        "[control] rule",
     )
     command.add_argument(
         "--exit-zero",
@@ -354,13 +357,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             args = parser.parse_args(argv)
             handler: Callable[[argparse.Namespace], int] = args.handler
-            return handler(args)
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_renamed  # one line, not a source excerpt
+                warnings.simplefilter("once", RenamedWarning)
+                return handler(args)
         except InputError as error:
             print(f"patrolnav: error: {_one_line(str(error))}", file=sys.stderr)
             return EXIT_USAGE
         except KeyboardInterrupt as error:  # 130 (SIGINT), 143 (SIGTERM), 129 (SIGHUP)
             print(signals.message(error), file=sys.stderr)
             return signals.exit_status(error)
+
+
+def _show_renamed(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001, ANN202
+    """Warnings as one ``patrolnav: note: ...`` line on stderr."""
+    print(f"patrolnav: note: {_one_line(str(message))}", file=sys.stderr)
 
 
 def _one_line(message: str) -> str:

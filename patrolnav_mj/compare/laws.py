@@ -75,7 +75,7 @@ def baseline_law(problem: ResolvedScenario, name: str) -> VirtualLaw:
 
 def paper_problem(problem: ResolvedScenario, name: str) -> ResolvedScenario:
     """The scenario resolved for one of the paper's laws (``name`` in :data:`PAPER_LAWS`)."""
-    rule = {"paper": "robust", "paper-rule14": "paper"}.get(name)
+    rule = {"paper": "robust", "paper-rule14": "rule14"}.get(name)
     if rule is None:
         raise InputError(f"unknown law {name!r} (choose from {', '.join(LAWS)})")
     control = problem.scenario.control

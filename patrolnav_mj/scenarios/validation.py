@@ -130,7 +130,7 @@ def _check_buffer_clear_of_path(
         f"{source}: the path at ({x:.4g}, {y:.4g}) lies inside the robust rule's safety "
         f"buffer (shield sum c_i/w_i = {shield[worst]:.4g} > 1; nearest: {near}), "
         "which would keep the robot off the path there: lower [control] safety_buffer, or use "
-        'rule = "paper"'
+        'rule = "rule14"'
     )
 
 

@@ -17,7 +17,7 @@ it and exits 2 before anything is written). Format::
     [axes]                         # a dotted scenario key per axis (AXIS_KEYS)
     "control.u_p" = [0.5, 1.0]     # a list: a grid axis (the runs are the product)
     "start.x" = { uniform = [4.0, 6.0] }     # a table: a random distribution
-    "control.rule" = { choice = ["robust", "paper"] }
+    "control.rule" = { choice = ["robust", "rule14"] }
     "robot.offset" = 0.05          # a scalar: a constant override
 
     [obstacles]                    # generated obstacles (same value forms per key)

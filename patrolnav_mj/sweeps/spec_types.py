@@ -98,7 +98,7 @@ TOP_KEYS = {
     "obstacles",
 }
 
-RULES = ("robust", "paper")
+RULES = ("robust", "rule14", "paper")  # "paper": the old name of "rule14", still read
 MODES = ("mujoco", "kinematic")
 MODELS = ("integrator", "unicycle")
 
