@@ -205,11 +205,16 @@ def test_patrolnav_robot_prints_what_it_inferred_and_measured(
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(KNOWN))
 def test_each_robot_in_a_generated_family_never_touches_an_obstacle(name: str) -> None:
-    """Eight random scenarios (``random_scenarios``, 20 s): no contact, no W_i entered.
+    """Eight random scenarios (``random_scenarios``, 20 s): no contact, no W_i entered, and
+    every run that is not ok was predicted so by ``validate --predict``'s drive model.
 
-    Measured (this release): every run ok, but motorbot on seed 0 (the path not reached in
-    20 s, no contact); a refused scenario would be fine too (validate gives the reason).
+    Measured (0.4.1): every run ok, but motorbot on seed 0: the path not reached in 20 s,
+    no contact, and predicted so. The cause is the law, not the robot: far from the path
+    the paper's avoidance term ``K`` (15x ``F0`` at the start) turns every robot round the
+    level set ``p ~ 230`` until ``phi`` changes sign (the built-in robot too, for 8 s;
+    it reaches the path at 11.7 s); motorbot, 0.7 m/s at the top, arrives at 20 s.
     """
+    from patrolnav_mj.mujoco.robot_prediction import predicted_robot_metrics
     from patrolnav_mj.scenarios.random_scenarios import random_scenario
 
     robot = own(name)
@@ -223,7 +228,10 @@ def test_each_robot_in_a_generated_family_never_touches_an_obstacle(name: str) -
             continue
         metrics = rollout(problem).metrics
         assert metrics.contact_steps == 0 and not metrics.entered_obstacle, (name, seed)
-        verdicts.append(outcome(metrics).name)
+        verdict = outcome(metrics).name
+        if verdict != "ok":  # explained in advance: the drive model says the same
+            assert outcome(predicted_robot_metrics(problem)).name == verdict, (name, seed)
+        verdicts.append(verdict)
     assert verdicts.count("ok") >= 7, verdicts
 
 
