@@ -358,7 +358,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args = parser.parse_args(argv)
             handler: Callable[[argparse.Namespace], int] = args.handler
             with warnings.catch_warnings():
-                warnings.showwarning = _show_renamed  # one line, not a source excerpt
+                warnings.showwarning = _show_note  # one line, not a source excerpt
                 warnings.simplefilter("once", RenamedWarning)
                 return handler(args)
         except InputError as error:
@@ -369,7 +369,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return signals.exit_status(error)
 
 
-def _show_renamed(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001, ANN202
+def _show_note(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001, ANN202
     """Warnings as one ``patrolnav: note: ...`` line on stderr."""
     print(f"patrolnav: note: {_one_line(str(message))}", file=sys.stderr)
 

@@ -26,6 +26,7 @@ from controllers.scenario.config import LAWS, ControlConfig, Scenario
 from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.support.budget import CERTIFY_STEPS, Deadline
 from controllers.support.errors import InputError
+from patrolnav_mj.scenarios.buffer_bypass import buffer_crossing, bypass_or_refuse
 from patrolnav_mj.scenarios.path_checks import (
     analyse_path,
     check_obstacles,
@@ -92,7 +93,7 @@ def validated_problem(
     samples = check_path(problem, source, deadline).samples
     problem = problem.with_path_samples(samples)
     check_obstacles(problem, samples, source, deadline)
-    _check_buffer_clear_of_path(problem, samples, source)
+    crossing = buffer_crossing(problem, samples)  # decided last, on the checked problem
     try:
         problem.physical_obstacles  # noqa: B018 (built once here; a too-thin W_i is refused)
     except InputError as error:
@@ -100,38 +101,9 @@ def validated_problem(
     if problem.start_problems:
         raise InputError(f"{source}: start: {problem.start_problems[0]}")
     _check_delta(problem, samples, source)
+    if crossing is not None:
+        bypass_or_refuse(problem, crossing, source)
     return problem
-
-
-def _check_buffer_clear_of_path(
-    problem: ResolvedScenario, samples: np.ndarray, source: str
-) -> None:
-    """Robust rule: the path must lie in the set the filter keeps (``docs/safety.md``).
-
-    The filter keeps the shield ``sum_i c_i / w_i <= 1``, which is ``buffer`` metres from
-    every ``W_i`` and less room still between obstacles (the terms add up). A path
-    that leaves that set could not be patrolled there.
-    """
-    safety = problem.field.safety
-    if safety is None or len(samples) == 0:
-        return
-    w = np.array([obstacle.w(samples) for obstacle in problem.obstacles])  # (M, K)
-    shield = np.sum(np.asarray(safety.weights)[:, None] / w, axis=0)
-    worst = int(np.argmax(shield))
-    if shield[worst] <= safety.level:
-        return
-    x, y = samples[worst]
-    distances = [float(o.distance(samples[worst : worst + 1])[0]) for o in problem.obstacles]
-    order = np.argsort(distances)
-    near = ", ".join(
-        f"{problem.obstacles[k].name!r} {distances[k]:.3g} m" for k in order[:2] if k < len(order)
-    )
-    raise InputError(
-        f"{source}: the path at ({x:.4g}, {y:.4g}) lies inside the robust rule's safety "
-        f"buffer (shield sum c_i/w_i = {shield[worst]:.4g} > 1; nearest: {near}), "
-        "which would keep the robot off the path there: lower [control] safety_buffer, or use "
-        'rule = "rule14"'
-    )
 
 
 def _check_numbers(scenario: Scenario, source: str) -> None:
