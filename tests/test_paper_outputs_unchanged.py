@@ -18,6 +18,10 @@ only: the robust controller ends in the braking governor
 could not stop it before ``W1`` (they start 9 cm from it): the path is reached at
 10.0 - 10.2 s instead of 8.8 - 9.1 s, the patrol is the same circle at 0.998 m/s.
 ``paper-fig1`` (no obstacle: no governor) and every kinematic file are unchanged.
+Changed on purpose in 0.4.1 for the same three MuJoCo runs: the governor refines the
+first certified half of the speed by bisection (``REFINE_STEPS``) where it used to
+halve, so the robots slow less before ``W1``: the path is reached at 8.9 - 9.2 s
+(instead of 10.0 - 10.2 s), the patrol is the same circle at 0.998 m/s.
 
 Floating-point results can differ in the last bit on another CPU or libm, so this
 is an opt-in check (``-m slow``), not part of the default suite.
@@ -33,9 +37,9 @@ from patrolnav_mj.cli import main
 
 DIGESTS = {
     ("paper-fig1", "mujoco"): "a21f7df3497a4153ef2582b68825d88903c6e4884862e123b425159ed89d57e1",
-    ("paper-fig2", "mujoco"): "d9ceb216b9b17be31fd899c79e68b62ea2cf53749853958af150e59da76801a8",
-    ("paper-fig3", "mujoco"): "4450fa2163621c9b407fc6e721d33e742dd95c9d274ecbb583fbfdbcf3cc6bc3",
-    ("paper-fig4", "mujoco"): "32db517b059a0dbc2b67777b7c0b955bbb70fee7aef3a1395d84af0a4db939c8",
+    ("paper-fig2", "mujoco"): "2c7b288ae58f6c178960f203a0eb4742fccd971e8b956d611c909d8ddb8caa7d",
+    ("paper-fig3", "mujoco"): "cd47e54bcdacd2cd676cdbcbe064c6b5b50c3692d60456c2d266625db2ac9882",
+    ("paper-fig4", "mujoco"): "180128a1f5ee146066766312658314695ecea017e700b58a4b8132aea55820ba",
     (
         "paper-fig1",
         "integrator",

@@ -75,9 +75,9 @@ path_clearance = 0.05
 DIGESTS: dict[str, list[str]] = {
     "contacts": [
         "da67815711b59259a360f9a50e4020622b212e25708b1b4f7b9faef9eb254437",
-        "57d75ccb78c63f7a120f1495e787aed1c7748c8c7ac7dce8ddd86e5bca04741e",
-        "c2968c1483db0bee383ad9a43e7d1f52c917af349021cef2ad6bcfb4eed63cef",
-        "6ecc300adb8daa5bda5f9b91e33bc8a8b88b74cffa79c91ded7ca3703231ff7a",
+        "c39142758de551a7bc9fd55823898f2d8d9f89bfd37359bb342fefc57d576b35",
+        "ab2014dba328f290f9f2d7ab7e508a2569a92155087184bb42e83f81c013c770",
+        "526e3b9b4b53fcef22482b3303bed7f2425320404829d47a394988b6290cfdc3",
         "b3df063faca3929ed3518a4c45752d1709b5b90dd40f347c6db418e91939588b",
         "a7340c7ba7cb7f1e914aa1e9b9cfa3029e8c04865b43b942dcb0f224a7f3816d",
         "4d88f41439dd1b7fcc29a490fc7bbbb7dce3d7bdab1100798d46da618bd08676",
@@ -106,7 +106,13 @@ DIGESTS: dict[str, list[str]] = {
         "cec99b4fc798c3e05d7ebbe847de0cc1fd5a7f8d69ca20bc84641f6644bfd062",
     ],
 }
-"""Per family, the rows' digests in run order (captured at ``2425256``)."""
+"""Per family, the rows' digests in run order (captured at ``2425256``).
+
+Changed on purpose once, in 0.4.1, for runs 1-3 of ``contacts`` only: the braking
+governor refines its scale by bisection (``REFINE_STEPS``, ``tests/test_governor_refinement.py``)
+where it used to halve, which moves those three robots near an obstacle (same outcomes:
+runs 1 and 3 "path not reached" in their 6 s, no contact; run 1's clearance 0.604 ->
+0.591 m, run 3's min w 0.677 -> 0.683). The other 25 rows are unchanged."""
 
 FAMILIES = {"contacts": CONTACTS, "far": FAR}
 

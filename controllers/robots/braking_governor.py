@@ -15,7 +15,8 @@ robot's guarantee: the braking governor"):
    one period and then ramping the commands to zero at ``alpha`` keeps ``P`` off
    every ``W_i``, bounded from the measured wheel speeds, the exact distance to each
    ellipse (:func:`ellipse_distance`) and the convexity of each ``W_i``
-   (:meth:`BrakingGovernor.certified`); else the largest of ``c / 2^k`` that is.
+   (:meth:`BrakingGovernor.certified`); else the largest of ``c / 2^k`` that is,
+   refined by bisection towards ``c / 2^(k-1)`` (:data:`REFINE_STEPS`).
 3. **Braking.** When none is certified the previous command is ramped toward zero
    (:meth:`BrakingGovernor.braked`): the manoeuvre the last certificate covers, so
    by induction ``P`` never reaches a ``W_i``.
@@ -36,6 +37,14 @@ ELLIPSE_GEOMETRY = ("mx", "my", "cos", "sin", "a", "b")
 
 SCALE_STEPS = 6
 """How often :meth:`BrakingGovernor.command` halves a target that is not certified."""
+
+REFINE_STEPS = 4
+"""Bisection steps of :meth:`BrakingGovernor.command` between the first certified half
+``c / 2^k`` and the uncertified ``c / 2^(k-1)``: the command returned is within
+``2^-REFINE_STEPS`` of the largest certified scale there (a halving alone lost up to
+half the speed near obstacles: robots at 50-200 Hz ended "not patrolling" at 0.35-0.5 of
+the speed asked, ``tests/test_governor_refinement.py``). Every command returned is
+itself certified, so the guarantee's argument is unchanged."""
 
 BISECTION_STEPS = 80
 """Bisection steps of :func:`ellipse_distance` (a fixed count: the same work every call)."""
@@ -290,17 +299,28 @@ class BrakingGovernor:
         """``(left, right, braking)``: the wheel commands for ``P = (x, y)``, heading ``theta``.
 
         ``wheels``: the measured wheel speeds (rad/s); ``previous``: the last command. The
-        law's ``target`` (turn-limited) when :meth:`certified`, else the largest of
-        ``target / 2^k`` (``k = 1 ..`` :data:`SCALE_STEPS`) that is; when none is, the braked
-        ``previous`` command (``braking`` True): the manoeuvre the last certified command's
-        certificate covers.
+        law's ``target`` (turn-limited) when :meth:`certified`, else the first
+        ``target / 2^k`` (``k = 1 ..`` :data:`SCALE_STEPS`) that is, grown by
+        :data:`REFINE_STEPS` bisection steps towards ``target / 2^(k-1)`` (a scale is
+        kept only when certified); when none is, the braked ``previous`` command
+        (``braking`` True): the manoeuvre the last certified command's certificate covers.
         """
         left, right = self.turn_limited(*target)
         bounds = [ellipse_lower_bound(x, y, geometry) for geometry in self.obstacles]
         exact: list[tuple[float, float, float] | None] = [None] * len(self.obstacles)
-        for _ in range(SCALE_STEPS + 1):
+        for k in range(SCALE_STEPS + 1):
             if self.certified(x, y, theta, wheels, (left, right), bounds, exact):
-                return left, right, False
+                if k == 0:
+                    return left, right, False
+                low, high = 1.0, 2.0  # certified at low x (left, right), not at high x
+                for _ in range(REFINE_STEPS):
+                    middle = 0.5 * (low + high)
+                    candidate = (left * middle, right * middle)
+                    if self.certified(x, y, theta, wheels, candidate, bounds, exact):
+                        low = middle
+                    else:
+                        high = middle
+                return left * low, right * low, False
             left = 0.5 * left
             right = 0.5 * right
         left, right = self.braked(previous)

@@ -18,8 +18,8 @@ definitions:
 * ``LOG_COLUMNS``, ``COMMAND_OUTPUTS``, ``CONTROLLER_STATE`` (below): the rollout log's
   row, one command's outputs and the controller's state (``LOG_X``, ``CMD_LEFT``,
   ``STATE_BRANCH`` ...);
-* the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``BRAKE_DISTANCE_M``,
-  ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``).
+* the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``REFINE_STEPS``,
+  ``BRAKE_DISTANCE_M``, ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``).
 
 A C source that reads a name the Python definitions no longer have does not compile
 (tested, with ``-Wall -Wextra -Werror``). ``python -m controllers.robots.c_layout``
@@ -39,7 +39,12 @@ from controllers.fields.switching_law import (
     NORMAL_RATE,
     Out,
 )
-from controllers.robots.braking_governor import BISECTION_STEPS, ELLIPSE_GEOMETRY, SCALE_STEPS
+from controllers.robots.braking_governor import (
+    BISECTION_STEPS,
+    ELLIPSE_GEOMETRY,
+    REFINE_STEPS,
+    SCALE_STEPS,
+)
 
 CHAIN_PARAMETERS = (
     "CAP",
@@ -117,6 +122,7 @@ def layout_header(
         f"#define NGEOMETRY {len(ELLIPSE_GEOMETRY)}",
         f"#define BISECTION_STEPS {BISECTION_STEPS}",
         f"#define SCALE_STEPS {SCALE_STEPS}",
+        f"#define REFINE_STEPS {REFINE_STEPS}",
         f"#define BRAKE_DISTANCE_M {BRAKE_DISTANCE_M!r}",
         f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}",
         f"#define NORMAL_RATE {NORMAL_RATE!r}",

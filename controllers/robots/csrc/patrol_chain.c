@@ -226,7 +226,18 @@ static void governed(const double *prm, double x, double y, double theta, const 
   }
   for (int k = 0; k < SCALE_STEPS + 1; k++) {
     if (certified(prm, geo, count, x, y, theta, wheels, l, rr, bounds, exact, known)) {
-      *left = l; *right = rr; *braking = 0.0;
+      double low = 1.0, high = 2.0; /* certified at low x (l, rr), not at high x */
+      if (k > 0) {
+        for (int j = 0; j < REFINE_STEPS; j++) {
+          double middle = 0.5 * (low + high);
+          if (certified(prm, geo, count, x, y, theta, wheels, l * middle, rr * middle, bounds,
+                        exact, known))
+            low = middle;
+          else
+            high = middle;
+        }
+      }
+      *left = l * low; *right = rr * low; *braking = 0.0;
       return;
     }
     l = 0.5 * l; rr = 0.5 * rr;
