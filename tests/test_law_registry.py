@@ -169,3 +169,42 @@ def test_a_removed_law_is_unknown_again(tmp_path):
     LAWS.remove(TOY)
     with pytest.raises(InputError, match="unknown law"):
         LAWS.entry(TOY)
+
+
+def test_a_law_registered_at_run_time_reaches_the_worker_processes(tmp_path, toy_law):
+    """The processes backend starts fresh interpreters (forkserver): the toy law, a
+    module-level builder, is sent to them; before 0.4.1 its runs were invalid there."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        'name = "laws"\nbase = "paper-fig1"\nduration_s = 2.0\nmode = "kinematic"\n'
+        f'[axes]\n"control.law" = ["{toy_law}", "gvf"]\n'
+    )
+    processes = run_sweep(spec, tmp_path / "p", workers=2, backend="processes", progress=False)
+    threads = run_sweep(spec, tmp_path / "t", workers=1, backend="threads", progress=False)
+    rows = read_rows(processes.folder).to_pylist()
+    assert [row["status"] for row in rows] == [
+        row["status"] for row in read_rows(threads.folder).to_pylist()
+    ]
+    assert [row["final_state"] for row in rows] == [
+        row["final_state"] for row in read_rows(threads.folder).to_pylist()
+    ]
+    assert all(row["outcome"] != "invalid" for row in rows)
+
+
+def test_a_law_that_cannot_be_sent_makes_its_runs_fail_with_the_reason(tmp_path):
+    """Negative control: a closure does not pickle; its runs say so, the others run."""
+    name = "toy-closure"
+    LAWS.add(name, description="a closure")(lambda setting: straight_at_path(setting))
+    try:
+        spec = tmp_path / "spec.toml"
+        spec.write_text(
+            'name = "laws"\nbase = "paper-fig1"\nduration_s = 2.0\nmode = "kinematic"\n'
+            f'[axes]\n"control.law" = ["{name}", "gvf"]\n'
+        )
+        report = run_sweep(spec, tmp_path / "p", workers=2, backend="processes", progress=False)
+        rows = read_rows(report.folder).to_pylist()
+    finally:
+        LAWS.remove(name)
+    assert rows[0]["outcome"] == "error", rows[0]
+    assert "cannot be sent to worker processes" in rows[0]["message"]
+    assert rows[1]["outcome"] != "invalid"

@@ -60,6 +60,9 @@ class LawSetting:
 LawBuilder = Callable[[LawSetting], "VirtualLaw"]
 """A baseline's builder: ``setting -> law``."""
 
+_BUILT_IN_MODULE = "controllers.scenario.laws"
+"""Where the built-in baselines register (imported on first use of the registry)."""
+
 
 @dataclass(frozen=True)
 class LawEntry:
@@ -84,7 +87,7 @@ class LawRegistry(Sequence[str]):
     def _load(self) -> None:
         if not self._loaded:
             self._loaded = True
-            importlib.import_module("controllers.scenario.laws")  # registers the baselines
+            importlib.import_module(_BUILT_IN_MODULE)  # registers the baselines
 
     def add(self, name: str, *, description: str) -> Callable[[LawBuilder], LawBuilder]:
         """Register ``name`` with the decorated builder (a name may be registered once)."""
@@ -120,6 +123,22 @@ class LawRegistry(Sequence[str]):
         if found is None:
             raise InputError(f"unknown law {name!r} (choose from {', '.join(self)})")
         return found
+
+    def runtime_entries(self) -> tuple[LawEntry, ...]:
+        """The laws registered outside the package (a user's, a test's), in order."""
+        self._load()
+        return tuple(
+            entry
+            for entry in self._entries.values()
+            if entry.builder is not None and entry.builder.__module__ != _BUILT_IN_MODULE
+        )
+
+    def adopt(self, entries: Sequence[LawEntry]) -> None:
+        """Register ``entries`` not registered yet (a worker process taking its parent's laws)."""
+        self._load()
+        for entry in entries:
+            if entry.name not in self._entries:
+                self._insert(entry)
 
     def baselines(self) -> tuple[str, ...]:
         """Every registered law but the paper's, in order."""

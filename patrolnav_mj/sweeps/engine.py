@@ -272,7 +272,7 @@ def _run_processes(
         max_workers=workers,
         mp_context=context,
         initializer=_worker_start,
-        initargs=(plan, os.getpid()),
+        initargs=(plan, os.getpid(), _sendable_laws()),
     )
     queue = iter(pending)
     futures: dict[Future[list[dict[str, Any]]], int] = {}
@@ -321,7 +321,44 @@ def _start_forkserver(context: Any) -> None:
         forkserver.ensure_running()
 
 
-def _worker_start(plan: Plan, sweep_pid: int) -> None:
+def _sendable_laws() -> tuple[Any, ...]:
+    """The laws registered at run time in this process, as the workers will register them.
+
+    A worker is a fresh interpreter (forkserver): it knows the package's laws, not one a
+    user or a test registered here. Each such :class:`LawEntry` whose builder pickles (a
+    module-level function: sent by reference) goes as is; one that does not (a closure, a
+    lambda) goes as a stand-in whose runs are invalid with a line saying why, so no run
+    silently takes another law.
+    """
+    import pickle
+
+    from controllers.scenario.law_registry import LAWS, LawEntry
+
+    entries: list[Any] = []
+    for entry in LAWS.runtime_entries():
+        try:
+            pickle.dumps(entry)
+        except (pickle.PicklingError, AttributeError, TypeError):
+            entry = LawEntry(entry.name, entry.description, _UnsendableLaw(entry.name))
+        entries.append(entry)
+    return tuple(entries)
+
+
+@dataclass(frozen=True)
+class _UnsendableLaw:
+    """A worker's stand-in for a law whose builder could not be sent from the sweep."""
+
+    name: str
+
+    def __call__(self, setting: Any) -> Any:
+        raise InputError(
+            f"control.law: law {self.name!r} is registered in the sweep's process, but its "
+            "builder cannot be sent to worker processes (define it at module level, or run "
+            "the sweep with backend 'threads' (--backend threads))"
+        )
+
+
+def _worker_start(plan: Plan, sweep_pid: int, laws: tuple[Any, ...] = ()) -> None:
     """A worker process's initializer: die with the sweep, keep the plan, leave Ctrl-C.
 
     The worker gets ``SIGKILL`` when its parent (the forkserver) dies, and a watchdog
@@ -339,6 +376,9 @@ def _worker_start(plan: Plan, sweep_pid: int) -> None:
     die_with_parent()
     watch_parent(sweep_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from controllers.scenario.law_registry import LAWS
+
+    LAWS.adopt(laws)  # the laws the sweep's process registered at run time
     _WORKER_PLAN[:] = [plan]
 
 
