@@ -129,6 +129,8 @@ class StepLibrary:
         self.library.step_clear_stuck.restype = None
         self.library.step_bind_bounds.argtypes = [_P, _P, ctypes.c_double]
         self.library.step_bind_bounds.restype = None
+        self.library.step_bind_clearance_geoms.argtypes = [_P, _LONG]
+        self.library.step_bind_clearance_geoms.restype = None
         self.library.clearance_bound.argtypes = [_P, _LONG]
         self.library.clearance_bound.restype = ctypes.c_double
         self.library.step_distance_calls.argtypes = [_P]
@@ -250,6 +252,10 @@ class BoundStep:
         self.library.library.step_bind_stuck(
             self.context_address, int(log.ctypes.data), len(log), check_every, window, limit
         )
+
+    def measure_clearance_from(self, count: int) -> None:
+        """Measure the clearance from the first ``count`` robot geoms (default 1: the chassis)."""
+        self.library.library.step_bind_clearance_geoms(self.context_address, count)
 
     def bound_clearance(self, bounds: np.ndarray, tolerance: float) -> None:
         """Skip distances the ellipses ``bounds`` ``(nobstacle, 6)`` prove cannot matter.

@@ -59,15 +59,17 @@ def clearance(
 ) -> float:
     """Smallest signed distance (m) between the robot and an obstacle geom, capped at ``distmax``.
 
-    The chassis is the robot's nearest geom to any obstacle: every other robot geom
-    lies within the chassis' footprint disk and below its top, and the obstacles are
-    vertical prisms taller than the robot, so one ``mj_geomDistance`` per obstacle
-    suffices (``tests/test_mujoco.py`` checks this against all robot geoms).
+    Measured from the first :attr:`SceneModel.clearance_geoms` robot geoms. For the
+    shipped robot that is the chassis alone: it is the robot's nearest geom to any
+    obstacle (every other robot geom lies within the chassis' footprint disk and below
+    its top, and the obstacles are vertical prisms taller than the robot), so one
+    ``mj_geomDistance`` per obstacle suffices (``tests/test_mujoco.py`` checks this
+    against all robot geoms). A user's robot is measured from every collision geom.
     """
     best = distmax
-    chassis = scene.robot_geoms[0]
-    for obstacle in scene.obstacle_geoms:
-        best = min(best, mujoco.mj_geomDistance(model, data, chassis, obstacle, best, None))
+    for geom in scene.robot_geoms[: scene.clearance_geoms]:
+        for obstacle in scene.obstacle_geoms:
+            best = min(best, mujoco.mj_geomDistance(model, data, geom, obstacle, best, None))
     return best
 
 

@@ -316,6 +316,7 @@ def _chunked_loop(
         CLEARANCE_RANGE,
         steps,
     )
+    step.measure_clearance_from(scene.clearance_geoms)
     # the obstacles are static and data holds the initial state after mj_forward
     step.bound_clearance(clearance_bounds(model, data, scene), CLEARANCE_BOUND_TOLERANCE)
     if qpos_log is not None and qvel_log is not None:

@@ -63,6 +63,10 @@ class SceneModel:
       control_site: id of the controlled point's site.
       base_body: id of the robot base.
       contact_sensor: id of the robot-obstacle contact sensor.
+      clearance_geoms: how many of ``robot_geoms`` (from the first) the clearance is
+        measured from: 1 for the shipped robot (its chassis is nearest to any obstacle,
+        :func:`patrolnav_mj.mujoco.contacts.clearance`), all of them for a user's robot,
+        whose geoms may reach out anywhere (a bumper, a mast).
     """
 
     model: mujoco.MjModel
@@ -79,6 +83,7 @@ class SceneModel:
     free_qpos: int
     free_dof: int
     contact_sensor: int
+    clearance_geoms: int = 1
 
 
 def scene_spec() -> mujoco.MjSpec:

@@ -129,6 +129,7 @@ def robot_ids(model: mujoco.MjModel, robot: RobotConfig) -> dict[str, Any]:
     free = index(joint, attached.free_joint)
     return {
         "robot_geoms": tuple(geoms[k] for k in order),
+        "clearance_geoms": len(geoms),  # a user's geoms may reach out anywhere: all
         "control_site": index(mujoco.mjtObj.mjOBJ_SITE, attached.control_site),
         "base_body": root,
         "left_actuator": index(mujoco.mjtObj.mjOBJ_ACTUATOR, attached.left_actuator),

@@ -20,7 +20,9 @@ struct step_ctx {
   double stuck_limit;
   /* the clearance's lower bounds: per obstacle (cx, cy, a, b, cos, sin) of an ellipse
      whose vertical cylinder holds it (NULL: no bounds, every distance computed) */
-  const double *bounds; double tolerance, rbound; long distance_calls;
+  const double *bounds; double tolerance; long distance_calls;
+  /* the clearance is measured from robot[0 .. nclear - 1] (1: the shipped chassis) */
+  long nclear;
 };
 
 long step_ctx_size(void) { return (long)sizeof(struct step_ctx); }
@@ -34,23 +36,30 @@ void step_bind(struct step_ctx *c, void *inner, void *inner_ctx, const mjModel *
   c->distance = (distance_fn)distance; c->robot = robot; c->nrobot = nrobot;
   c->obstacle = obstacle; c->nobstacle = nobstacle; c->sensor = sensor; c->every = every;
   c->capacity = capacity; c->distmax = distmax; c->clearance = INFINITY; c->pairs = pairs;
-  c->rbound = nrobot > 0 ? m->geom_rbound[robot[0]] : 0.0;
+  c->nclear = nrobot > 0 ? 1 : 0;
+}
+
+void step_bind_clearance_geoms(struct step_ctx *c, long nclear) {
+  c->nclear = nclear < c->nrobot ? nclear : c->nrobot;
 }
 
 void step_bind_bounds(struct step_ctx *c, const double *bounds, double tolerance) {
   c->bounds = bounds; c->tolerance = tolerance;
 }
 
-/* a lower bound (m) on the distance from the chassis to obstacle i (NaN: none) */
-double clearance_bound(const struct step_ctx *c, long i) {
-  const double *e = c->bounds + 6 * i, *p = c->d->geom_xpos + 3 * c->robot[0];
+/* a lower bound (m) on the distance from robot geom robot[r] to obstacle i (-inf: none) */
+double clearance_bound_of(const struct step_ctx *c, long i, long r) {
+  const double *e = c->bounds + 6 * i, *p = c->d->geom_xpos + 3 * c->robot[r];
   double dx = p[0] - e[0], dy = p[1] - e[1];
   double u = dx * e[4] + dy * e[5], v = dy * e[4] - dx * e[5];
   double s = sqrt((u / e[2]) * (u / e[2]) + (v / e[3]) * (v / e[3]));
   if (!(s >= 1.0)) return -INFINITY; /* the centre inside the ellipse (or NaN): no bound */
   double scaled = (s - 1.0) * e[3], radial = hypot(dx, dy) - e[2];
-  return (radial > scaled ? radial : scaled) - c->rbound;
+  return (radial > scaled ? radial : scaled) - c->m->geom_rbound[c->robot[r]];
 }
+
+/* the same for the chassis, robot[0] */
+double clearance_bound(const struct step_ctx *c, long i) { return clearance_bound_of(c, i, 0); }
 
 long step_distance_calls(const struct step_ctx *c) { return c->distance_calls; }
 
@@ -112,15 +121,18 @@ void step_run(void *opaque) {
        and, in a step computed, each obstacle provably no nearer than the step's best
        (c_step.py: CLEARANCE_BOUND_TOLERANCE; NaN bounds never skip) */
     int near = c->bounds == NULL;
-    for (long i = 0; i < c->nobstacle && !near; i++)
-      if (!(clearance_bound(c, i) >= c->clearance + c->tolerance)) near = 1;
+    for (long r = 0; r < c->nclear && !near; r++)
+      for (long i = 0; i < c->nobstacle && !near; i++)
+        if (!(clearance_bound_of(c, i, r) >= c->clearance + c->tolerance)) near = 1;
     if (near) {
       double best = c->distmax;
-      for (long i = 0; i < c->nobstacle; i++) {
-        if (c->bounds != NULL && clearance_bound(c, i) >= best + c->tolerance) continue;
-        double x = c->distance(c->m, d, c->robot[0], c->obstacle[i], best, NULL);
-        c->distance_calls++;
-        if (x < best) best = x;
+      for (long r = 0; r < c->nclear; r++) {
+        for (long i = 0; i < c->nobstacle; i++) {
+          if (c->bounds != NULL && clearance_bound_of(c, i, r) >= best + c->tolerance) continue;
+          double x = c->distance(c->m, d, c->robot[r], c->obstacle[i], best, NULL);
+          c->distance_calls++;
+          if (x < best) best = x;
+        }
       }
       if (best < c->clearance) c->clearance = best;
     }
