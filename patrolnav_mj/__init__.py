@@ -25,7 +25,7 @@ from typing import Any
 
 from patrolnav_mj.video.media import use_bundled_ffmpeg
 
-__version__ = "0.4.0"
+__version__ = "0.4.1"
 
 __all__ = [
     "assert_safe",
