@@ -83,6 +83,21 @@ NPARAM_CHAIN = len(CHAIN_PARAMETERS)
 LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
 """Columns of the trajectory log the control step fills (one row per physics step)."""
 
+LOG_POSITION = slice(LOG_COLUMNS.index("x"), LOG_COLUMNS.index("y") + 1)
+"""The log's controlled point ``(x, y)`` (m): ``log[:, LOG_POSITION]`` is ``(K, 2)``."""
+
+LOG_HEADING = LOG_COLUMNS.index("theta")
+"""The log's base heading (rad)."""
+
+LOG_SIGMA = LOG_COLUMNS.index("sigma")
+"""The log's branch ``sigma`` of rule (14) in force."""
+
+LOG_WHEELS = slice(LOG_COLUMNS.index("left"), LOG_COLUMNS.index("right") + 1)
+"""The log's wheel commands (rad/s): ``log[:, LOG_WHEELS]`` is ``(K, 2)``."""
+
+LOG_POSE = slice(0, LOG_HEADING + 1)
+"""What the state fills (point and heading); the columns after it come from the command."""
+
 COMMAND_OUTPUTS = ("left", "right", "sigma", "braking")
 """What one command returns (``patrol_command``'s ``out``): the wheel commands (rad/s), the
 branch ``sigma`` and whether the governor braked (1 or 0)."""

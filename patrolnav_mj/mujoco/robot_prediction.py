@@ -18,6 +18,7 @@ import dataclasses
 
 import numpy as np
 
+from controllers.robots.c_layout import LOG_HEADING, LOG_POSITION, LOG_SIGMA
 from controllers.robots.drive_model import DriveModel
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.metrics import Metrics, failed_run_metrics
@@ -88,6 +89,15 @@ def predicted_robot_metrics(problem: ResolvedScenario, *, duration: float | None
         log = log[: int(np.argmin(np.isfinite(log).all(axis=1)))] if len(log) > 1 else log
     t = np.arange(len(log)) * robot.timestep
     metrics = rollout_metrics(
-        problem, t, log[:, :2], log[:, 2], log[:, 3], [], 0, None, status, message
+        problem,
+        t,
+        log[:, LOG_POSITION],
+        log[:, LOG_HEADING],
+        log[:, LOG_SIGMA],
+        [],
+        0,
+        None,
+        status,
+        message,
     )
     return dataclasses.replace(metrics, mode=PREDICTION_MODE, contact_steps=None)

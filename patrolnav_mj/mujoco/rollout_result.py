@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from controllers.geometry.obstacles import min_w
+from controllers.robots.c_layout import LOG_HEADING, LOG_POSE, LOG_POSITION, LOG_SIGMA, LOG_WHEELS
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.metrics import Metrics, failed_run_metrics
 from controllers.sim.outcome import Outcome, outcome
@@ -119,8 +120,8 @@ def finished_rollout(
     dt = model.opt.timestep
     status, message, clearance = end.status, end.message, end.clearance
     mujoco.mj_kinematics(model, data)
-    log[done, :3] = site[0], site[1], math.atan2(xmat[3], xmat[0])
-    log[done, 3:] = log[done - 1, 3:]
+    log[done, LOG_POSE] = site[0], site[1], math.atan2(xmat[3], xmat[0])
+    log[done, LOG_POSE.stop :] = log[done - 1, LOG_POSE.stop :]
     if qpos_log is not None and qvel_log is not None:
         qpos_log[done] = data.qpos
         qvel_log[done] = data.qvel
@@ -135,9 +136,9 @@ def finished_rollout(
     metrics = rollout_metrics(
         problem,
         t,
-        log[:, :2],
-        log[:, 2],
-        log[:, 3],
+        log[:, LOG_POSITION],
+        log[:, LOG_HEADING],
+        log[:, LOG_SIGMA],
         end.contacts,
         end.contact_steps,
         clearance if math.isfinite(clearance) else None,
@@ -146,10 +147,10 @@ def finished_rollout(
     )
     return RolloutResult(
         t=t,
-        positions=log[:, :2].copy(),
-        headings=log[:, 2].copy(),
-        sigma=log[:, 3].copy(),
-        wheel_commands=log[:, 4:6].copy(),
+        positions=log[:, LOG_POSITION].copy(),
+        headings=log[:, LOG_HEADING].copy(),
+        sigma=log[:, LOG_SIGMA].copy(),
+        wheel_commands=log[:, LOG_WHEELS].copy(),
         contacts=end.contacts,
         metrics=metrics,
         scene=scene,

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from controllers.robots.c_layout import LOG_POSITION
 from patrolnav_mj.support.progress import progress_bar as shared_progress_bar
 
 if TYPE_CHECKING:
@@ -46,7 +47,7 @@ def stuck_message(log: np.ndarray, k: int, window: int, dt: float) -> str:
     """
     if k < window:
         return ""
-    moved = float(np.hypot(*(log[k, :2] - log[k - window, :2])))
+    moved = float(np.hypot(*(log[k, LOG_POSITION] - log[k - window, LOG_POSITION])))
     if moved >= STUCK_DISTANCE:
         return ""
     return (
