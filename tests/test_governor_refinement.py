@@ -93,6 +93,7 @@ def _independent_scene(index: int) -> dict:
     return tomllib.loads(module.generate(0, index + 1)[index])
 
 
+@pytest.mark.slow  # 25-40 s each on the 2-core machine; the unit tests above run by default
 @pytest.mark.parametrize(
     ("index", "before"),
     [(387, 1.146), (321, 1.420)],  # realized patrol speeds (m/s) of 0.4.0, "not patrolling"
