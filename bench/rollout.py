@@ -36,7 +36,7 @@ def run(quick: bool) -> str:
     problem = validated_problem(load_builtin("paper-fig4"))
     paper = load_builtin("paper-fig4")
     paper_problem = validated_problem(
-        dataclasses.replace(paper, control=dataclasses.replace(paper.control, rule="paper"))
+        dataclasses.replace(paper, control=dataclasses.replace(paper.control, rule="rule14"))
     )
     scene = build_scene(problem)
     model = scene.model

@@ -1,7 +1,7 @@
 """The laws ``bench compare`` runs, built for one resolved scenario.
 
 * ``paper``: the paper's law with the robust rule (the default of this package);
-* ``paper-rule14``: the paper's law with rule (14) alone (``rule = "paper"``);
+* ``paper-rule14``: the paper's law with rule (14) alone (``rule = "rule14"``);
 * ``gvf``: the guiding vector field alone (no obstacle handling: a control);
 * ``gvf-cbf``: the guiding vector field behind the exact CBF filter, keeping the
   robust rule's safety buffer from every ``W_i``;
