@@ -79,3 +79,37 @@ def test_varying_a_size_read_from_the_model_is_refused(tmp_path, capsys):
     assert main(["sweep", str(spec), "-o", str(tmp_path / "out"), "-q"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "robot.wheel_radius: read from robot.mjcf" in err
+
+
+def test_a_model_table_carries_the_hints_that_model_needs(tmp_path):
+    """``{ file = "sideways.xml", forward = "-y" }``: the hint goes with that model only;
+    the run equals ``patrolnav run`` of its own scenario (which carries the hint)."""
+    shutil.copy(ROBOTS / "sideways.xml", tmp_path / "sideways.xml")
+    text = SPEC.replace('"motorbot.xml"', '{ file = "sideways.xml", forward = "-y" }')
+    rows = read_rows(
+        run_sweep(_spec(tmp_path, text), tmp_path / "out", workers=1, progress=False).folder
+    ).to_pylist()
+    first, second = rows
+    assert first["outcome"] not in ("invalid", "error"), first["message"]
+    assert first["param.robot.mjcf"] == str(tmp_path / "sideways.xml")
+    assert 'forward = "-y"' in first["scenario_toml"]
+    assert "forward" not in second["scenario_toml"]  # the other model gets no hint
+    # the processes backend sends the hint to its workers
+    processes = run_sweep(
+        _spec(tmp_path, text), tmp_path / "p", workers=2, backend="processes", progress=False
+    )
+    again = read_rows(processes.folder).to_pylist()
+    assert [row["final_state"] for row in again] == [row["final_state"] for row in rows]
+
+
+def test_a_bad_model_table_is_one_line_exit_2(tmp_path, capsys):
+    for table, fragment in (
+        ('{ file = "backwards.xml", heading = "-y" }', "unknown key 'heading'"),
+        ('{ forward = "-y" }', "a model table needs file"),
+        ('{ file = "backwards.xml", forward = "up" }', "forward: expected one of"),
+    ):
+        spec = _spec(tmp_path, SPEC.replace('"motorbot.xml"', table))
+        assert main(["sweep", str(spec), "-o", str(tmp_path / "out"), "-q"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and fragment in err, err
+        assert not (tmp_path / "out").exists()

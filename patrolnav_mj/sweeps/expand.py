@@ -352,6 +352,9 @@ def _apply_axes(base: Scenario, params: dict[str, Any], spec: SweepSpec, index: 
             top["duration_s"] = float(value)
         elif key in ("start.radius", "start.bearing_deg"):
             continue
+        elif key == "robot.mjcf":
+            sections["robot"]["mjcf"] = str(value)
+            sections["robot"].update(getattr(value, "hints", ()))  # a model table's hints
         else:
             section, name = key.split(".", 1)
             sections[section][name] = value

@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Any
 
 from controllers.scenario.config import LAWS
+from patrolnav_mj.robots.wheels import FORWARDS
 from patrolnav_mj.sweeps.spec_types import (
     AXIS_KEYS,
     DISTRIBUTIONS,
@@ -54,6 +55,7 @@ from patrolnav_mj.sweeps.spec_types import (
     MAX_OBSTACLES,
     MAX_RUNS,
     MAX_SPEC_BYTES,
+    MODEL_HINTS,
     MODELS,
     MODES,
     OBSTACLE_KEYS,
@@ -63,6 +65,7 @@ from patrolnav_mj.sweeps.spec_types import (
     TOP_KEYS,
     AxisValue,
     Distribution,
+    ModelFile,
     ObstacleAxes,
     SweepSpec,
     SweepSpecError,
@@ -164,6 +167,38 @@ class _Reader:
             raise self.fail(key, "must be printable text of at most 4000 characters")
         return raw
 
+    def model_file(self, raw: Any, key: str) -> ModelFile:
+        """A ``robot.mjcf`` value: ``"file.xml"`` or ``{ file = "file.xml", <hints> }``."""
+        hints: list[tuple[str, str | tuple[str, ...]]] = []
+        if isinstance(raw, dict):
+            unknown = sorted(set(raw) - {"file", *MODEL_HINTS})
+            if unknown:
+                raise self.fail(
+                    key,
+                    f"unknown key {unknown[0]!r} in a model table (file, {', '.join(MODEL_HINTS)})",
+                )
+            if "file" not in raw:
+                raise self.fail(key, 'a model table needs file = "robot.xml"')
+            for name in MODEL_HINTS:
+                if name not in raw:
+                    continue
+                value = raw[name]
+                if name in ("left_wheels", "right_wheels"):
+                    if isinstance(value, str):
+                        value = [value]
+                    if not isinstance(value, list) or not 1 <= len(value) <= 4:
+                        raise self.fail(key, f"{name}: expected 1 to 4 joint or actuator names")
+                    hints.append((name, tuple(self.string(v, f"{key}.{name}") for v in value)))
+                elif name == "forward":
+                    hints.append((name, self.string(value, f"{key}.forward", tuple(FORWARDS))))
+                else:
+                    hints.append((name, self.string(value, f"{key}.{name}")))
+            raw = raw["file"]
+        path = self.folder / self.string(raw, key)
+        if not path.is_file():
+            raise self.fail(key, f"no robot model file {_show(raw)} (relative to the spec)")
+        return ModelFile(str(path.resolve()), tuple(hints))
+
     def scalar(self, raw: Any, kind: str, key: str) -> float | int | str | bool:
         if kind == "bool":
             if not isinstance(raw, bool):
@@ -174,10 +209,7 @@ class _Reader:
         if kind == "law":
             return self.string(raw, key, tuple(LAWS))
         if kind == "mjcf":
-            path = self.folder / self.string(raw, key)
-            if not path.is_file():
-                raise self.fail(key, f"no robot model file {_show(raw)} (relative to the spec)")
-            return str(path.resolve())
+            return self.model_file(raw, key)
         if kind == "count":
             return self.integer(raw, key, 0, MAX_OBSTACLES)
         value = self.number(raw, key)
@@ -195,7 +227,7 @@ class _Reader:
             if len(raw) > MAX_GRID_VALUES:
                 raise self.fail(key, f"at most {MAX_GRID_VALUES} grid values")
             return tuple(self.scalar(v, kind, f"{key}[{i}]") for i, v in enumerate(raw))
-        if isinstance(raw, dict):
+        if isinstance(raw, dict) and not (kind == "mjcf" and "file" in raw):
             return self.distribution(raw, kind, key)
         return self.scalar(raw, kind, key)
 

@@ -14,7 +14,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 from controllers.support.errors import InputError
 
@@ -105,6 +105,31 @@ MODELS = ("integrator", "unicycle")
 
 class SweepSpecError(InputError):
     """A sweep specification was rejected (one line naming the file and the key)."""
+
+
+MODEL_HINTS = ("base_body", "left_wheels", "right_wheels", "forward")
+"""The ``[robot]`` hints a ``robot.mjcf`` axis value may carry (``docs/robots.md``)."""
+
+
+class ModelFile(str):
+    """A ``robot.mjcf`` axis value: the model's absolute path, with the hints it needs.
+
+    A plain ``"file.xml"`` has no hints; ``{ file = "file.xml", forward = "-y" }`` carries
+    ``(("forward", "-y"),)``. As a ``str`` it is the path (the rows' column); the hints
+    go into the run's ``[robot]`` section (and its ``scenario_toml``).
+    """
+
+    hints: tuple[tuple[str, str | tuple[str, ...]], ...]
+
+    def __new__(cls, path: str, hints: tuple[tuple[str, str | tuple[str, ...]], ...] = ()) -> Self:
+        """The path ``path`` carrying ``hints`` (``(name, value)`` pairs of :data:`MODEL_HINTS`)."""
+        made = super().__new__(cls, path)
+        made.hints = tuple(hints)
+        return made
+
+    def __reduce__(self) -> tuple[type, tuple[str, tuple[tuple[str, object], ...]]]:
+        """Pickled with its hints (the processes backend sends the plan to its workers)."""
+        return (ModelFile, (str(self), self.hints))
 
 
 @dataclass(frozen=True)
