@@ -64,9 +64,8 @@ class SceneModel:
       base_body: id of the robot base.
       contact_sensor: id of the robot-obstacle contact sensor.
       clearance_geoms: how many of ``robot_geoms`` (from the first) the clearance is
-        measured from: 1 for the shipped robot (its chassis is nearest to any obstacle,
-        :func:`patrolnav_mj.mujoco.contacts.clearance`), all of them for a user's robot,
-        whose geoms may reach out anywhere (a bumper, a mast).
+        measured from (:func:`patrolnav_mj.mujoco.contacts.clearance`): 1, the shipped
+        chassis; all of a user's robot.
     """
 
     model: mujoco.MjModel
