@@ -3,11 +3,9 @@
 The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
 :class:`mujoco.MjSpec`; the code then
 
-* sizes the robot to the scenario's ``[robot]`` section (wheel radius, track
-  width, footprint radius, offset of the controlled point, wheel speed limit),
-  changing only the sizes that differ from ``robot.xml`` (the XML is the source of
-  truth: :func:`apply_robot`), or swaps in the user's ``[robot] mjcf`` robot
-  (:mod:`patrolnav_mj.robots.in_scene`, ``docs/robots.md``);
+* sizes the robot to the scenario's ``[robot]`` section, changing only the sizes
+  that differ from ``robot.xml`` (the XML is the source of truth: :func:`apply_robot`),
+  or swaps in the user's ``[robot] mjcf`` robot (:mod:`patrolnav_mj.robots.in_scene`);
 * adds one static obstacle per C-space ellipse ``W_i``: a vertical prism whose
   cross-section is a polygon inscribed in the *physical* ellipse of
   :func:`controllers.geometry.footprint.physical_obstacle` (``W_i`` shrunk by
@@ -63,9 +61,8 @@ class SceneModel:
       control_site: id of the controlled point's site.
       base_body: id of the robot base.
       contact_sensor: id of the robot-obstacle contact sensor.
-      clearance_geoms: how many of ``robot_geoms`` (from the first) the clearance is
-        measured from (:func:`patrolnav_mj.mujoco.contacts.clearance`): 1, the shipped
-        chassis; all of a user's robot.
+      clearance_geoms: how many of ``robot_geoms`` the clearance is measured from: 1
+        (the shipped chassis), or all of a user's robot (``contacts.clearance``).
     """
 
     model: mujoco.MjModel
