@@ -13,6 +13,8 @@ import multiprocessing
 import time
 from collections.abc import Iterator
 
+import pytest
+
 import patrolnav_mj as pn
 from controllers.algebra.algebra_work import ALGORITHM1_WORK
 from controllers.sim.filippov import IntegratorOptions
@@ -60,6 +62,8 @@ def test_the_kinematic_verdict_is_the_same_loaded_and_quiet():
     assert _kinematic_verdict(1_000_000)[0] == "ok"
 
 
+@pytest.mark.slow  # 35-60 s; test_algorithm1_work_is_a_function_of_the_input_loaded_or_quiet
+# checks the same property in the default suite
 def test_algorithm1_accepts_the_degree_60_path_under_load_and_refuses_the_offender(tmp_path):
     """Algorithm 1's budget counts coefficient words, so the degree-60 circle (refused under
     load with 0.2.0's 4 CPU seconds) passes loaded and the offender is refused by the count."""
