@@ -22,30 +22,17 @@ import pytest
 import patrolnav_mj as pn
 from controllers.geometry.obstacles import Ellipse
 from controllers.robots import braking_governor
-from controllers.robots.braking_governor import REFINE_STEPS, BrakingGovernor, geometry_row
+from controllers.robots.braking_governor import REFINE_STEPS, BrakingGovernor
 from controllers.sim.outcome import outcome
 from patrolnav_mj.mujoco.rollout import rollout
+from tests.test_robot_guarantee import _governor as guarantee_governor
 
 OBSTACLE = Ellipse.from_axes("o", (1.0, 0.0), (0.3, 0.2), 0.0)
 
 
 def _governor() -> BrakingGovernor:
-    return BrakingGovernor(
-        wheel_accel=60.0,
-        max_yaw_rate=7.0,
-        max_lateral_accel=7.0,
-        max_wheel_speed=50.0,
-        period=0.01,
-        servo_error=0.0,
-        speed_error=0.0,
-        error_distance=0.0,
-        heading_drift=0.0,
-        tail=0.0,
-        wheel_radius=0.04,
-        half_track=0.1,
-        offset=0.06,
-        obstacles=(geometry_row(OBSTACLE.center, OBSTACLE.semi_axes()),),
-    )
+    """The governor of ``tests/test_robot_guarantee.py`` (exact wheels) before ``OBSTACLE``."""
+    return guarantee_governor(OBSTACLE)
 
 
 def _largest_certified_scale(governor, state, wheels, target, low, high, count=4001) -> float:
