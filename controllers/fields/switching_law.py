@@ -251,6 +251,31 @@ def filtered(
     return ux - scale * dbeta_x, uy - scale * dbeta_y
 
 
+def filtered_moving(
+    ux: float, uy: float, dbeta_x: float, dbeta_y: float, allowed: float, rate: float
+) -> tuple[float, float]:
+    """:func:`filtered` with the obstacles' motion fed forward.
+
+    The constraint is ``grad h . v + dh/dt <= allowed |u|``.
+
+    ``rate`` is ``dh/dt`` at the point (the shield's change as the obstacles move,
+    :mod:`controllers.fields.moving_field`). The correction is along ``grad h`` only and
+    cancels the part of ``dh/dt`` the constraint does not allow, so along the closed loop
+    ``d/dt h(x(t), t) <= kappa (1 - h) |u|``: the kept set ``{h <= 1}`` stays invariant while
+    the obstacles move (``docs/safety.md``, "Moving obstacles"). With ``rate = 0`` it is
+    :func:`filtered` (the same operations plus ``+ 0.0``). Unlike :func:`filtered` the map
+    is not homogeneous in ``u``: a speed cap is applied before it, never after.
+    """
+    excess = dbeta_x * ux + dbeta_y * uy + rate - allowed * length(ux, uy)
+    if excess <= 0:
+        return ux, uy
+    norm2 = dbeta_x * dbeta_x + dbeta_y * dbeta_y
+    if norm2 == 0:
+        return ux, uy
+    scale = excess / norm2
+    return ux - scale * dbeta_x, uy - scale * dbeta_y
+
+
 BRAKE_DISTANCE_M = 0.5
 """Sampled robust controller: the speed cap falls linearly over this distance to the buffer."""
 

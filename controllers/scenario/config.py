@@ -54,6 +54,29 @@ class PathConfig:
 
 
 @dataclass(frozen=True)
+class MotionConfig:
+    """How an obstacle moves (``docs/validation.md``, "Moving obstacles"); units m, s, degrees.
+
+    ``kind``: ``"linear"`` (``velocity``, m/s, for ever), ``"circle"`` (the centre runs on
+    the circle ``center``, ``radius`` with period ``period_s``, > 0 counter-clockwise,
+    starting at the angle ``phase_deg``), ``"polyline"`` (the centre runs round the
+    closed polyline ``waypoints`` at ``speed`` m/s from the first waypoint) or
+    ``"rotation"`` (the ellipse spins about its fixed centre at ``rate_deg_s``).
+    Only the keys of the kind are given.
+    """
+
+    kind: str
+    velocity: tuple[float, float] | None = None
+    center: tuple[float, float] | None = None
+    radius: float | None = None
+    period_s: float | None = None
+    phase_deg: float | None = None
+    waypoints: tuple[tuple[float, float], ...] | None = None
+    speed: float | None = None
+    rate_deg_s: float | None = None
+
+
+@dataclass(frozen=True)
 class ObstacleConfig:
     """One obstacle, given either as the paper's quadratic ``w`` or by centre/semi-axes/angle.
 
@@ -61,6 +84,10 @@ class ObstacleConfig:
     ``space = "physical"``: the ellipse is the physical shape; its C-space
     obstacle is the smallest enclosing ellipse of the shape grown by the robot's
     footprint (``R + l`` plus the margin).
+
+    ``motion``: ``None`` (static) or how the obstacle moves; ``center`` is then its
+    centre at ``t = 0`` (omitted for ``"circle"`` and ``"polyline"``, whose motion
+    places it).
     """
 
     name: str
@@ -69,6 +96,7 @@ class ObstacleConfig:
     semi_axes: tuple[float, float] | None = None
     angle_deg: float | None = None
     space: str = "cspace"
+    motion: MotionConfig | None = None
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from controllers.algebra.algorithm1 import synthesize
 from controllers.algebra.expressions import parse_polynomial, parse_variables
 from controllers.algebra.path_synthesis import PathSynthesis
 from controllers.algebra.star_paths import FourierRadius, star_synthesis
+from controllers.fields.moving_field import MovingField
 from controllers.fields.supervisory import SupervisoryField
 from controllers.geometry.closed_curves import curve_from_fourier, curve_from_waypoints
 from controllers.geometry.footprint import (
@@ -38,6 +39,7 @@ from controllers.geometry.footprint import (
     physical_obstacle,
     robot_fits_footprint,
 )
+from controllers.geometry.moving_obstacles import MovingEllipse, moved
 from controllers.geometry.obstacles import Ellipse
 from controllers.geometry.path import PathGeometry
 from controllers.scenario.config import (
@@ -47,6 +49,7 @@ from controllers.scenario.config import (
     RobotConfig,
     Scenario,
 )
+from controllers.scenario.motion_resolution import has_motion, obstacle_motion, placed_config
 from controllers.support.errors import InputError
 
 SINGULAR_START_DISTANCE = 0.01
@@ -101,6 +104,9 @@ class ResolvedScenario:
       curve: the star-shaped curve ``|x - c| = r(theta)`` of a path given by waypoints or
         ``radius_fourier`` (checked closed, simple, regular when built); ``None`` for a
         polynomial path.
+      motions: ``()`` when no obstacle moves (every consumer's static path); else one
+        :class:`~controllers.geometry.moving_obstacles.MovingEllipse` per ``W_i`` (a
+        static one with zero velocity). ``obstacles`` are then the ``W_i`` at ``t = 0``.
     """
 
     scenario: Scenario
@@ -113,6 +119,27 @@ class ResolvedScenario:
     start_problems: tuple[str, ...] = ()
     path_samples: np.ndarray | None = None
     curve: FourierRadius | None = None
+    motions: tuple[MovingEllipse, ...] = ()
+
+    @property
+    def moving(self) -> bool:
+        """Whether an obstacle moves (the time-varying barrier is then in force)."""
+        return bool(self.motions)
+
+    @cached_property
+    def timed_field(self) -> MovingField:
+        """The field with the obstacles' motions (time-varying barriers), built once."""
+        if not self.motions:
+            raise ValueError("no obstacle of this scenario moves")
+        return MovingField(self.field, self.motions)
+
+    @cached_property
+    def physical_motions(self) -> tuple[MovingEllipse, ...]:
+        """The physical obstacles, moving with their ``W_i`` (``()`` when none moves)."""
+        return tuple(
+            moved(shape, motion)
+            for shape, motion in zip(self.physical_obstacles, self.motions, strict=True)
+        )
 
     @property
     def start_point(self) -> tuple[float, float]:
@@ -272,9 +299,14 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedSce
         key = "polynomial|" + sp.srepr((tuple(polynomials), variables))
         synthesis, geometry = path_fields(key, lambda: synthesize(list(polynomials), variables))
     obstacles = []
+    motions = []
+    moving = has_motion(scenario)
     for index, config in enumerate(scenario.obstacles):
         try:
+            config = placed_config(config)
             obstacles.append(obstacle_ellipse(config, variables, scenario.robot))
+            if moving:
+                motions.append(obstacle_motion(config, obstacles[-1]))
         except InputError as error:
             raise InputError(f"obstacles[{index}] ({config.name}): {error}") from None
     use_avoidance = scenario.control.avoidance if avoidance is None else avoidance
@@ -298,6 +330,7 @@ def resolve(scenario: Scenario, *, avoidance: bool | None = None) -> ResolvedSce
         closed_loop,
         geometry,
         curve=curve,
+        motions=tuple(motions),
     )
     return replace(resolved, start_problems=tuple(start_problems(resolved)))
 

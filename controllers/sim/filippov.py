@@ -45,10 +45,12 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from controllers.fields.moving_field import MovingField
 from controllers.fields.supervisory import SupervisoryField
 from controllers.fields.switching_law import (
     Out,
 )
+from controllers.geometry.moving_obstacles import MovingEllipse
 from controllers.robots.kinematic_models import Lift
 from controllers.sim.filippov_dynamics import ModeDynamics
 from controllers.sim.hybrid_trajectory import (
@@ -90,7 +92,7 @@ def _mode_at_curve(a_plus: float, a_minus: float) -> int:
 
 
 def simulate(
-    field: SupervisoryField,
+    field: SupervisoryField | MovingField,
     lift: Lift,
     initial_state: Sequence[float] | np.ndarray,
     duration: float,
@@ -183,7 +185,7 @@ def simulate(
             events.append(Event(t, "release", position))
             mode = branch_sign(mode)
             continue
-        a_plus, a_minus = dynamics.one_sided(state)
+        a_plus, a_minus = dynamics.one_sided(state, t)
         next_mode = _mode_at_curve(a_plus, a_minus)
         if next_mode == mode:  # tangential touch: continue, the other branch is not entered
             next_mode = -mode
@@ -207,42 +209,59 @@ class EventFunction:
     """
 
     def __init__(
-        self, value: Callable[[np.ndarray], float], *, terminal: bool, direction: int
+        self,
+        value: Callable[..., float],
+        *,
+        terminal: bool,
+        direction: int,
+        timed: bool = False,
     ) -> None:
         self.value = value
         self.terminal = terminal
         self.direction = direction
+        self.timed = timed
+        """``value(state, t)`` (moving obstacles) instead of ``value(state)``."""
 
     def __call__(self, t: float, state: np.ndarray, mode: int) -> float:
-        """``value(state)`` (``t`` and ``mode``, passed by ``solve_ivp``, are not used)."""
+        """``value(state)`` (``mode``, passed by ``solve_ivp``, is not used; ``t`` when timed)."""
+        if self.timed:
+            return self.value(state, t)
         return self.value(state)
 
 
 def _switch_events(dynamics: ModeDynamics, mode: int) -> list[EventFunction]:
     """Terminal event functions of a mode (see the module docstring)."""
+    timed = dynamics.timed
     if mode == SLIDING:
 
-        def leave_plus(state: np.ndarray) -> float:
-            return dynamics.sliding_sigma(state) - 1.0
+        def leave_plus(state: np.ndarray, t: float = 0.0) -> float:
+            return dynamics.sliding_sigma(state, t) - 1.0
 
-        def leave_minus(state: np.ndarray) -> float:
-            return dynamics.sliding_sigma(state) + 1.0
+        def leave_minus(state: np.ndarray, t: float = 0.0) -> float:
+            return dynamics.sliding_sigma(state, t) + 1.0
 
         leaving = [
-            EventFunction(leave_plus, terminal=True, direction=1),
-            EventFunction(leave_minus, terminal=True, direction=-1),
+            EventFunction(leave_plus, terminal=True, direction=1, timed=timed),
+            EventFunction(leave_minus, terminal=True, direction=-1, timed=timed),
         ]
         if dynamics.safety is None:
             return leaving
 
-        def meet_constraint(state: np.ndarray) -> float:
+        def meet_constraint(state: np.ndarray, t: float = 0.0) -> float:
             # divided by beta^2 > 0: the same sign outside the obstacles, and smooth
             # through their boundaries (beta jumps from +inf to -inf there, 1/beta does
             # not), so a solver step cannot skip the crossing by landing inside
-            beta = dynamics.field.evaluate(*dynamics.lift.position(state))[Out.SHIELD]
-            return dynamics.safety_excess(state) / (beta * beta)
+            position = dynamics.lift.position(state)
+            if timed:
+                beta = dynamics.evaluate(*position, t)[Out.SHIELD]
+            else:
+                beta = dynamics.evaluate(*position)[Out.SHIELD]
+            return dynamics.safety_excess(state, t) / (beta * beta)
 
-        return [*leaving, EventFunction(meet_constraint, terminal=True, direction=1)]
+        return [
+            *leaving,
+            EventFunction(meet_constraint, terminal=True, direction=1, timed=timed),
+        ]
 
     # a branch ends where phi crosses into the other side; a committed branch (robust
     # rule, held where rule (14) disagrees) ends where phi comes back
@@ -252,7 +271,7 @@ def _switch_events(dynamics: ModeDynamics, mode: int) -> list[EventFunction]:
         COMMITTED_PLUS: -1,
         COMMITTED_MINUS: 1,
     }[mode]
-    return [EventFunction(dynamics.phi, terminal=True, direction=direction)]
+    return [EventFunction(dynamics.phi, terminal=True, direction=direction, timed=timed)]
 
 
 def _integrate_mode(
@@ -314,16 +333,25 @@ def _slide_or_commit(
     events: list[Event],
 ) -> int:
     """Enter sliding, or (robust rule) commit where sliding would break the barrier constraint."""
-    if dynamics.safety is not None and dynamics.safety_excess(state) >= 0:
+    if dynamics.safety is not None and dynamics.safety_excess(state, t) >= 0:
         events.append(Event(t, "commit", position))
         return 2 * int(dynamics.field.commit_sign)
     events.append(Event(t, "slide_in", position))
     return SLIDING
 
 
-def _obstacle_events(field: SupervisoryField, lift: Lift) -> list[EventFunction]:
+def _obstacle_events(field: SupervisoryField | MovingField, lift: Lift) -> list[EventFunction]:
     """Non-terminal events: the controlled point enters an obstacle (``w_i`` falls through 0)."""
     functions = []
+    motions = getattr(field, "motions", None)
+    if getattr(field, "timed", False) and motions is not None:
+        for moving in motions:
+
+            def enter_moving(state: np.ndarray, t: float, moving: MovingEllipse = moving) -> float:
+                return float(moving.w(np.asarray(lift.position(state)), t))
+
+            functions.append(EventFunction(enter_moving, terminal=False, direction=-1, timed=True))
+        return functions
     for obstacle in field.obstacles:
         center = np.asarray(obstacle.center)
         matrix = obstacle.matrix
@@ -360,9 +388,17 @@ def _sample(
     trajectory.states = states
     trajectory.positions = np.array([dynamics.lift.position(z) for z in states])
     trajectory.modes = np.array([trajectory.segments[k].mode for k in index], dtype=int)
-    commands = np.array(
-        [dynamics.command(z, int(m)) for z, m in zip(states, trajectory.modes, strict=True)]
-    )
+    if dynamics.timed:
+        commands = np.array(
+            [
+                dynamics.command(z, int(m), float(time))
+                for z, m, time in zip(states, trajectory.modes, times, strict=True)
+            ]
+        )
+    else:
+        commands = np.array(
+            [dynamics.command(z, int(m)) for z, m in zip(states, trajectory.modes, strict=True)]
+        )
     trajectory.velocities = commands
     trajectory.headings = np.array(
         [dynamics.lift.heading(z, *u) for z, u in zip(states, commands, strict=True)]

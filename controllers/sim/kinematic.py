@@ -22,6 +22,7 @@ from controllers.sim.metrics import (
     obstacle_entry,
     path_progress,
 )
+from controllers.sim.moving_metrics import moving_clearance, moving_w_values
 from controllers.sim.outcome import Outcome, outcome
 from controllers.support.errors import InputError
 
@@ -106,7 +107,8 @@ def run_kinematic(
     lift = PointLift() if model == "integrator" else UnicycleLift(scenario.robot.offset)
     x, y = problem.start_point
     initial = lift.initial_state(x, y, problem.start_heading)
-    trajectory = simulate(problem.field, lift, initial, duration, options)
+    field = problem.timed_field if problem.moving else problem.field
+    trajectory = simulate(field, lift, initial, duration, options)
     metrics = kinematic_metrics(problem, trajectory, model=model)
     return KinematicRun(problem, model, trajectory, metrics)
 
@@ -116,8 +118,13 @@ def kinematic_metrics(
 ) -> Metrics:
     """The metrics (docs/paper.md, "Contracts") of a kinematic trajectory."""
     positions = trajectory.positions
+    values = None
+    if problem.moving:
+        values = moving_w_values(problem.motions, trajectory.t, positions)
     # the first entry: located exactly by an event, or seen in a sample (whichever is first)
-    entered, entry_time, entry_name = obstacle_entry(problem.obstacles, trajectory.t, positions)
+    entered, entry_time, entry_name = obstacle_entry(
+        problem.obstacles, trajectory.t, positions, values
+    )
     entries = [
         (e.t, e.obstacle)
         for e in trajectory.events
@@ -127,7 +134,14 @@ def kinematic_metrics(
         entered, entry_time = True, entries[0][0]
         entry_name = problem.obstacles[entries[0][1]].name
     first_contact = entry_time
-    distance, smallest_w = clearance(problem.obstacles, positions)
+    approach = None
+    if problem.moving:
+        distance, smallest_w, approaches = moving_clearance(
+            problem.motions, trajectory.t, positions, values
+        )
+        approach = tuple(a.to_dict() for a in approaches)
+    else:
+        distance, smallest_w = clearance(problem.obstacles, positions)
     progress = path_progress(
         trajectory.t, positions, trajectory.velocities, problem.geometry, settle=SETTLE_TIME
     )
@@ -162,6 +176,7 @@ def kinematic_metrics(
         first_entry_obstacle=entry_name,
         patrol_speed_expected=asked,
         rule=problem.field.rule,
+        closest_approach=approach,
     )
 
 

@@ -66,10 +66,16 @@ class Metrics:
     first_contact_geoms: tuple[str, str] | None = None
     patrol_speed_expected: float | None = None
     rule: str | None = None
+    closest_approach: tuple[dict[str, object], ...] | None = None
+    """Moving obstacles only: per moving ``W_i``, ``{"obstacle", "distance_m", "t_s"}``: the
+    controlled point's closest approach and its time (the key is absent in static scenes)."""
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready dict (floats rounded to 12 significant digits, NaN/inf -> null)."""
-        return {key: _clean(value) for key, value in asdict(self).items()}
+        values = asdict(self)
+        if values["closest_approach"] is None:
+            del values["closest_approach"]  # a static scene's record is unchanged
+        return {key: _clean(value) for key, value in values.items()}
 
     def to_json_text(self, *, indent: int | None = 2) -> str:
         """The JSON text of :meth:`to_dict` (what ``patrolnav run --json`` writes), no newline."""
@@ -144,6 +150,8 @@ def _clean(value: object) -> object:
         )
     if isinstance(value, tuple | list):
         return [_clean(v) for v in value]
+    if isinstance(value, dict):
+        return {key: _clean(v) for key, v in value.items()}
     return value
 
 

@@ -23,6 +23,7 @@ from typing import Any
 
 from controllers.scenario.config import (
     ControlConfig,
+    MotionConfig,
     ObstacleConfig,
     PathConfig,
     RenderConfig,
@@ -56,7 +57,7 @@ SECTIONS: dict[str, type] = {
 
 _FIELD_TYPES: dict[type, dict[str, Any]] = {
     config_type: typing.get_type_hints(config_type)
-    for config_type in (*SECTIONS.values(), ObstacleConfig)
+    for config_type in (*SECTIONS.values(), ObstacleConfig, MotionConfig)
 }
 """Field types of every config dataclass, resolved once at import (not while reading a file)."""
 
@@ -166,6 +167,10 @@ class ValueChecker:
                 self.convert(v, t, f"{key}[{i}]")
                 for i, (v, t) in enumerate(zip(raw, args, strict=True))
             )
+        if dataclasses.is_dataclass(expected) and isinstance(expected, type):
+            if not isinstance(raw, dict):
+                self.fail(key, f"expected a table, got {_show(raw)}")
+            return self.dataclass(expected, raw, key)
         if expected is bool:
             if not isinstance(raw, bool):
                 self.fail(key, f"expected true or false, got {_show(raw)}")

@@ -72,4 +72,12 @@ def _toml(value: Any) -> str:
         return json.dumps(value, ensure_ascii=False)  # a valid TOML basic string
     if isinstance(value, tuple | list):
         return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        # an obstacle's motion: an inline table of the keys it sets
+        set_keys = [
+            f"{f.name} = {_toml(getattr(value, f.name))}"
+            for f in dataclasses.fields(value)
+            if getattr(value, f.name) is not None
+        ]
+        return "{ " + ", ".join(set_keys) + " }"
     raise TypeError(f"cannot write {value!r} to TOML")

@@ -1,0 +1,165 @@
+"""An obstacle that moves: ``w_i(x, t)``, its gradient and its time derivative, in one place.
+
+A :class:`MovingEllipse` is an :class:`~controllers.geometry.obstacles.Ellipse` (the
+obstacle at ``t = 0``) carried by a rigid :class:`~controllers.geometry.motions.Motion`:
+
+    w_i(x, t) = (x - c(t))' E(t) (x - c(t)) - rho^2,   E(t) = R(theta(t)) E_0 R(theta(t))'
+
+so that
+
+    grad_x w_i = 2 E(t) (x - c(t)),
+    dw_i/dt    = -grad_x w_i . c'(t) + (x - c)' E'(t) (x - c),
+    E'(t)      = theta' (J E - E J),   J = [[0, -1], [1, 0]]
+               = theta' [[-2 e01, e00 - e11], [e00 - e11, 2 e01]].
+
+Everything that needs an obstacle's pose or its rates reads them here: the field's
+data rows (:mod:`controllers.fields.moving_field`), the kinematic run's entry events,
+the MuJoCo mocap bodies and the braking governor's geometry rows. Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.geometry.motions import Motion
+from controllers.geometry.obstacles import Ellipse
+
+ROW = ("mx", "my", "e00", "e01", "e11", "rho2")
+"""The pose of a moving obstacle at a time, as the field reads it."""
+
+RATE_ROW = ("dmx", "dmy", "de00", "de01", "de11")
+"""Its time derivative: ``c'`` and the upper triangle of ``E'``."""
+
+
+@dataclass(frozen=True)
+class MovingEllipse:
+    """The ellipse ``start`` (its pose at ``t = 0``) moved by ``motion``.
+
+    Attributes:
+      start: the obstacle at ``t = 0`` (its centre is ``motion.center_at(0)``).
+      motion: how it moves.
+    """
+
+    start: Ellipse
+    motion: Motion
+
+    @property
+    def name(self) -> str:
+        """The obstacle's name."""
+        return self.start.name
+
+    def _pose(self, t: float) -> tuple[float, float, float, float, float]:
+        """``(mx, my, e00, e01, e11)`` at ``t``."""
+        mx, my = self.motion.center_at(t)
+        (a00, a01), (_, a11) = self.start.E
+        turn = self.motion.turn_at(t)
+        if turn == 0.0:
+            return mx, my, a00, a01, a11
+        c, s = math.cos(turn), math.sin(turn)
+        # R E0 R' with R = [[c, -s], [s, c]]
+        e00 = c * c * a00 - 2.0 * c * s * a01 + s * s * a11
+        e01 = c * s * (a00 - a11) + (c * c - s * s) * a01
+        e11 = s * s * a00 + 2.0 * c * s * a01 + c * c * a11
+        return mx, my, e00, e01, e11
+
+    def row(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """:data:`ROW` at ``t``."""
+        return (*self._pose(t), self.start.rho * self.start.rho)
+
+    def rate_row(self, t: float) -> tuple[float, float, float, float, float]:
+        """:data:`RATE_ROW` at ``t``."""
+        _, _, e00, e01, e11 = self._pose(t)
+        vx, vy, omega = self.motion.rates(t)
+        return vx, vy, -2.0 * omega * e01, omega * (e00 - e11), 2.0 * omega * e01
+
+    def at(self, t: float) -> Ellipse:
+        """The obstacle at ``t`` as a (static) :class:`Ellipse`."""
+        mx, my, e00, e01, e11 = self._pose(t)
+        return Ellipse(
+            name=self.start.name, center=(mx, my), E=((e00, e01), (e01, e11)), rho=self.start.rho
+        )
+
+    # -- w, its gradient and its time derivative (points (N, 2) or (2,)) -----------------
+
+    def _offsets(self, points: np.typing.ArrayLike, t: float) -> tuple[np.ndarray, np.ndarray]:
+        mx, my, e00, e01, e11 = self._pose(t)
+        d = np.asarray(points, float) - np.array([mx, my])
+        return d, np.array([[e00, e01], [e01, e11]])
+
+    def w(self, points: np.typing.ArrayLike, t: float) -> np.ndarray:
+        """``w_i(x, t)`` at points ``(N, 2)`` -> ``(N,)``."""
+        d, matrix = self._offsets(points, t)
+        return np.einsum("...i,ij,...j->...", d, matrix, d) - self.start.rho**2
+
+    def gradient(self, points: np.typing.ArrayLike, t: float) -> np.ndarray:
+        """``grad_x w_i(x, t)`` -> ``(N, 2)``."""
+        d, matrix = self._offsets(points, t)
+        return 2.0 * d @ matrix
+
+    def time_derivative(self, points: np.typing.ArrayLike, t: float) -> np.ndarray:
+        """``dw_i/dt`` at fixed ``x`` -> ``(N,)``."""
+        d, matrix = self._offsets(points, t)
+        vx, vy, _ = self.motion.rates(t)
+        _, _, de00, de01, de11 = self.rate_row(t)
+        rate = np.array([[de00, de01], [de01, de11]])
+        moving = 2.0 * d @ matrix @ np.array([vx, vy])
+        return np.einsum("...i,ij,...j->...", d, rate, d) - moving
+
+    # -- along a trajectory: samples (t_k, x_k) ------------------------------------------
+
+    @property
+    def moves(self) -> bool:
+        """Whether the obstacle moves at all (a static one in a moving scene does not)."""
+        return self.motion.max_speed > 0 or self.motion.max_turn_rate > 0
+
+    def w_along(self, times: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """``w(x_k, t_k)`` -> ``(K,)``."""
+        return np.array(
+            [float(self.w(point, float(t))) for t, point in zip(times, points, strict=True)]
+        )
+
+    def distance_along(self, times: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Signed Euclidean distance (m) from ``x_k`` to the obstacle at ``t_k`` -> ``(K,)``.
+
+        Each point in the obstacle's own frame at its time, then
+        :meth:`~controllers.geometry.obstacles.Ellipse.distance` of the axis-aligned
+        ellipse at the origin.
+        """
+        a, b, angle = self.start.semi_axes()
+        points = np.atleast_2d(np.asarray(points, float))
+        centers = np.array([self.motion.center_at(float(t)) for t in times])
+        turns = angle + np.array([self.motion.turn_at(float(t)) for t in times])
+        d = points - centers
+        c, s = np.cos(turns), np.sin(turns)
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+        frame = Ellipse.from_axes(self.name, (0.0, 0.0), (a, b), 0.0)
+        return frame.distance(local)
+
+    # -- bounds the safety argument uses --------------------------------------------------
+
+    def edge_speed(self, buffer: float) -> float:
+        """The fastest a point of the kept set's edge ``{w_i = c_i}`` moves (m/s).
+
+        The edge is ``W_i`` scaled about ``c`` by ``k = 1 + buffer / b``: its points lie
+        within ``k a`` of the centre, so they move at most ``|c'| + |theta'| k a``.
+        """
+        a, b, _ = self.start.semi_axes()
+        return self.motion.max_speed + self.motion.max_turn_rate * a * (1.0 + buffer / b)
+
+    def geometry_row(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """The braking governor's row (centre, ``cos``, ``sin`` of the ``a`` axis, ``a``, ``b``)."""
+        a, b, angle = self.start.semi_axes()
+        mx, my = self.motion.center_at(t)
+        turn = angle + self.motion.turn_at(t)
+        return mx, my, math.cos(turn), math.sin(turn), a, b
+
+
+def moved(ellipse: Ellipse, like: MovingEllipse) -> MovingEllipse:
+    """``ellipse`` (centred where ``like`` starts) carried by ``like``'s motion.
+
+    The physical obstacle inside a moving C-space ellipse moves with it.
+    """
+    return MovingEllipse(ellipse, like.motion)

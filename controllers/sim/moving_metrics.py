@@ -1,0 +1,71 @@
+"""What a run says about moving obstacles: ``w_i(x(t), t)``, the clearance, the closest approach.
+
+Used by the kinematic metrics and the MuJoCo rollout metrics when a scene has a moving
+obstacle (:attr:`controllers.scenario.resolved.ResolvedScenario.moving`); static scenes
+never call it. Units: m, s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.geometry.moving_obstacles import MovingEllipse
+
+APPROACH_SAMPLES = 4000
+"""At most this many samples of a run enter the distance computation (evenly spaced,
+plus the sample of the smallest ``w`` of each obstacle)."""
+
+
+@dataclass(frozen=True)
+class Approach:
+    """The closest approach of the controlled point to one moving ``W_i``.
+
+    Attributes:
+      obstacle: its name.
+      distance_m: the smallest Euclidean distance to ``W_i(t)`` over the samples (m).
+      t_s: when (s).
+    """
+
+    obstacle: str
+    distance_m: float
+    t_s: float
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON-ready record."""
+        return {"obstacle": self.obstacle, "distance_m": self.distance_m, "t_s": self.t_s}
+
+
+def moving_w_values(
+    motions: Sequence[MovingEllipse], times: np.ndarray, positions: np.ndarray
+) -> np.ndarray:
+    """``w_i(x_k, t_k)`` -> ``(K, M)`` (K obstacles, M samples)."""
+    return np.array([m.w_along(times, positions) for m in motions]).reshape(len(motions), -1)
+
+
+def _subsample(count: int, extra: Sequence[int]) -> np.ndarray:
+    step = max(1, count // APPROACH_SAMPLES)
+    return np.unique(np.concatenate([np.arange(0, count, step), np.asarray(extra, int)]))
+
+
+def moving_clearance(
+    motions: Sequence[MovingEllipse],
+    times: np.ndarray,
+    positions: np.ndarray,
+    values: np.ndarray | None = None,
+) -> tuple[float | None, float | None, tuple[Approach, ...]]:
+    """``(min distance to any W_i(t), min w_i, closest approach of each moving W_i)``."""
+    if not motions or len(times) == 0:
+        return None, None, ()
+    if values is None:
+        values = moving_w_values(motions, times, positions)
+    index = _subsample(len(times), [int(np.argmin(row)) for row in values])
+    distances = np.array([m.distance_along(times[index], positions[index]) for m in motions])
+    approaches = []
+    for row, motion in zip(distances, motions, strict=True):
+        if motion.moves:
+            k = int(np.argmin(row))
+            approaches.append(Approach(motion.name, float(row[k]), float(times[index][k])))
+    return float(distances.min()), float(values.min()), tuple(approaches)
