@@ -145,6 +145,12 @@ class BrakingGovernor:
       tail: distance (m) ``P`` may still move once the commands are zero.
       wheel_radius, half_track, offset: ``r``, ``b/2``, ``l`` (m).
       obstacles: one :data:`ELLIPSE_GEOMETRY` row per C-space ellipse (each convex).
+      approach: ``()`` (static obstacles), or per obstacle the fastest its boundary
+        moves (m/s): the certificate then also allows for the obstacle closing in until
+        the next certificate (two periods); the rows are the obstacles' poses at the step.
+        Not over the braking tail: a robot braking to a stop cannot outrun an obstacle,
+        and allowing for it there stops the robot in the obstacle's way (measured:
+        ``docs/safety.md``, "Moving obstacles").
     """
 
     wheel_accel: float
@@ -161,6 +167,7 @@ class BrakingGovernor:
     half_track: float
     offset: float
     obstacles: tuple[tuple[float, ...], ...]
+    approach: tuple[float, ...] = ()
 
     def turn_limited(self, left: float, right: float) -> tuple[float, float]:
         """``(left, right)`` scaled down alike to meet the three limits.
@@ -250,6 +257,7 @@ class BrakingGovernor:
         error = min(self.period * self.speed_error * (n + 2.0), self.error_distance) + self.tail
         reach = travel + error
         spread = 1.0
+        horizon = 2.0 * self.period  # moving obstacles: until the next certificate (see approach)
         if norm > 0.0:
             gap = math.sqrt((fw - forward) * (fw - forward) + (lw - lateral) * (lw - lateral))
             duration = self.period * (n + 2.0) + es / self.wheel_accel
@@ -265,7 +273,10 @@ class BrakingGovernor:
         if exact is None:
             exact = [None] * len(self.obstacles)
         for index, geometry in enumerate(self.obstacles):
-            if bounds[index] > reach:
+            closing_in = 0.0  # a moving obstacle may close in while the manoeuvre lasts
+            if self.approach:
+                closing_in = self.approach[index] * horizon
+            if bounds[index] > reach + closing_in:
                 continue
             known = exact[index]
             if known is None:
@@ -274,7 +285,7 @@ class BrakingGovernor:
             closing = 1.0
             if spread < 1.0:
                 closing = min(1.0, max(0.0, -(nx * vx + ny * vy) / norm) + spread)
-            if distance <= travel * closing + error:
+            if distance <= travel * closing + error + closing_in:
                 return False
         return True
 

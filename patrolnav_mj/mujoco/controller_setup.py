@@ -27,6 +27,7 @@ from controllers.robots.c_controller import NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
 from controllers.robots.law_controller import LawController
+from controllers.robots.moving_controller import MovingPatrolController
 from controllers.scenario.law_registry import PAPER_LAW
 from controllers.scenario.laws import baseline_law
 from controllers.scenario.resolved import ResolvedScenario
@@ -68,7 +69,7 @@ def python_controller(
     approach rate (:func:`~patrolnav_mj.mujoco.governor_setup.approach_rate`).
     """
     robot = problem.scenario.robot
-    return PatrolController(
+    parts = dict(
         field=problem.field,
         drive=DifferentialDrive(robot.wheel_radius, robot.track_width, robot.max_wheel_speed),
         offset=robot.offset,
@@ -76,6 +77,9 @@ def python_controller(
         governor=None if scene is None else braking_governor(problem, scene),
         approach_rate=NORMAL_RATE if scene is None else approach_rate(problem, scene),
     )
+    if problem.moving:  # the time-varying barrier (a static scene never takes this path)
+        return MovingPatrolController(**parts, timed=problem.timed_field)  # type: ignore[arg-type]
+    return PatrolController(**parts)  # type: ignore[arg-type]
 
 
 def set_initial_state(scene: SceneModel, data: mujoco.MjData, problem: ResolvedScenario) -> None:

@@ -32,6 +32,7 @@ from patrolnav_mj.mujoco.drive_dynamics import (
     measured_servo_error,
 )
 from patrolnav_mj.mujoco.scene import SceneModel
+from patrolnav_mj.scenarios.validation import static_share
 
 SPEED_CAP_FRACTION = 0.75
 """The command speed cap as a fraction of the robot's top speed ``r w_max``."""
@@ -118,7 +119,14 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
         offset=robot.offset,
         obstacles=tuple(geometry_row(o.center, o.semi_axes()) for o in field.obstacles),
     )
-    speed_problem = patrol_speed_problem(problem, governor, python_cap(problem))
+    check, standing = problem, governor
+    if problem.moving:  # the patrol among the obstacles that stand still
+        check = static_share(problem)
+        kept = [k for k, moving in enumerate(problem.motions) if not moving.moves]
+        standing = dataclasses.replace(
+            governor, obstacles=tuple(governor.obstacles[k] for k in kept)
+        )
+    speed_problem = patrol_speed_problem(check, standing, python_cap(problem))
     if speed_problem is not None:
         raise InputError(f"{problem.scenario.name}: {speed_problem}")
     measured, drift, turn = _servo_error(problem, scene, governor) if accel > 0 else (0, 0, 0)

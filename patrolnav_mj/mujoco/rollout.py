@@ -37,6 +37,7 @@ from controllers.robots.c_controller import LOG_COLUMNS, NativeController, nativ
 from controllers.robots.c_dispatch import Dispatcher, dispatcher
 from controllers.robots.differential_drive import PatrolController
 from controllers.robots.law_controller import LawController
+from controllers.robots.moving_controller import MovingPatrolController
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.c_step import (
     CLEARANCE_BOUND_TOLERANCE,
@@ -60,6 +61,7 @@ from patrolnav_mj.mujoco.controller_setup import (
     python_controller,
     set_initial_state,
 )
+from patrolnav_mj.mujoco.moving_scene import ObstacleMover
 from patrolnav_mj.mujoco.rollout_result import (
     RolloutResult,
     RunEnd,
@@ -140,6 +142,12 @@ def rollout(
 
     if loop not in ("auto", "python"):
         raise ValueError(f"loop must be 'auto' or 'python' (got {loop!r})")
+    if problem.moving:  # moving obstacles: the Python controller and loop (docs/safety.md)
+        if native is True:
+            raise ValueError(
+                "moving obstacles run the Python controller: native=True does not apply"
+            )
+        native, loop = False, "python"
     if controller is not None and native is True:
         raise ValueError("a custom controller runs in Python: native=True does not apply")
     python: PatrolController | LawController
@@ -179,7 +187,7 @@ def rollout(
     qvel_log = np.empty((steps + 1, model.nv)) if record_states else None
     library = step_library() if compiled is not None and loop == "auto" else None
     bar = progress_bar(steps, dt, enabled=progress)
-    arrays = _Run(scene, data, log, steps, qpos_log, qvel_log, bar)
+    arrays = _Run(scene, data, log, steps, qpos_log, qvel_log, bar, _mover(problem, model, python))
     try:
         if compiled is not None and dispatch is not None and library is not None:
             try:
@@ -227,6 +235,25 @@ class _Run:
     qpos_log: np.ndarray | None
     qvel_log: np.ndarray | None
     bar: tqdm | None
+    move: Callable[[mujoco.MjData, float], None] | None = None
+    """Moving obstacles: puts them (mocap bodies, the controller's clock) at a time (s)."""
+
+
+def _mover(
+    problem: ResolvedScenario, model: mujoco.MjModel, controller: object
+) -> Callable[[mujoco.MjData, float], None] | None:
+    """What moves the obstacles and sets the controller's clock before each step."""
+    if not problem.moving:
+        return None
+    mover = ObstacleMover(model, problem)
+    timed = controller if isinstance(controller, MovingPatrolController) else None
+
+    def move(data: mujoco.MjData, t: float) -> None:
+        mover.move(data, t)
+        if timed is not None:
+            timed.time = t
+
+    return move
 
 
 def _stepwise_loop(
@@ -251,8 +278,11 @@ def _stepwise_loop(
     status, message = "ok", ""
     stuck_window = max(1, round(STUCK_TIME_S / dt))
     done = 0
+    move = run.move
     with compiled_controller_installed(dispatch, data, compiled):
         for k in range(steps):
+            if move is not None:
+                move(data, k * dt)
             if qpos_log is not None and qvel_log is not None:
                 qpos_log[k] = data.qpos
                 qvel_log[k] = data.qvel

@@ -13,6 +13,7 @@ from controllers.sim.metrics import (
     path_progress,
     reach_tolerance,
 )
+from controllers.sim.moving_metrics import moving_clearance, moving_w_values
 from patrolnav_mj.mujoco.controller_setup import python_controller
 
 
@@ -43,7 +44,16 @@ def rollout_metrics(
         window = positions[progress.patrol_from :: 10]
         cap = python_controller(problem).speed_cap
         asked = expected_patrol_speed(problem.field.batch(window), cap)
-    w_values = np.array([o.w(positions) for o in problem.obstacles]) if problem.obstacles else None
+    approach = None
+    w_values: np.ndarray | None = None
+    if problem.moving:  # w_i(x(t), t) and the closest approach to each moving W_i
+        w_values = moving_w_values(problem.motions, t, positions)
+        _, _, approaches = moving_clearance(problem.motions, t, positions, w_values)
+        approach = tuple(a.to_dict() for a in approaches)
+    else:
+        w_values = (
+            np.array([o.w(positions) for o in problem.obstacles]) if problem.obstacles else None
+        )
     entered, entry_time, entry_name = obstacle_entry(problem.obstacles, t, positions, w_values)
     sliding = np.abs(sigma) < 1.0 - 1e-12
     sign = np.sign(sigma)
@@ -79,4 +89,5 @@ def rollout_metrics(
         first_contact_geoms=(contacts[0][1], contacts[0][2]) if contacts else None,
         patrol_speed_expected=asked,
         rule=problem.field.rule,
+        closest_approach=approach,
     )

@@ -8,14 +8,13 @@ The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
   changing only the sizes that differ from ``robot.xml`` (the XML is the source of
   truth: :func:`apply_robot`), or swaps in the user's ``[robot] mjcf`` robot
   (:mod:`patrolnav_mj.robots.in_scene`, ``docs/robots.md``);
-* adds one static obstacle per C-space ellipse ``W_i``: a vertical prism whose
-  cross-section is a polygon inscribed in the *physical* ellipse of
-  :func:`controllers.geometry.footprint.physical_obstacle` (``W_i`` shrunk by
-  ``R + l + margin``), so ``prism (+) disk(R + l) subset W_i`` holds with the
-  margin to spare;
-* adds visual-only geoms (``contype = conaffinity = 0``): a translucent floor
-  disc per ``W_i`` and one mesh of dots along the path ``V``;
-* places the overview camera above the scene.
+* adds one obstacle per C-space ellipse ``W_i`` (a moving one in its own mocap body,
+  :mod:`patrolnav_mj.mujoco.moving_scene`): a vertical prism over a polygon inscribed in
+  the *physical* ellipse (``W_i`` shrunk by ``R + l + margin``,
+  :func:`controllers.geometry.footprint.physical_obstacle`), so ``prism (+) disk(R + l)
+  subset W_i`` holds with the margin to spare;
+* adds visual-only geoms (``contype = conaffinity = 0``): a translucent floor disc per
+  ``W_i``, one mesh of dots along the path ``V``; places the overview camera.
 
 Units: metres (1 path unit = 1 m), seconds, radians.
 """
@@ -33,6 +32,7 @@ from controllers.geometry.obstacles import Ellipse
 from controllers.scenario.config import RobotConfig
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco import names
+from patrolnav_mj.mujoco.moving_scene import obstacle_body
 from patrolnav_mj.robots import in_scene
 
 OBSTACLE_HEIGHT = 0.4
@@ -302,13 +302,14 @@ def scene_spec_of(
         in_scene.swap_robot(spec, robot)  # [robot] mjcf: the user's robot (docs/robots.md)
     physical = problem.physical_obstacles
     obstacles_body = spec.body(names.OBSTACLES_BODY)
-    for cspace, shape in zip(problem.obstacles, physical, strict=True):
+    for index, (cspace, shape) in enumerate(zip(problem.obstacles, physical, strict=True)):
+        body, moving = obstacle_body(spec, problem, index, obstacles_body)  # mocap if moving
         _add_mesh_geom(
-            obstacles_body,
+            body,
             spec,
             names.obstacle_geom(cspace.name),
             ellipse_prism(shape, OBSTACLE_HEIGHT),
-            position=(shape.center[0], shape.center[1], 0.0),
+            position=(0.0, 0.0, 0.0) if moving else (shape.center[0], shape.center[1], 0.0),
             rgba=(0.82, 0.42, 0.32, 1.0),
             collides=True,
         )
@@ -316,11 +317,11 @@ def scene_spec_of(
         if not visuals:
             continue
         _add_mesh_geom(
-            spec.worldbody,
+            body if moving else spec.worldbody,
             spec,
             names.cspace_geom(cspace.name),
             ellipse_prism(cspace, 0.004, 64),
-            position=(cspace.center[0], cspace.center[1], 0.001),
+            position=(0.0, 0.0, 0.001) if moving else (cspace.center[0], cspace.center[1], 0.001),
             rgba=(0.95, 0.55, 0.3, 0.35),
             collides=False,
         )

@@ -15,6 +15,7 @@ and ``docs/validation.md``; both run under one work budget (counted steps,
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 
@@ -26,6 +27,7 @@ from controllers.scenario.config import LAWS, ControlConfig, Scenario
 from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.support.budget import CERTIFY_STEPS, Deadline
 from controllers.support.errors import InputError
+from patrolnav_mj.scenarios.moving_checks import check_moving, placed_entry
 from patrolnav_mj.scenarios.path_checks import (
     analyse_path,
     check_obstacles,
@@ -91,8 +93,11 @@ def validated_problem(
     deadline = Deadline(CERTIFY_STEPS, "the path and Assumption 1 checks")
     samples = check_path(problem, source, deadline).samples
     problem = problem.with_path_samples(samples)
-    check_obstacles(problem, samples, source, deadline)
-    _check_buffer_clear_of_path(problem, samples, source)
+    check_moving(problem, source)
+    # Assumption 1 and the kept set along the path: for the obstacles that stand still
+    standing = static_share(problem)
+    check_obstacles(standing, samples, source, deadline)
+    _check_buffer_clear_of_path(standing, samples, source)
     try:
         problem.physical_obstacles  # noqa: B018 (built once here; a too-thin W_i is refused)
     except InputError as error:
@@ -101,6 +106,24 @@ def validated_problem(
         raise InputError(f"{source}: start: {problem.start_problems[0]}")
     _check_delta(problem, samples, source)
     return problem
+
+
+def static_share(problem: ResolvedScenario) -> ResolvedScenario:
+    """The scenario with its static obstacles only (itself when nothing moves).
+
+    Its field keeps the weights of the obstacles it keeps (the shield's check reads them).
+    """
+    if not problem.moving:
+        return problem
+    keep = [k for k, moving in enumerate(problem.motions) if not moving.moves]
+    field = copy.copy(problem.field)
+    field.obstacles = tuple(problem.obstacles[k] for k in keep)
+    if field.safety is not None:
+        weights = tuple(field.safety.weights[k] for k in keep)
+        field.safety = dataclasses.replace(field.safety, weights=weights)
+    return dataclasses.replace(
+        problem, obstacles=tuple(problem.obstacles[k] for k in keep), field=field
+    )
 
 
 def _check_buffer_clear_of_path(
@@ -113,7 +136,7 @@ def _check_buffer_clear_of_path(
     that leaves that set could not be patrolled there.
     """
     safety = problem.field.safety
-    if safety is None or len(samples) == 0:
+    if safety is None or len(samples) == 0 or not problem.obstacles:
         return
     w = np.array([obstacle.w(samples) for obstacle in problem.obstacles])  # (M, K)
     shield = np.sum(np.asarray(safety.weights)[:, None] / w, axis=0)
@@ -208,6 +231,7 @@ def _check_obstacle_entries(scenario: Scenario, source: str) -> None:
             raise InputError(f"{where}: name must be 1 to 40 characters")
         if not all(c.isalnum() or c in "_-" for c in obstacle.name):
             raise InputError(f"{where}: name may only use letters, digits, '_' and '-'")
+        obstacle = placed_entry(obstacle, where)  # a circle or polyline motion sets the centre
         has_w = obstacle.w is not None
         has_axes = obstacle.center is not None or obstacle.semi_axes is not None
         if has_w and has_axes:

@@ -1,0 +1,116 @@
+"""``validate`` for scenes with moving obstacles: the guarantee's assumptions as inequalities.
+
+The argument (``docs/safety.md``, "Moving obstacles") keeps the kept set ``{h <= 1}``
+invariant while the obstacles move, by feeding ``dh/dt`` forward in the barrier
+filter. It needs, for every moving ``W_i`` (``v_i``: the fastest its kept-set edge
+moves, :meth:`~controllers.geometry.moving_obstacles.MovingEllipse.edge_speed`;
+``v_top``: the rollout's command cap ``SPEED_CAP_FRACTION r w_max``, or
+``[control] speed_limit``; ``T``: the control period):
+
+1. ``v_i <= SPEED_SHARE v_top``: the robot can outrun the obstacle's edge with room to
+   spare for the patrol and the turn (the correction along ``grad h`` asks at most
+   ``v_i`` of the robot's speed where one obstacle dominates ``h``);
+2. ``(v_i + v_top) T <= buffer``: between two commands the gap between the robot and
+   the obstacle closes by less than the buffer (a command held for ``T`` cannot cross it);
+3. the robust rule (``rule = "paper"`` has no guarantee for moving obstacles).
+
+Each refusal is one line naming the key, the inequality, the value and the value that
+would satisfy it. Assumption 1 and the path's kept-set check apply to the static
+obstacles only: a moving obstacle may cross the path (the guarantee is safety; the
+patrol is interrupted while it blocks the path, which is not claimed).
+"""
+
+from __future__ import annotations
+
+from controllers.scenario.config import ObstacleConfig
+from controllers.scenario.motion_resolution import config_motion, placed_config
+from controllers.scenario.resolved import ResolvedScenario
+from controllers.support.errors import InputError
+
+SPEED_SHARE = 0.5
+"""Inequality 1: a moving obstacle's edge at most this share of the robot's top speed."""
+
+SPEED_CAP_FRACTION = 0.75
+"""The rollout's command cap as a share of ``r w_max``
+(:data:`patrolnav_mj.mujoco.governor_setup.SPEED_CAP_FRACTION`, tested equal)."""
+
+PHYSICS_TIMESTEP_S = 0.002
+"""The MJCF's timestep (``models/robot.xml``): the control period without a control rate."""
+
+
+def robot_top_speed(problem: ResolvedScenario) -> float:
+    """``v_top`` (m/s): the command cap of the rollout."""
+    scenario = problem.scenario
+    top = SPEED_CAP_FRACTION * scenario.robot.max_speed
+    if scenario.control.speed_limit is not None:
+        top = min(top, scenario.control.speed_limit)
+    return top
+
+
+def control_period(problem: ResolvedScenario) -> float:
+    """``T`` (s): ``1 / control_rate_hz``, or the physics timestep."""
+    rate = problem.scenario.control.control_rate_hz
+    return PHYSICS_TIMESTEP_S if rate is None else max(PHYSICS_TIMESTEP_S, 1.0 / rate)
+
+
+def moving_problems(problem: ResolvedScenario) -> list[str]:
+    """Every inequality of the module docstring the scene breaks, one line each (keys named)."""
+    if not problem.moving:
+        return []
+    scenario = problem.scenario
+    control = scenario.control
+    reasons = []
+    if control.rule != "robust" and control.law == "paper":
+        reasons.append(
+            f'control.rule: moving obstacles need rule = "robust" (got {control.rule!r}): '
+            "rule (14) alone has no guarantee when an obstacle moves"
+        )
+    buffer = control.safety_buffer
+    top = robot_top_speed(problem)
+    period = control_period(problem)
+    for index, moving in enumerate(problem.motions):
+        if not moving.moves:
+            continue
+        where = f"obstacles[{index}] ({moving.name}).motion"
+        speed = moving.edge_speed(buffer)
+        bound = SPEED_SHARE * top
+        if speed > bound:
+            reasons.append(
+                f"{where}: the obstacle's edge moves at up to {speed:.4g} m/s; the guarantee "
+                f"needs edge speed <= {SPEED_SHARE:g} x the robot's top speed {top:.4g} m/s = "
+                f"{bound:.4g} m/s (a motion at most {bound:.4g} m/s would satisfy it)"
+            )
+            continue
+        gap = (speed + top) * period
+        if gap > buffer:
+            rate = (speed + top) / buffer
+            reasons.append(
+                f"control.safety_buffer: (edge speed {speed:.4g} + robot {top:.4g} m/s) x "
+                f"control period {period:.4g} s = {gap:.4g} m > buffer {buffer:g} m for "
+                f"{where}; a buffer >= {gap:.4g} m or control_rate_hz >= {rate:.4g} would "
+                "satisfy it"
+            )
+    return reasons
+
+
+def check_moving(problem: ResolvedScenario, source: str) -> None:
+    """Refuse a moving scene the guarantee does not cover (the first inequality broken)."""
+    reasons = moving_problems(problem)
+    if reasons:
+        raise InputError(f"{source}: {reasons[0]}")
+
+
+def placed_entry(obstacle: ObstacleConfig, where: str) -> ObstacleConfig:
+    """An obstacle entry's motion checked (one line naming the key); its centre placed.
+
+    A ``circle`` or ``polyline`` motion gives the centre at ``t = 0`` (a ``center`` key
+    must agree with it); the other motions keep the entry's own centre.
+    """
+    if obstacle.motion is None:
+        return obstacle
+    try:
+        origin = obstacle.center or (0.0, 0.0)
+        config_motion(obstacle.motion, origin)
+        return placed_config(obstacle)
+    except InputError as error:
+        raise InputError(f"{where}: {error}") from None
