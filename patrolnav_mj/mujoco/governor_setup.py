@@ -32,6 +32,7 @@ from patrolnav_mj.mujoco.drive_dynamics import (
     measured_servo_error,
 )
 from patrolnav_mj.mujoco.scene import SceneModel
+from patrolnav_mj.scenarios.moving_checks import robot_moving_problem
 from patrolnav_mj.scenarios.validation import static_share
 
 SPEED_CAP_FRACTION = 0.75
@@ -119,6 +120,9 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
         offset=robot.offset,
         obstacles=tuple(geometry_row(o.center, o.semi_axes()) for o in field.obstacles),
     )
+    moving_problem = robot_moving_problem(problem, accel)
+    if moving_problem is not None:
+        raise InputError(f"{problem.scenario.name}: {moving_problem}")
     check, standing = problem, governor
     if problem.moving:  # the patrol among the obstacles that stand still
         check = static_share(problem)

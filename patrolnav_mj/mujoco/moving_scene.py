@@ -45,7 +45,31 @@ def obstacle_body(
     body.mocap = True
     x, y = moving.motion.center_at(0.0)
     body.pos = [x, y, 0.0]
+    # the robot-obstacle contact sensor reads the static obstacles body: one more per mocap
+    # body, the same settings (robot_contact_sensors adds it to what the loop reads)
+    shipped = spec.sensor(names.CONTACT_SENSOR)
+    sensor = spec.add_sensor()
+    sensor.name = sensor_name(moving.name)
+    sensor.type = shipped.type
+    sensor.objtype, sensor.objname = shipped.objtype, shipped.objname
+    sensor.reftype, sensor.refname = mujoco.mjtObj.mjOBJ_BODY, body.name
+    sensor.intprm = list(shipped.intprm)
     return body, True
+
+
+def sensor_name(obstacle: str) -> str:
+    """The contact sensor of a moving obstacle's mocap body."""
+    return body_name(obstacle) + "_contacts"
+
+
+def contact_sensors(model: mujoco.MjModel, problem: ResolvedScenario, shipped: int) -> list[int]:
+    """The ``sensordata`` addresses of every robot-obstacle contact sensor (static: one)."""
+    addresses = [int(model.sensor_adr[shipped])]
+    for moving in problem.motions if problem.moving else ():
+        sensor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, sensor_name(moving.name))
+        if sensor >= 0:
+            addresses.append(int(model.sensor_adr[sensor]))
+    return addresses
 
 
 class ObstacleMover:

@@ -61,7 +61,7 @@ from patrolnav_mj.mujoco.controller_setup import (
     python_controller,
     set_initial_state,
 )
-from patrolnav_mj.mujoco.moving_scene import ObstacleMover
+from patrolnav_mj.mujoco.moving_scene import ObstacleMover, contact_sensors
 from patrolnav_mj.mujoco.rollout_result import (
     RolloutResult,
     RunEnd,
@@ -187,7 +187,8 @@ def rollout(
     qvel_log = np.empty((steps + 1, model.nv)) if record_states else None
     library = step_library() if compiled is not None and loop == "auto" else None
     bar = progress_bar(steps, dt, enabled=progress)
-    arrays = _Run(scene, data, log, steps, qpos_log, qvel_log, bar, _mover(problem, model, python))
+    move = _mover(problem, model, python)
+    arrays = _Run(scene, data, log, steps, qpos_log, qvel_log, bar, move, problem)
     try:
         if compiled is not None and dispatch is not None and library is not None:
             try:
@@ -236,6 +237,7 @@ class _Run:
     qvel_log: np.ndarray | None
     bar: tqdm | None
     move: Callable[[mujoco.MjData, float], None] | None = None
+    problem: ResolvedScenario | None = None
     """Moving obstacles: puts them (mocap bodies, the controller's clock) at a time (s)."""
 
 
@@ -272,6 +274,9 @@ def _stepwise_loop(
     dt = model.opt.timestep
     contact_sensor = int(model.sensor_adr[scene.contact_sensor])
     sensordata = data.sensordata
+    sensors = []  # moving obstacles: their mocap bodies' contact sensors too
+    if run.problem is not None and run.move is not None:
+        sensors = contact_sensors(model, run.problem, scene.contact_sensor)
     contacts: list[tuple[float, str, str, float]] = []
     contact_steps = 0
     clearance = math.inf
@@ -293,7 +298,7 @@ def _stepwise_loop(
                 python_step()
                 mujoco.mj_step2(model, data)
             done = k + 1
-            if sensordata[contact_sensor]:
+            if sensordata[contact_sensor] or (sensors and any(sensordata[sensors])):
                 contact_steps += 1
                 contacts.extend(
                     (k * dt, *pair) for pair in robot_obstacle_contacts(model, data, scene)

@@ -12,7 +12,11 @@ moves, :meth:`~controllers.geometry.moving_obstacles.MovingEllipse.edge_speed`;
    ``v_i`` of the robot's speed where one obstacle dominates ``h``);
 2. ``(v_i + v_top) T <= buffer``: between two commands the gap between the robot and
    the obstacle closes by less than the buffer (a command held for ``T`` cannot cross it);
-3. the robust rule (``rule = "paper"`` has no guarantee for moving obstacles).
+3. the robust rule (``rule = "paper"`` has no guarantee for moving obstacles);
+4. the robot (MuJoCo: :func:`robot_moving_problem`, with the braking governor's wheel
+   acceleration ``alpha``): ``(v_i + v_top) T + v_i^2 / (2 r alpha) <= buffer``: a robot at
+   rest (or running along the edge) that must start moving away at the obstacle's
+   normal speed loses at most ``v_i^2 / (2 r alpha)`` of the buffer while it speeds up.
 
 Each refusal is one line naming the key, the inequality, the value and the value that
 would satisfy it. Assumption 1 and the path's kept-set check apply to the static
@@ -114,3 +118,30 @@ def placed_entry(obstacle: ObstacleConfig, where: str) -> ObstacleConfig:
         return placed_config(obstacle)
     except InputError as error:
         raise InputError(f"{where}: {error}") from None
+
+
+def robot_moving_problem(problem: ResolvedScenario, wheel_accel: float) -> str | None:
+    """Inequality 4 of the module docstring for the robot (``wheel_accel``: ``alpha``, rad/s^2).
+
+    ``None`` when every moving obstacle meets it; else one line naming the key.
+    """
+    if not problem.moving or wheel_accel <= 0:
+        return None
+    control = problem.scenario.control
+    top = robot_top_speed(problem)
+    period = control_period(problem)
+    accel = problem.scenario.robot.wheel_radius * wheel_accel
+    for index, moving in enumerate(problem.motions):
+        if not moving.moves:
+            continue
+        speed = moving.edge_speed(control.safety_buffer)
+        need = (speed + top) * period + speed * speed / (2.0 * accel)
+        if need > control.safety_buffer:
+            return (
+                f"control.safety_buffer: {control.safety_buffer:g} m is too small for "
+                f"obstacles[{index}] ({moving.name}): the robot needs (edge speed {speed:.4g} + "
+                f"{top:.4g} m/s) x {period:.4g} s + {speed:.4g}^2 / (2 x {accel:.4g} m/s^2) = "
+                f"{need:.4g} m to start moving away from it (a safety_buffer >= {need:.4g} m "
+                "would satisfy it)"
+            )
+    return None
