@@ -23,6 +23,7 @@ from controllers.fields.baseline_laws import (
     VirtualLaw,
     buffer_levels,
 )
+from controllers.fields.moving_baselines import MovingGuidingVectorField
 from controllers.fields.switching_law import Out
 from controllers.geometry.obstacles import Ellipse
 from controllers.scenario.law_registry import LAWS, PAPER_LAW, LawSetting
@@ -104,6 +105,10 @@ def _gvf(setting: LawSetting) -> VirtualLaw:
 def _gvf_cbf(setting: LawSetting) -> VirtualLaw:
     problem = setting.problem
     levels = buffer_levels(problem.obstacles, problem.scenario.control.safety_buffer)
+    if problem.moving:  # the time-varying barriers, with the CBF's dh/dt term
+        return MovingGuidingVectorField(
+            **_common(setting), levels=levels, name="gvf-cbf", motions=problem.motions
+        )
     return GuidingVectorField(**_common(setting), levels=levels, name="gvf-cbf")
 
 

@@ -92,6 +92,11 @@ def run_kinematic(
     duration = scenario.duration_s if duration is None else float(duration)
     if options is None:
         options = IntegratorOptions(speed_limit=scenario.control.speed_limit)
+    if scenario.control.law != PAPER_LAW and problem.moving:
+        raise InputError(
+            f"control.law: a kinematic run of {scenario.control.law!r} among moving obstacles "
+            "is not supported (its time-varying barrier runs in MuJoCo only)"
+        )
     if scenario.control.law != PAPER_LAW:
         # a baseline law (smooth): adaptive Runge-Kutta, the same metrics and files
         from controllers.scenario.laws import baseline_law

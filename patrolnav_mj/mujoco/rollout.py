@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from controllers.fields.moving_baselines import MovingGuidingVectorField
 from controllers.robots.c_controller import LOG_COLUMNS, NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher, dispatcher
 from controllers.robots.differential_drive import PatrolController
@@ -248,7 +249,13 @@ def _mover(
     if not problem.moving:
         return None
     mover = ObstacleMover(model, problem)
-    timed = controller if isinstance(controller, MovingPatrolController) else None
+    timed: MovingPatrolController | MovingGuidingVectorField | None = None
+    if isinstance(controller, MovingPatrolController):
+        timed = controller
+    elif isinstance(controller, LawController) and isinstance(
+        controller.law, MovingGuidingVectorField
+    ):
+        timed = controller.law  # gvf-cbf with its time-varying barriers
 
     def move(data: mujoco.MjData, t: float) -> None:
         mover.move(data, t)

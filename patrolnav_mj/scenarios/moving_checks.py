@@ -31,6 +31,9 @@ from controllers.scenario.motion_resolution import config_motion, placed_config
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.support.errors import InputError
 
+TIMED_LAWS = ("paper", "gvf-cbf", "gvf")
+"""The laws that run among moving obstacles (``gvf`` ignores every obstacle anyway)."""
+
 SPEED_SHARE = 0.5
 """Inequality 1: a moving obstacle's edge at most this share of the robot's top speed."""
 
@@ -68,6 +71,11 @@ def moving_problems(problem: ResolvedScenario) -> list[str]:
         reasons.append(
             f'control.rule: moving obstacles need rule = "robust" (got {control.rule!r}): '
             "rule (14) alone has no guarantee when an obstacle moves"
+        )
+    if control.law not in TIMED_LAWS:
+        reasons.append(
+            f"control.law: {control.law!r} has no time-varying barrier (among moving obstacles: "
+            f"{', '.join(TIMED_LAWS)})"
         )
     buffer = control.safety_buffer
     top = robot_top_speed(problem)
