@@ -146,11 +146,11 @@ class BrakingGovernor:
       wheel_radius, half_track, offset: ``r``, ``b/2``, ``l`` (m).
       obstacles: one :data:`ELLIPSE_GEOMETRY` row per C-space ellipse (each convex).
       approach: ``()`` (static obstacles), or per obstacle the fastest its boundary
-        moves (m/s): the certificate then also allows for the obstacle closing in until
-        the next certificate (two periods); the rows are the obstacles' poses at the step.
-        Not over the braking tail: a robot braking to a stop cannot outrun an obstacle,
-        and allowing for it there stops the robot in the obstacle's way (measured:
-        ``docs/safety.md``, "Moving obstacles").
+        moves (m/s; 0 for one that stands still): a moving obstacle is only checked until
+        the next certificate (:meth:`_clear_of_moving`), not over the braking tail: a
+        robot braking to a stop cannot outrun an obstacle, and allowing for the obstacle
+        there stopped the robot in its way (``docs/safety.md``, "Moving obstacles"). The
+        rows are the obstacles' poses at the step.
     """
 
     wheel_accel: float
@@ -257,7 +257,6 @@ class BrakingGovernor:
         error = min(self.period * self.speed_error * (n + 2.0), self.error_distance) + self.tail
         reach = travel + error
         spread = 1.0
-        horizon = 2.0 * self.period  # moving obstacles: until the next certificate (see approach)
         if norm > 0.0:
             gap = math.sqrt((fw - forward) * (fw - forward) + (lw - lateral) * (lw - lateral))
             duration = self.period * (n + 2.0) + es / self.wheel_accel
@@ -273,10 +272,11 @@ class BrakingGovernor:
         if exact is None:
             exact = [None] * len(self.obstacles)
         for index, geometry in enumerate(self.obstacles):
-            closing_in = 0.0  # a moving obstacle may close in while the manoeuvre lasts
-            if self.approach:
-                closing_in = self.approach[index] * horizon
-            if bounds[index] > reach + closing_in:
+            if self.approach and self.approach[index] > 0.0:
+                if not self._clear_of_moving(x, y, geometry, index, max(measured, norm), exact):
+                    return False
+                continue
+            if bounds[index] > reach:
                 continue
             known = exact[index]
             if known is None:
@@ -285,9 +285,33 @@ class BrakingGovernor:
             closing = 1.0
             if spread < 1.0:
                 closing = min(1.0, max(0.0, -(nx * vx + ny * vy) / norm) + spread)
-            if distance <= travel * closing + error + closing_in:
+            if distance <= travel * closing + error:
                 return False
         return True
+
+    def _clear_of_moving(
+        self,
+        x: float,
+        y: float,
+        geometry: Sequence[float],
+        index: int,
+        speed: float,
+        exact: list[tuple[float, float, float] | None],
+    ) -> bool:
+        """A moving obstacle: ``P`` and the obstacle cannot meet before the next certificate.
+
+        Over the horizon ``2 T`` ``P`` moves at most ``2 T (s + e_v)`` (plus the tail) and the
+        obstacle's boundary at most ``2 T v_i``. The braking tail is not bounded here: a
+        robot braking to a stop cannot outrun an obstacle, so against a moving one the
+        manoeuvre that keeps the robot safe is the law's (its feed-forward moves ``P`` away
+        at the obstacle's speed, ``docs/safety.md``, "Moving obstacles"), not the stop.
+        """
+        horizon = 2.0 * self.period
+        known = exact[index]
+        if known is None:
+            known = exact[index] = ellipse_distance(x, y, geometry)
+        gap = horizon * (speed + self.speed_error + self.approach[index]) + self.tail
+        return known[0] > gap
 
     def command(
         self,

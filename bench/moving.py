@@ -1,0 +1,194 @@
+"""Moving obstacles (issue 26) on generated families: ``python -m bench moving``.
+
+``python -m bench.moving --help`` lists every option.
+
+Two families, each validated and every accepted scene run in MuJoCo:
+
+* ``ours``: :mod:`patrolnav_mj.scenarios.moving_family` (0-4 moving and 0-6 static
+  obstacles, edge speeds up to 0.5 m/s);
+* ``independent``: ``tests/families/independent_moving_family.py``, written by a session
+  that saw only the docs and the motion format.
+
+Per scene: the paper's law (robust rule, the time-varying barrier), the gvf-cbf baseline
+with its ``dh/dt`` term, and the negative control (the paper's law without the
+time-derivative term: ``MovingField(feed_forward=False)``) on the first
+``--negative`` scenes. Prints one table per family (outcomes as ``bench robot``'s, plus
+contact steps and the smallest ``min w``) and writes ``bench-output/moving.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import multiprocessing
+import sys
+import tomllib
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from bench.robot_guarantee import OUTCOMES, outcome
+
+ROOT = Path(__file__).resolve().parents[1]
+VARIANTS = ("paper", "gvf-cbf", "no-feed-forward")
+
+
+def _independent(count: int) -> list[dict[str, Any]]:
+    spec = importlib.util.spec_from_file_location(
+        "independent_moving_family", ROOT / "tests/families/independent_moving_family.py"
+    )
+    if spec is None or spec.loader is None:
+        return []
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return [tomllib.loads(text) for text in module.generate(0, count)]
+
+
+def _run(job: tuple[str, int, dict[str, Any], tuple[str, ...]]) -> dict[str, Any]:
+    import patrolnav_mj as pn
+    from controllers.fields.moving_field import MovingField
+    from controllers.support.errors import InputError
+    from patrolnav_mj.mujoco.rollout import rollout
+
+    family, index, document, variants = job
+    row: dict[str, Any] = {"family": family, "index": index, "name": document.get("name")}
+    row["class"] = str(document.get("description", "")).split(" ")[0]
+    try:
+        problem = pn.validate(document)
+    except InputError as error:
+        row["refused"] = str(error).split(": ", 1)[-1][:200]
+        return row
+    row["moving"] = sum(1 for m in problem.motions if m.moves)
+    for variant in variants:
+        try:
+            if variant == "gvf-cbf":
+                copy = json.loads(json.dumps(document))
+                copy.setdefault("control", {})["law"] = "gvf-cbf"
+                resolved = pn.validate(copy)
+            else:
+                resolved = pn.validate(document)
+            if variant == "no-feed-forward" and resolved.moving:
+                off = MovingField(resolved.field, resolved.motions, feed_forward=False)
+                resolved.__dict__["timed_field"] = off
+            metrics = rollout(resolved).metrics
+        except InputError as error:
+            row[variant] = "refused: " + str(error).split(": ", 1)[-1][:160]
+            continue
+        row[variant] = outcome(metrics)
+        row[variant + "_contacts"] = metrics.contact_steps
+        row[variant + "_min_w"] = metrics.min_w
+    return row
+
+
+def measure(
+    count: int, *, family: str = "both", negative: int = 150, workers: int = 2, gvf: int = 10**9
+) -> tuple[list[dict[str, Any]], str]:
+    """Run the families: ``(rows, the tables as text)``."""
+    from patrolnav_mj.scenarios.moving_family import moving_family
+
+    jobs: list[tuple[str, int, dict[str, Any], tuple[str, ...]]] = []
+
+    def variants(index: int) -> tuple[str, ...]:
+        chosen = ["paper"]
+        if index < gvf:
+            chosen.append("gvf-cbf")
+        if index < negative:
+            chosen.append("no-feed-forward")
+        return tuple(chosen)
+
+    if family in ("ours", "both"):
+        jobs += [("ours", i, d, variants(i)) for i, d in enumerate(moving_family(count))]
+    if family in ("independent", "both"):
+        jobs += [("independent", i, d, variants(i)) for i, d in enumerate(_independent(count))]
+    rows: list[dict[str, Any]] = []
+    with multiprocessing.get_context("forkserver").Pool(workers) as pool:
+        for row in pool.imap_unordered(_run, jobs, chunksize=2):
+            rows.append(row)
+            if len(rows) % 50 == 0:
+                print(f"{len(rows)}/{len(jobs)} scenes", file=sys.stderr, flush=True)
+    rows.sort(key=lambda r: (r["family"], r["index"]))
+    return rows, tables(rows)
+
+
+def tables(rows: list[dict[str, Any]]) -> str:
+    """One table per family: each variant's outcomes, contact steps and smallest min w."""
+    lines: list[str] = []
+    for family in sorted({r["family"] for r in rows}):
+        subset = [r for r in rows if r["family"] == family]
+        accepted = [r for r in subset if "refused" not in r]
+        moving = sum(1 for r in accepted if r.get("moving"))
+        lines.append(
+            f"{family}: {len(subset)} generated, {len(accepted)} accepted by validate "
+            f"({moving} with a moving obstacle)"
+        )
+        lines.append(
+            "| variant | run | " + " | ".join(OUTCOMES) + " | scenes with contact | min w |"
+        )
+        lines.append("|---" * (len(OUTCOMES) + 4) + "|")
+        for variant in VARIANTS:
+            ran = [r for r in accepted if variant in r and not str(r[variant]).startswith("ref")]
+            if not ran:
+                continue
+            counts = Counter(r[variant] for r in ran)
+            touched = sum(1 for r in ran if r.get(variant + "_contacts"))
+            values = [r[variant + "_min_w"] for r in ran if r.get(variant + "_min_w") is not None]
+            smallest = f"{min(values):.4g}" if values else "-"
+            lines.append(
+                f"| {variant} | {len(ran)} | "
+                + " | ".join(str(counts.get(o, 0)) for o in OUTCOMES)
+                + f" | {touched} | {smallest} |"
+            )
+        refusals = Counter(
+            r["refused"].split(" (")[0].split(":")[0][:60] for r in subset if "refused" in r
+        )
+        lines += [f"  refused {number}: {reason}" for reason, number in refusals.most_common(6)]
+        for variant in VARIANTS:
+            when_run = Counter(
+                str(r[variant])[9:70] for r in accepted if str(r.get(variant, "")).startswith("ref")
+            )
+            lines += [
+                f"  {variant} refused when run {n}: {why}" for why, n in when_run.most_common(3)
+            ]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def run(quick: bool) -> str:
+    """``python -m bench moving``: 500 scenes of each family (quick: 3 of ours)."""
+    if quick:
+        rows, text = measure(3, family="ours", negative=1, workers=1)
+    else:
+        rows, text = measure(500)
+        output = Path("bench-output/moving.json")
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(json.dumps(rows, indent=1, default=str))
+    return "moving obstacles (MuJoCo)\n" + text
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the families with every option and print the tables."""
+    parser = argparse.ArgumentParser(prog="python -m bench.moving", description=__doc__)
+    parser.add_argument("--count", type=int, default=500, help="scenes generated per family")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--family", choices=("ours", "independent", "both"), default="both")
+    parser.add_argument("--negative", type=int, default=150, help="scenes with the control")
+    parser.add_argument("--gvf", type=int, default=10**9, help="scenes with gvf-cbf beside")
+    parser.add_argument("-o", "--output", default="bench-output/moving.json")
+    args = parser.parse_args(argv)
+    rows, text = measure(
+        args.count,
+        family=args.family,
+        negative=args.negative,
+        workers=args.workers,
+        gvf=args.gvf,
+    )
+    print(text)
+    output = Path(args.output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text(json.dumps(rows, indent=1, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
