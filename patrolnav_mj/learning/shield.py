@@ -201,6 +201,8 @@ def shield_parts(
     """
     if not problem.obstacles:
         raise InputError(f"{problem.scenario.name}: shield: the scenario has no obstacle to guard")
+    if problem.moving:
+        raise InputError(f"{problem.scenario.name}: shield: moving obstacles are not guarded yet")
     if scene is None:
         scene = build_scene(problem, visuals=False)
     governor = braking_governor(problem, scene)

@@ -131,6 +131,11 @@ class PatrolTask(base.Task):
     ) -> None:
 
         super().__init__(random=random)
+        if problem.moving:
+            raise InputError(
+                f"{problem.scenario.name}: the dm_control environment does not take moving "
+                "obstacles yet (patrolnav run and pn.rollout do)"
+            )
         self.problem = problem
         self._values = problem.field.evaluate
         self.features = PatrolFeatures(
