@@ -113,7 +113,7 @@ def test_mocap_bodies_stand_where_the_motions_say():
     scene = build_scene(problem)
     model = scene.model
     data = mujoco.MjData(model)
-    mover = ObstacleMover(model, problem)
+    mover = ObstacleMover(model, problem.motions)
     moving = [m for m in problem.motions if m.moves]
     assert len(mover.moving) == len(moving) == 3
     for t in (0.0, 1.234, 7.5):

@@ -30,6 +30,7 @@ from controllers.fields.switching_law import Out
 from controllers.scenario.resolved import ResolvedScenario
 from controllers.sim.filippov import SLIDING
 from controllers.support.errors import InputError
+from patrolnav_mj.figures.moving_traces import draw_traces
 from patrolnav_mj.figures.runs import (
     LYAPUNOV_SCALE,
     Curves,
@@ -188,6 +189,8 @@ def draw_scene(
                 label="physical obstacle" if index == 0 else None)  # fmt: skip
         ax.annotate(cspace.name, cspace.center, ha="center", va="center", fontsize=label_size,
                     color="white", fontweight="bold", zorder=3)  # fmt: skip
+    if problem.moving and runs:  # the obstacles' traces over the run (their pose at t = 0 above)
+        draw_traces(ax, problem, max(float(run.t[-1]) for run in runs), CSPACE_EDGE)
     styles = ((KINEMATIC, 1.4, "-"), (MUJOCO, 1.2, "-"), ("#9467bd", 1.0, "-"))
     for run, (colour, width, style) in zip(runs, styles, strict=False):
         ax.plot(*run.positions.T, color=colour, lw=width, ls=style, zorder=4, label=run.label)

@@ -166,7 +166,12 @@ def curves(problem: ResolvedScenario, run: Run) -> Curves:
     """``beta`` (``sum 1/w_i``; 0 without obstacles) and ``V`` of a run, for ``t > 0``."""
     values = problem.field.batch(run.positions)
     keep = run.t > 0
-    return Curves(run, run.t[keep], values[keep, Out.BETA], lyapunov(values[keep, Out.P]))
+    beta = values[:, Out.BETA]
+    if problem.moving:  # beta(x(t), t): the obstacles where they were at each time
+        from patrolnav_mj.figures.moving_traces import moving_beta
+
+        beta = moving_beta(problem, run.t, run.positions)
+    return Curves(run, run.t[keep], beta[keep], lyapunov(values[keep, Out.P]))
 
 
 def kinematic_run(result: Any) -> Run:

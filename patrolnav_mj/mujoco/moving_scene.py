@@ -12,6 +12,7 @@ Contacts with a mocap body count like any other (the same geoms, the same filter
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -75,9 +76,9 @@ def contact_sensors(model: mujoco.MjModel, problem: ResolvedScenario, shipped: i
 class ObstacleMover:
     """Puts every moving obstacle's mocap body at its pose at a time."""
 
-    def __init__(self, model: mujoco.MjModel, problem: ResolvedScenario) -> None:
+    def __init__(self, model: mujoco.MjModel, motions: Sequence[MovingEllipse]) -> None:
         self.moving: list[tuple[int, MovingEllipse]] = []
-        for moving in problem.motions if problem.moving else ():
+        for moving in motions:
             if not moving.moves:
                 continue
             body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body_name(moving.name))

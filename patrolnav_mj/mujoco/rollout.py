@@ -248,7 +248,7 @@ def _mover(
     """What moves the obstacles and sets the controller's clock before each step."""
     if not problem.moving:
         return None
-    mover = ObstacleMover(model, problem)
+    mover = ObstacleMover(model, problem.motions)
     timed: MovingPatrolController | MovingGuidingVectorField | None = None
     if isinstance(controller, MovingPatrolController):
         timed = controller

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from patrolnav_mj.mujoco import names
+from patrolnav_mj.mujoco.moving_scene import ObstacleMover
 from patrolnav_mj.scenarios.render_settings import RenderSettings
 from patrolnav_mj.video.coverage import CameraPose, Coverage
 from patrolnav_mj.video.framing import OverviewFrame, content_points, frame_overview
@@ -101,6 +102,7 @@ class FrameRenderer:
         self.model = copy.deepcopy(run.model)
         self.data = mujoco.MjData(self.model)
         self.t, self.qpos, self.positions, self.sigma = run.t, run.qpos, run.positions, run.sigma
+        self._mover = ObstacleMover(self.model, run.motions) if run.motions else None
         width, height = settings.width, settings.height
         camera_id = lambda name: mujoco.mj_name2id(  # noqa: E731
             self.model, mujoco.mjtObj.mjOBJ_CAMERA, name
@@ -279,6 +281,8 @@ class FrameRenderer:
         """Put the copy in the state of logged step ``step`` (kinematics and cameras)."""
         mujoco = self._mujoco
         self.data.qpos[:] = self.qpos[step]
+        if self._mover is not None:  # moving obstacles: their mocap bodies at the step's time
+            self._mover.move(self.data, float(self.t[step]))
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
 

@@ -15,7 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from controllers.geometry.moving_obstacles import MovingEllipse
 from controllers.scenario.resolved import ResolvedScenario
+from controllers.sim.moving_metrics import moving_w_values
 from patrolnav_mj.mujoco import names
 from patrolnav_mj.video.narration import Narration, narrate
 from patrolnav_mj.video.occlusion import Prisms
@@ -87,7 +89,7 @@ def step_flags(result: Any, problem: ResolvedScenario) -> tuple[np.ndarray, np.n
     for time_s, _, obstacle_geom, _ in result.contacts:
         if obstacle_geom in index:
             touching[min(len(t) - 1, round((time_s - float(t[0])) / dt))] = index[obstacle_geom]
-    values = np.column_stack([w.w(result.positions) for w in obstacles])
+    values = _w_values(problem, t, result.positions)
     smallest = np.argmin(values, axis=1)
     entered = values[np.arange(len(t)), smallest] < 0
     inside[entered] = smallest[entered]
@@ -120,6 +122,8 @@ class RecordedRun:
     narration: Narration
     base_qpos: int
     alert: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=bool))
+    motions: tuple[MovingEllipse, ...] = ()
+    """Moving obstacles: every ``W_i``'s motion (the frames move their mocap bodies)."""
 
     @classmethod
     def of(cls, problem: ResolvedScenario, result: Any) -> RecordedRun:
@@ -145,7 +149,10 @@ class RecordedRun:
             path=path,
             cspace=tuple(w.boundary(64) for w in obstacles),
             physical=tuple(shape.boundary(64) for shape in result.scene.physical),
-            names=tuple(w.name for w in obstacles),
+            # a moving obstacle's label would stay where it started: left out (its 3D body moves)
+            names=tuple("" if moving.moves else moving.name for moving in problem.motions)
+            if problem.moving
+            else tuple(w.name for w in obstacles),
             centres=np.array([w.center for w in obstacles], dtype=float).reshape(-1, 2),
             footprint_radius=float(problem.scenario.robot.footprint_radius),
             prisms=prisms,
@@ -154,7 +161,7 @@ class RecordedRun:
         )
         positions = result.positions
         if obstacles:
-            barrier = np.column_stack([1.0 / np.maximum(w.w(positions), 1e-12) for w in obstacles])
+            barrier = 1.0 / np.maximum(_w_values(problem, result.t, positions), 1e-12)
         else:
             barrier = np.zeros((len(positions), 0))
         metrics = result.metrics
@@ -184,4 +191,12 @@ class RecordedRun:
             narration,
             int(result.scene.free_qpos),
             (touching >= 0) | (inside >= 0),
+            problem.motions,
         )
+
+
+def _w_values(problem: ResolvedScenario, t: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """``(K, n)``: every ``w_i`` at the logged positions (at their times, when obstacles move)."""
+    if problem.moving:
+        return moving_w_values(problem.motions, t, positions).T
+    return np.column_stack([w.w(positions) for w in problem.obstacles])
