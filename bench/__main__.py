@@ -19,6 +19,7 @@ from bench import (
     compare,
     gym_env,
     kinematic,
+    moving,
     own_robot,
     predict,
     render,
@@ -39,6 +40,8 @@ SECTIONS: dict[str, Callable[[bool], str]] = {
     "robot": robot_guarantee.run,
     "gym": gym_env.run,
     "own-robot": own_robot.run,
+    "moving": moving.run,
+    "moving-speed": moving.run_speed,
 }
 
 MODULES: dict[str, ModuleType] = {
@@ -53,6 +56,8 @@ MODULES: dict[str, ModuleType] = {
     "robot": robot_guarantee,
     "gym": gym_env,
     "own-robot": own_robot,
+    "moving": moving,
+    "moving-speed": moving,
 }
 """The module whose docstring describes each section (``--help``)."""
 
@@ -73,7 +78,7 @@ def section_description(name: str) -> str:
     """What section ``name`` measures: its module's docstring (and its function's)."""
     module_doc = (MODULES[name].__doc__ or "").strip()
     function_doc = (SECTIONS[name].__doc__ or "").strip()
-    if name == "parallel-render":  # shares render's module: its own function first
+    if name in ("parallel-render", "moving-speed"):  # a shared module: its function first
         return f"{function_doc}\n\n{module_doc}"
     return module_doc
 

@@ -155,9 +155,9 @@ def tables(rows: list[dict[str, Any]]) -> str:
 
 
 def run(quick: bool) -> str:
-    """``python -m bench moving``: 500 scenes of each family (quick: 3 of ours)."""
+    """``python -m bench moving``: 500 scenes of each family (quick: 1 of ours)."""
     if quick:
-        rows, text = measure(3, family="ours", negative=1, workers=1)
+        rows, text = measure(1, family="ours", negative=1, workers=1)
     else:
         rows, text = measure(500)
         output = Path("bench-output/moving.json")
@@ -192,3 +192,112 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+SPEED_SCENE: dict[str, Any] = {
+    "name": "bench-four-moving",
+    "duration_s": 20.0,
+    "path": {"expressions": ["x^2 + y^2 - 4"]},
+    "start": {"x": 2.6, "y": 0.0},
+    "control": {"speed": 1.0, "safety_buffer": 0.08},
+    "obstacles": [
+        {
+            "name": "M1",
+            "semi_axes": [0.3, 0.2],
+            "space": "physical",
+            "motion": {
+                "kind": "circle",
+                "center": [0.0, 0.0],
+                "radius": 2.0,
+                "period_s": -25.13,
+                "phase_deg": 150.0,
+            },
+        },
+        {
+            "name": "M2",
+            "center": [0.0, -4.0],
+            "semi_axes": [0.25, 0.25],
+            "space": "physical",
+            "motion": {"kind": "linear", "velocity": [0.0, 0.4]},
+        },
+        {
+            "name": "M3",
+            "semi_axes": [0.3, 0.2],
+            "space": "physical",
+            "motion": {
+                "kind": "polyline",
+                "waypoints": [[-3.0, 0.0], [-1.0, 0.0], [-1.0, -1.0]],
+                "speed": 0.4,
+            },
+        },
+        {
+            "name": "M4",
+            "center": [0.0, 2.9],
+            "semi_axes": [0.9, 0.12],
+            "space": "physical",
+            "motion": {"kind": "rotation", "rate_deg_s": 20.0},
+        },
+        {"name": "S1", "center": [3.3, 1.5], "semi_axes": [0.3, 0.3], "space": "physical"},
+    ],
+}
+"""Four moving obstacles (a circle, a line, a polyline, a spinning plank) and a static one."""
+
+
+def run_speed(quick: bool) -> str:
+    """``python -m bench moving-speed``: the closed loop among 4 moving obstacles / bare mj_step.
+
+    The bare loop steps the same compiled model with constant wheel commands; the closed
+    loop is :func:`~patrolnav_mj.mujoco.rollout.rollout` (moving scenes: the Python
+    controller in the step-by-step loop, the mocap bodies moved every step). Interleaved
+    repetitions, medians.
+    """
+    import statistics
+    import time
+
+    import mujoco
+
+    from bench.timing import table
+    from patrolnav_mj.mujoco.controller_setup import set_initial_state
+    from patrolnav_mj.mujoco.rollout import rollout
+    from patrolnav_mj.mujoco.scene import build_scene
+    from patrolnav_mj.scenarios.files import scenario_from_document
+    from patrolnav_mj.scenarios.validation import validated_problem
+
+    problem = validated_problem(scenario_from_document(SPEED_SCENE))
+    scene = build_scene(problem)
+    model = scene.model
+    duration = 1.0 if quick else 20.0
+    steps = round(duration / model.opt.timestep)
+    data = mujoco.MjData(model)
+
+    def bare() -> float:
+        set_initial_state(scene, data, problem)
+        data.ctrl[:] = 20.0
+        begin = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(model, data)
+        return (time.perf_counter() - begin) / steps
+
+    def closed() -> float:
+        begin = time.perf_counter()
+        rollout(problem, duration=duration, scene=scene)
+        return (time.perf_counter() - begin) / steps
+
+    bare_s: list[float] = []
+    closed_s: list[float] = []
+    for _ in range(1 if quick else 5):
+        bare_s.append(bare())
+        closed_s.append(closed())
+    b, c = statistics.median(bare_s), statistics.median(closed_s)
+    rows = [
+        ("bare mj_step loop (constant controls)", f"{1 / b:,.0f}", f"{b * 1e6:.1f}", "1.00"),
+        (
+            "closed loop among 4 moving obstacles (Python controller and loop)",
+            f"{1 / c:,.0f}",
+            f"{c * 1e6:.1f}",
+            f"{b / c:.2f}",
+        ),
+    ]
+    return "MuJoCo rollout among moving obstacles (steps/s; ratio to the bare loop)\n" + table(
+        rows, ("loop", "steps/s", "us/step", "ratio")
+    )
