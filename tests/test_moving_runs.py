@@ -141,3 +141,25 @@ def test_a_static_scene_builds_no_mocap_body():
     problem = validated_problem(scenario_from_document(document))
     assert not problem.moving
     assert build_scene(problem).model.nmocap == 0
+
+
+def test_the_closest_approach_is_the_smallest_distance_to_the_obstacle_at_each_time():
+    problem = _problem("head-on")
+    run = run_kinematic(problem)
+    (approach,) = run.metrics.closest_approach
+    moving = problem.motions[0]
+    # independently: the obstacle at each sample's time as a static ellipse, its distance
+    t, positions = run.trajectory.t, run.trajectory.positions
+    distances = np.array(
+        [
+            float(moving.at(float(time)).distance(point[None])[0])
+            for time, point in zip(t, positions, strict=True)
+        ]
+    )
+    assert approach["obstacle"] == "M1"
+    assert approach["distance_m"] == pytest.approx(distances.min(), abs=1e-9)
+    assert approach["t_s"] == pytest.approx(t[int(np.argmin(distances))])
+    # the summary and the JSON carry it; a static scene's record has no such key
+    assert "closest approach" in run.metrics.summary()
+    static = validated_problem(scenario_from_document({**SCENES["head-on"], "obstacles": []}))
+    assert "closest_approach" not in run_kinematic(static).metrics.to_dict()

@@ -135,6 +135,11 @@ class Metrics:
                     f" ({self.sliding_time_s:.3g} {unit})"
                 )
             lines.append(f"  switches:         {self.switches} transversal crossings{sliding}")
+        for approach in self.closest_approach or ():
+            lines.append(
+                f"  closest approach: {approach['distance_m']:.4g} m to moving "
+                f"{approach['obstacle']} at t = {approach['t_s']:.4g}"
+            )
         x, y, theta = self.final_state
         theta = math.remainder(theta, 2 * math.pi)  # shown in [-pi, pi]
         lines.append(f"  final state:      x = {x:.4f}, y = {y:.4f}, theta = {theta:.4f} rad")

@@ -57,6 +57,7 @@ def metrics_row(metrics: Metrics) -> dict[str, Any]:
     """The metric columns of a row: ``Metrics.to_dict()`` (what ``run --json`` writes)."""
     document = metrics.to_dict()
     document.pop("scenario", None)
+    document.pop("closest_approach", None)  # moving obstacles: not a sweep column (yet)
     return document
 
 

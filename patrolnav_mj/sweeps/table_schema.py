@@ -61,7 +61,7 @@ def metric_columns() -> list[tuple[str, str]]:
     hints = typing.get_type_hints(Metrics)
     columns = []
     for item in fields(Metrics):
-        if item.name in ("scenario",):
+        if item.name in ("scenario", "closest_approach"):  # the approach: not a column (yet)
             continue
         columns.append((item.name, _kind_of(hints[item.name])))
     return columns
