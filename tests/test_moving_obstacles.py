@@ -297,7 +297,7 @@ def test_validate_refuses_a_buffer_the_control_period_crosses():
 
 def test_validate_refuses_the_paper_rule_with_a_moving_obstacle():
     document = copy.deepcopy(SCENES["head-on"])
-    document["control"]["rule"] = "paper"
+    document["control"]["rule"] = "rule14"
     with pytest.raises(InputError, match=r'control.rule: moving obstacles need rule = "robust"'):
         validated_problem(scenario_from_document(document))
 

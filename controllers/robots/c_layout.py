@@ -18,8 +18,8 @@ definitions:
 * ``LOG_COLUMNS``, ``COMMAND_OUTPUTS``, ``CONTROLLER_STATE`` (below): the rollout log's
   row, one command's outputs and the controller's state (``LOG_X``, ``CMD_LEFT``,
   ``STATE_BRANCH`` ...);
-* the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``BRAKE_DISTANCE_M``,
-  ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``).
+* the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``REFINE_STEPS``,
+  ``BRAKE_DISTANCE_M``, ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``).
 
 A C source that reads a name the Python definitions no longer have does not compile
 (tested, with ``-Wall -Wextra -Werror``). ``python -m controllers.robots.c_layout``
@@ -39,7 +39,12 @@ from controllers.fields.switching_law import (
     NORMAL_RATE,
     Out,
 )
-from controllers.robots.braking_governor import BISECTION_STEPS, ELLIPSE_GEOMETRY, SCALE_STEPS
+from controllers.robots.braking_governor import (
+    BISECTION_STEPS,
+    ELLIPSE_GEOMETRY,
+    REFINE_STEPS,
+    SCALE_STEPS,
+)
 
 CHAIN_PARAMETERS = (
     "CAP",
@@ -77,6 +82,21 @@ NPARAM_CHAIN = len(CHAIN_PARAMETERS)
 
 LOG_COLUMNS = ("x", "y", "theta", "sigma", "left", "right")
 """Columns of the trajectory log the control step fills (one row per physics step)."""
+
+LOG_POSITION = slice(LOG_COLUMNS.index("x"), LOG_COLUMNS.index("y") + 1)
+"""The log's controlled point ``(x, y)`` (m): ``log[:, LOG_POSITION]`` is ``(K, 2)``."""
+
+LOG_HEADING = LOG_COLUMNS.index("theta")
+"""The log's base heading (rad)."""
+
+LOG_SIGMA = LOG_COLUMNS.index("sigma")
+"""The log's branch ``sigma`` of rule (14) in force."""
+
+LOG_WHEELS = slice(LOG_COLUMNS.index("left"), LOG_COLUMNS.index("right") + 1)
+"""The log's wheel commands (rad/s): ``log[:, LOG_WHEELS]`` is ``(K, 2)``."""
+
+LOG_POSE = slice(0, LOG_HEADING + 1)
+"""What the state fills (point and heading); the columns after it come from the command."""
 
 COMMAND_OUTPUTS = ("left", "right", "sigma", "braking")
 """What one command returns (``patrol_command``'s ``out``): the wheel commands (rad/s), the
@@ -117,6 +137,7 @@ def layout_header(
         f"#define NGEOMETRY {len(ELLIPSE_GEOMETRY)}",
         f"#define BISECTION_STEPS {BISECTION_STEPS}",
         f"#define SCALE_STEPS {SCALE_STEPS}",
+        f"#define REFINE_STEPS {REFINE_STEPS}",
         f"#define BRAKE_DISTANCE_M {BRAKE_DISTANCE_M!r}",
         f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}",
         f"#define NORMAL_RATE {NORMAL_RATE!r}",

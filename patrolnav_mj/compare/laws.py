@@ -1,7 +1,7 @@
 """The laws ``bench compare`` runs, built for one resolved scenario.
 
 * ``paper``: the paper's law with the robust rule (the default of this package);
-* ``paper-rule14``: the paper's law with rule (14) alone (``rule = "paper"``);
+* ``paper-rule14``: the paper's law with rule (14) alone (``rule = "rule14"``);
 * ``gvf``: the guiding vector field alone (no obstacle handling: a control);
 * ``gvf-cbf``: the guiding vector field behind the exact CBF filter, keeping the
   robust rule's safety buffer from every ``W_i``;
@@ -75,7 +75,7 @@ def baseline_law(problem: ResolvedScenario, name: str) -> VirtualLaw:
 
 def paper_problem(problem: ResolvedScenario, name: str) -> ResolvedScenario:
     """The scenario resolved for one of the paper's laws (``name`` in :data:`PAPER_LAWS`)."""
-    rule = {"paper": "robust", "paper-rule14": "paper"}.get(name)
+    rule = {"paper": "robust", "paper-rule14": "rule14"}.get(name)
     if rule is None:
         raise InputError(f"unknown law {name!r} (choose from {', '.join(LAWS)})")
     control = problem.scenario.control

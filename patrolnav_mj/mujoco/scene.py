@@ -8,13 +8,11 @@ The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
   changing only the sizes that differ from ``robot.xml`` (the XML is the source of
   truth: :func:`apply_robot`), or swaps in the user's ``[robot] mjcf`` robot
   (:mod:`patrolnav_mj.robots.in_scene`, ``docs/robots.md``);
-* adds one obstacle per C-space ellipse ``W_i`` (a moving one in its own mocap body,
-  :mod:`patrolnav_mj.mujoco.moving_scene`): a vertical prism over a polygon inscribed in
-  the *physical* ellipse (``W_i`` shrunk by ``R + l + margin``,
-  :func:`controllers.geometry.footprint.physical_obstacle`), so ``prism (+) disk(R + l)
-  subset W_i`` holds with the margin to spare;
-* adds visual-only geoms (``contype = conaffinity = 0``): a translucent floor disc per
-  ``W_i``, one mesh of dots along the path ``V``; places the overview camera.
+* adds per ``W_i`` a prism over a polygon inscribed in the physical ellipse
+  (:func:`controllers.geometry.footprint.physical_obstacle`: ``prism (+) disk(R + l)
+  subset W_i`` with the margin to spare; a moving one in its own mocap body,
+  :mod:`patrolnav_mj.mujoco.moving_scene`), visual-only geoms (a floor disc per ``W_i``,
+  the path's dots) and the overview camera.
 
 Units: metres (1 path unit = 1 m), seconds, radians.
 """
@@ -63,6 +61,10 @@ class SceneModel:
       control_site: id of the controlled point's site.
       base_body: id of the robot base.
       contact_sensor: id of the robot-obstacle contact sensor.
+      clearance_geoms: how many of ``robot_geoms`` (from the first) the clearance is
+        measured from: 1 for the shipped robot (its chassis is nearest to any obstacle,
+        :func:`patrolnav_mj.mujoco.contacts.clearance`), all of them for a user's robot,
+        whose geoms may reach out anywhere (a bumper, a mast).
     """
 
     model: mujoco.MjModel
@@ -79,6 +81,7 @@ class SceneModel:
     free_qpos: int
     free_dof: int
     contact_sensor: int
+    clearance_geoms: int = 1
 
 
 def scene_spec() -> mujoco.MjSpec:
@@ -261,12 +264,7 @@ def _add_mesh_geom(
 
 
 def build_scene(problem: ResolvedScenario, *, visuals: bool = True) -> SceneModel:
-    """Compile the MuJoCo model of a resolved scenario.
-
-    ``visuals=False``: the physics only (sweeps): no visual-only geoms (the ``W_i``
-    discs, the path dots), no floor and skybox textures (most of a compile), the
-    overview camera not placed; the same dynamics bit for bit (tested).
-    """
+    """Compile the scenario's MuJoCo model (``visuals=False``: the physics only, sweeps)."""
     spec, physical = scene_spec_of(problem, visuals=visuals)
     return _scene_model(spec.compile(), problem, physical)
 
@@ -304,12 +302,13 @@ def scene_spec_of(
     obstacles_body = spec.body(names.OBSTACLES_BODY)
     for index, (cspace, shape) in enumerate(zip(problem.obstacles, physical, strict=True)):
         body, moving = obstacle_body(spec, problem, index, obstacles_body)  # mocap if moving
+        x, y = (0.0, 0.0) if moving else shape.center  # a mocap body sits at the centre
         _add_mesh_geom(
             body,
             spec,
             names.obstacle_geom(cspace.name),
             ellipse_prism(shape, OBSTACLE_HEIGHT),
-            position=(0.0, 0.0, 0.0) if moving else (shape.center[0], shape.center[1], 0.0),
+            position=(x, y, 0.0),
             rgba=(0.82, 0.42, 0.32, 1.0),
             collides=True,
         )
@@ -321,7 +320,7 @@ def scene_spec_of(
             spec,
             names.cspace_geom(cspace.name),
             ellipse_prism(cspace, 0.004, 64),
-            position=(0.0, 0.0, 0.001) if moving else (cspace.center[0], cspace.center[1], 0.001),
+            position=(*((0.0, 0.0) if moving else cspace.center), 0.001),
             rgba=(0.95, 0.55, 0.3, 0.35),
             collides=False,
         )

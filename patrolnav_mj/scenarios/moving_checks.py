@@ -12,7 +12,7 @@ moves, :meth:`~controllers.geometry.moving_obstacles.MovingEllipse.edge_speed`;
    ``v_i`` of the robot's speed where one obstacle dominates ``h``);
 2. ``(v_i + v_top) T <= buffer``: between two commands the gap between the robot and
    the obstacle closes by less than the buffer (a command held for ``T`` cannot cross it);
-3. the robust rule (``rule = "paper"`` has no guarantee for moving obstacles);
+3. the robust rule (``rule = "rule14"`` has no guarantee for moving obstacles);
 4. the robot (MuJoCo: :func:`robot_moving_problem`, with the braking governor's wheel
    acceleration ``alpha``): ``(v_i + v_top) T + v_i^2 / (2 r alpha) <= buffer``: a robot at
    rest (or running along the edge) that must start moving away at the obstacle's
