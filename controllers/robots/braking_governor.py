@@ -154,6 +154,12 @@ class BrakingGovernor:
       tail: distance (m) ``P`` may still move once the commands are zero.
       wheel_radius, half_track, offset: ``r``, ``b/2``, ``l`` (m).
       obstacles: one :data:`ELLIPSE_GEOMETRY` row per C-space ellipse (each convex).
+      approach: ``()`` (static obstacles), or per obstacle the fastest its boundary
+        moves (m/s; 0 for one that stands still): a moving obstacle is only checked until
+        the next certificate (:meth:`_clear_of_moving`), not over the braking tail: a
+        robot braking to a stop cannot outrun an obstacle, and allowing for the obstacle
+        there stopped the robot in its way (``docs/safety.md``, "Moving obstacles"). The
+        rows are the obstacles' poses at the step.
     """
 
     wheel_accel: float
@@ -170,6 +176,7 @@ class BrakingGovernor:
     half_track: float
     offset: float
     obstacles: tuple[tuple[float, ...], ...]
+    approach: tuple[float, ...] = ()
 
     def turn_limited(self, left: float, right: float) -> tuple[float, float]:
         """``(left, right)`` scaled down alike to meet the three limits.
@@ -274,6 +281,10 @@ class BrakingGovernor:
         if exact is None:
             exact = [None] * len(self.obstacles)
         for index, geometry in enumerate(self.obstacles):
+            if self.approach and self.approach[index] > 0.0:
+                if not self._clear_of_moving(x, y, geometry, index, max(measured, norm), exact):
+                    return False
+                continue
             if bounds[index] > reach:
                 continue
             known = exact[index]
@@ -286,6 +297,30 @@ class BrakingGovernor:
             if distance <= travel * closing + error:
                 return False
         return True
+
+    def _clear_of_moving(
+        self,
+        x: float,
+        y: float,
+        geometry: Sequence[float],
+        index: int,
+        speed: float,
+        exact: list[tuple[float, float, float] | None],
+    ) -> bool:
+        """A moving obstacle: ``P`` and the obstacle cannot meet before the next certificate.
+
+        Over the horizon ``2 T`` ``P`` moves at most ``2 T (s + e_v)`` (plus the tail) and the
+        obstacle's boundary at most ``2 T v_i``. The braking tail is not bounded here: a
+        robot braking to a stop cannot outrun an obstacle, so against a moving one the
+        manoeuvre that keeps the robot safe is the law's (its feed-forward moves ``P`` away
+        at the obstacle's speed, ``docs/safety.md``, "Moving obstacles"), not the stop.
+        """
+        horizon = 2.0 * self.period
+        known = exact[index]
+        if known is None:
+            known = exact[index] = ellipse_distance(x, y, geometry)
+        gap = horizon * (speed + self.speed_error + self.approach[index]) + self.tail
+        return known[0] > gap
 
     def command(
         self,

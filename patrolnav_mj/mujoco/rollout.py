@@ -33,10 +33,12 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from controllers.fields.moving_baselines import MovingGuidingVectorField
 from controllers.robots.c_controller import LOG_COLUMNS, NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher, dispatcher
 from controllers.robots.differential_drive import PatrolController
 from controllers.robots.law_controller import LawController
+from controllers.robots.moving_controller import MovingPatrolController
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.c_step import (
     CLEARANCE_BOUND_TOLERANCE,
@@ -60,6 +62,7 @@ from patrolnav_mj.mujoco.controller_setup import (
     python_controller,
     set_initial_state,
 )
+from patrolnav_mj.mujoco.moving_scene import ObstacleMover, contact_sensors
 from patrolnav_mj.mujoco.rollout_result import (
     RolloutResult,
     RunEnd,
@@ -140,6 +143,12 @@ def rollout(
 
     if loop not in ("auto", "python"):
         raise ValueError(f"loop must be 'auto' or 'python' (got {loop!r})")
+    if problem.moving:  # moving obstacles: the Python controller and loop (docs/safety.md)
+        if native is True:
+            raise ValueError(
+                "moving obstacles run the Python controller: native=True does not apply"
+            )
+        native, loop = False, "python"
     if controller is not None and native is True:
         raise ValueError("a custom controller runs in Python: native=True does not apply")
     python: PatrolController | LawController
@@ -179,7 +188,8 @@ def rollout(
     qvel_log = np.empty((steps + 1, model.nv)) if record_states else None
     library = step_library() if compiled is not None and loop == "auto" else None
     bar = progress_bar(steps, dt, enabled=progress)
-    arrays = _Run(scene, data, log, steps, qpos_log, qvel_log, bar)
+    move = _mover(problem, model, python)
+    arrays = _Run(scene, data, log, steps, qpos_log, qvel_log, bar, move, problem)
     try:
         if compiled is not None and dispatch is not None and library is not None:
             try:
@@ -227,6 +237,32 @@ class _Run:
     qpos_log: np.ndarray | None
     qvel_log: np.ndarray | None
     bar: tqdm | None
+    move: Callable[[mujoco.MjData, float], None] | None = None
+    problem: ResolvedScenario | None = None
+    """Moving obstacles: puts them (mocap bodies, the controller's clock) at a time (s)."""
+
+
+def _mover(
+    problem: ResolvedScenario, model: mujoco.MjModel, controller: object
+) -> Callable[[mujoco.MjData, float], None] | None:
+    """What moves the obstacles and sets the controller's clock before each step."""
+    if not problem.moving:
+        return None
+    mover = ObstacleMover(model, problem.motions)
+    timed: MovingPatrolController | MovingGuidingVectorField | None = None
+    if isinstance(controller, MovingPatrolController):
+        timed = controller
+    elif isinstance(controller, LawController) and isinstance(
+        controller.law, MovingGuidingVectorField
+    ):
+        timed = controller.law  # gvf-cbf with its time-varying barriers
+
+    def move(data: mujoco.MjData, t: float) -> None:
+        mover.move(data, t)
+        if timed is not None:
+            timed.time = t
+
+    return move
 
 
 def _stepwise_loop(
@@ -245,14 +281,20 @@ def _stepwise_loop(
     dt = model.opt.timestep
     contact_sensor = int(model.sensor_adr[scene.contact_sensor])
     sensordata = data.sensordata
+    sensors = []  # moving obstacles: their mocap bodies' contact sensors too
+    if run.problem is not None and run.move is not None:
+        sensors = contact_sensors(model, run.problem, scene.contact_sensor)
     contacts: list[tuple[float, str, str, float]] = []
     contact_steps = 0
     clearance = math.inf
     status, message = "ok", ""
     stuck_window = max(1, round(STUCK_TIME_S / dt))
     done = 0
+    move = run.move
     with compiled_controller_installed(dispatch, data, compiled):
         for k in range(steps):
+            if move is not None:
+                move(data, k * dt)
             if qpos_log is not None and qvel_log is not None:
                 qpos_log[k] = data.qpos
                 qvel_log[k] = data.qvel
@@ -263,7 +305,7 @@ def _stepwise_loop(
                 python_step()
                 mujoco.mj_step2(model, data)
             done = k + 1
-            if sensordata[contact_sensor]:
+            if sensordata[contact_sensor] or (sensors and any(sensordata[sensors])):
                 contact_steps += 1
                 contacts.extend(
                     (k * dt, *pair) for pair in robot_obstacle_contacts(model, data, scene)

@@ -6,14 +6,11 @@ The shipped ``scene.xml`` (which includes ``robot.xml``) is loaded with
 * sizes the robot to the scenario's ``[robot]`` section, changing only the sizes
   that differ from ``robot.xml`` (the XML is the source of truth: :func:`apply_robot`),
   or swaps in the user's ``[robot] mjcf`` robot (:mod:`patrolnav_mj.robots.in_scene`);
-* adds one static obstacle per C-space ellipse ``W_i``: a vertical prism whose
-  cross-section is a polygon inscribed in the *physical* ellipse of
-  :func:`controllers.geometry.footprint.physical_obstacle` (``W_i`` shrunk by
-  ``R + l + margin``), so ``prism (+) disk(R + l) subset W_i`` holds with the
-  margin to spare;
-* adds visual-only geoms (``contype = conaffinity = 0``): a translucent floor
-  disc per ``W_i`` and one mesh of dots along the path ``V``;
-* places the overview camera above the scene.
+* adds per ``W_i`` a prism over a polygon inscribed in the physical ellipse
+  (:func:`controllers.geometry.footprint.physical_obstacle`: ``prism (+) disk(R + l)
+  subset W_i`` with the margin to spare; a moving one in its own mocap body,
+  :mod:`patrolnav_mj.mujoco.moving_scene`), visual-only geoms (a floor disc per ``W_i``,
+  the path's dots) and the overview camera.
 
 Units: metres (1 path unit = 1 m), seconds, radians.
 """
@@ -31,6 +28,7 @@ from controllers.geometry.obstacles import Ellipse
 from controllers.scenario.config import RobotConfig
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco import names
+from patrolnav_mj.mujoco.moving_scene import obstacle_body
 from patrolnav_mj.robots import in_scene
 
 OBSTACLE_HEIGHT = 0.4
@@ -262,12 +260,7 @@ def _add_mesh_geom(
 
 
 def build_scene(problem: ResolvedScenario, *, visuals: bool = True) -> SceneModel:
-    """Compile the MuJoCo model of a resolved scenario.
-
-    ``visuals=False``: the physics only (sweeps): no visual-only geoms (the ``W_i``
-    discs, the path dots), no floor and skybox textures (most of a compile), the
-    overview camera not placed; the same dynamics bit for bit (tested).
-    """
+    """Compile the scenario's MuJoCo model (``visuals=False``: the physics only, sweeps)."""
     spec, physical = scene_spec_of(problem, visuals=visuals)
     return _scene_model(spec.compile(), problem, physical)
 
@@ -303,13 +296,15 @@ def scene_spec_of(
         in_scene.swap_robot(spec, robot)  # [robot] mjcf: the user's robot (docs/robots.md)
     physical = problem.physical_obstacles
     obstacles_body = spec.body(names.OBSTACLES_BODY)
-    for cspace, shape in zip(problem.obstacles, physical, strict=True):
+    for index, (cspace, shape) in enumerate(zip(problem.obstacles, physical, strict=True)):
+        body, moving = obstacle_body(spec, problem, index, obstacles_body)  # mocap if moving
+        x, y = (0.0, 0.0) if moving else shape.center  # a mocap body sits at the centre
         _add_mesh_geom(
-            obstacles_body,
+            body,
             spec,
             names.obstacle_geom(cspace.name),
             ellipse_prism(shape, OBSTACLE_HEIGHT),
-            position=(shape.center[0], shape.center[1], 0.0),
+            position=(x, y, 0.0),
             rgba=(0.82, 0.42, 0.32, 1.0),
             collides=True,
         )
@@ -317,11 +312,11 @@ def scene_spec_of(
         if not visuals:
             continue
         _add_mesh_geom(
-            spec.worldbody,
+            body if moving else spec.worldbody,
             spec,
             names.cspace_geom(cspace.name),
             ellipse_prism(cspace, 0.004, 64),
-            position=(cspace.center[0], cspace.center[1], 0.001),
+            position=(*((0.0, 0.0) if moving else cspace.center), 0.001),
             rgba=(0.95, 0.55, 0.3, 0.35),
             collides=False,
         )
