@@ -153,3 +153,30 @@ def robot_moving_problem(problem: ResolvedScenario, wheel_accel: float) -> str |
                 "would satisfy it)"
             )
     return None
+
+
+class MovingObstaclesNote(UserWarning):
+    """A scene with moving obstacles was accepted: what its guarantee covers (one note line)."""
+
+
+def note_moving(problem: ResolvedScenario, source: str) -> None:
+    """Say, once per accepted moving scene, that the robot's safety there is measured only.
+
+    The point model keeps the buffer from every moving ``W_i`` (``docs/safety.md``, "Moving
+    obstacles"); the MuJoCo robot's braking argument does not survive a moving obstacle,
+    and its clearance is measured, not proven (``python -m bench.moving``: 1 collision in
+    460 generated scenes). A run still reports any contact (exit 3).
+    """
+    import warnings
+
+    if not problem.moving:
+        return
+    count = sum(1 for motion in problem.motions if motion.moves)
+    warnings.warn(
+        MovingObstaclesNote(
+            f"{source}: {count} moving obstacle(s): the point model keeps the safety buffer "
+            "from them; the MuJoCo robot's clearance among them is measured, not proven "
+            "(1 collision in 460 generated scenes; docs/safety.md, 'Moving obstacles')"
+        ),
+        stacklevel=3,
+    )

@@ -28,7 +28,7 @@ from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.support.budget import CERTIFY_STEPS, Deadline
 from controllers.support.errors import InputError
 from patrolnav_mj.scenarios.buffer_bypass import buffer_crossing, bypass_or_refuse
-from patrolnav_mj.scenarios.moving_checks import check_moving, placed_entry
+from patrolnav_mj.scenarios.moving_checks import check_moving, note_moving, placed_entry
 from patrolnav_mj.scenarios.path_checks import (
     analyse_path,
     check_obstacles,
@@ -108,6 +108,7 @@ def validated_problem(
     _check_delta(problem, samples, source)
     if crossing is not None:
         bypass_or_refuse(problem, crossing, source)
+    note_moving(problem, source)
     return problem
 
 
