@@ -59,6 +59,7 @@ from controllers.robots.c_layout import (
     source_text,
 )
 from controllers.robots.differential_drive import PatrolController
+from controllers.robots.moving_controller import MovingPatrolController
 
 __all__ = [
     "CHAIN_PARAMETERS",
@@ -79,8 +80,9 @@ def controller_source(controller: PatrolController) -> str:
     """The whole C translation unit: the layout header, the field, the chain.
 
     ``#include <math.h>``, :func:`~controllers.robots.c_layout.layout_header`, the
-    path's field (:func:`~controllers.robots.c_field.field_source`) and
-    ``csrc/patrol_chain.c``.
+    path's field (:func:`~controllers.robots.c_field.field_source`),
+    ``csrc/patrol_chain.c`` and the moving obstacles' ``csrc/motions.c`` and
+    ``csrc/moving_chain.c`` (one library serves static and moving scenes on a path).
     """
     program = controller.field.program
     return (
@@ -89,6 +91,10 @@ def controller_source(controller: PatrolController) -> str:
         + field_source(program)
         + "\n"
         + source_text("patrol_chain.c")
+        + "\n"
+        + source_text("motions.c")
+        + "\n"
+        + source_text("moving_chain.c")
     )
 
 
@@ -203,8 +209,12 @@ class NativeController:
         decimation: int,
         qvel: np.ndarray | None = None,
         wheel_dofs: tuple[int, int] = (0, 0),
+        timestep: float = 0.0,
     ) -> None:
         """Point this controller's context at ``MjData`` arrays and a log ``(capacity, 6)``.
+
+        ``timestep``: the physics step (s); only the moving twin reads it
+        (:class:`~controllers.robots.c_moving.MovingNativeController`, the motions' clock).
 
         ``site``/``xmat`` are views of the controlled point's ``site_xpos`` row and the
         base's ``xmat`` row, ``qvel`` the ``MjData``'s velocities with the wheel joints'
@@ -223,6 +233,7 @@ class NativeController:
             raise ValueError("the wheel dofs must index qvel")
         self.reset()
         self._bound = (site, xmat, ctrl, log, qvel)
+        del timestep  # static obstacles: the controller has no clock
         self._bind(
             self.context_address,
             self._params_p,
@@ -298,7 +309,12 @@ _LIBRARIES: dict[str, Path | None] = {}
 
 
 def native_controller(controller: PatrolController) -> NativeController | None:
-    """The compiled twin of ``controller``, or ``None`` (no compiler, or disabled)."""
+    """The compiled twin of ``controller``, or ``None`` (no compiler, or disabled).
+
+    A :class:`~controllers.robots.moving_controller.MovingPatrolController` gets its
+    moving twin (:class:`~controllers.robots.c_moving.MovingNativeController`), the same
+    library.
+    """
     if not native_enabled():
         return None
     key = controller.field.program.key
@@ -310,4 +326,8 @@ def native_controller(controller: PatrolController) -> NativeController | None:
         library = _LIBRARIES[key]
     if library is None:
         return None
+    if isinstance(controller, MovingPatrolController):
+        from controllers.robots.c_moving import MovingNativeController  # it builds on this one
+
+        return MovingNativeController(controller, library)
     return NativeController(controller, library)

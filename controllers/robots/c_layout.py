@@ -18,6 +18,12 @@ definitions:
 * ``LOG_COLUMNS``, ``COMMAND_OUTPUTS``, ``CONTROLLER_STATE`` (below): the rollout log's
   row, one command's outputs and the controller's state (``LOG_X``, ``CMD_LEFT``,
   ``STATE_BRANCH`` ...);
+* :data:`MOTION_RECORD`, :data:`~controllers.geometry.motions.KINDS`,
+  :data:`~controllers.geometry.moving_obstacles.RATE_ROW` and
+  :data:`~controllers.fields.moving_field.TIME_OUTPUTS`: the moving obstacles' table
+  (``M_KIND ... NMOTION``, ``MOTION_LINEAR ...``), their rates (``R_DMX ... NRATE``) and
+  the time terms (``T_DSHIELD_DT ... NTIME``); ``G_MX ... NGEOMETRY`` names the governor's
+  row;
 * the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``REFINE_STEPS``,
   ``BRAKE_DISTANCE_M``, ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``).
 
@@ -31,6 +37,7 @@ from __future__ import annotations
 from importlib import resources
 
 from controllers.fields.field_composition import FIELD_HEADER, OBSTACLE_DATA
+from controllers.fields.moving_field import TIME_OUTPUTS
 from controllers.fields.path_program import PATH_OUTPUTS
 from controllers.fields.switching_law import (
     APPROACH_SHARE,
@@ -39,6 +46,8 @@ from controllers.fields.switching_law import (
     NORMAL_RATE,
     Out,
 )
+from controllers.geometry.motions import KINDS
+from controllers.geometry.moving_obstacles import RATE_ROW
 from controllers.robots.braking_governor import (
     BISECTION_STEPS,
     ELLIPSE_GEOMETRY,
@@ -106,8 +115,49 @@ CONTROLLER_STATE = ("branch", "committed", "left", "right")
 """The controller's state between commands: the branch in force, whether the robust rule
 committed to it, the governor's last wheel commands (rad/s)."""
 
-SOURCES = ("field_composition.c", "patrol_chain.c", "dispatch.c")
-"""The C files (``controllers/robots/csrc``): the controller's two, in the order of its
+MOTION_RECORD = (
+    "kind",
+    "ox",
+    "oy",
+    "vx",
+    "vy",
+    "cx",
+    "cy",
+    "radius",
+    "frequency",
+    "phase",
+    "speed",
+    "perimeter",
+    "rate",
+    "npoints",
+    "points",
+    "e00",
+    "e01",
+    "e11",
+    "rho",
+    "weight",
+    "a",
+    "b",
+    "angle",
+    "approach",
+)
+"""One moving obstacle in the C's motion table (:mod:`controllers.robots.c_moving`): the
+kind (index in :data:`~controllers.geometry.motions.KINDS`), the
+:class:`~controllers.geometry.motions.Motion`'s numbers (``frequency``: ``2 pi / P``;
+``perimeter``; ``points``: where its waypoints start in the table), the ellipse at
+``t = 0`` (``E``, ``rho``), its shield weight, ``(a, b, angle)`` and its edge speed."""
+
+WAYPOINT = ("x", "y", "length")
+"""A polyline's waypoint in the table: the corner (m) and the length (m) of the leg from it."""
+
+SOURCES = (
+    "field_composition.c",
+    "patrol_chain.c",
+    "motions.c",
+    "moving_chain.c",
+    "dispatch.c",
+)
+"""The C files (``controllers/robots/csrc``): the controller's four, in the order of its
 translation unit (after the path), and the control-callback dispatcher's."""
 
 
@@ -132,6 +182,13 @@ def layout_header(
         _enum([f"LOG_{name.upper()}" for name in log_columns], "NLOG"),
         _enum([f"CMD_{name.upper()}" for name in COMMAND_OUTPUTS], "NCMD"),
         _enum([f"STATE_{name.upper()}" for name in CONTROLLER_STATE], "NSTATE"),
+        _enum([f"G_{name.upper()}" for name in ELLIPSE_GEOMETRY], "NGEOMETRY_ROW"),
+        _enum(["MT_COUNT"], "MT_HEAD"),
+        _enum([f"M_{name.upper()}" for name in MOTION_RECORD], "NMOTION"),
+        _enum([f"W_{name.upper()}" for name in WAYPOINT], "NWAYPOINT"),
+        _enum([f"MOTION_{name.upper()}" for name in KINDS], "NKINDS"),
+        _enum([f"R_{name.upper()}" for name in RATE_ROW], "NRATE"),
+        _enum([f"T_{name.upper()}" for name in TIME_OUTPUTS], "NTIME"),
         f"#define NHEADER {len(FIELD_HEADER)}",
         f"#define NROW {len(OBSTACLE_DATA)}",
         f"#define NGEOMETRY {len(ELLIPSE_GEOMETRY)}",

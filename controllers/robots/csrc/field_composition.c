@@ -10,10 +10,9 @@
 #ifndef PATROL_PATH_FIELD
 static void path_field(double x, double y, double *out);
 #endif
-/* controllers.fields.field_composition.scalar_field, in the same order of operations */
-static void field(const double *fp, double x, double y, double *out) {
-  double pv[NPATH];
-  path_field(x, y, pv);
+/* controllers.fields.field_composition.compose on the path program's values pv, in the
+   same order of operations */
+static void field_at(const double *fp, double x, double y, const double *pv, double *out) {
   double fx = pv[PATH_FX], fy = pv[PATH_FY], gx = pv[PATH_GX], gy = pv[PATH_GY];
   double gxx = pv[PATH_DGX_X], gxy = pv[PATH_DGX_Y], gyx = pv[PATH_DGY_X], gyy = pv[PATH_DGY_Y];
   double p = pv[PATH_P], dpx = pv[PATH_DP_X], dpy = pv[PATH_DP_Y];
@@ -55,5 +54,12 @@ static void field(const double *fp, double x, double y, double *out) {
   out[BETA] = beta; out[P] = p; out[DELTA] = delta;
   out[DBETA_X] = bx; out[DBETA_Y] = by; out[DP_X] = dpx; out[DP_Y] = dpy;
   out[SHIELD] = sh; out[DSHIELD_X] = shx; out[DSHIELD_Y] = shy;
+}
+
+/* controllers.fields.field_composition.scalar_field */
+static void field(const double *fp, double x, double y, double *out) {
+  double pv[NPATH];
+  path_field(x, y, pv);
+  field_at(fp, x, y, pv, out);
 }
 #define PATROL_FIELD

@@ -4,6 +4,7 @@
    wheel saturation and the braking governor; the rollout's context and control step.
    `field` (field_composition.c) comes before this file in the translation unit. */
 #include <math.h>
+#include <stddef.h>
 #ifndef PATROL_LAYOUT_H
 #include "patrol_layout.h" /* printed by controllers.robots.c_layout */
 #endif
@@ -146,7 +147,7 @@ static double ellipse_lower_bound(double x, double y, const double *geo) {
 /* controllers.robots.braking_governor.BrakingGovernor.certified */
 static int certified(const double *prm, const double *geo, long count, double x, double y,
                      double theta, const double *wheels, double cl, double cr,
-                     const double *bounds, double *exact, int *known) {
+                     const double *bounds, double *exact, int *known, const double *approach) {
   double r = prm[RADIUS], half = prm[HALF_TRACK];
   double ratio = prm[OFFSET] * r / (2.0 * half);
   double turning = r / (2.0 * half);
@@ -182,6 +183,17 @@ static int certified(const double *prm, const double *geo, long count, double x,
   double vx = forward * c - lateral * s, vy = forward * s + lateral * c;
   for (long i = 0; i < count; i++) {
     const double *g = geo + NGEOMETRY * i;
+    if (approach != NULL && approach[i] > 0.0) {
+      /* BrakingGovernor._clear_of_moving: clear until the next certificate */
+      if (!known[i]) {
+        exact[3 * i] = ellipse_distance(x, y, g, &exact[3 * i + 1], &exact[3 * i + 2]);
+        known[i] = 1;
+      }
+      double horizon = 2.0 * prm[PERIOD];
+      double gap = horizon * (fmax(measured, norm) + prm[SPEED_ERROR] + approach[i]) + prm[TAIL];
+      if (!(exact[3 * i] > gap)) return 0;
+      continue;
+    }
     if (bounds[i] > reach) continue;
     if (!known[i]) {
       exact[3 * i] = ellipse_distance(x, y, g, &exact[3 * i + 1], &exact[3 * i + 2]);
@@ -197,7 +209,8 @@ static int certified(const double *prm, const double *geo, long count, double x,
 
 /* controllers.robots.braking_governor.BrakingGovernor.command: *braking = 1 or 0 */
 static void governed(const double *prm, double x, double y, double theta, const double *wheels,
-                     const double *previous, double *left, double *right, double *braking) {
+                     const double *previous, const double *approach, double *left,
+                     double *right, double *braking) {
   long count = (long)prm[NPARAM + NHEADER - 1];
   const double *geo = prm + NPARAM + NHEADER + NROW * count;
   double l = *left, rr = *right;
@@ -225,13 +238,13 @@ static void governed(const double *prm, double x, double y, double theta, const 
     known[i] = 0;
   }
   for (int k = 0; k < SCALE_STEPS + 1; k++) {
-    if (certified(prm, geo, count, x, y, theta, wheels, l, rr, bounds, exact, known)) {
+    if (certified(prm, geo, count, x, y, theta, wheels, l, rr, bounds, exact, known, approach)) {
       double low = 1.0, high = 2.0; /* certified at low x (l, rr), not at high x */
       if (k > 0) {
         for (int j = 0; j < REFINE_STEPS; j++) {
           double middle = 0.5 * (low + high);
           if (certified(prm, geo, count, x, y, theta, wheels, l * middle, rr * middle, bounds,
-                        exact, known))
+                        exact, known, approach))
             low = middle;
           else
             high = middle;
@@ -252,14 +265,11 @@ static void governed(const double *prm, double x, double y, double theta, const 
   *braking = 1.0;
 }
 
-/* state[STATE_BRANCH]: the branch in force (0: none yet / sliding); state[STATE_COMMITTED]:
-   committed (robust rule); state[STATE_LEFT], state[STATE_RIGHT]: the governor's last
-   wheel commands;
-   wheels: the measured wheel speeds (the governor's input); out: left, right, sigma, braking */
-void patrol_command(const double *prm, double x, double y, double theta,
-                    double *state, const double *wheels, double *out) {
-  double v[NFIELD];
-  field(prm + NPARAM, x, y, v);
+/* PatrolController.virtual_command on the field values v: the capped command (ux, uy);
+   returns sigma. state[STATE_BRANCH]: the branch in force (0: none yet / sliding);
+   state[STATE_COMMITTED]: committed (robust rule) */
+static double chain_virtual(const double *prm, const double *v, double *state, double *ux_out,
+                            double *uy_out) {
   double F0x = v[F0X], F0y = v[F0Y], Kx = v[KX], Ky = v[KY], phi = v[PHI];
   normal_limited(&F0x, &F0y, v[P], v[DP_X], v[DP_Y]);
   double dpx = v[DPHI_X], dpy = v[DPHI_Y];
@@ -311,6 +321,17 @@ void patrol_command(const double *prm, double x, double y, double theta,
       capped(&ux, &uy, cap);
     }
   }
+  *ux_out = ux; *uy_out = uy;
+  return sigma;
+}
+
+/* PatrolController.wheel_command after the virtual command (ux, uy): the wheels, saturated,
+   and the governor (approach: per obstacle its edge speed, NULL: every obstacle static).
+   state[STATE_LEFT], state[STATE_RIGHT]: the governor's last wheel commands; wheels: the
+   measured wheel speeds (the governor's input); out: left, right, sigma, braking */
+static void chain_wheels(const double *prm, double x, double y, double theta, double ux,
+                         double uy, double sigma, double *state, const double *wheels,
+                         const double *approach, double *out) {
   double c = cos(theta), s = sin(theta);
   double speed = ux * c + uy * s, omega = (-ux * s + uy * c) / prm[OFFSET];
   double left = (speed - omega * prm[HALF_TRACK]) / prm[RADIUS];
@@ -322,10 +343,20 @@ void patrol_command(const double *prm, double x, double y, double theta,
   }
   out[CMD_BRAKING] = 0.0;
   if (prm[GOVERNOR] != 0.0) {
-    governed(prm, x, y, theta, wheels, state + STATE_LEFT, &left, &right, &out[CMD_BRAKING]);
+    governed(prm, x, y, theta, wheels, state + STATE_LEFT, approach, &left, &right,
+             &out[CMD_BRAKING]);
     state[STATE_LEFT] = left; state[STATE_RIGHT] = right;
   }
   out[CMD_LEFT] = left; out[CMD_RIGHT] = right; out[CMD_SIGMA] = sigma;
+}
+
+/* one command of the static chain (PatrolController.wheel_command) */
+void patrol_command(const double *prm, double x, double y, double theta,
+                    double *state, const double *wheels, double *out) {
+  double v[NFIELD], ux, uy;
+  field(prm + NPARAM, x, y, v);
+  double sigma = chain_virtual(prm, v, state, &ux, &uy);
+  chain_wheels(prm, x, y, theta, ux, uy, sigma, state, wheels, NULL, out);
 }
 
 /* One rollout's context: which MjData arrays the step reads and writes, the branch
@@ -361,13 +392,14 @@ void patrol_field(const double *prm, double x, double y, double *out) {
 /* One control step of one rollout: MuJoCo's control callback (through the dispatcher of
    controllers.robots.c_dispatch) calls it inside mj_step, after the kinematics of the
    current state; it logs the state and (every `decimation` calls) the command. */
-void patrol_step(void *opaque) {
-  struct patrol_ctx *ctx = (struct patrol_ctx *)opaque;
+typedef void (*command_fn)(void *owner, double x, double y, double theta, const double *wheels);
+
+static void control_step(struct patrol_ctx *ctx, command_fn command, void *owner) {
   double x = ctx->site[0], y = ctx->site[1];
   double theta = atan2(ctx->xmat[3], ctx->xmat[0]);
   if (ctx->calls % ctx->decimation == 0) {
     double wheels[2] = {ctx->qvel[ctx->left_dof], ctx->qvel[ctx->right_dof]};
-    patrol_command(ctx->prm, x, y, theta, ctx->state, wheels, ctx->last);
+    command(owner, x, y, theta, wheels);
     ctx->ctrl[ctx->left] = ctx->last[CMD_LEFT];
     ctx->ctrl[ctx->right] = ctx->last[CMD_RIGHT];
   }
@@ -378,3 +410,11 @@ void patrol_step(void *opaque) {
   }
   ctx->calls++;
 }
+
+static void static_command(void *owner, double x, double y, double theta,
+                           const double *wheels) {
+  struct patrol_ctx *ctx = (struct patrol_ctx *)owner;
+  patrol_command(ctx->prm, x, y, theta, ctx->state, wheels, ctx->last);
+}
+
+void patrol_step(void *opaque) { control_step((struct patrol_ctx *)opaque, static_command, opaque); }
