@@ -188,6 +188,14 @@ class MovingNativeController(NativeController):
         self._rates_p = self._rates.ctypes.data_as(_DOUBLE_P)
         self._approach_p = self._approach.ctypes.data_as(_DOUBLE_P)
 
+    @property
+    def place_address(self) -> int:
+        """Address of ``patrol_motion_place(table, i, t, pose)`` (the C step's mocap poses)."""
+        address = ctypes.cast(self.library.patrol_motion_place, ctypes.c_void_p).value
+        if address is None:
+            raise RuntimeError("patrol_motion_place has no address")
+        return address
+
     def _rows_at(self, t: float) -> None:
         self.library.patrol_moving_rows(self._table_p, t, self._params_p, self._rates_p)
 

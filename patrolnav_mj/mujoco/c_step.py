@@ -135,6 +135,10 @@ class StepLibrary:
         self.library.clearance_bound.restype = ctypes.c_double
         self.library.step_distance_calls.argtypes = [_P]
         self.library.step_distance_calls.restype = _LONG
+        self.library.step_bind_sensors.argtypes = [_P, _P, _LONG]
+        self.library.step_bind_sensors.restype = None
+        self.library.step_bind_mocap.argtypes = [_P, _P, _P, _P, _LONG, ctypes.c_double, _P, _P]
+        self.library.step_bind_mocap.restype = None
         self.context_size = int(self.library.step_ctx_size())
         step = ctypes.cast(self.library.step_run, _P).value
         engine = ctypes.CDLL(_libmujoco())
@@ -270,6 +274,50 @@ class BoundStep:
         self._keep += (table,)
         self.library.library.step_bind_bounds(
             self.context_address, int(table.ctypes.data), tolerance
+        )
+
+    def count_contacts_of(self, sensors: list[int]) -> None:
+        """Moving obstacles: a step is a contact step when any of these sensors reads one too.
+
+        ``sensors``: ``sensordata`` addresses of the mocap bodies' contact sensors
+        (:func:`patrolnav_mj.mujoco.moving_scene.contact_sensors` after the shipped one).
+        """
+        table = np.ascontiguousarray(sensors, dtype=np.intc)
+        self._keep += (table,)
+        self.library.library.step_bind_sensors(
+            self.context_address, int(table.ctypes.data), len(table)
+        )
+
+    def move_obstacles(
+        self,
+        place_address: int,
+        table: np.ndarray,
+        mocap: list[int],
+        data: mujoco.MjData,
+        timestep: float,
+    ) -> None:
+        """Moving obstacles: after step ``k`` put mocap body ``mocap[j]`` at obstacle ``j``'s pose.
+
+        ``table``: the motion table of the moving obstacles
+        (:func:`controllers.robots.c_moving.motion_table`, obstacle ``j`` for ``mocap[j]``);
+        ``place_address``: the controller library's ``patrol_motion_place``; the pose is
+        that of ``(k + 1) timestep`` (s), where step ``k + 1``'s kinematics read it. The
+        caller puts the bodies at their ``t = 0`` poses before the first step.
+        """
+        motions = np.ascontiguousarray(table, dtype=np.float64)
+        bodies = np.ascontiguousarray(mocap, dtype=np.intc)
+        if int(motions[0]) != len(bodies) or data.mocap_pos.shape[0] <= max(mocap, default=-1):
+            raise ValueError("one motion per mocap body of the model")
+        self._keep += (motions, bodies, data.mocap_pos, data.mocap_quat)
+        self.library.library.step_bind_mocap(
+            self.context_address,
+            place_address,
+            int(motions.ctypes.data),
+            int(bodies.ctypes.data),
+            len(bodies),
+            timestep,
+            int(data.mocap_pos.ctypes.data),
+            int(data.mocap_quat.ctypes.data),
         )
 
     def lower_bounds(self) -> np.ndarray:

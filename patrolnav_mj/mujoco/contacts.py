@@ -87,10 +87,14 @@ def clearance_bounds(model: mujoco.MjModel, data: mujoco.MjData, scene: SceneMod
     cylinder over the (grown) ellipse, and the C step's lower bound on the
     chassis' distance to it (:mod:`patrolnav_mj.mujoco.c_step`) is conservative. A row
     of NaN (a mesh that does not fit, or a geom that is not a mesh) makes the C step
-    compute that obstacle's distance whenever it would have without bounds.
+    compute that obstacle's distance whenever it would have without bounds. So does a
+    geom on a mocap body (a moving obstacle, :mod:`patrolnav_mj.mujoco.moving_scene`):
+    the ellipse of one time bounds nothing later, and its row is NaN.
     """
     rows = np.full((len(scene.obstacle_geoms), BOUND_COLUMNS), np.nan)
     for row, (geom, shape) in enumerate(zip(scene.obstacle_geoms, scene.physical, strict=True)):
+        if model.body_mocapid[model.geom_bodyid[geom]] >= 0:
+            continue  # it moves: never skipped
         a, b, angle = shape.semi_axes()
         c, s = np.cos(angle), np.sin(angle)
         mesh = int(model.geom_dataid[geom])

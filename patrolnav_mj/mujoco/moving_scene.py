@@ -7,6 +7,9 @@ obstacle's centre and turned by its rotation at each step (:class:`ObstacleMover
 MuJoCo's collision detection, the contact sensor and the renderer see the obstacle
 where the controller's field puts it. Static obstacles stay in the static obstacles body.
 Contacts with a mocap body count like any other (the same geoms, the same filter).
+In the C loop (:mod:`patrolnav_mj.mujoco.c_step`) the C step puts the bodies at their
+poses of the next step (:meth:`ObstacleMover.table`), bit for bit the poses of
+:meth:`ObstacleMover.move`.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import mujoco
 import numpy as np
 
 from controllers.geometry.moving_obstacles import MovingEllipse
+from controllers.robots.c_moving import motion_table
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco import names
 
@@ -86,6 +90,20 @@ class ObstacleMover:
 
     def __bool__(self) -> bool:
         return bool(self.moving)
+
+    @property
+    def mocap_ids(self) -> list[int]:
+        """The mocap index of each moving obstacle (the order of :attr:`moving`)."""
+        return [mocap for mocap, _ in self.moving]
+
+    def table(self) -> np.ndarray:
+        """The C step's motion table of the moving obstacles (the order of :attr:`moving`).
+
+        :func:`controllers.robots.c_moving.motion_table` (the shield weights are not read
+        by the mocap poses: zeros).
+        """
+        motions = [moving for _, moving in self.moving]
+        return motion_table(motions, [0.0] * len(motions))
 
     def move(self, data: mujoco.MjData, t: float) -> None:
         """Every moving obstacle at its pose at ``t`` (s)."""

@@ -35,6 +35,7 @@ import numpy as np
 
 from controllers.fields.moving_baselines import MovingGuidingVectorField
 from controllers.robots.c_controller import LOG_COLUMNS, NativeController, native_controller
+from controllers.robots.c_moving import MovingNativeController
 from controllers.robots.c_dispatch import Dispatcher, dispatcher
 from controllers.robots.differential_drive import PatrolController
 from controllers.robots.law_controller import LawController
@@ -143,12 +144,8 @@ def rollout(
 
     if loop not in ("auto", "python"):
         raise ValueError(f"loop must be 'auto' or 'python' (got {loop!r})")
-    if problem.moving:  # moving obstacles: the Python controller and loop (docs/safety.md)
-        if native is True:
-            raise ValueError(
-                "moving obstacles run the Python controller: native=True does not apply"
-            )
-        native, loop = False, "python"
+    if problem.moving and loop == "python" and native is None:
+        native = False  # the reference of a moving scene: the Python controller and loop
     if controller is not None and native is True:
         raise ValueError("a custom controller runs in Python: native=True does not apply")
     python: PatrolController | LawController
@@ -178,6 +175,7 @@ def rollout(
             decimation,
             data.qvel,
             (scene.left_joint_dof, scene.right_joint_dof),
+            timestep=dt,
         )
         python_step = None
     else:
@@ -318,6 +316,8 @@ def _stepwise_loop(
                     break
             if bar is not None and k % 500 == 0:
                 bar.update(min(500, steps - k))
+    if move is not None:
+        move(data, done * dt)  # the obstacles where the last state sees them (as the C step)
     return RunEnd(contacts, contact_steps, clearance, status, message), done
 
 
@@ -359,8 +359,10 @@ def _chunked_loop(
         steps,
     )
     step.measure_clearance_from(scene.clearance_geoms)
-    # the obstacles are static and data holds the initial state after mj_forward
+    # data holds the initial state after mj_forward; a moving obstacle has no bound (NaN)
     step.bound_clearance(clearance_bounds(model, data, scene), CLEARANCE_BOUND_TOLERANCE)
+    if run.problem is not None and run.problem.moving:
+        _move_in_c(step, compiled, run.problem, scene, data)
     if qpos_log is not None and qvel_log is not None:
         step.record_states(qpos_log, qvel_log)
     stuck_window = max(1, round(STUCK_TIME_S / dt))
@@ -392,6 +394,26 @@ def _chunked_loop(
         for k, g1, g2, dist in pairs
     ]
     return RunEnd(contacts, contact_steps, clearance, ended[0], ended[1]), done
+
+
+def _move_in_c(
+    step: BoundStep,
+    compiled: NativeController,
+    problem: ResolvedScenario,
+    scene: SceneModel,
+    data: mujoco.MjData,
+) -> None:
+    """Moving obstacles in the C step: their contact sensors, their mocap poses each step."""
+    if not isinstance(compiled, MovingNativeController):
+        raise RuntimeError("a moving scene's C loop needs the moving controller")
+    model = scene.model
+    step.count_contacts_of(contact_sensors(model, problem, scene.contact_sensor)[1:])
+    mover = ObstacleMover(model, problem.motions)
+    if mover:
+        mover.move(data, 0.0)  # the first step's poses (the C step puts each next one)
+        step.move_obstacles(
+            compiled.place_address, mover.table(), mover.mocap_ids, data, model.opt.timestep
+        )
 
 
 class _PairLogFullError(Exception):

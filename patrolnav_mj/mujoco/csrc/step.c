@@ -5,6 +5,8 @@
 
 typedef void (*step_fn)(void *);
 typedef mjtNum (*distance_fn)(const mjModel *, const mjData *, int, int, mjtNum, mjtNum *);
+/* the controller library's patrol_motion_place(table, obstacle, t, (x, y, cos, sin)) */
+typedef void (*place_fn)(const double *, long, double, double *);
 
 struct step_ctx {
   step_fn inner; void *inner_ctx;
@@ -23,6 +25,11 @@ struct step_ctx {
   const double *bounds; double tolerance; long distance_calls;
   /* the clearance is measured from robot[0 .. nclear - 1] (1: the shipped chassis) */
   long nclear;
+  /* moving obstacles: the mocap bodies' contact sensors (sensordata addresses) */
+  const int *sensors; long nsensor;
+  /* and their poses: mocap body mocap[j] follows obstacle j of the motion table */
+  place_fn place; const double *table; const int *mocap; long nmocap;
+  double dt, *mocap_pos, *mocap_quat;
 };
 
 long step_ctx_size(void) { return (long)sizeof(struct step_ctx); }
@@ -63,6 +70,37 @@ double clearance_bound(const struct step_ctx *c, long i) { return clearance_boun
 
 long step_distance_calls(const struct step_ctx *c) { return c->distance_calls; }
 
+/* moving obstacles: more contact sensors (a contact step: any of them) */
+void step_bind_sensors(struct step_ctx *c, const int *sensors, long nsensor) {
+  c->sensors = sensors; c->nsensor = nsensor;
+}
+
+/* moving obstacles: after step k, mocap body mocap[j] is put at its pose at (k + 1) dt, where
+   the next step's kinematics see it (the step-by-step loop puts it there before that step) */
+void step_bind_mocap(struct step_ctx *c, void *place, const double *table, const int *mocap,
+                     long nmocap, double dt, double *mocap_pos, double *mocap_quat) {
+  c->place = (place_fn)place; c->table = table; c->mocap = mocap;
+  c->nmocap = nmocap; c->dt = dt; c->mocap_pos = mocap_pos; c->mocap_quat = mocap_quat;
+}
+
+static int in_contact(const struct step_ctx *c, const mjData *d) {
+  if (d->sensordata[c->sensor]) return 1;
+  for (long i = 0; i < c->nsensor; i++)
+    if (d->sensordata[c->sensors[i]]) return 1;
+  return 0;
+}
+
+/* the moving obstacles' mocap bodies at time t (ObstacleMover.move) */
+static void place_mocap(const struct step_ctx *c, double t) {
+  double pose[4];
+  for (long j = 0; j < c->nmocap; j++) {
+    c->place(c->table, j, t, pose);
+    double *p = c->mocap_pos + 3 * c->mocap[j], *q = c->mocap_quat + 4 * c->mocap[j];
+    p[0] = pose[0]; p[1] = pose[1]; p[2] = 0.0;
+    q[0] = pose[2]; q[1] = 0.0; q[2] = 0.0; q[3] = pose[3];
+  }
+}
+
 void step_bind_states(struct step_ctx *c, double *qpos_log, double *qvel_log, long nq,
                       long nv, long state_capacity) {
   c->qpos_log = qpos_log; c->qvel_log = qvel_log; c->nq = nq; c->nv = nv;
@@ -100,7 +138,7 @@ void step_run(void *opaque) {
     memcpy(c->qvel_log + c->nv * k, d->qvel, sizeof(double) * c->nv);
   }
   c->inner(c->inner_ctx);
-  if (d->sensordata[c->sensor]) {
+  if (in_contact(c, d)) {
     c->contact_steps++;
     for (int i = 0; i < d->ncon; i++) {
       int g1 = d->contact[i].geom[0], g2 = d->contact[i].geom[1];
@@ -142,5 +180,6 @@ void step_run(void *opaque) {
     const double *now = c->log + 6 * k, *then = c->log + 6 * (k - c->window);
     if (!(hypot(now[0] - then[0], now[1] - then[1]) >= c->stuck_limit)) c->stuck_flag = 1;
   }
+  if (c->nmocap > 0) place_mocap(c, (double)(k + 1) * c->dt);
   c->calls++;
 }
