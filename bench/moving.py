@@ -247,9 +247,13 @@ def run_speed(quick: bool) -> str:
     """``python -m bench moving-speed``: the closed loop among 4 moving obstacles / bare mj_step.
 
     The bare loop steps the same compiled model with constant wheel commands; the closed
-    loop is :func:`~patrolnav_mj.mujoco.rollout.rollout` (moving scenes: the Python
-    controller in the step-by-step loop, the mocap bodies moved every step). Interleaved
-    repetitions, medians.
+    loop is :func:`~patrolnav_mj.mujoco.rollout.rollout` twice: the C loop (the default:
+    the compiled moving chain inside ``mj_step``, the C step moving the mocap bodies) and
+    the Python reference (``loop="python"``: the Python controller in the step-by-step
+    loop, the mocap bodies moved from Python), which give the same run bit for bit.
+    Interleaved repetitions, medians. Measured (2 shared cores, 20 s runs, one run of this
+    bench): the Python loop 0.06 of the bare loop, the C loop 1.08 (above 1: the bare loop
+    is a Python ``for`` over ``mj_step``, the C loop steps in ``mj_step(nstep)`` chunks).
     """
     import statistics
     import time
@@ -278,26 +282,28 @@ def run_speed(quick: bool) -> str:
             mujoco.mj_step(model, data)
         return (time.perf_counter() - begin) / steps
 
-    def closed() -> float:
+    def closed(loop: str) -> float:
         begin = time.perf_counter()
-        rollout(problem, duration=duration, scene=scene)
+        result = rollout(problem, duration=duration, scene=scene, loop=loop)
+        if (loop == "auto") != result.native:
+            raise RuntimeError(f"the {loop!r} loop ran the wrong controller")
         return (time.perf_counter() - begin) / steps
 
     bare_s: list[float] = []
-    closed_s: list[float] = []
+    c_s: list[float] = []
+    python_s: list[float] = []
     for _ in range(1 if quick else 5):
         bare_s.append(bare())
-        closed_s.append(closed())
-    b, c = statistics.median(bare_s), statistics.median(closed_s)
-    rows = [
-        ("bare mj_step loop (constant controls)", f"{1 / b:,.0f}", f"{b * 1e6:.1f}", "1.00"),
-        (
-            "closed loop among 4 moving obstacles (Python controller and loop)",
-            f"{1 / c:,.0f}",
-            f"{c * 1e6:.1f}",
-            f"{b / c:.2f}",
-        ),
-    ]
+        c_s.append(closed("auto"))
+        python_s.append(closed("python"))
+    b = statistics.median(bare_s)
+    rows = [("bare mj_step loop (constant controls)", f"{1 / b:,.0f}", f"{b * 1e6:.1f}", "1.00")]
+    for label, samples in (
+        ("closed loop among 4 moving obstacles, C (default)", c_s),
+        ("closed loop among 4 moving obstacles, Python controller and loop", python_s),
+    ):
+        c = statistics.median(samples)
+        rows.append((label, f"{1 / c:,.0f}", f"{c * 1e6:.1f}", f"{b / c:.2f}"))
     return "MuJoCo rollout among moving obstacles (steps/s; ratio to the bare loop)\n" + table(
         rows, ("loop", "steps/s", "us/step", "ratio")
     )

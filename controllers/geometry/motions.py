@@ -24,6 +24,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from controllers.support.errors import InputError
 
 KINDS = ("linear", "circle", "polyline", "rotation")
@@ -123,6 +125,43 @@ class Motion:
             x, y, _, _ = self._on_polyline(t)
             return x, y
         return self.origin
+
+    def centers(self, times: np.ndarray) -> np.ndarray:
+        """``c(t_k)`` at times ``(K,)`` -> ``(K, 2)`` (m): :meth:`center_at` on arrays."""
+        t = np.asarray(times, float)
+        if self.kind == "linear":
+            x, y = self.origin[0] + self.velocity[0] * t, self.origin[1] + self.velocity[1] * t
+        elif self.kind == "circle":
+            angle = self.phase + self.angular_frequency * t
+            x = self.center[0] + self.radius * np.cos(angle)
+            y = self.center[1] + self.radius * np.sin(angle)
+        elif self.kind == "polyline":
+            x, y = self._along_polyline(t)
+        else:
+            x, y = np.full(t.shape, self.origin[0]), np.full(t.shape, self.origin[1])
+        return np.stack([x, y], axis=-1)
+
+    def _along_polyline(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_on_polyline`'s point at each time (the same steps, on arrays)."""
+        perimeter = self.perimeter
+        s = np.fmod(self.speed * t, perimeter)
+        s = np.where(s < 0, s + perimeter, s)
+        x, y = np.zeros(t.shape), np.zeros(t.shape)
+        placed = np.zeros(t.shape, bool)
+        for k in range(len(self.waypoints)):
+            a, b, length = self._leg(k)
+            here = ~placed & ((s <= length) | (k == len(self.waypoints) - 1))
+            u = np.minimum(1.0, s[here] / length)
+            x[here] = a[0] + u * (b[0] - a[0])
+            y[here] = a[1] + u * (b[1] - a[1])
+            placed |= here
+            s = np.where(placed, s, s - length)
+        return x, y
+
+    def turns(self, times: np.ndarray) -> np.ndarray:
+        """``theta(t_k)`` -> ``(K,)`` (rad): :meth:`turn_at` on arrays."""
+        t = np.asarray(times, float)
+        return self.rate * t if self.kind == "rotation" else np.zeros(t.shape)
 
     def turn_at(self, t: float) -> float:
         """``theta(t)`` (rad): the turn of the ellipse since ``t = 0``."""

@@ -116,10 +116,17 @@ class MovingEllipse:
         return self.motion.max_speed > 0 or self.motion.max_turn_rate > 0
 
     def w_along(self, times: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """``w(x_k, t_k)`` -> ``(K,)``."""
-        return np.array(
-            [float(self.w(point, float(t))) for t, point in zip(times, points, strict=True)]
-        )
+        """``w(x_k, t_k)`` -> ``(K,)`` (the obstacle at each sample's time, on arrays)."""
+        points = np.asarray(points, float).reshape(-1, 2)
+        d = points - self.motion.centers(times)
+        turns = self.motion.turns(times)
+        (a00, a01), (_, a11) = self.start.E
+        c, s = np.cos(turns), np.sin(turns)  # turn 0: E itself, exactly
+        e00 = c * c * a00 - 2.0 * c * s * a01 + s * s * a11
+        e01 = c * s * (a00 - a11) + (c * c - s * s) * a01
+        e11 = s * s * a00 + 2.0 * c * s * a01 + c * c * a11
+        dx, dy = d[:, 0], d[:, 1]
+        return e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - self.start.rho**2
 
     def distance_along(self, times: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Signed Euclidean distance (m) from ``x_k`` to the obstacle at ``t_k`` -> ``(K,)``.
@@ -130,8 +137,8 @@ class MovingEllipse:
         """
         a, b, angle = self.start.semi_axes()
         points = np.atleast_2d(np.asarray(points, float))
-        centers = np.array([self.motion.center_at(float(t)) for t in times])
-        turns = angle + np.array([self.motion.turn_at(float(t)) for t in times])
+        centers = self.motion.centers(times)
+        turns = angle + self.motion.turns(times)
         d = points - centers
         c, s = np.cos(turns), np.sin(turns)
         local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
