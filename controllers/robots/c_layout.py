@@ -115,6 +115,9 @@ CONTROLLER_STATE = ("branch", "committed", "left", "right")
 """The controller's state between commands: the branch in force, whether the robust rule
 committed to it, the governor's last wheel commands (rad/s)."""
 
+MOTION_HEADER = ("count", "feed_forward")
+"""The motion table's first entries: how many obstacles, the rates fed forward (1) or not (0)."""
+
 MOTION_RECORD = (
     "kind",
     "ox",
@@ -183,7 +186,7 @@ def layout_header(
         _enum([f"CMD_{name.upper()}" for name in COMMAND_OUTPUTS], "NCMD"),
         _enum([f"STATE_{name.upper()}" for name in CONTROLLER_STATE], "NSTATE"),
         _enum([f"G_{name.upper()}" for name in ELLIPSE_GEOMETRY], "NGEOMETRY_ROW"),
-        _enum(["MT_COUNT"], "MT_HEAD"),
+        _enum([f"MT_{name.upper()}" for name in MOTION_HEADER], "MT_HEAD"),
         _enum([f"M_{name.upper()}" for name in MOTION_RECORD], "NMOTION"),
         _enum([f"W_{name.upper()}" for name in WAYPOINT], "NWAYPOINT"),
         _enum([f"MOTION_{name.upper()}" for name in KINDS], "NKINDS"),

@@ -36,26 +36,40 @@ from controllers.geometry.motions import KINDS
 from controllers.geometry.moving_obstacles import RATE_ROW, MovingEllipse
 from controllers.robots.braking_governor import ELLIPSE_GEOMETRY
 from controllers.robots.c_controller import NativeController
-from controllers.robots.c_layout import CHAIN_PARAMETERS, MOTION_RECORD, NPARAM_CHAIN, WAYPOINT
+from controllers.robots.c_layout import (
+    CHAIN_PARAMETERS,
+    MOTION_HEADER,
+    MOTION_RECORD,
+    NPARAM_CHAIN,
+    WAYPOINT,
+)
 from controllers.robots.moving_controller import MovingPatrolController
 
 __all__ = ["MOTION_HEAD", "MotionRows", "MovingNativeController", "motion_table"]
 
-MOTION_HEAD = 1
-"""Entries of the motion table before the records (``MT_HEAD``): the count."""
+MOTION_HEAD = len(MOTION_HEADER)
+"""Entries of the motion table before the records (``MT_HEAD``): the count and whether the
+rates are fed forward (1; 0: the rate rows are zero, ``MovingField(feed_forward=False)``)."""
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
 
-def motion_table(motions: Sequence[MovingEllipse], weights: Sequence[float]) -> np.ndarray:
+def motion_table(
+    motions: Sequence[MovingEllipse], weights: Sequence[float], *, feed_forward: bool = True
+) -> np.ndarray:
     """The C's motion table of ``motions`` with their shield weights ``c_i`` (module docstring).
 
-    Returns ``(1 + len(MOTION_RECORD) n + len(WAYPOINT) m,)`` floats (``m``: the
-    polylines' waypoints, all together).
+    ``feed_forward=False``: the rate rows are zero (the negative control of
+    :class:`~controllers.fields.moving_field.MovingField`). Returns ``(2 +
+    len(MOTION_RECORD) n + len(WAYPOINT) m,)`` floats (``m``: the polylines' waypoints,
+    all together).
     """
     if len(weights) != len(motions):
         raise ValueError("one shield weight per moving obstacle")
-    records: list[float] = [float(len(motions))]
+    header = {"count": float(len(motions)), "feed_forward": 1.0 if feed_forward else 0.0}
+    if tuple(header) != MOTION_HEADER:
+        raise RuntimeError("the motion table's header is not MOTION_HEADER")
+    records: list[float] = list(header.values())
     points: list[float] = []
     start = MOTION_HEAD + len(MOTION_RECORD) * len(motions)
     for moving, weight in zip(motions, weights, strict=True):
@@ -158,7 +172,9 @@ class MovingNativeController(NativeController):
         if len(avoided) != count:
             raise RuntimeError("the moving field avoids other obstacles than the data holds")
         self.params[CHAIN_PARAMETERS.index("SWITCHING")] = 1.0 if timed.has_switching else 0.0
-        self.table = motion_table(avoided, controller.field.shield_weights)
+        self.table = motion_table(
+            avoided, controller.field.shield_weights, feed_forward=timed.feed_forward
+        )
         self._rates = np.zeros(len(RATE_ROW) * max(count, 1))
         self._approach = np.array([m.edge_speed(0.0) for m in avoided] or [0.0])
         self.time = 0.0

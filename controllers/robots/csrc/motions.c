@@ -2,7 +2,7 @@
    rates) and controllers.geometry.moving_obstacles.MovingEllipse (row, rate_row,
    geometry_row), in the same order of operations (the Python and C agree bit for bit,
    tested). `mt` is the motion table of controllers.robots.c_moving: MT_HEAD entries
-   (the count), NMOTION per obstacle (MOTION_RECORD), then the polylines' waypoints
+   (the count, the feed-forward on or off), NMOTION per obstacle (MOTION_RECORD), then the polylines' waypoints
    (NWAYPOINT each). Units: m, s, rad. */
 #include <math.h>
 #include <stddef.h>
@@ -92,12 +92,16 @@ static void motion_rows(const double *mt, long i, double t, double *o, double *r
   motion_pose(mt, m, t, o);
   o[O_RHO2] = m[M_RHO] * m[M_RHO];
   o[O_WEIGHT] = m[M_WEIGHT];
-  double vx, vy, omega;
-  motion_rates(mt, m, t, &vx, &vy, &omega);
-  r[R_DMX] = vx; r[R_DMY] = vy;
-  r[R_DE00] = -2.0 * omega * o[O_E01];
-  r[R_DE01] = omega * (o[O_E00] - o[O_E11]);
-  r[R_DE11] = 2.0 * omega * o[O_E01];
+  if (mt[MT_FEED_FORWARD] == 0.0) { /* MovingField(feed_forward=False): no rates */
+    r[R_DMX] = 0.0; r[R_DMY] = 0.0; r[R_DE00] = 0.0; r[R_DE01] = 0.0; r[R_DE11] = 0.0;
+  } else {
+    double vx, vy, omega;
+    motion_rates(mt, m, t, &vx, &vy, &omega);
+    r[R_DMX] = vx; r[R_DMY] = vy;
+    r[R_DE00] = -2.0 * omega * o[O_E01];
+    r[R_DE01] = omega * (o[O_E00] - o[O_E11]);
+    r[R_DE11] = 2.0 * omega * o[O_E01];
+  }
   if (g != NULL) {
     double turn = m[M_ANGLE] + motion_turn(m, t);
     motion_center(mt, m, t, &g[G_MX], &g[G_MY]);
