@@ -1,4 +1,4 @@
-"""The C twin of the moving-obstacle rollout (issue 26): the same run as the Python one, bit for bit.
+"""The C twin of the moving-obstacle rollout (issue 26): the Python run, bit for bit.
 
 * Each motion kind's rows (the field's row, its rate row, the governor's row, the mocap
   pose) in C equal the Python ones bit for bit at many times, and both agree with an

@@ -128,7 +128,8 @@ class MotionRows:
         self.library = library
         self.table = np.ascontiguousarray(table, dtype=float)
         self.count = int(self.table[0])
-        library.patrol_motion_rows.argtypes = [_DOUBLE_P, ctypes.c_double] + [_DOUBLE_P] * 3
+        library.patrol_motion_rows.argtypes = [_DOUBLE_P, ctypes.c_double, _DOUBLE_P, _DOUBLE_P,
+                                               _DOUBLE_P]  # fmt: skip
         library.patrol_motion_rows.restype = None
         library.patrol_motion_place.argtypes = [_DOUBLE_P, ctypes.c_long, ctypes.c_double,
                                                 _DOUBLE_P]  # fmt: skip
@@ -140,8 +141,8 @@ class MotionRows:
         rows = np.zeros((n, len(OBSTACLE_DATA)))
         rates = np.zeros((n, len(RATE_ROW)))
         geometry = np.zeros((n, len(ELLIPSE_GEOMETRY)))
-        pointers = [array.ctypes.data_as(_DOUBLE_P) for array in (self.table, rows, rates, geometry)]
-        self.library.patrol_motion_rows(pointers[0], t, *pointers[1:])
+        table, *outputs = (a.ctypes.data_as(_DOUBLE_P) for a in (self.table, rows, rates, geometry))
+        self.library.patrol_motion_rows(table, t, *outputs)
         return rows[: self.count], rates[: self.count], geometry[: self.count]
 
     def place(self, index: int, t: float) -> np.ndarray:
@@ -230,7 +231,7 @@ class MovingNativeController(NativeController):
         return float(left), float(right), float(sigma)
 
     def field_values(self, x: float, y: float) -> np.ndarray:
-        """The field and its time terms (``FIELD_OUTPUTS`` then ``TIME_OUTPUTS``) at :attr:`time`."""
+        """The field's outputs (``FIELD_OUTPUTS``, then ``TIME_OUTPUTS``) at :attr:`time`."""
         self._rows_at(self.time)
         out = np.zeros(len(FIELD_OUTPUTS) + len(TIME_OUTPUTS))
         self.library.patrol_moving_field(

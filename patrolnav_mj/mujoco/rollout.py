@@ -35,8 +35,8 @@ import numpy as np
 
 from controllers.fields.moving_baselines import MovingGuidingVectorField
 from controllers.robots.c_controller import LOG_COLUMNS, NativeController, native_controller
-from controllers.robots.c_moving import MovingNativeController
 from controllers.robots.c_dispatch import Dispatcher, dispatcher
+from controllers.robots.c_moving import MovingNativeController
 from controllers.robots.differential_drive import PatrolController
 from controllers.robots.law_controller import LawController
 from controllers.robots.moving_controller import MovingPatrolController
