@@ -237,7 +237,12 @@ def test_without_the_mocap_update_the_c_loop_differs(monkeypatch):
     """Negative control: the obstacle left where it starts never runs over the robot."""
     problem = _run_over()
     reference = rollout(problem, loop="python")
-    monkeypatch.setattr(c_step.BoundStep, "move_obstacles", lambda *args, **kwargs: None)
+    bind = c_step.BoundStep.bind_moving
+
+    def standing(self, sensors, place, table, mocap, data):
+        bind(self, sensors, place, motion_table([], []), [], data)  # the sensors, no poses
+
+    monkeypatch.setattr(c_step.BoundStep, "bind_moving", standing)
     still = rollout(problem)
     assert still.native
     assert still.metrics.contact_steps != reference.metrics.contact_steps

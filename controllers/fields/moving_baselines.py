@@ -10,7 +10,9 @@ so each row of the exact QP (:func:`controllers.fields.cbf.barrier_filter`) is
 ``(grad w_i, -alpha (w_i - c_i) - dw_i/dt)``. :class:`MovingGuidingVectorField` is
 :class:`~controllers.fields.baseline_laws.GuidingVectorField` with these rows at
 ``time`` (the rollout sets it before each command, as for the paper's controller).
-``time_term = False`` drops ``dw_i/dt`` (the negative control).
+``time_term = False`` drops ``dw_i/dt`` (the negative control). It has no C twin: on a
+moving scene it runs in Python, in the step-by-step loop (the paper's law takes the C
+loop, :mod:`patrolnav_mj.mujoco.rollout`).
 """
 
 from __future__ import annotations

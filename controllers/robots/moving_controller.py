@@ -14,7 +14,9 @@ with the field of :class:`~controllers.fields.moving_field.MovingField` evaluate
    (``approach``): a command is certified only if the manoeuvre keeps clear of an
    obstacle that closes in at its top speed meanwhile.
 
-Units: m, s, rad.
+Its compiled twin is :class:`~controllers.robots.c_moving.MovingNativeController`
+(``csrc/motions.c``, ``csrc/moving_chain.c``): the same operations in the same order, the
+same commands bit for bit. Units: m, s, rad.
 """
 
 from __future__ import annotations

@@ -14,7 +14,14 @@ state of that step, exactly what the step-by-step loop reads after ``mj_step`` r
   skipped where a cheap lower bound proves it cannot change the result (below);
 * with ``record_states``, ``qpos`` and ``qvel`` (the state the step starts from);
 * at every check step (``WARNING_CHECK_EVERY``) whether the controlled point may be
-  stuck (the log's displacement over ``STUCK_TIME_S``, with a margin).
+  stuck (the log's displacement over ``STUCK_TIME_S``, with a margin);
+* moving obstacles (:meth:`BoundStep.bind_moving`): a contact step is one where any
+  robot-obstacle contact sensor reads (the mocap bodies' too, as the step-by-step loop
+  reads them), and after step ``k`` each mocap body is put at its pose of ``(k + 1) dt``
+  (``patrol_motion_place`` of the controller's library: the pose of
+  :class:`~patrolnav_mj.mujoco.moving_scene.ObstacleMover`, bit for bit), where the
+  kinematics of step ``k + 1`` read it (the loop puts it there before that step). A
+  chunk's snapshot holds the mocap poses (``mjSTATE_INTEGRATION``).
 
 The GIL is free for the whole chunk. The loop's checks (a MuJoCo warning or a
 non-finite state: ``unstable``; no progress: ``stuck``) stop a run at the first
@@ -63,7 +70,9 @@ far apart (and, overlapping, at most as deep: separating the ball and the cylind
 separates what they hold). So ``L = max(|p - m| - a, (s - 1) b) - rbound`` is a lower
 bound on the signed distance. For ``s < 1`` (the centre over the ellipse) there is no
 bound (``-inf``: nothing skipped), nor for an obstacle whose mesh does not fit an
-ellipse (NaN). ``tests/test_c_step_clearance_bound.py`` checks ``L`` against the exact
+ellipse (NaN), nor for a geom on a mocap body (a moving obstacle: NaN, so it is never
+skipped; ``tests/test_moving_c_twin.py`` shows that the ellipse of ``t = 0`` would skip
+distances that matter). ``tests/test_c_step_clearance_bound.py`` checks ``L`` against the exact
 distances along runs that touch and slide along obstacles, and that a bound 5 cm too
 tight is caught.
 
@@ -208,6 +217,7 @@ class BoundStep:
     ) -> None:
         self.library = library
         self.compiled = compiled
+        self._model = model
         self._robot = np.ascontiguousarray(robot_geoms, dtype=np.intc)
         self._obstacles = np.ascontiguousarray(obstacle_geoms, dtype=np.intc)
         capacity = PAIRS_PER_STEP * (steps + 1)
@@ -276,46 +286,37 @@ class BoundStep:
             self.context_address, int(table.ctypes.data), tolerance
         )
 
-    def count_contacts_of(self, sensors: list[int]) -> None:
-        """Moving obstacles: a step is a contact step when any of these sensors reads one too.
-
-        ``sensors``: ``sensordata`` addresses of the mocap bodies' contact sensors
-        (:func:`patrolnav_mj.mujoco.moving_scene.contact_sensors` after the shipped one).
-        """
-        table = np.ascontiguousarray(sensors, dtype=np.intc)
-        self._keep += (table,)
-        self.library.library.step_bind_sensors(
-            self.context_address, int(table.ctypes.data), len(table)
-        )
-
-    def move_obstacles(
+    def bind_moving(
         self,
+        sensors: list[int],
         place_address: int,
         table: np.ndarray,
         mocap: list[int],
         data: mujoco.MjData,
-        timestep: float,
     ) -> None:
-        """Moving obstacles: after step ``k`` put mocap body ``mocap[j]`` at obstacle ``j``'s pose.
+        """Moving obstacles: their contact sensors and their mocap poses (module docstring).
 
-        ``table``: the motion table of the moving obstacles
-        (:func:`controllers.robots.c_moving.motion_table`, obstacle ``j`` for ``mocap[j]``);
-        ``place_address``: the controller library's ``patrol_motion_place``; the pose is
-        that of ``(k + 1) timestep`` (s), where step ``k + 1``'s kinematics read it. The
-        caller puts the bodies at their ``t = 0`` poses before the first step.
+        ``sensors``: ``sensordata`` addresses of the mocap bodies' contact sensors;
+        ``table``: the motion table (:func:`controllers.robots.c_moving.motion_table`) of the
+        moving obstacles, obstacle ``j`` for mocap body ``mocap[j]``; ``place_address``: the
+        controller library's ``patrol_motion_place``. The caller puts the bodies at their
+        ``t = 0`` poses before the first step.
         """
+        readings = np.ascontiguousarray(sensors, dtype=np.intc)
         motions = np.ascontiguousarray(table, dtype=np.float64)
         bodies = np.ascontiguousarray(mocap, dtype=np.intc)
         if int(motions[0]) != len(bodies) or data.mocap_pos.shape[0] <= max(mocap, default=-1):
             raise ValueError("one motion per mocap body of the model")
-        self._keep += (motions, bodies, data.mocap_pos, data.mocap_quat)
-        self.library.library.step_bind_mocap(
-            self.context_address,
+        self._keep += (readings, motions, bodies, data.mocap_pos, data.mocap_quat)
+        library, context = self.library.library, self.context_address
+        library.step_bind_sensors(context, int(readings.ctypes.data), len(readings))
+        library.step_bind_mocap(
+            context,
             place_address,
             int(motions.ctypes.data),
             int(bodies.ctypes.data),
             len(bodies),
-            timestep,
+            self._model.opt.timestep,
             int(data.mocap_pos.ctypes.data),
             int(data.mocap_quat.ctypes.data),
         )

@@ -9,7 +9,18 @@ bound proves cannot change it: the same clearance bit for bit, see
 :mod:`patrolnav_mj.mujoco.c_step`). With the compiled controller this per-step work
 runs in C inside ``mj_step`` and Python steps long chunks without the GIL
 (:mod:`patrolnav_mj.mujoco.c_step`, the default); the step-by-step Python loop
-(``loop="python"``; always with the Python controller) calls ``mj_step`` once a step.
+(``loop="python"``) calls ``mj_step`` once a step.
+
+Moving obstacles (:attr:`ResolvedScenario.moving`) take the same two loops. In the C
+loop the compiled moving controller
+(:class:`~controllers.robots.c_moving.MovingNativeController`) puts the obstacles' rows
+of each control step's time into its field and governor, and the C step puts the mocap
+bodies at the next step's poses and counts their contact sensors; their clearance is
+never skipped (a moving obstacle has no static bound). The Python loop (``loop="python"``,
+the reference: the Python ``MovingPatrolController`` unless ``native=True``) moves the
+bodies and sets the controller's clock before each step. Both give the same run bit for
+bit (``tests/test_moving_c_twin.py``). A baseline law (gvf-cbf with its ``dh/dt`` term)
+runs in Python in the step-by-step loop, as on static scenes.
 
 The controller runs inside each step, after MuJoCo has computed the positions
 of the current state (``mj_step1``, or the control callback of ``mj_step``)
@@ -33,13 +44,10 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from controllers.fields.moving_baselines import MovingGuidingVectorField
 from controllers.robots.c_controller import LOG_COLUMNS, NativeController, native_controller
 from controllers.robots.c_dispatch import Dispatcher, dispatcher
-from controllers.robots.c_moving import MovingNativeController
 from controllers.robots.differential_drive import PatrolController
 from controllers.robots.law_controller import LawController
-from controllers.robots.moving_controller import MovingPatrolController
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco.c_step import (
     CLEARANCE_BOUND_TOLERANCE,
@@ -63,7 +71,8 @@ from patrolnav_mj.mujoco.controller_setup import (
     python_controller,
     set_initial_state,
 )
-from patrolnav_mj.mujoco.moving_scene import ObstacleMover, contact_sensors
+from patrolnav_mj.mujoco.moving_loop import move_in_c, obstacle_clock
+from patrolnav_mj.mujoco.moving_scene import contact_sensors
 from patrolnav_mj.mujoco.rollout_result import (
     RolloutResult,
     RunEnd,
@@ -117,7 +126,8 @@ def rollout(
       loop: ``"auto"`` (default): with the compiled controller, the loop's per-step work
         runs in C too (:mod:`patrolnav_mj.mujoco.c_step`: long ``mj_step`` chunks
         without the GIL, so rollouts in threads run in parallel); ``"python"``: the
-        step-by-step loop in Python. Both give the same run bit for bit (tested).
+        step-by-step loop in Python (a moving scene's reference: with the Python
+        controller unless ``native=True``). Both give the same run bit for bit (tested).
 
     The compiled controller runs inside ``mj_step`` from MuJoCo's control callback
     (the process-wide dispatcher of :mod:`controllers.robots.c_dispatch`, which runs
@@ -186,7 +196,7 @@ def rollout(
     qvel_log = np.empty((steps + 1, model.nv)) if record_states else None
     library = step_library() if compiled is not None and loop == "auto" else None
     bar = progress_bar(steps, dt, enabled=progress)
-    move = _mover(problem, model, python)
+    move = obstacle_clock(problem, model, python)
     arrays = _Run(scene, data, log, steps, qpos_log, qvel_log, bar, move, problem)
     try:
         if compiled is not None and dispatch is not None and library is not None:
@@ -238,29 +248,6 @@ class _Run:
     move: Callable[[mujoco.MjData, float], None] | None = None
     problem: ResolvedScenario | None = None
     """Moving obstacles: puts them (mocap bodies, the controller's clock) at a time (s)."""
-
-
-def _mover(
-    problem: ResolvedScenario, model: mujoco.MjModel, controller: object
-) -> Callable[[mujoco.MjData, float], None] | None:
-    """What moves the obstacles and sets the controller's clock before each step."""
-    if not problem.moving:
-        return None
-    mover = ObstacleMover(model, problem.motions)
-    timed: MovingPatrolController | MovingGuidingVectorField | None = None
-    if isinstance(controller, MovingPatrolController):
-        timed = controller
-    elif isinstance(controller, LawController) and isinstance(
-        controller.law, MovingGuidingVectorField
-    ):
-        timed = controller.law  # gvf-cbf with its time-varying barriers
-
-    def move(data: mujoco.MjData, t: float) -> None:
-        mover.move(data, t)
-        if timed is not None:
-            timed.time = t
-
-    return move
 
 
 def _stepwise_loop(
@@ -362,7 +349,7 @@ def _chunked_loop(
     # data holds the initial state after mj_forward; a moving obstacle has no bound (NaN)
     step.bound_clearance(clearance_bounds(model, data, scene), CLEARANCE_BOUND_TOLERANCE)
     if run.problem is not None and run.problem.moving:
-        _move_in_c(step, compiled, run.problem, scene, data)
+        move_in_c(step, compiled, run.problem, scene, data)
     if qpos_log is not None and qvel_log is not None:
         step.record_states(qpos_log, qvel_log)
     stuck_window = max(1, round(STUCK_TIME_S / dt))
@@ -394,26 +381,6 @@ def _chunked_loop(
         for k, g1, g2, dist in pairs
     ]
     return RunEnd(contacts, contact_steps, clearance, ended[0], ended[1]), done
-
-
-def _move_in_c(
-    step: BoundStep,
-    compiled: NativeController,
-    problem: ResolvedScenario,
-    scene: SceneModel,
-    data: mujoco.MjData,
-) -> None:
-    """Moving obstacles in the C step: their contact sensors, their mocap poses each step."""
-    if not isinstance(compiled, MovingNativeController):
-        raise RuntimeError("a moving scene's C loop needs the moving controller")
-    model = scene.model
-    step.count_contacts_of(contact_sensors(model, problem, scene.contact_sensor)[1:])
-    mover = ObstacleMover(model, problem.motions)
-    if mover:
-        mover.move(data, 0.0)  # the first step's poses (the C step puts each next one)
-        step.move_obstacles(
-            compiled.place_address, mover.table(), mover.mocap_ids, data, model.opt.timestep
-        )
 
 
 class _PairLogFullError(Exception):
