@@ -135,15 +135,40 @@ class MovingEllipse:
         :meth:`~controllers.geometry.obstacles.Ellipse.distance` of the axis-aligned
         ellipse at the origin.
         """
-        a, b, angle = self.start.semi_axes()
-        points = np.atleast_2d(np.asarray(points, float))
-        centers = self.motion.centers(times)
-        turns = angle + self.motion.turns(times)
-        d = points - centers
-        c, s = np.cos(turns), np.sin(turns)
-        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+        local, (a, b) = self._local_along(times, points)
         frame = Ellipse.from_axes(self.name, (0.0, 0.0), (a, b), 0.0)
         return frame.distance(local)
+
+    def _local_along(
+        self, times: np.ndarray, points: np.ndarray
+    ) -> tuple[np.ndarray, tuple[float, float]]:
+        """Each point in the obstacle's axis frame at its time ``(K, 2)``, and ``(a, b)``."""
+        a, b, angle = self.start.semi_axes()
+        points = np.atleast_2d(np.asarray(points, float))
+        d = points - self.motion.centers(times)
+        turns = angle + self.motion.turns(times)
+        c, s = np.cos(turns), np.sin(turns)
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+        return local, (a, b)
+
+    def distance_bounds_along(
+        self, times: np.ndarray, points: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Cheap ``(lower, upper)`` bounds (m) of :meth:`distance_along` -> two ``(K,)``.
+
+        With ``s = |x - c|_E`` (1 on the boundary; ``a >= b`` the semi-axes) and ``r = |x - c|``:
+        ``b (s - 1)`` and ``r (1 - 1/s)`` (the signed distance to the boundary point on the
+        ray from the centre) bound the signed distance, the first from below outside and
+        from above inside (``|v| >= b |v|_E``), the second the other way (0 at the centre:
+        ``-b`` exactly).
+        """
+        local, (a, b) = self._local_along(times, points)
+        r = np.hypot(local[:, 0], local[:, 1])
+        s = np.hypot(local[:, 0] / a, local[:, 1] / b)
+        scaled = b * (s - 1.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            radial = np.where(s > 0, r * (1.0 - 1.0 / s), -b)
+        return np.minimum(scaled, radial), np.maximum(scaled, radial)
 
     # -- bounds the safety argument uses --------------------------------------------------
 

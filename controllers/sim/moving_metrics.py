@@ -18,6 +18,13 @@ APPROACH_SAMPLES = 4000
 """At most this many samples of a run enter the distance computation (evenly spaced,
 plus the sample of the smallest ``w`` of each obstacle)."""
 
+NEAR_MARGIN = 1e-6
+"""Of those samples, the exact distance is computed only where the cheap lower bound
+(:meth:`~controllers.geometry.moving_obstacles.MovingEllipse.distance_bounds_along`) is
+within this (m) of the smallest upper bound: every other sample is farther by more than
+the distance computation's error, so the smallest distance and its sample are the same
+(``tests/test_moving_metrics_bounds.py`` compares with every sample computed)."""
+
 
 @dataclass(frozen=True)
 class Approach:
@@ -62,10 +69,22 @@ def moving_clearance(
     if values is None:
         values = moving_w_values(motions, times, positions)
     index = _subsample(len(times), [int(np.argmin(row)) for row in values])
-    distances = np.array([m.distance_along(times[index], positions[index]) for m in motions])
+    sampled_t, sampled_x = times[index], positions[index]
+    nearest = np.inf
     approaches = []
-    for row, motion in zip(distances, motions, strict=True):
+    for motion in motions:
+        near = _near(motion, sampled_t, sampled_x)
+        row = motion.distance_along(sampled_t[near], sampled_x[near])
+        k = int(np.argmin(row))
+        nearest = float(np.minimum(nearest, row[k]))  # NaN stays NaN, as numpy's min
         if motion.moves:
-            k = int(np.argmin(row))
-            approaches.append(Approach(motion.name, float(row[k]), float(times[index][k])))
-    return float(distances.min()), float(values.min()), tuple(approaches)
+            approaches.append(Approach(motion.name, float(row[k]), float(sampled_t[near][k])))
+    return nearest, float(values.min()), tuple(approaches)
+
+
+def _near(motion: MovingEllipse, times: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The samples that may hold the smallest distance (:data:`NEAR_MARGIN`), in order."""
+    lower, upper = motion.distance_bounds_along(times, points)
+    if not (np.isfinite(lower).all() and np.isfinite(upper).all()):
+        return np.arange(len(times))  # a non-finite sample: every one, as before
+    return np.flatnonzero(lower <= upper.min() + NEAR_MARGIN)
