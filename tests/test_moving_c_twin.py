@@ -319,3 +319,21 @@ def test_the_mover_places_what_the_c_step_places():
             x, y, c, s = rows.place(j, t)
             assert tuple(data.mocap_pos[mocap]) == (x, y, 0.0)
             assert tuple(data.mocap_quat[mocap]) == (c, 0.0, 0.0, s)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(12))
+def test_generated_moving_scenes_run_alike_in_c_and_in_python(index):
+    """The first scenes of the moving family (``bench moving``), each as validate accepts it."""
+    from controllers.support.errors import InputError
+    from patrolnav_mj.scenarios.moving_family import moving_family
+
+    document = moving_family(index + 1)[index]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            problem = validated_problem(scenario_from_document(document))
+        c = rollout(problem)
+    except InputError:
+        pytest.skip("refused by validate or by the robot's inequality")
+    _same_run(c, rollout(problem, loop="python"))
