@@ -9,6 +9,11 @@ paper's law (robust rule) and the gvf-cbf baseline:
 * ``independent``: ``tests/families/independent_robot_family.py``, written by a
   session that saw only the docs and the scenario format.
 
+``--robot FILE.xml`` (with ``--forward`` where the model's heading is ambiguous) runs
+every scene with that robot model instead of the scene's own ``[robot]`` sizes (issue 25:
+your own robot); the scene's offset and margin are kept, everything else is read from
+the model, and a patrol speed the robot cannot reach is refused by ``validate``.
+
 Prints one table per family (outcomes: ok, collision, entered a W_i without
 contact, stuck, path not reached, not patrolling, other) and writes
 ``bench-output/robot-guarantee.json`` with every run's outcome.
@@ -51,6 +56,18 @@ def outcome(metrics: Any) -> str:
     )
 
 
+def with_robot(document: dict[str, Any], mjcf: str | None, forward: str | None) -> dict[str, Any]:
+    """``document`` with ``[robot]`` replaced by the model ``mjcf`` (offset and margin kept)."""
+    if mjcf is None:
+        return document
+    copy = json.loads(json.dumps(document))
+    kept = {k: v for k, v in copy.get("robot", {}).items() if k in ("offset", "margin")}
+    copy["robot"] = {"mjcf": str(Path(mjcf).resolve()), **kept}
+    if forward is not None:
+        copy["robot"]["forward"] = forward
+    return copy
+
+
 def _run(job: tuple[str, int, dict[str, Any], tuple[str, ...]]) -> dict[str, Any]:
     import patrolnav_mj as pn
     from controllers.support.errors import InputError
@@ -90,8 +107,13 @@ def measure(
     laws: tuple[str, ...] = ("paper", "gvf-cbf"),
     family: str = "both",
     workers: int = 2,
+    robot: str | None = None,
+    forward: str | None = None,
 ) -> tuple[list[dict[str, Any]], str]:
-    """Run scenes ``skip .. count - 1`` of the families: ``(rows, the tables as text)``."""
+    """Run scenes ``skip .. count - 1`` of the families: ``(rows, the tables as text)``.
+
+    ``robot``: a robot MJCF that replaces every scene's ``[robot]`` (:func:`with_robot`).
+    """
     from patrolnav_mj.scenarios.robot_stress import robot_stress_scenario
     from patrolnav_mj.support.progress import progress_bar
 
@@ -101,6 +123,7 @@ def measure(
     if family in ("independent", "both"):
         scenes = _independent(count)
         jobs += [("independent", i, scenes[i], laws) for i in range(skip, count)]
+    jobs = [(f, i, with_robot(d, robot, forward), ls) for f, i, d, ls in jobs]
     rows: list[dict[str, Any]] = []
     bar = progress_bar(len(jobs), unit="scene", label="robot guarantee")
     with multiprocessing.get_context("forkserver").Pool(workers) as pool:
@@ -163,10 +186,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--laws", default="paper,gvf-cbf", help="comma-separated laws (default paper,gvf-cbf)"
     )
+    parser.add_argument(
+        "--robot", help="a robot MJCF run in every scene instead of the scene's [robot] sizes"
+    )
+    parser.add_argument("--forward", help="the robot's forward axis, where ambiguous (e.g. -y)")
     args = parser.parse_args(argv)
     laws = tuple(args.laws.split(","))
+    if args.robot is not None and not Path(args.robot).is_file():
+        parser.error(f"--robot: {args.robot}: no such file")
     rows, text = measure(
-        args.count, skip=args.skip, laws=laws, family=args.family, workers=args.workers
+        args.count,
+        skip=args.skip,
+        laws=laws,
+        family=args.family,
+        workers=args.workers,
+        robot=args.robot,
+        forward=args.forward,
     )
     print(text)
     output = Path(args.output)

@@ -158,6 +158,18 @@ class Motion:
         return abs(self.rate) if self.kind == "rotation" else 0.0
 
 
+MOTION_KEYS: dict[str, tuple[str, ...]] = {
+    "linear": ("velocity",),
+    "circle": ("center", "radius", "period_s"),
+    "polyline": ("waypoints", "speed"),
+    "rotation": ("rate_deg_s",),
+}
+"""The keys each motion ``kind`` needs (the tagged forms of a scenario's ``motion``)."""
+
+MOTION_OPTIONAL_KEYS: dict[str, tuple[str, ...]] = {"circle": ("phase_deg",)}
+"""The keys a kind may add (``phase_deg``: 0 when not given)."""
+
+
 def motion_from(
     kind: str,
     origin: Sequence[float] | None,
@@ -176,12 +188,7 @@ def motion_from(
     Raises:
       InputError: a key the kind needs is missing (naming it), or a value is out of range.
     """
-    needed = {
-        "linear": ("velocity",),
-        "circle": ("center", "radius", "period_s"),
-        "polyline": ("waypoints", "speed"),
-        "rotation": ("rate_deg_s",),
-    }
+    needed = MOTION_KEYS
     if kind not in needed:
         raise InputError(f"motion.kind: expected one of {', '.join(KINDS)}, got {kind!r}")
     given = {
@@ -197,7 +204,7 @@ def motion_from(
     for key in needed[kind]:
         if given[key] is None:
             raise InputError(f"motion.{key}: missing key (a {kind!r} motion needs it)")
-    allowed = {*needed[kind], "phase_deg"} if kind == "circle" else set(needed[kind])
+    allowed = {*needed[kind], *MOTION_OPTIONAL_KEYS.get(kind, ())}
     for key, value in given.items():
         if value is not None and key not in allowed:
             raise InputError(f"motion.{key}: not a key of a {kind!r} motion")

@@ -14,13 +14,43 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from controllers.fields.supervisory import MAX_SPEED
 from controllers.fields.switching_law import (
     DEFAULT_BUFFER_M,
     DEFAULT_SAFETY_RATE,
     RENAMED_RULES,
+    RULES,
     canonical_rule,
 )
+from controllers.geometry.motions import KINDS
 from controllers.scenario import law_registry as _law_registry
+from controllers.scenario.schema import Key, key
+
+MAX_GAIN = 1e3
+"""Largest accepted ``|u_p|`` and ``delta``."""
+
+MAX_COORDINATE = 1e4
+"""Largest accepted ``|x|``, ``|y|`` of a start or a centre (path units)."""
+
+_SIMULATED = "the MuJoCo model is simulated for {low:g} to {high:g} {unit}"
+"""Why the built-in robot's sizes have a range (``patrolnav_mj.scenarios.validation``)."""
+
+_SIGNED = {"magnitude": True, "axis": "number"}
+"""A signed number whose range bounds ``|value|``."""
+
+
+def _simulated(help: str, within: str, unit: str = "m") -> dict[str, Key]:
+    """A size of the built-in robot: the range it was simulated with, a sweep axis."""
+    return key(help, unit, within, reason=_SIMULATED, axis="number")
+
+
+def _coordinate(help: str) -> dict[str, Key]:
+    return key(help, "m", f"[0, {MAX_COORDINATE:g}]", **_SIGNED)
+
+
+def _video(help: str, unit: str, within: str) -> dict[str, Key]:
+    return key(help, unit, within, checked_by="render_problem")
+
 
 DEFAULT_PATH_EXPRESSIONS = ("x^2 + y^2 - 1",)
 """The path when a scenario gives none: the paper's unit circle."""
@@ -30,27 +60,37 @@ DEFAULT_PATH_EXPRESSIONS = ("x^2 + y^2 - 1",)
 class PathConfig:
     """The patrol path, in one of three forms (``docs/paths.md``).
 
-    Attributes:
-      expressions: ``V = V(p_1, .., p_s)``: polynomial texts (Algorithm 1).
-      variables: the path variables, in order (also the variables of the obstacles'
-        ``w`` and of ``delta``).
-      waypoints: ``((x, y), ...)`` (path units), at least 4: the smooth star-shaped
-        closed curve through them in this order (either orientation), patrolled through
-        the radial map of Proposition 1; ``None`` for a polynomial path.
-      radius_fourier: ``(a0, a1, b1, a2, b2, ...)`` (path units): the star-shaped curve
-        ``|x - c| = a0 + sum_k a_k cos k theta + b_k sin k theta``; ``None`` otherwise.
-      center: ``c`` of the radial map (path units) for ``waypoints`` (default: the
-        polygon's area centroid) or ``radius_fourier`` (default ``(0, 0)``).
-
-    ``waypoints`` and ``radius_fourier`` exclude each other and ``expressions`` (which
-    then keeps its default).
+    Each key's meaning, unit and default: its schema entry (the field's metadata,
+    :mod:`controllers.scenario.schema`). ``waypoints`` (at least 4, in order, either
+    orientation: patrolled through the radial map of Proposition 1) and
+    ``radius_fourier`` (``(a0, a1, b1, ..)``) exclude each other and ``expressions``,
+    which then keeps its default; ``center`` defaults to the polygon's area centroid
+    (waypoints) or ``(0, 0)``.
     """
 
-    expressions: tuple[str, ...] = DEFAULT_PATH_EXPRESSIONS
-    variables: tuple[str, ...] = ("x", "y")
-    waypoints: tuple[tuple[float, float], ...] | None = None
-    radius_fourier: tuple[float, ...] | None = None
-    center: tuple[float, float] | None = None
+    expressions: tuple[str, ...] = field(
+        default=DEFAULT_PATH_EXPRESSIONS,
+        metadata=key("the path polynomials p_1 .. p_s: V = V(p) (Algorithm 1)"),
+    )
+    variables: tuple[str, ...] = field(
+        default=("x", "y"), metadata=key("the variables of the path, obstacles and delta")
+    )
+    waypoints: tuple[tuple[float, float], ...] | None = field(
+        default=None,
+        metadata=key(
+            "at least 4 points: the smooth star-shaped closed curve through them", unit="m"
+        ),
+    )
+    radius_fourier: tuple[float, ...] | None = field(
+        default=None,
+        metadata=key(
+            "r(theta) = a0 + a1 cos theta + b1 sin theta + ..: a star-shaped curve", unit="m"
+        ),
+    )
+    center: tuple[float, float] | None = field(
+        default=None,
+        metadata=key("the centre of the radial map (waypoints, radius_fourier)", unit="m"),
+    )
 
     @property
     def star_shaped(self) -> bool:
@@ -70,15 +110,29 @@ class MotionConfig:
     Only the keys of the kind are given.
     """
 
-    kind: str
-    velocity: tuple[float, float] | None = None
-    center: tuple[float, float] | None = None
-    radius: float | None = None
-    period_s: float | None = None
-    phase_deg: float | None = None
-    waypoints: tuple[tuple[float, float], ...] | None = None
-    speed: float | None = None
-    rate_deg_s: float | None = None
+    kind: str = field(
+        metadata=key("how it moves (the keys of each kind: MOTION_KEYS)", choices=KINDS)
+    )
+    velocity: tuple[float, float] | None = field(
+        default=None, metadata=key("linear: the constant velocity", unit="m/s")
+    )
+    center: tuple[float, float] | None = field(
+        default=None, metadata=key("circle: the centre of the circle run", unit="m")
+    )
+    radius: float | None = field(default=None, metadata=key("circle: its radius", unit="m"))
+    period_s: float | None = field(
+        default=None, metadata=key("circle: the period, > 0 counter-clockwise", unit="s")
+    )
+    phase_deg: float | None = field(
+        default=None, metadata=key("circle: the starting angle", unit="deg")
+    )
+    waypoints: tuple[tuple[float, float], ...] | None = field(
+        default=None, metadata=key("polyline: the closed polyline run round", unit="m")
+    )
+    speed: float | None = field(default=None, metadata=key("polyline: the speed", unit="m/s"))
+    rate_deg_s: float | None = field(
+        default=None, metadata=key("rotation: the spin about the fixed centre", unit="deg/s")
+    )
 
 
 @dataclass(frozen=True)
@@ -95,13 +149,29 @@ class ObstacleConfig:
     places it).
     """
 
-    name: str
-    w: str | None = None
-    center: tuple[float, float] | None = None
-    semi_axes: tuple[float, float] | None = None
-    angle_deg: float | None = None
-    space: str = "cspace"
-    motion: MotionConfig | None = None
+    name: str = field(metadata=key("1 to 40 letters, digits, '_' or '-' (default W1, W2, ..)"))
+    w: str | None = field(
+        default=None, metadata=key("the paper's quadratic w(x, y): W = {w <= 0} (Definition 1)")
+    )
+    center: tuple[float, float] | None = field(
+        default=None, metadata=key("the ellipse's centre (at t = 0 if it moves)", unit="m")
+    )
+    semi_axes: tuple[float, float] | None = field(
+        default=None, metadata=key("the ellipse's semi-axes (with center)", unit="m")
+    )
+    angle_deg: float | None = field(
+        default=None, metadata=key("the first axis' angle (with center)", unit="deg")
+    )
+    space: str = field(
+        default="cspace",
+        metadata=key(
+            "the ellipse is the C-space obstacle, or the physical shape grown by the robot",
+            choices=("cspace", "physical"),
+        ),
+    )
+    motion: MotionConfig | None = field(
+        default=None, metadata=key("a table: how the obstacle moves (below); none: static")
+    )
 
 
 @dataclass(frozen=True)
@@ -112,48 +182,95 @@ class StartConfig:
     initial direction of motion (the paper's point model has no heading).
     """
 
-    x: float = 5.0
-    y: float = 0.0
-    theta_deg: float | None = None
+    x: float = field(default=5.0, metadata=_coordinate("the controlled point's start"))
+    y: float = field(default=0.0, metadata=_coordinate("the controlled point's start"))
+    theta_deg: float | None = field(
+        default=None,
+        metadata=key("the heading; none: along the loop's first direction", "deg", axis="number"),
+    )
 
 
 @dataclass(frozen=True)
 class ControlConfig:
-    """Gains of the closed loop (6)/(17) and the controller's rate.
+    """Gains of the closed loop (6)/(17) and the controller's rate (the schema has each key).
 
-    Attributes:
-      u_p: patrol parameter of eq. (6).
-      speed: ``None`` (the paper's constant ``u_p``), or the patrol speed ``v`` (path units
-        per time unit: m/s in MuJoCo): the path is patrolled at exactly ``|v|`` (along
-        ``g``, counterclockwise, for ``v > 0``) with a state-dependent ``u_p(x)``:
-        ``F0 = delta f_n + v omega g / |g|`` (``docs/paths.md``). Excludes ``u_p``, which
-        then keeps its default.
-      delta: ``delta > 0``: a number or a polynomial expression (Remark 2).
-      avoidance: ``False`` sets ``beta = 0`` (negative control).
-      speed_limit: kinematic mode only: scale the command to at most this speed
-        (orbit-preserving); ``None`` integrates (17) as printed.
-      control_rate_hz: MuJoCo mode: how often the controller runs (Hz); ``None``
-        means every physics step.
-      rule: the switching rule: ``"robust"`` (rule (14) with the safety filter and the
-        commitment, ``docs/safety.md``) or ``"rule14"`` (rule (14) alone; the old
-        spelling ``"paper"`` still works, with a ``RenamedWarning``).
-      safety_buffer: robust rule: the distance (m) kept from every C-space ellipse.
-      safety_rate: robust rule: ``kappa`` (1/m) of ``grad h . u <= kappa (1 - h) |u|``.
-      law: the feedback law: ``"paper"`` (the closed loop (17) with ``rule``) or a
-        baseline of :data:`LAWS` (``docs/baselines.md``): ``"gvf"``, ``"gvf-cbf"``,
-        ``"potential"``; they drive the same robot chain.
+    ``speed = v``: the path is patrolled at exactly ``|v|`` with a state-dependent
+    ``u_p(x)``, ``F0 = delta f_n + v omega g / |g|`` (``docs/paths.md``); it excludes
+    ``u_p``, which then keeps its default. ``rule``: ``"robust"`` (rule (14) with the
+    safety filter and the commitment, ``docs/safety.md``) or ``"rule14"`` (the old
+    spelling ``"paper"`` still works, with a ``RenamedWarning``). ``law``: ``"paper"``
+    or a baseline of :data:`LAWS`, all driving the same robot chain.
     """
 
-    u_p: float = 1.0
-    speed: float | None = None
-    delta: float | str = 1.0
-    avoidance: bool = True
-    speed_limit: float | None = None
-    control_rate_hz: float | None = None
-    rule: str = "robust"
-    safety_buffer: float = DEFAULT_BUFFER_M
-    safety_rate: float = DEFAULT_SAFETY_RATE
-    law: str = "paper"
+    u_p: float = field(
+        default=1.0,
+        metadata=key("the patrol parameter of eq. (6)", "", f"[0, {MAX_GAIN:g}]", **_SIGNED),
+    )
+    speed: float | None = field(
+        default=None,
+        metadata=key(
+            "the exact patrol speed on any closed path (> 0 along g); excludes u_p",
+            "m/s",
+            f"(0, {MAX_SPEED:g}]",
+            **_SIGNED,
+        ),
+    )
+    delta: float | str = field(
+        default=1.0,
+        metadata=key(
+            "delta > 0 of eq. (6): a number or a polynomial (Remark 2)",
+            within=f"(0, {MAX_GAIN:g}]",
+            axis="number",
+        ),
+    )
+    avoidance: bool = field(
+        default=True, metadata=key("false: beta = 0, the negative control", axis="bool")
+    )
+    speed_limit: float | None = field(
+        default=None,
+        metadata=key(
+            "kinematic: scale the command to at most this speed", "m/s", "> 0", axis="number"
+        ),
+    )
+    control_rate_hz: float | None = field(
+        default=None,
+        metadata=key(
+            "MuJoCo: how often the controller runs (>= 50 Hz); none: every physics step",
+            "Hz",
+            "(0, 10000]",
+            axis="number",
+        ),
+    )
+    rule: str = field(
+        default="robust",
+        metadata=key("the switching rule (docs/safety.md)", choices=RULES, axis="rule"),
+    )
+    safety_buffer: float = field(
+        default=DEFAULT_BUFFER_M,
+        metadata=key(
+            "robust rule: the distance kept from every C-space ellipse",
+            "m",
+            "(0, 10]",
+            axis="number",
+            checked_by="SupervisoryField",
+        ),
+    )
+    safety_rate: float = field(
+        default=DEFAULT_SAFETY_RATE,
+        metadata=key(
+            "robust rule: kappa of grad h . u <= kappa (1 - h) |u|",
+            "1/m",
+            "> 0",
+            axis="number",
+            checked_by="SafetyFilter",
+        ),
+    )
+    law: str = field(
+        default="paper",
+        metadata=key(
+            "the feedback law: paper or a registered baseline (docs/baselines.md)", axis="law"
+        ),
+    )
 
     def __post_init__(self) -> None:
         if self.rule in RENAMED_RULES:  # an old spelling: stored under its new name
@@ -170,37 +287,52 @@ LAWS = _law_registry.LAWS
 class RobotConfig:
     """The differential-drive robot (MuJoCo mode; ``offset`` also for the kinematic unicycle).
 
-    Attributes (metres, rad/s):
-      wheel_radius, track_width: wheel radius and distance between the wheel centres
-        (a skid-steer's: between the two sides' mean wheel centres).
-      footprint_radius: ``R``, every body point lies within ``R`` of the axle centre.
-      offset: ``l``, distance of the controlled point ``P`` ahead of the axle.
-      max_wheel_speed: actuator limit (rad/s); wheels are scaled together below it.
-      margin: extra clearance between the physical obstacle grown by ``R + l`` and
-        the C-space ellipse (m).
-      mjcf: the user's own robot (``docs/robots.md``): the absolute path of its MJCF file
-        (relative to the scenario file in TOML), or ``None`` for ``models/robot.xml``. With
-        it, ``wheel_radius``, ``track_width``, ``footprint_radius`` and ``max_wheel_speed``
-        are read from the model (:mod:`patrolnav_mj.robots.inference`), and ``offset``
-        defaults to ``R / 2``.
-      base_body: hint: the robot's base body (the body of its free joint).
-      left_wheels, right_wheels: hints: the wheel joints (or their actuators) of each side,
-        several for a skid-steer.
-      forward: hint: the heading in the base body's frame, ``"+x"``, ``"-x"``, ``"+y"`` or
-        ``"-y"``.
+    Each key: its schema entry (metres, rad/s). A skid-steer's track is between the two
+    sides' mean wheel centres. ``mjcf`` (``docs/robots.md``) is stored as an absolute
+    path; with it ``wheel_radius``, ``track_width``, ``footprint_radius`` and
+    ``max_wheel_speed`` are read from the model (:mod:`patrolnav_mj.robots.inference`) and
+    ``offset`` defaults to ``R / 2``; ``base_body``, ``left_wheels``, ``right_wheels`` and
+    ``forward`` are hints where inference cannot decide.
     """
 
-    wheel_radius: float = 0.04
-    track_width: float = 0.2
-    footprint_radius: float = 0.12
-    offset: float = 0.06
-    max_wheel_speed: float = 50.0
-    margin: float = 0.02
-    mjcf: str | None = None
-    base_body: str | None = None
-    left_wheels: tuple[str, ...] | None = None
-    right_wheels: tuple[str, ...] | None = None
-    forward: str | None = None
+    wheel_radius: float = field(
+        default=0.04, metadata=_simulated("the wheel radius r", "[0.01, 0.5]")
+    )
+    track_width: float = field(
+        default=0.2, metadata=_simulated("the distance between the wheel centres", "[0.05, 2]")
+    )
+    footprint_radius: float = field(
+        default=0.12, metadata=_simulated("R: every body point within R of the axle", "[0.05, 2.5]")
+    )
+    offset: float = field(
+        default=0.06, metadata=_simulated("l: the controlled point ahead of the axle", "[0.01, 1]")
+    )
+    max_wheel_speed: float = field(
+        default=50.0, metadata=_simulated("the actuator limit", "[1, 1000]", "rad/s")
+    )
+    margin: float = field(
+        default=0.02,
+        metadata=key("extra clearance of the C-space ellipse", "m", "[0, 1]", axis="number"),
+    )
+    mjcf: str | None = field(
+        default=None,
+        metadata=key(
+            "your own robot's MJCF, relative to the scenario file (docs/robots.md)", axis="mjcf"
+        ),
+    )
+    base_body: str | None = field(
+        default=None, metadata=key("hint: the base body (of the free joint)")
+    )
+    left_wheels: tuple[str, ...] | None = field(
+        default=None, metadata=key("hint: the left wheel joints or actuators")
+    )
+    right_wheels: tuple[str, ...] | None = field(
+        default=None, metadata=key("hint: the right wheel joints or actuators")
+    )
+    forward: str | None = field(
+        default=None,
+        metadata=key("hint: the heading in the base frame", choices=("+x", "-x", "+y", "-y")),
+    )
 
     @property
     def reach(self) -> float:
@@ -217,22 +349,27 @@ class RobotConfig:
 class RenderConfig:
     """Video defaults."""
 
-    width: int = 640
-    height: int = 480
-    fps: int = 30
-    camera: str = "overview"
+    width: int = field(default=640, metadata=_video("video width, even", "px", "[16, 4096]"))
+    height: int = field(default=480, metadata=_video("video height, even", "px", "[16, 4096]"))
+    fps: int = field(default=30, metadata=_video("frames per simulated second", "", "[1, 120]"))
+    camera: str = field(
+        default="overview",
+        metadata=key("the video's camera", choices=("overview", "chase", "follow")),
+    )
 
 
 @dataclass(frozen=True)
 class Scenario:
     """A complete, validated problem statement."""
 
-    name: str
-    description: str = ""
+    name: str = field(metadata=key("1 to 80 characters: letters, digits, '.', '_', '-'"))
+    description: str = field(default="", metadata=key("one line shown by patrolnav scenarios"))
     path: PathConfig = field(default_factory=PathConfig)
     obstacles: tuple[ObstacleConfig, ...] = ()
     start: StartConfig = field(default_factory=StartConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
-    duration_s: float = 20.0
+    duration_s: float = field(
+        default=20.0, metadata=key("the simulated time", "s", "(0, 3600]", axis="number")
+    )
     robot: RobotConfig = field(default_factory=RobotConfig)
     render: RenderConfig = field(default_factory=RenderConfig)

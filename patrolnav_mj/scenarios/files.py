@@ -5,7 +5,9 @@ did-you-mean), wrong types and non-finite numbers are one-line errors that
 name the file, the key and the value. Writing produces a canonical file that
 reads back to an equal config (``patrolnav scenarios --export NAME``).
 
-Format (every section and key optional except ``name`` and ``path``)::
+Format (every section and key optional except ``name`` and ``path``; every key's type,
+unit, range and default: the README's key table, printed by
+``python -m controllers.scenario.schema`` from :mod:`controllers.scenario.schema`)::
 
     name = "my-patrol"
     description = "one line shown by 'patrolnav scenarios'"
@@ -70,6 +72,7 @@ from typing import Any
 
 from controllers.geometry.closed_curves import MAX_HARMONICS, MAX_WAYPOINTS
 from controllers.scenario.config import ObstacleConfig, Scenario
+from controllers.scenario.schema import ALTERNATIVES
 from patrolnav_mj.scenarios.document_checks import (
     SAFE_NAME,
     SECTIONS,
@@ -105,8 +108,8 @@ MAX_OBSTACLES = 64
 MAX_PATH_LISTS = {"waypoints": MAX_WAYPOINTS, "radius_fourier": 2 * MAX_HARMONICS + 1}
 """Longest ``[path] waypoints`` and ``radius_fourier`` lists (refused before type checking)."""
 
-_PATH_FORMS = ("expressions", "waypoints", "radius_fourier")
-"""The keys of ``[path]`` that each give the whole path: at most one."""
+_PATH_FORMS = ALTERNATIVES["path"]
+"""The keys of ``[path]`` that each give the whole path: at most one (the schema's)."""
 
 
 def builtin_names() -> list[str]:
@@ -325,7 +328,7 @@ def _check_exclusive(table: dict[str, Any], section: str, source: str) -> None:
                 raise ScenarioFileError(
                     f"{source}: path.{key}: too many ({len(table[key])} > {limit})"
                 )
-    if section == "control" and "u_p" in table and "speed" in table:
+    if section == "control" and all(form in table for form in ALTERNATIVES["control"]):
         raise ScenarioFileError(
             f"{source}: control: give u_p (the paper's gain) or speed (m/s), not both"
         )

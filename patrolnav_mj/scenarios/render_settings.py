@@ -20,20 +20,26 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from controllers.scenario.config import RenderConfig
+from controllers.scenario.schema import key_of
 from controllers.support.errors import InputError
 from patrolnav_mj.support.atomic import check_output_target
 
 if TYPE_CHECKING:
     from controllers.scenario.resolved import ResolvedScenario
 
-CAMERA_CHOICES = ("overview", "chase", "follow")
-"""Cameras a video can be rendered from (defined in ``models/scene.xml`` and ``robot.xml``)."""
+CAMERA_CHOICES = key_of(RenderConfig, "camera").choices
+"""Cameras a video can be rendered from (defined in ``models/scene.xml`` and ``robot.xml``;
+the schema's choices)."""
 
 PRESETS = ("cpu", "default")
-SIZE_RANGE = (16, 4096)
-"""Frame width and height (pixels); both even (h264 with yuv420p)."""
+SIZE_RANGE = (
+    int(key_of(RenderConfig, "width").low or 0),
+    int(key_of(RenderConfig, "width").high or 0),
+)
+"""Frame width and height (pixels); both even (h264 with yuv420p); the schema's range."""
 
-FPS_RANGE = (1, 120)
+FPS_RANGE = (int(key_of(RenderConfig, "fps").low or 0), int(key_of(RenderConfig, "fps").high or 0))
 VIDEO_SUFFIX = ".mp4"
 
 

@@ -21,10 +21,11 @@ import math
 
 import numpy as np
 
-from controllers.fields.supervisory import MAX_SPEED, SPEED_TAPER
+from controllers.fields.supervisory import SPEED_TAPER
 from controllers.fields.switching_law import Out
-from controllers.scenario.config import LAWS, ControlConfig, Scenario
+from controllers.scenario.config import LAWS, MAX_GAIN, ControlConfig, RobotConfig, Scenario
 from controllers.scenario.resolved import ResolvedScenario, resolve
+from controllers.scenario.schema import key_of, range_problems
 from controllers.support.budget import CERTIFY_STEPS, Deadline
 from controllers.support.errors import InputError
 from patrolnav_mj.scenarios.buffer_bypass import buffer_crossing, bypass_or_refuse
@@ -37,9 +38,6 @@ from patrolnav_mj.scenarios.path_checks import (
 )
 from patrolnav_mj.scenarios.render_settings import render_problem
 
-MAX_GAIN = 1e3
-"""Largest accepted |u_p| and delta."""
-
 MIN_CONTROL_RATE_HZ = 50.0
 """Slowest accepted ``[control] control_rate_hz`` (every 10th 2 ms physics step).
 
@@ -48,13 +46,15 @@ it does not reach the path within its 20 s, at 5-10 Hz it ends stuck.
 """
 
 ROBOT_RANGES = {
-    "wheel_radius": (0.01, 0.5, "m"),
-    "track_width": (0.05, 2.0, "m"),
-    "footprint_radius": (0.05, 2.5, "m"),
-    "offset": (0.01, 1.0, "m"),
-    "max_wheel_speed": (1.0, 1000.0, "rad/s"),
+    name: (
+        key_of(RobotConfig, name).low,
+        key_of(RobotConfig, name).high,
+        key_of(RobotConfig, name).unit,
+    )
+    for name in ("wheel_radius", "track_width", "footprint_radius", "offset", "max_wheel_speed")
 }
-"""``[robot]`` sizes the MJCF model of ``models/`` simulates (``patrolnav_mj.mujoco.scene``).
+"""``[robot]`` sizes the MJCF model of ``models/`` simulates (``patrolnav_mj.mujoco.scene``);
+the ranges are the schema's (:mod:`controllers.scenario.schema`), read here.
 
 Each end was run in MuJoCo (alone and all together) without warnings or
 non-finite states: below 0.01 m the wheel's inertia heads for MuJoCo's minimum
@@ -131,38 +131,26 @@ def static_share(problem: ResolvedScenario) -> ResolvedScenario:
 
 
 def _check_numbers(scenario: Scenario, source: str) -> None:
+    """The ranges of the schema, then what no single key says.
+
+    The ranges: :func:`~controllers.scenario.schema.range_problems`; beyond them a known
+    law, ``u_p`` or ``speed``, the robot's slowest control rate, the video settings.
+    """
     control = scenario.control
     if control.law not in LAWS:
         raise InputError(
             f"{source}: control.law: unknown law {control.law!r} (choose from {', '.join(LAWS)})"
         )
-    if not (0 < scenario.duration_s <= 3600):
-        raise InputError(f"{source}: duration_s: must be in (0, 3600], got {scenario.duration_s}")
-    if not (abs(control.u_p) <= MAX_GAIN):
-        raise InputError(
-            f"{source}: control.u_p: must satisfy |u_p| <= {MAX_GAIN:g}, got {control.u_p}"
-        )
-    if isinstance(control.delta, float | int) and not (0 < control.delta <= MAX_GAIN):
-        raise InputError(
-            f"{source}: control.delta: must be in (0, {MAX_GAIN:g}], got {control.delta}"
-        )
-    if control.speed is not None:
-        if control.u_p != ControlConfig.u_p:
-            raise InputError(
-                f"{source}: control: give u_p (the paper's gain) or speed (m/s), not both"
-            )
-        if not (0 < abs(control.speed) <= MAX_SPEED):
-            raise InputError(
-                f"{source}: control.speed: must satisfy 0 < |speed| <= {MAX_SPEED:g}, "
-                f"got {control.speed}"
-            )
-    if control.speed_limit is not None and not control.speed_limit > 0:
-        raise InputError(f"{source}: control.speed_limit: must be > 0, got {control.speed_limit}")
-    if control.control_rate_hz is not None and not (0 < control.control_rate_hz <= 10000):
-        raise InputError(
-            f"{source}: control.control_rate_hz: must be in (0, 10000], "
-            f"got {control.control_rate_hz}"
-        )
+    if control.speed is not None and control.u_p != ControlConfig.u_p:
+        raise InputError(f"{source}: control: give u_p (the paper's gain) or speed (m/s), not both")
+    for config, prefix in (
+        (scenario, ""),
+        (control, "control."),
+        (scenario.robot, "robot."),
+        (scenario.start, "start."),
+    ):
+        for problem in range_problems(config, prefix):
+            raise InputError(f"{source}: {problem}")
     if control.control_rate_hz is not None and control.control_rate_hz < MIN_CONTROL_RATE_HZ:
         raise InputError(
             f"{source}: control.control_rate_hz: {control.control_rate_hz:g} Hz is too slow for "
@@ -170,26 +158,12 @@ def _check_numbers(scenario: Scenario, source: str) -> None:
             "controlled point moves at most 3 cm between commands, within the 5 cm band of the "
             "switching curve) and <= 10000 Hz"
         )
-    robot = scenario.robot
-    for key, (low, high, unit) in ROBOT_RANGES.items():
-        value = getattr(robot, key)
-        if not low <= value <= high:
-            raise InputError(
-                f"{source}: robot.{key}: out of range, got {value} (the MuJoCo model is "
-                f"simulated for {low:g} to {high:g} {unit})"
-            )
-    if not 0 <= robot.margin <= 1:
-        raise InputError(f"{source}: robot.margin: must be in [0, 1], got {robot.margin}")
     render = scenario.render
-    problem = render_problem(
+    render_error = render_problem(
         render.width, render.height, render.fps, render.camera, key=f"{source}: render."
     )
-    if problem:
-        raise InputError(problem)
-    start = scenario.start
-    for key, value in (("start.x", start.x), ("start.y", start.y)):
-        if abs(value) > 1e4:
-            raise InputError(f"{source}: {key}: |value| must be <= 1e4, got {value}")
+    if render_error:
+        raise InputError(render_error)
 
 
 def _check_obstacle_entries(scenario: Scenario, source: str) -> None:

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Self
 
+from controllers.scenario.schema import axis_keys
 from controllers.support.errors import InputError
 
 MAX_RUNS = 1_000_000
@@ -39,31 +40,13 @@ MAX_DEPTH = 32
 """Deepest nesting of tables and arrays in a spec (the format needs 4)."""
 
 AXIS_KEYS: dict[str, str] = {
-    "duration_s": "number",
-    "start.x": "number",
-    "start.y": "number",
-    "start.theta_deg": "number",
+    **axis_keys(),
     "start.radius": "number",
     "start.bearing_deg": "number",
-    "control.u_p": "number",
-    "control.delta": "number",
-    "control.avoidance": "bool",
-    "control.rule": "rule",
-    "control.law": "law",
-    "control.speed": "number",
-    "control.safety_buffer": "number",
-    "control.safety_rate": "number",
-    "control.control_rate_hz": "number",
-    "control.speed_limit": "number",
-    "robot.wheel_radius": "number",
-    "robot.track_width": "number",
-    "robot.footprint_radius": "number",
-    "robot.offset": "number",
-    "robot.max_wheel_speed": "number",
-    "robot.margin": "number",
-    "robot.mjcf": "mjcf",
 }
-"""The keys an axis may vary and their kinds. ``robot.mjcf``: robot model files (relative to
+"""The keys an axis may vary and their kinds: the scenario keys whose schema entry names an
+axis kind (:func:`controllers.scenario.schema.axis_keys`), and two of the sweep's own.
+``robot.mjcf``: robot model files (relative to
 the spec's folder; each run's sizes are read from its model, ``docs/robots.md``).
 ``start.radius`` and ``start.bearing_deg``
 (degrees) place the start in polar coordinates; they go together and replace
