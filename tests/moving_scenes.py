@@ -12,6 +12,10 @@ from typing import Any
 PATROL_SPEED = 1.0
 BUFFER = 0.08
 """The robot's inequality (``moving_checks.robot_moving_problem``) needs >= 0.057 m at 0.5 m/s."""
+OFFSET = 0.15
+"""The robot's ``offset`` (m): the controlled point moves sideways at up to ``l omega_max``
+(1.04 m/s here; 0.42 m/s at the default 0.06 m), and the guarantee needs twice the
+obstacles' 0.5 m/s (``moving_checks``, inequality 5)."""
 RADIUS = 2.0
 
 
@@ -23,6 +27,7 @@ def scene(name: str, obstacles: list[dict[str, Any]], duration: float = 16.0) ->
         "path": {"expressions": [f"x^2 + y^2 - {RADIUS**2:g}"]},
         "start": {"x": 2.6, "y": 0.0},
         "control": {"speed": PATROL_SPEED, "safety_buffer": BUFFER},
+        "robot": {"offset": OFFSET},
         "obstacles": obstacles,
     }
 

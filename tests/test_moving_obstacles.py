@@ -29,6 +29,7 @@ MIXED: dict[str, Any] = {
     "path": {"expressions": ["x^2 + y^2 - 4"]},
     "start": {"x": 2.6, "y": 0.0},
     "control": {"speed": 1.0, "safety_buffer": 0.08},
+    "robot": {"offset": 0.15},  # sideways 1.04 m/s: inequality 5 holds
     "obstacles": [
         {
             "name": "C",

@@ -28,6 +28,7 @@ Units: m, s, rad; wheel speeds in rad/s. The C controller
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -282,7 +283,8 @@ class BrakingGovernor:
             exact = [None] * len(self.obstacles)
         for index, geometry in enumerate(self.obstacles):
             if self.approach and self.approach[index] > 0.0:
-                if not self._clear_of_moving(x, y, geometry, index, max(measured, norm), exact):
+                moving = (max(measured, norm), vx, vy, norm, spread)
+                if not self._clear_of_moving(x, y, geometry, index, moving, exact):
                     return False
                 continue
             if bounds[index] > reach:
@@ -304,23 +306,33 @@ class BrakingGovernor:
         y: float,
         geometry: Sequence[float],
         index: int,
-        speed: float,
+        motion: tuple[float, float, float, float, float],
         exact: list[tuple[float, float, float] | None],
     ) -> bool:
-        """A moving obstacle: ``P`` and the obstacle cannot meet before the next certificate.
+        """A moving obstacle: ``P`` does not drive into it before the next certificate.
 
-        Over the horizon ``2 T`` ``P`` moves at most ``2 T (s + e_v)`` (plus the tail) and the
-        obstacle's boundary at most ``2 T v_i``. The braking tail is not bounded here: a
-        robot braking to a stop cannot outrun an obstacle, so against a moving one the
+        ``motion``: ``(s, vx, vy, |v(c)|, delta)``, the speed bound of the period, the
+        command's velocity of ``P`` and the spread of its direction (:meth:`certified`).
+        Over the horizon ``2 T`` the gap closes by at most ``2 T (s closing + e_v + v_i)``
+        plus the tail, ``closing = min(1, max(0, -n_i . v(c) / |v(c)|) + delta)``: the part
+        of ``P``'s motion towards the obstacle, as for a static one. A command that takes
+        ``P`` away is therefore not slowed down (slowing down in front of an obstacle
+        that closes in is what lets it hit the robot). The braking tail is not bounded here:
+        a robot braking to a stop cannot outrun an obstacle, so against a moving one the
         manoeuvre that keeps the robot safe is the law's (its feed-forward moves ``P`` away
         at the obstacle's speed, ``docs/safety.md``, "Moving obstacles"), not the stop.
         """
+        speed, vx, vy, norm, spread = motion
         horizon = 2.0 * self.period
         known = exact[index]
         if known is None:
             known = exact[index] = ellipse_distance(x, y, geometry)
-        gap = horizon * (speed + self.speed_error + self.approach[index]) + self.tail
-        return known[0] > gap
+        distance, nx, ny = known
+        closing = 1.0
+        if norm > 0.0 and spread < 1.0:
+            closing = min(1.0, max(0.0, -(nx * vx + ny * vy) / norm) + spread)
+        gap = horizon * (speed * closing + self.speed_error + self.approach[index]) + self.tail
+        return distance > gap
 
     def command(
         self,
@@ -339,8 +351,16 @@ class BrakingGovernor:
         :data:`REFINE_STEPS` bisection steps towards ``target / 2^(k-1)`` (a scale is
         kept only when certified); when none is, the braked ``previous`` command
         (``braking`` True): the manoeuvre the last certified command's certificate covers.
+
+        Among moving obstacles no command may be certified while ``P`` is close to one
+        (the measured speed alone fills the gap). Braking then holds the robot in the
+        obstacle's way, its heading unchanged (a robot braked to a stop cannot outrun an
+        obstacle), so the turn-limited ``target`` is applied instead whenever the
+        obstacles that stand still certify it: the law's command, whose feed-forward
+        moves ``P`` away from the moving ones (``docs/safety.md``, "Moving obstacles").
         """
         left, right = self.turn_limited(*target)
+        limited = (left, right)
         bounds = [ellipse_lower_bound(x, y, geometry) for geometry in self.obstacles]
         exact: list[tuple[float, float, float] | None] = [None] * len(self.obstacles)
         for k in range(SCALE_STEPS + 1):
@@ -358,5 +378,16 @@ class BrakingGovernor:
                 return left * low, right * low, False
             left = 0.5 * left
             right = 0.5 * right
+        if any(speed > 0.0 for speed in self.approach) and self._standing().certified(
+            x, y, theta, wheels, limited
+        ):
+            return limited[0], limited[1], False  # a moving obstacle: the law's manoeuvre
         left, right = self.braked(previous)
         return left, right, True
+
+    def _standing(self) -> BrakingGovernor:
+        """The same governor over the obstacles that stand still (``approach`` 0) only."""
+        kept = [i for i, speed in enumerate(self.approach) if speed <= 0.0]
+        return dataclasses.replace(
+            self, obstacles=tuple(self.obstacles[i] for i in kept), approach=()
+        )

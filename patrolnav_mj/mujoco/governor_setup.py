@@ -120,7 +120,9 @@ def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGov
         offset=robot.offset,
         obstacles=tuple(geometry_row(o.center, o.semi_axes()) for o in field.obstacles),
     )
-    moving_problem = robot_moving_problem(problem, accel)
+    moving_problem = robot_moving_problem(
+        problem, accel, dynamics.max_yaw_rate, dynamics.max_wheel_speed
+    )
     if moving_problem is not None:
         raise InputError(f"{problem.scenario.name}: {moving_problem}")
     check, standing = problem, governor

@@ -14,9 +14,16 @@ moves, :meth:`~controllers.geometry.moving_obstacles.MovingEllipse.edge_speed`;
    the obstacle closes by less than the buffer (a command held for ``T`` cannot cross it);
 3. the robust rule (``rule = "rule14"`` has no guarantee for moving obstacles);
 4. the robot (MuJoCo: :func:`robot_moving_problem`, with the braking governor's wheel
-   acceleration ``alpha``): ``(v_i + v_top) T + v_i^2 / (2 r alpha) <= buffer``: a robot at
-   rest (or running along the edge) that must start moving away at the obstacle's
-   normal speed loses at most ``v_i^2 / (2 r alpha)`` of the buffer while it speeds up.
+   acceleration ``alpha``): ``(v_i + v_top) T + v_i^2 / (2 a) <= buffer``, ``a = r alpha
+   min(1, l / (b/2))``: a robot at rest (or running along the edge) that must start
+   moving away at the obstacle's normal speed loses at most ``v_i^2 / (2 a)`` of the
+   buffer while it speeds up (``a``: the slower of ``P``'s acceleration along the
+   heading, ``r alpha``, and across it, ``l r alpha / (b/2)``);
+5. the robot again: ``v_i <= SPEED_SHARE s_side``, ``s_side = min(l omega_max, l r w_top /
+   (b/2))`` (:func:`sideways_speed`): ``P`` must be able to leave in any direction, and
+   across the heading it moves at most ``l omega`` (the heading is not the law's to
+   choose: an obstacle that comes from the side of a robot facing the path closes in
+   faster than a point offset by ``l`` can move away).
 
 Each refusal is one line naming the key, the inequality, the value and the value that
 would satisfy it. Assumption 1 and the path's kept-set check apply to the static
@@ -25,6 +32,8 @@ patrol is interrupted while it blocks the path, which is not claimed).
 """
 
 from __future__ import annotations
+
+import math
 
 from controllers.scenario.config import ObstacleConfig
 from controllers.scenario.motion_resolution import config_motion, placed_config
@@ -128,21 +137,43 @@ def placed_entry(obstacle: ObstacleConfig, where: str) -> ObstacleConfig:
         raise InputError(f"{where}: {error}") from None
 
 
-def robot_moving_problem(problem: ResolvedScenario, wheel_accel: float) -> str | None:
-    """Inequality 4 of the module docstring for the robot (``wheel_accel``: ``alpha``, rad/s^2).
+def robot_moving_problem(
+    problem: ResolvedScenario,
+    wheel_accel: float,
+    max_yaw_rate: float = math.inf,
+    max_wheel_speed: float = math.inf,
+) -> str | None:
+    """Inequalities 4 and 5 of the module docstring for the robot; ``None`` when all hold.
 
-    ``None`` when every moving obstacle meets it; else one line naming the key.
+    ``wheel_accel``: ``alpha`` (rad/s^2); ``max_yaw_rate``: ``omega_max`` (rad/s) and
+    ``max_wheel_speed``: ``w_top`` (rad/s), the braking governor's limits. Else one line
+    naming the key and the value that would satisfy it.
     """
     if not problem.moving or wheel_accel <= 0:
         return None
     control = problem.scenario.control
+    robot = problem.scenario.robot
     top = robot_top_speed(problem)
     period = control_period(problem)
-    accel = problem.scenario.robot.wheel_radius * wheel_accel
+    sideways = sideways_speed(
+        robot.offset, robot.wheel_radius, 0.5 * robot.track_width, max_yaw_rate, max_wheel_speed
+    )
+    accel = robot.wheel_radius * wheel_accel * min(1.0, robot.offset / (0.5 * robot.track_width))
     for index, moving in enumerate(problem.motions):
         if not moving.moves:
             continue
+        where = f"obstacles[{index}] ({moving.name}).motion"
         speed = moving.edge_speed(control.safety_buffer)
+        bound = SPEED_SHARE * sideways
+        if speed > bound:
+            return (
+                f"{where}: the obstacle's edge moves at up to {speed:.4g} m/s; the robot moves "
+                f"its controlled point sideways at most {sideways:.4g} m/s (offset "
+                f"{robot.offset:g} m x yaw rate {max_yaw_rate:.4g} rad/s, or the wheels' limit), "
+                f"and the guarantee needs edge speed <= {SPEED_SHARE:g} x that = {bound:.4g} m/s "
+                f"(a motion at most {bound:.4g} m/s, or a larger robot.offset, would "
+                "satisfy it)"
+            )
         need = (speed + top) * period + speed * speed / (2.0 * accel)
         if need > control.safety_buffer:
             return (
@@ -153,6 +184,19 @@ def robot_moving_problem(problem: ResolvedScenario, wheel_accel: float) -> str |
                 "would satisfy it)"
             )
     return None
+
+
+def sideways_speed(
+    offset: float, wheel_radius: float, half_track: float, max_yaw_rate: float, wheel_top: float
+) -> float:
+    """The fastest the controlled point moves perpendicular to the heading (m/s).
+
+    ``P`` is ``offset`` ahead of the axle, so a turn at ``omega`` moves it sideways at
+    ``l omega``; turning in place, the wheels run at ``+- b omega / r``. Hence
+    ``min(l omega_max, l r w_top / b)``: the speed ``P`` can leave an obstacle at in the
+    worst direction (the heading is not the law's to choose).
+    """
+    return min(offset * max_yaw_rate, offset * wheel_radius * wheel_top / half_track)
 
 
 class MovingObstaclesNote(UserWarning):
