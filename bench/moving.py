@@ -200,6 +200,7 @@ SPEED_SCENE: dict[str, Any] = {
     "path": {"expressions": ["x^2 + y^2 - 4"]},
     "start": {"x": 2.6, "y": 0.0},
     "control": {"speed": 1.0, "safety_buffer": 0.08},
+    "robot": {"offset": 0.15},  # inequality 5: sideways 1.04 m/s, twice the edge speeds
     "obstacles": [
         {
             "name": "M1",

@@ -6,7 +6,8 @@
   central differences);
 * the compiled moving controller's commands and field values equal the Python
   ``MovingPatrolController``'s bit for bit along random states and times (with the
-  feed-forward and without it);
+  feed-forward and without it; the governor's moving check, its braking and its fallback
+  to the law's command all taken);
 * on the moving scenes of ``tests/moving_scenes.py`` the C loop (the default), the
   compiled controller in the Python loop and the Python reference (``loop="python"``)
   give the same log, contacts and metrics bit for bit; so does a run whose obstacle
@@ -30,6 +31,7 @@ from controllers.fields.moving_field import MovingField
 from controllers.geometry.motions import Motion
 from controllers.geometry.moving_obstacles import MovingEllipse
 from controllers.geometry.obstacles import Ellipse
+from controllers.robots.braking_governor import BrakingGovernor
 from controllers.robots.c_build import compiler
 from controllers.robots.c_controller import native_controller
 from controllers.robots.c_moving import MotionRows, MovingNativeController, motion_table
@@ -164,8 +166,16 @@ def _controllers(key: str, feed_forward: bool = True):
 
 @pytest.mark.parametrize("feed_forward", [True, False])
 @pytest.mark.parametrize("key", ["several", "rotating", "head-on"])
-def test_the_compiled_moving_controller_equals_the_python_one(key, feed_forward):
+def test_the_compiled_moving_controller_equals_the_python_one(key, feed_forward, monkeypatch):
     problem, python, compiled = _controllers(key, feed_forward)
+    fallbacks = [0]  # the governor's moving fallback: the static obstacles checked alone
+    standing = BrakingGovernor._standing
+
+    def counted(self):
+        fallbacks[0] += 1
+        return standing(self)
+
+    monkeypatch.setattr(BrakingGovernor, "_standing", counted)
     rng = np.random.default_rng(26)
     braked = 0
     for _ in range(1500):
@@ -182,7 +192,9 @@ def test_the_compiled_moving_controller_equals_the_python_one(key, feed_forward)
         np.testing.assert_array_equal(
             compiled.field_values(x, y), np.array(problem.timed_field.evaluate(x, y, t))
         )
-    assert braked > 0  # the governor's moving branch ran
+    assert fallbacks[0] > braked  # the fallback ran and gave the law's command
+    if key == "several":  # with obstacles that stand still it may brake too
+        assert braked > 0
 
 
 def _log(result) -> np.ndarray:

@@ -144,10 +144,12 @@ static double ellipse_lower_bound(double x, double y, const double *geo) {
   return geo[5] * (sqrt(z0 * z0 + z1 * z1) - 1.0);
 }
 
-/* controllers.robots.braking_governor.BrakingGovernor.certified */
+/* controllers.robots.braking_governor.BrakingGovernor.certified; approach: per obstacle its
+   edge speed (NULL: all static); standing: over the static obstacles alone (_standing) */
 static int certified(const double *prm, const double *geo, long count, double x, double y,
                      double theta, const double *wheels, double cl, double cr,
-                     const double *bounds, double *exact, int *known, const double *approach) {
+                     const double *bounds, double *exact, int *known, const double *approach,
+                     int standing) {
   double r = prm[RADIUS], half = prm[HALF_TRACK];
   double ratio = prm[OFFSET] * r / (2.0 * half);
   double turning = r / (2.0 * half);
@@ -184,13 +186,19 @@ static int certified(const double *prm, const double *geo, long count, double x,
   for (long i = 0; i < count; i++) {
     const double *g = geo + NGEOMETRY * i;
     if (approach != NULL && approach[i] > 0.0) {
-      /* BrakingGovernor._clear_of_moving: clear until the next certificate */
+      if (standing) continue;
+      /* BrakingGovernor._clear_of_moving: P does not drive into it before the next one */
       if (!known[i]) {
         exact[3 * i] = ellipse_distance(x, y, g, &exact[3 * i + 1], &exact[3 * i + 2]);
         known[i] = 1;
       }
+      double closing = 1.0;
+      if (norm > 0.0 && spread < 1.0)
+        closing = fmin(1.0, fmax(0.0, -(exact[3 * i + 1] * vx + exact[3 * i + 2] * vy) / norm)
+                                 + spread);
       double horizon = 2.0 * prm[PERIOD];
-      double gap = horizon * (fmax(measured, norm) + prm[SPEED_ERROR] + approach[i]) + prm[TAIL];
+      double gap = horizon * (fmax(measured, norm) * closing + prm[SPEED_ERROR] + approach[i])
+                   + prm[TAIL];
       if (!(exact[3 * i] > gap)) return 0;
       continue;
     }
@@ -229,6 +237,7 @@ static void governed(const double *prm, double x, double y, double theta, const 
     double scale = sqrt(prm[LATERAL_MAX] / lateral);
     l = l * scale; rr = rr * scale;
   }
+  double l0 = l, r0 = rr; /* the turn-limited target */
   /* the distances depend on P alone: computed once a step, the exact ones when needed */
   long slots = count > 0 ? count : 1;
   double bounds[slots], exact[3 * slots];
@@ -238,13 +247,14 @@ static void governed(const double *prm, double x, double y, double theta, const 
     known[i] = 0;
   }
   for (int k = 0; k < SCALE_STEPS + 1; k++) {
-    if (certified(prm, geo, count, x, y, theta, wheels, l, rr, bounds, exact, known, approach)) {
+    if (certified(prm, geo, count, x, y, theta, wheels, l, rr, bounds, exact, known, approach,
+                  0)) {
       double low = 1.0, high = 2.0; /* certified at low x (l, rr), not at high x */
       if (k > 0) {
         for (int j = 0; j < REFINE_STEPS; j++) {
           double middle = 0.5 * (low + high);
           if (certified(prm, geo, count, x, y, theta, wheels, l * middle, rr * middle, bounds,
-                        exact, known, approach))
+                        exact, known, approach, 0))
             low = middle;
           else
             high = middle;
@@ -254,6 +264,14 @@ static void governed(const double *prm, double x, double y, double theta, const 
       return;
     }
     l = 0.5 * l; rr = 0.5 * rr;
+  }
+  /* a moving obstacle: the law's manoeuvre where the obstacles that stand still certify it */
+  int moving = 0;
+  for (long i = 0; approach != NULL && i < count; i++) moving |= approach[i] > 0.0;
+  if (moving && certified(prm, geo, count, x, y, theta, wheels, l0, r0, bounds, exact, known,
+                          approach, 1)) {
+    *left = l0; *right = r0; *braking = 0.0;
+    return;
   }
   double largest = fmax(fabs(previous[0]), fabs(previous[1]));
   double step = prm[ALPHA] * prm[PERIOD];
