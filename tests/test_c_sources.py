@@ -63,7 +63,7 @@ def _problem(name: str):
 @pytest.mark.parametrize("name", sorted(PATHS))
 def test_the_controller_compiles_with_every_warning_an_error(tmp_path, name):
     source = controller_source(python_controller(_problem(name)))
-    for file in ("field_composition.c", "patrol_chain.c", "motions.c", "moving_chain.c"):
+    for file in SOURCES[:-1]:  # the controller's files (the dispatcher's is its own unit)
         assert source_text(file) in source  # the files, as they are, in the unit
     result = compile_source(source, tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]

@@ -8,7 +8,8 @@ therefore serves every scenario on a path: a sweep over obstacles, gains, robots
 and starts compiles once per path. The controller chain of
 :mod:`controllers.robots.differential_drive` (sampled sliding, hysteresis, speed
 cap, point-offset feedback linearization, wheel kinematics and saturation) and the
-braking governor are written once in C, in ``csrc/patrol_chain.c`` (package data),
+braking governor are written once in C, in ``csrc/patrol_chain.c`` and
+``csrc/braking_governor.c`` (package data),
 line for line the Python one; every index it reads is named in the layout header
 printed from the Python definitions (:mod:`controllers.robots.c_layout`). The
 source contains only numbers, arithmetic and ``libm`` calls: nothing a user
@@ -80,15 +81,18 @@ def controller_source(controller: PatrolController) -> str:
     """The whole C translation unit: the layout header, the field, the chain.
 
     ``#include <math.h>``, :func:`~controllers.robots.c_layout.layout_header`, the
-    path's field (:func:`~controllers.robots.c_field.field_source`),
-    ``csrc/patrol_chain.c`` and the moving obstacles' ``csrc/motions.c`` and
-    ``csrc/moving_chain.c`` (one library serves static and moving scenes on a path).
+    path's field (:func:`~controllers.robots.c_field.field_source`), the governor's
+    ``csrc/braking_governor.c``, ``csrc/patrol_chain.c`` and the moving obstacles'
+    ``csrc/motions.c`` and ``csrc/moving_chain.c`` (one library serves static and moving
+    scenes on a path).
     """
     program = controller.field.program
     return (
         "#include <math.h>\n"
         + layout_header()
         + field_source(program)
+        + "\n"
+        + source_text("braking_governor.c")
         + "\n"
         + source_text("patrol_chain.c")
         + "\n"

@@ -155,12 +155,13 @@ WAYPOINT = ("x", "y", "length")
 
 SOURCES = (
     "field_composition.c",
+    "braking_governor.c",
     "patrol_chain.c",
     "motions.c",
     "moving_chain.c",
     "dispatch.c",
 )
-"""The C files (``controllers/robots/csrc``): the controller's four, in the order of its
+"""The C files (``controllers/robots/csrc``): the controller's five, in the order of its
 translation unit (after the path), and the control-callback dispatcher's."""
 
 
