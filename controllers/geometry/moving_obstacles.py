@@ -27,6 +27,9 @@ import numpy as np
 from controllers.geometry.motions import Motion
 from controllers.geometry.obstacles import Ellipse
 
+BOUND_BISECTIONS = 16
+"""Bisection steps of :meth:`MovingEllipse.distance_bounds_along` outside the obstacle."""
+
 ROW = ("mx", "my", "e00", "e01", "e11", "rho2")
 """The pose of a moving obstacle at a time, as the field reads it."""
 
@@ -156,19 +159,35 @@ class MovingEllipse:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Cheap ``(lower, upper)`` bounds (m) of :meth:`distance_along` -> two ``(K,)``.
 
-        With ``s = |x - c|_E`` (1 on the boundary; ``a >= b`` the semi-axes) and ``r = |x - c|``:
-        ``b (s - 1)`` and ``r (1 - 1/s)`` (the signed distance to the boundary point on the
-        ray from the centre) bound the signed distance, the first from below outside and
-        from above inside (``|v| >= b |v|_E``), the second the other way (0 at the centre:
-        ``-b`` exactly).
+        Inside (``s = |x - c|_E <= 1``, ``a >= b`` the semi-axes, ``r = |x - c|``): ``b (s - 1)``
+        from above (``|v| >= b |v|_E``) and ``r (1 - 1/s)``, the signed distance to the
+        boundary point on the ray from the centre, from below (``-b`` at the centre).
+        Outside: the distance is ``t d(t)`` increasing in the Lagrange multiplier ``t``
+        whose root :meth:`~controllers.geometry.obstacles.Ellipse.distance` bisects for;
+        :data:`BOUND_BISECTIONS` steps of the same bisection bracket the root, and the
+        distances at the bracket's ends bound it.
         """
         local, (a, b) = self._local_along(times, points)
-        r = np.hypot(local[:, 0], local[:, 1])
-        s = np.hypot(local[:, 0] / a, local[:, 1] / b)
+        u, v = np.abs(local[:, 0]), np.abs(local[:, 1])
+        r = np.hypot(u, v)
+        s = np.hypot(u / a, v / b)
         scaled = b * (s - 1.0)
         with np.errstate(divide="ignore", invalid="ignore"):
             radial = np.where(s > 0, r * (1.0 - 1.0 / s), -b)
-        return np.minimum(scaled, radial), np.maximum(scaled, radial)
+        lower, upper = np.minimum(scaled, radial), np.maximum(scaled, radial)
+        outside = s > 1.0
+        u, v = u[outside], v[outside]
+        low, high = np.zeros_like(u), np.hypot(a * u, b * v)  # F(low) > 0 >= F(high)
+        for _ in range(BOUND_BISECTIONS):
+            t = (low + high) / 2
+            value = (a * u / (t + a * a)) ** 2 + (b * v / (t + b * b)) ** 2 - 1
+            low, high = np.where(value > 0, t, low), np.where(value > 0, high, t)
+
+        def distance(t: np.ndarray) -> np.ndarray:
+            return t * np.hypot(u / (t + a * a), v / (t + b * b))
+
+        lower[outside], upper[outside] = distance(low), distance(high)
+        return lower, upper
 
     # -- bounds the safety argument uses --------------------------------------------------
 

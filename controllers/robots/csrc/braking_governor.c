@@ -9,6 +9,12 @@
 #include "patrol_layout.h" /* printed by controllers.robots.c_layout */
 #endif
 
+/* A moving obstacle's exact distance is skipped (C only) where the cheap lower bound exceeds
+   the widest gap by this (m): the gap with any closing part (<= 1) is no wider (rounding
+   is monotone), and the computed distance is within rounding (~1e-15 m) of the bound or
+   above it, so Python's comparison with the exact distance gives the same verdict. */
+#define MOVING_BOUND_MARGIN 1e-9
+
 /* controllers.robots.braking_governor.ellipse_distance: distance and unit normal */
 static double ellipse_distance(double x, double y, const double *geo, double *nx, double *ny) {
   double mx = geo[0], my = geo[1], c = geo[2], s = geo[3], a = geo[4], b = geo[5];
@@ -103,6 +109,10 @@ static int certified(const double *prm, const double *geo, long count, double x,
     if (approach != NULL && approach[i] > 0.0) {
       if (standing) continue;
       /* BrakingGovernor._clear_of_moving: P does not drive into it before the next one */
+      double horizon = 2.0 * prm[PERIOD];
+      double widest = horizon * (fmax(measured, norm) + prm[SPEED_ERROR] + approach[i])
+                      + prm[TAIL]; /* the gap with the closing part at its largest, 1 */
+      if (bounds[i] > widest + MOVING_BOUND_MARGIN) continue; /* clear: Python's verdict */
       if (!known[i]) {
         exact[3 * i] = ellipse_distance(x, y, g, &exact[3 * i + 1], &exact[3 * i + 2]);
         known[i] = 1;
@@ -111,7 +121,6 @@ static int certified(const double *prm, const double *geo, long count, double x,
       if (norm > 0.0 && spread < 1.0)
         closing = fmin(1.0, fmax(0.0, -(exact[3 * i + 1] * vx + exact[3 * i + 2] * vy) / norm)
                                  + spread);
-      double horizon = 2.0 * prm[PERIOD];
       double gap = horizon * (fmax(measured, norm) * closing + prm[SPEED_ERROR] + approach[i])
                    + prm[TAIL];
       if (!(exact[3 * i] > gap)) return 0;
