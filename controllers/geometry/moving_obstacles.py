@@ -142,6 +142,19 @@ class MovingEllipse:
         frame = Ellipse.from_axes(self.name, (0.0, 0.0), (a, b), 0.0)
         return frame.distance(local)
 
+    def frame_along(
+        self, times: np.ndarray, points: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
+        """``(|u|, |v|, outside, (a, b))`` of :meth:`distance_along`'s ellipse at the origin.
+
+        Where every point is outside, :func:`~controllers.geometry.obstacles.outside_distance`
+        on them is :meth:`distance_along`, bit for bit (several obstacles in one call).
+        """
+        local, (a, b) = self._local_along(times, points)
+        frame = Ellipse.from_axes(self.name, (0.0, 0.0), (a, b), 0.0)
+        _, u, v, outside, axes = frame.axis_frame(local)
+        return u, v, outside, axes
+
     def _local_along(
         self, times: np.ndarray, points: np.ndarray
     ) -> tuple[np.ndarray, tuple[float, float]]:
@@ -155,7 +168,7 @@ class MovingEllipse:
         return local, (a, b)
 
     def distance_bounds_along(
-        self, times: np.ndarray, points: np.ndarray
+        self, times: np.ndarray, points: np.ndarray, within: float | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Cheap ``(lower, upper)`` bounds (m) of :meth:`distance_along` -> two ``(K,)``.
 
@@ -165,7 +178,8 @@ class MovingEllipse:
         Outside: the distance is ``t d(t)`` increasing in the Lagrange multiplier ``t``
         whose root :meth:`~controllers.geometry.obstacles.Ellipse.distance` bisects for;
         :data:`BOUND_BISECTIONS` steps of the same bisection bracket the root, and the
-        distances at the bracket's ends bound it.
+        distances at the bracket's ends bound it. ``within``: bisect only where the first
+        bounds leave the point within this (m) of the smallest upper bound (``None``: all).
         """
         local, (a, b) = self._local_along(times, points)
         u, v = np.abs(local[:, 0]), np.abs(local[:, 1])
@@ -176,6 +190,8 @@ class MovingEllipse:
             radial = np.where(s > 0, r * (1.0 - 1.0 / s), -b)
         lower, upper = np.minimum(scaled, radial), np.maximum(scaled, radial)
         outside = s > 1.0
+        if within is not None:
+            outside &= lower <= upper.min() + within
         u, v = u[outside], v[outside]
         low, high = np.zeros_like(u), np.hypot(a * u, b * v)  # F(low) > 0 >= F(high)
         for _ in range(BOUND_BISECTIONS):

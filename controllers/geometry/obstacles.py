@@ -180,6 +180,18 @@ class Ellipse:
         c, s = math.cos(angle), math.sin(angle)
         return local @ np.array([[c, s], [-s, c]]) + np.asarray(self.center)
 
+    def axis_frame(
+        self, points: np.typing.ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
+        """``(local (N, 2), |u|, |v|, outside (N,), (a, b))``: the points in the axes' frame."""
+        points = np.atleast_2d(np.asarray(points, float))
+        a, b, angle = self.semi_axes()
+        c, s = math.cos(angle), math.sin(angle)
+        local = (points - np.asarray(self.center)) @ np.array([[c, -s], [s, c]])
+        y0, y1 = np.abs(local[:, 0]), np.abs(local[:, 1])
+        outside = (y0 / a) ** 2 + (y1 / b) ** 2 > 1.0
+        return local, y0, y1, outside, (a, b)
+
     def distance(self, points: np.typing.ArrayLike) -> np.ndarray:
         """Signed Euclidean distance to ``dW`` (> 0 outside, < 0 inside), path units.
 
@@ -188,31 +200,37 @@ class Ellipse:
         Inside points: the nearest vertex of a 4096-gon on ``dW``, refined by a
         ternary search of the boundary parameter around it.
         """
-        points = np.atleast_2d(np.asarray(points, float))
-        a, b, angle = self.semi_axes()
-        c, s = math.cos(angle), math.sin(angle)
-        local = (points - np.asarray(self.center)) @ np.array([[c, -s], [s, c]])
-        y0, y1 = np.abs(local[:, 0]), np.abs(local[:, 1])
-        outside = (y0 / a) ** 2 + (y1 / b) ** 2 > 1.0
-        result = np.empty(len(points))
+        local, y0, y1, outside, (a, b) = self.axis_frame(points)
+        result = np.empty(len(local))
         if np.any(outside):
-            u, v = y0[outside], y1[outside]
-            low = np.zeros_like(u)
-            high = np.hypot(a * u, b * v) + 1e-300  # F(high) <= 0 (each term <= (a u / t)^2)
-            for _ in range(200):
-                t = (low + high) / 2
-                value = (a * u / (t + a * a)) ** 2 + (b * v / (t + b * b)) ** 2 - 1
-                low = np.where(value > 0, t, low)
-                high = np.where(value > 0, high, t)
-            t = (low + high) / 2
-            foot_u = a * a * u / (t + a * a)
-            foot_v = b * b * v / (t + b * b)
-            result[outside] = np.hypot(u - foot_u, v - foot_v)
+            result[outside] = outside_distance(y0[outside], y1[outside], a, b)
         if np.any(~outside):
             inside_index = np.flatnonzero(~outside)
             for chunk in np.array_split(inside_index, max(1, len(inside_index) // 512)):
                 result[chunk] = -_inside_distance(local[chunk, 0], local[chunk, 1], a, b)
         return result
+
+
+def outside_distance(
+    u: np.ndarray, v: np.ndarray, a: float | np.ndarray, b: float | np.ndarray
+) -> np.ndarray:
+    """Distance from outside points ``(|u|, |v|)`` (axis frame) to the ellipse ``(a, b)``.
+
+    The exact foot of the perpendicular by bisection on the Lagrange multiplier (Eberly);
+    elementwise, so ``a`` and ``b`` may be arrays like ``u`` (several ellipses at once,
+    each point the same result as alone).
+    """
+    low = np.zeros_like(u)
+    high = np.hypot(a * u, b * v) + 1e-300  # F(high) <= 0 (each term <= (a u / t)^2)
+    for _ in range(200):
+        t = (low + high) / 2
+        value = (a * u / (t + a * a)) ** 2 + (b * v / (t + b * b)) ** 2 - 1
+        low = np.where(value > 0, t, low)
+        high = np.where(value > 0, high, t)
+    t = (low + high) / 2
+    foot_u = a * a * u / (t + a * a)
+    foot_v = b * b * v / (t + b * b)
+    return np.hypot(u - foot_u, v - foot_v)
 
 
 def _inside_distance(u: np.ndarray, v: np.ndarray, a: float, b: float) -> np.ndarray:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.geometry.moving_obstacles import MovingEllipse
+from controllers.geometry.obstacles import outside_distance
 
 APPROACH_SAMPLES = 4000
 """At most this many samples of a run enter the distance computation (evenly spaced,
@@ -70,11 +71,11 @@ def moving_clearance(
         values = moving_w_values(motions, times, positions)
     index = _subsample(len(times), [int(np.argmin(row)) for row in values])
     sampled_t, sampled_x = times[index], positions[index]
+    nears = [_near(motion, sampled_t, sampled_x) for motion in motions]
+    rows = _distances(motions, sampled_t, sampled_x, nears)
     nearest = np.inf
     approaches = []
-    for motion in motions:
-        near = _near(motion, sampled_t, sampled_x)
-        row = motion.distance_along(sampled_t[near], sampled_x[near])
+    for motion, near, row in zip(motions, nears, rows, strict=True):
         k = int(np.argmin(row))
         nearest = float(np.minimum(nearest, row[k]))  # NaN stays NaN, as numpy's min
         if motion.moves:
@@ -82,9 +83,44 @@ def moving_clearance(
     return nearest, float(values.min()), tuple(approaches)
 
 
+def _distances(
+    motions: Sequence[MovingEllipse],
+    times: np.ndarray,
+    points: np.ndarray,
+    nears: list[np.ndarray],
+) -> list[np.ndarray]:
+    """``distance_along`` of each motion at its samples ``nears[i]``, bit for bit.
+
+    The obstacles whose samples are all outside share one bisection
+    (:func:`~controllers.geometry.obstacles.outside_distance` is elementwise); the others
+    take their own :meth:`~controllers.geometry.moving_obstacles.MovingEllipse.distance_along`.
+    """
+    rows: list[np.ndarray | None] = [None] * len(motions)
+    shared: list[tuple[int, np.ndarray, np.ndarray, float, float]] = []
+    for i, (motion, near) in enumerate(zip(motions, nears, strict=True)):
+        u, v, outside, (a, b) = motion.frame_along(times[near], points[near])
+        if outside.all():
+            shared.append((i, u, v, a, b))
+        else:
+            rows[i] = motion.distance_along(times[near], points[near])
+    if shared:
+        together = np.split(
+            outside_distance(
+                np.concatenate([s[1] for s in shared]),
+                np.concatenate([s[2] for s in shared]),
+                np.concatenate([np.full(len(s[1]), s[3]) for s in shared]),
+                np.concatenate([np.full(len(s[1]), s[4]) for s in shared]),
+            ),
+            np.cumsum([len(s[1]) for s in shared]),
+        )
+        for (i, *_), row in zip(shared, together, strict=False):
+            rows[i] = row
+    return [row if row is not None else np.empty(0) for row in rows]
+
+
 def _near(motion: MovingEllipse, times: np.ndarray, points: np.ndarray) -> np.ndarray:
     """The samples that may hold the smallest distance (:data:`NEAR_MARGIN`), in order."""
-    lower, upper = motion.distance_bounds_along(times, points)
+    lower, upper = motion.distance_bounds_along(times, points, NEAR_MARGIN)
     if not (np.isfinite(lower).all() and np.isfinite(upper).all()):
         return np.arange(len(times))  # a non-finite sample: every one, as before
     return np.flatnonzero(lower <= upper.min() + NEAR_MARGIN)
