@@ -253,8 +253,8 @@ def run_speed(quick: bool) -> str:
     the Python reference (``loop="python"``: the Python controller in the step-by-step
     loop, the mocap bodies moved from Python), which give the same run bit for bit.
     Interleaved repetitions, medians. Measured on 2 shared cores (20 s runs, the scene with
-    the robot offset 0.15 m that inequality 5 needs): the C loop 0.62-0.87 of the bare loop
-    over six runs of this bench (median 0.72; the machine's load moves the bare loop from
+    the robot offset 0.15 m that inequality 5 needs): the C loop 0.61-0.87 of the bare loop
+    over six runs of this bench (median 0.70; the machine's load moves the bare loop from
     9.5 to 17.7 us/step), the Python loop 0.02-0.03 in the same runs; before the C twin
     (main at 84e5545, the same scene) the moving rollout was the Python loop alone, 0.02.
     """
