@@ -30,8 +30,13 @@ MAX_EDGE_SPEED = 0.5
 """The fastest a moving obstacle's kept-set edge moves (m/s): the robot's inequality at
 ``BUFFER_M`` holds up to about 0.6 m/s, the speed share up to 0.75 m/s."""
 
-GROWTH = 0.2
-"""``R + l + margin`` of the default robot (m): a physical ellipse grows by this into W_i."""
+OFFSET_M = 0.15
+"""The robot's ``offset``: its controlled point moves sideways at up to 1.04 m/s, twice the
+fastest edge (inequality 5 of :mod:`patrolnav_mj.scenarios.moving_checks`; the default
+0.06 m moves it at 0.42 m/s)."""
+
+GROWTH = 0.12 + OFFSET_M + 0.02
+"""``R + l + margin`` of the robot (m): a physical ellipse grows by this into W_i."""
 
 DURATION_S = 12.0
 
@@ -90,6 +95,7 @@ def moving_scene(index: int, seed: int = SEED) -> dict[str, Any]:
         "path": {"expressions": [f"x^2/{_r(a * a)} + y^2/{_r(b * b)} - 1"]},
         "start": {"x": _r(start[0]), "y": _r(start[1])},
         "control": {"speed": _r(speed), "safety_buffer": BUFFER_M},
+        "robot": {"offset": OFFSET_M},
         "obstacles": obstacles,
     }
 

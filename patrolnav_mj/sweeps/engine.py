@@ -57,7 +57,12 @@ def metrics_row(metrics: Metrics) -> dict[str, Any]:
     """The metric columns of a row: ``Metrics.to_dict()`` (what ``run --json`` writes)."""
     document = metrics.to_dict()
     document.pop("scenario", None)
-    document.pop("closest_approach", None)  # moving obstacles: not a sweep column (yet)
+    approaches = document.pop("closest_approach", None) or ()
+    if approaches:  # moving obstacles: the closest of them (table_schema.MOVING_COLUMNS)
+        nearest = min(approaches, key=lambda a: float(a["distance_m"]))
+        document["closest_approach_m"] = float(nearest["distance_m"])
+        document["closest_approach_t"] = float(nearest["t_s"])
+        document["closest_approach_obstacle"] = str(nearest["obstacle"])
     return document
 
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from controllers.geometry.obstacles import Ellipse
-from controllers.scenario.config import ObstacleConfig, Scenario
+from controllers.scenario.config import MotionConfig, ObstacleConfig, Scenario
 from patrolnav_mj.sweeps.spec_types import Distribution, ObstacleAxes
 
 START_CLEARANCE = 0.3
@@ -115,6 +115,7 @@ def _place_obstacles(
                 semi_axes=axes,
                 angle_deg=round(angle, 4),
                 space=generator.space,
+                motion=_motion(sample, bearing),
             )
             placed.append((config, candidate.boundary(128)))
             if number == 0:
@@ -132,6 +133,21 @@ def _place_obstacles(
                 drawn,
             )
     return [c for c, _ in placed], "", drawn
+
+
+def _motion(sample: dict[str, Any], bearing: float) -> MotionConfig | None:
+    """A generated obstacle's motion, ``None`` without a speed or at speed 0.
+
+    ``speed`` (m/s) towards ``heading_deg`` (default: the origin, ``bearing + 180``
+    degrees).
+    """
+    speed = float(sample.get("speed", 0.0))
+    if speed <= 0.0:
+        return None
+    heading = sample.get("heading_deg")
+    toward = math.radians(float(heading)) if heading is not None else bearing + math.pi
+    velocity = (round(speed * math.cos(toward), 6), round(speed * math.sin(toward), 6))
+    return MotionConfig(kind="linear", velocity=velocity)
 
 
 _BOUND_SLACK = 1e-9

@@ -2,34 +2,9 @@
 
 Parsed once, at the edge, into a frozen :class:`SweepSpec`; every problem is one
 :class:`SweepSpecError` line naming the file and the key (the command line prints
-it and exits 2 before anything is written). Format::
-
-    name = "obstacle-sweep"        # names the runs (name-000000, ...); a safe file name
-    base = "paper-fig1"            # a built-in scenario or a scenario file (relative to here)
-    # scenarios = "scenes/"        # or: a folder of scenario files, one run each (no axes)
-    seed = 7                       # the random axes' seed (integer >= 0)
-    samples = 4                    # random draws per grid point (default 1)
-    duration_s = 20.0              # override the scenario's duration (optional)
-    mode = "mujoco"                # or "kinematic" (the command line's --kinematic)
-    model = "integrator"           # kinematic model: integrator or unicycle
-    chunk_size = 16                # runs per Parquet part file
-
-    [axes]                         # a dotted scenario key per axis (AXIS_KEYS)
-    "control.u_p" = [0.5, 1.0]     # a list: a grid axis (the runs are the product)
-    "start.x" = { uniform = [4.0, 6.0] }     # a table: a random distribution
-    "control.rule" = { choice = ["robust", "rule14"] }
-    "robot.offset" = 0.05          # a scalar: a constant override
-
-    [obstacles]                    # generated obstacles (same value forms per key)
-    count = [1, 2, 3]
-    semi_major = { uniform = [0.3, 0.8] }   # m
-    semi_minor = { uniform = [0.2, 0.5] }   # m
-    distance = { uniform = [2.0, 4.0] }     # centre's distance from the origin (m)
-    bearing_deg = { uniform = [0, 360] }    # centre's polar angle
-    angle_deg = { uniform = [0, 180] }      # first axis' angle
-
-Distributions: ``uniform = [lo, hi]``, ``loguniform = [lo, hi]`` (``lo > 0``),
-``normal = [mean, std]``, ``integers = [lo, hi]`` (inclusive), ``choice = [v, ...]``.
+it and exits 2 before anything is written). The format, with every key: ``docs/sweeps.md``
+(a base scenario with ``[axes]``, grids, distributions, ``[obstacles]``; or a folder of
+scenario files, one run each).
 
 This module reads and checks the file; the limits, the keys and the values it makes
 (:class:`SweepSpec`, ...) are :mod:`patrolnav_mj.sweeps.spec_types`' (re-exported here).
@@ -52,6 +27,7 @@ from patrolnav_mj.sweeps.spec_types import (
     MAX_DEPTH,
     MAX_GRID_VALUES,
     MAX_MAGNITUDE,
+    MAX_OBSTACLE_SPEED,
     MAX_OBSTACLES,
     MAX_RUNS,
     MAX_SPEC_BYTES,
@@ -213,6 +189,8 @@ class _Reader:
         if kind == "count":
             return self.integer(raw, key, 0, MAX_OBSTACLES)
         value = self.number(raw, key)
+        if kind == "speed" and not 0 <= value <= MAX_OBSTACLE_SPEED:
+            raise self.fail(key, f"must be in [0, {MAX_OBSTACLE_SPEED:g}] m/s, got {_show(raw)}")
         if kind == "positive" and not value > 0:
             raise self.fail(key, f"must be > 0, got {_show(raw)}")
         if kind == "positive" and not SEMI_AXIS_RANGE[0] <= value <= SEMI_AXIS_RANGE[1]:
@@ -275,6 +253,10 @@ class _Reader:
             raise self.fail(where, f"expected low <= high, got [{low}, {high}]")
         if name == "loguniform" and not low > 0:
             raise self.fail(where, f"loguniform needs low > 0, got {low}")
+        if kind == "speed" and name != "normal" and not 0 <= low <= high <= MAX_OBSTACLE_SPEED:
+            raise self.fail(where, f"{key} must stay in [0, {MAX_OBSTACLE_SPEED:g}] m/s")
+        if kind == "speed" and name == "normal":
+            raise self.fail(where, f"{key} must stay >= 0: use uniform or loguniform")
         if kind == "positive" and name in ("uniform", "integers") and not low > 0:
             raise self.fail(where, f"{key} must stay > 0, got low = {low}")
         if kind == "positive" and not (SEMI_AXIS_RANGE[0] <= low and high <= SEMI_AXIS_RANGE[1]):

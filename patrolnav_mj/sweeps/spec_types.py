@@ -59,8 +59,19 @@ OBSTACLE_KEYS: dict[str, str] = {
     "distance": "number",
     "bearing_deg": "number",
     "angle_deg": "number",
+    "speed": "speed",
+    "heading_deg": "number",
 }
-"""The per-obstacle keys of ``[obstacles]`` that take values (scalar, grid or distribution)."""
+"""The per-obstacle keys of ``[obstacles]`` that take values (scalar, grid or distribution).
+
+``speed`` (m/s, >= 0; 0: static) moves each generated obstacle at that constant velocity
+(``motion = { kind = "linear" }``) towards ``heading_deg`` (degrees; default: towards
+the origin, across the path); ``validate`` decides each run's obstacles as a file's
+(``docs/safety.md``, "Moving obstacles"): an obstacle faster than the guarantee allows
+makes its run ``invalid`` with the reason."""
+
+MAX_OBSTACLE_SPEED = 100.0
+"""Fastest generated obstacle (m/s) a spec may ask for (``validate`` refuses far less)."""
 
 OBSTACLE_OPTIONS = {"space", "keep_base", "path_clearance", "attempts"}
 """The plain options of ``[obstacles]``."""

@@ -39,6 +39,15 @@ IDENTITY_COLUMNS = (
 )
 """The columns that say which run a row is and how it ended."""
 
+MOVING_COLUMNS = (
+    ("closest_approach_m", "float64"),
+    ("closest_approach_t", "float64"),
+    ("closest_approach_obstacle", "string"),
+)
+"""A sweep with moving obstacles: the controlled point's closest approach to any moving
+``W_i`` (m, C-space), when (s) and to which (null in a run without a moving obstacle). A
+sweep without any has no such columns (its rows are those of 0.4.1)."""
+
 SCENARIO_COLUMN = ("scenario_toml", "string")
 """The run's canonical scenario file (``patrolnav run`` reads it back)."""
 
@@ -93,7 +102,21 @@ def param_kind(key: str) -> str:
 def columns(plan: Plan) -> list[tuple[str, str]]:
     """Every column of the sweep's rows, in order."""
     params = [(f"param.{key}", param_kind(key)) for key in plan.param_keys]
-    return [*IDENTITY_COLUMNS, *params, *metric_columns(), SCENARIO_COLUMN]
+    moving = list(MOVING_COLUMNS) if plan_moves(plan) else []
+    return [*IDENTITY_COLUMNS, *params, *metric_columns(), *moving, SCENARIO_COLUMN]
+
+
+def plan_moves(plan: Plan) -> bool:
+    """Whether a run of the plan may have a moving obstacle.
+
+    The base's, a given run's, or a generated one with a ``speed``.
+    """
+    scenarios = [plan.base] if plan.base is not None else []
+    scenarios += [run.scenario for run in plan.fixed if run.scenario is not None]
+    if any(o.motion is not None for s in scenarios for o in s.obstacles if s is not None):
+        return True
+    generator = plan.spec.obstacles
+    return generator is not None and "speed" in generator.values
 
 
 def schema(plan: Plan) -> Any:
