@@ -30,6 +30,7 @@ from patrolnav_mj.cli import main
 from patrolnav_mj.compare.laws import LAWS as COMPARE_LAWS
 from patrolnav_mj.compare.runner import run_law
 from patrolnav_mj.compare.study import summarise
+from patrolnav_mj.scenarios.files import parse_scenario
 from patrolnav_mj.scenarios.validation import validated_problem
 from patrolnav_mj.sweeps.sweep import run_sweep
 from patrolnav_mj.sweeps.table import read_rows
@@ -131,6 +132,53 @@ def test_a_toy_law_runs_in_mujoco_on_the_shared_drive_chain(tmp_path, toy_law, c
     assert math.hypot(x - foot[0], y - foot[1]) < 0.05  # the robot drove to the same foot
     assert abs(metrics["patrol_speed_mean"] or 0.0) < 0.05
     capsys.readouterr()
+
+
+def _reset_calls(law: CountingLaw) -> None:
+    law.calls = 0
+
+
+class CountingLaw:
+    """A stateful toy law: it counts its commands; ``reset`` forgets the count."""
+
+    name = "counting"
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def command(self, x: float, y: float) -> tuple[float, float]:
+        self.calls += 1
+        return 0.0, 0.0
+
+    def reset(self) -> None:
+        _reset_calls(self)
+
+
+def test_a_stateful_law_is_reset_when_a_rollout_starts():
+    """The drive chain calls the law's ``reset`` at the start of every rollout; a law without
+    one (the toy above) needs none. Counted: two rollouts of 0.1 s at 500 Hz each start
+    from zero, so the second ends with the same count as the first (no reset: twice)."""
+    from controllers.robots.differential_drive import DifferentialDrive
+    from controllers.robots.law_controller import LawController
+    from patrolnav_mj.mujoco.rollout import rollout
+
+    problem = validated_problem(parse_scenario(SCENE.format(law="gvf")))
+    law = CountingLaw()
+    robot = problem.scenario.robot
+    drive = DifferentialDrive(robot.wheel_radius, robot.track_width, robot.max_wheel_speed)
+    controller = LawController(law, drive, robot.offset, speed_cap=1.0)
+    rollout(problem, duration=0.1, controller=controller, loop="python")
+    first = law.calls
+    rollout(problem, duration=0.1, controller=controller, loop="python")
+    assert first > 0 and law.calls == first
+    del CountingLaw.reset  # the negative control: a law without reset keeps counting
+    try:
+        rollout(problem, duration=0.1, controller=controller, loop="python")
+        assert law.calls == 2 * first
+    finally:
+        CountingLaw.reset = _reset_calls  # type: ignore[method-assign]
+    StraightAtPath(problem.geometry, 1.0, (1.0, 0.0)).command(0.0, 0.0)  # no reset needed
+    LawController(StraightAtPath(problem.geometry, 1.0, (1.0, 0.0)), drive, 0.06, 1.0).reset()
 
 
 def test_a_toy_law_is_a_sweep_axis(tmp_path, toy_law):

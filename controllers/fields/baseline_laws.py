@@ -39,7 +39,13 @@ from controllers.geometry.obstacles import Ellipse
 
 
 class VirtualLaw(Protocol):
-    """A feedback law of the virtual integrator: ``command(x, y) -> (ux, uy)`` (m/s)."""
+    """A feedback law of the virtual integrator: ``command(x, y) -> (ux, uy)`` (m/s).
+
+    A law with state (an integrator, a memory of its last branch) also defines
+    ``reset()``, called when a rollout starts (the robot at rest at its start): the
+    drive chain (:class:`~controllers.robots.law_controller.LawController`) calls it if
+    the law has it, so a stateless law needs none.
+    """
 
     name: str
 

@@ -33,7 +33,10 @@ class LawController:
     speed_cap: float
 
     def reset(self) -> None:
-        """No state to forget (the interface of the paper's controller)."""
+        """Forget the law's state (its optional ``reset()``) when a rollout starts."""
+        reset = getattr(self.law, "reset", None)
+        if callable(reset):
+            reset()
 
     def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
         """``(ux, uy, sigma)``: the capped command (m/s); ``sigma = 1`` (no branch)."""
