@@ -6,6 +6,7 @@ the analytic circle, MuJoCo's own stuck detection) and has a negative control.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -252,3 +253,38 @@ def test_a_sweep_varies_the_law_and_its_rows_agree_with_single_runs(tmp_path, ca
         assert main(["run", str(scene), "-q"]) == status
         assert by_law[law]["exit_status"] == status
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("law", ["gvf-cbf", "potential"])
+def test_no_avoidance_turns_a_baselines_obstacle_handling_off(law):
+    """``avoidance = false`` is the negative control for every law: a baseline then sees no
+    obstacle and commands what the plain gvf commands (gvf-cbf) or the attraction alone
+    (potential: the same law without obstacles); with avoidance on, the command next to the
+    obstacle differs (the control can fail)."""
+    from controllers.scenario.laws import baseline_law as registered_law
+    from patrolnav_mj.scenarios.files import load_builtin as builtin
+    from patrolnav_mj.scenarios.validation import validated_problem
+
+    on = validated_problem(dataclasses.replace(builtin("paper-fig4"), control=_law(law)))
+    off = validated_problem(
+        dataclasses.replace(builtin("paper-fig4"), control=_law(law)), avoidance=False
+    )
+    reference = "gvf" if law == "gvf-cbf" else law
+    plain = validated_problem(
+        dataclasses.replace(builtin("paper-fig4"), control=_law(reference), obstacles=())
+    )
+    near = [tuple(o.center + np.array([1.3 * o.semi_axes()[0], 0.0])) for o in on.obstacles]
+    law_on, law_off, law_plain = (
+        registered_law(p, p.scenario.control.law) for p in (on, off, plain)
+    )
+    differs = False
+    for x, y in near:
+        assert law_off.command(x, y) == law_plain.command(x, y)
+        differs |= law_on.command(x, y) != law_off.command(x, y)
+    assert differs
+
+
+def _law(name: str):
+    from controllers.scenario.config import ControlConfig
+
+    return ControlConfig(law=name)

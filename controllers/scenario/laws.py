@@ -86,11 +86,15 @@ class _Common(TypedDict):
 
 
 def _common(setting: LawSetting) -> _Common:
+    """What every baseline reads, the obstacles only where the scene avoids them.
+
+    ``[control] avoidance = false`` or ``--no-avoidance``: none, as for the paper's law.
+    """
     problem = setting.problem
     return _Common(
         p=problem.polynomials[0],
         variables=problem.variables,
-        obstacles=problem.obstacles,
+        obstacles=problem.obstacles if problem.field.avoidance else (),
         speed=setting.speed,
         direction=setting.direction,
     )
@@ -104,12 +108,13 @@ def _gvf(setting: LawSetting) -> VirtualLaw:
 @LAWS.add("gvf-cbf", description="the guiding vector field behind the exact CBF filter")
 def _gvf_cbf(setting: LawSetting) -> VirtualLaw:
     problem = setting.problem
-    levels = buffer_levels(problem.obstacles, problem.scenario.control.safety_buffer)
-    if problem.moving:  # the time-varying barriers, with the CBF's dh/dt term
+    common = _common(setting)
+    levels = buffer_levels(common["obstacles"], problem.scenario.control.safety_buffer)
+    if problem.moving and common["obstacles"]:  # the time-varying barriers, with dh/dt
         return MovingGuidingVectorField(
-            **_common(setting), levels=levels, name="gvf-cbf", motions=problem.motions
+            **common, levels=levels, name="gvf-cbf", motions=problem.motions
         )
-    return GuidingVectorField(**_common(setting), levels=levels, name="gvf-cbf")
+    return GuidingVectorField(**common, levels=levels, name="gvf-cbf")
 
 
 @LAWS.add("potential", description="an artificial potential field")
