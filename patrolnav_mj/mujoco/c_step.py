@@ -15,13 +15,10 @@ state of that step, exactly what the step-by-step loop reads after ``mj_step`` r
 * with ``record_states``, ``qpos`` and ``qvel`` (the state the step starts from);
 * at every check step (``WARNING_CHECK_EVERY``) whether the controlled point may be
   stuck (the log's displacement over ``STUCK_TIME_S``, with a margin);
-* moving obstacles (:meth:`BoundStep.bind_moving`): a contact step is one where any
-  robot-obstacle contact sensor reads (the mocap bodies' too, as the step-by-step loop
-  reads them), and after step ``k`` each mocap body is put at its pose of ``(k + 1) dt``
-  (``patrol_motion_place`` of the controller's library: the pose of
-  :class:`~patrolnav_mj.mujoco.moving_scene.ObstacleMover`, bit for bit), where the
-  kinematics of step ``k + 1`` read it (the loop puts it there before that step). A
-  chunk's snapshot holds the mocap poses (``mjSTATE_INTEGRATION``).
+* moving obstacles (:meth:`BoundStep.bind_moving`): the mocap bodies' contact sensors
+  count too, and after step ``k`` each body goes to its pose of ``(k + 1) dt``, where the
+  next step's kinematics read it (the pose of ``ObstacleMover.move``, bit for bit; a
+  chunk's snapshot holds the mocap poses).
 
 The GIL is free for the whole chunk. The loop's checks (a MuJoCo warning or a
 non-finite state: ``unstable``; no progress: ``stuck``) stop a run at the first
@@ -294,13 +291,11 @@ class BoundStep:
         mocap: list[int],
         data: mujoco.MjData,
     ) -> None:
-        """Moving obstacles: their contact sensors and their mocap poses (module docstring).
+        """Moving obstacles' contact sensors (``sensordata`` addresses) and mocap poses.
 
-        ``sensors``: ``sensordata`` addresses of the mocap bodies' contact sensors;
-        ``table``: the motion table (:func:`controllers.robots.c_moving.motion_table`) of the
-        moving obstacles, obstacle ``j`` for mocap body ``mocap[j]``; ``place_address``: the
-        controller library's ``patrol_motion_place``. The caller puts the bodies at their
-        ``t = 0`` poses before the first step.
+        ``table``: :func:`controllers.robots.c_moving.motion_table`, obstacle ``j`` for mocap
+        body ``mocap[j]``; ``place_address``: the controller library's ``patrol_motion_place``.
+        The caller puts the bodies at their ``t = 0`` poses before the first step.
         """
         readings = np.ascontiguousarray(sensors, dtype=np.intc)
         motions = np.ascontiguousarray(table, dtype=np.float64)
