@@ -349,3 +349,16 @@ def test_generated_moving_scenes_run_alike_in_c_and_in_python(index):
     except InputError:
         pytest.skip("refused by validate or by the robot's inequality")
     _same_run(c, rollout(problem, loop="python"))
+
+
+def test_moving_rollouts_in_threads_are_the_serial_ones():
+    """Each C loop moves its own mocap bodies with its own motion table."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    problems = [_problem(key) for key in ("several", "rotating", "circling")]
+    serial = [rollout(problem, duration=3.0) for problem in problems]
+    with ThreadPoolExecutor(3) as pool:
+        threaded = list(pool.map(lambda problem: rollout(problem, duration=3.0), problems))
+    for alone, together in zip(serial, threaded, strict=True):
+        assert together.native
+        _same_run(together, alone)
