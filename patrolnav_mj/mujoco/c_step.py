@@ -67,9 +67,8 @@ far apart (and, overlapping, at most as deep: separating the ball and the cylind
 separates what they hold). So ``L = max(|p - m| - a, (s - 1) b) - rbound`` is a lower
 bound on the signed distance. For ``s < 1`` (the centre over the ellipse) there is no
 bound (``-inf``: nothing skipped), nor for an obstacle whose mesh does not fit an
-ellipse (NaN), nor for a geom on a mocap body (a moving obstacle: NaN, so it is never
-skipped; ``tests/test_moving_c_twin.py`` shows that the ellipse of ``t = 0`` would skip
-distances that matter). ``tests/test_c_step_clearance_bound.py`` checks ``L`` against the exact
+ellipse or sits on a mocap body (NaN: a moving one is never skipped, tested).
+``tests/test_c_step_clearance_bound.py`` checks ``L`` against the exact
 distances along runs that touch and slide along obstacles, and that a bound 5 cm too
 tight is caught.
 
@@ -305,15 +304,10 @@ class BoundStep:
         self._keep += (readings, motions, bodies, data.mocap_pos, data.mocap_quat)
         library, context = self.library.library, self.context_address
         library.step_bind_sensors(context, int(readings.ctypes.data), len(readings))
+        addresses = (int(a.ctypes.data) for a in (motions, bodies))
+        poses = (int(a.ctypes.data) for a in (data.mocap_pos, data.mocap_quat))
         library.step_bind_mocap(
-            context,
-            place_address,
-            int(motions.ctypes.data),
-            int(bodies.ctypes.data),
-            len(bodies),
-            self._model.opt.timestep,
-            int(data.mocap_pos.ctypes.data),
-            int(data.mocap_quat.ctypes.data),
+            context, place_address, *addresses, len(bodies), self._model.opt.timestep, *poses
         )
 
     def lower_bounds(self) -> np.ndarray:
