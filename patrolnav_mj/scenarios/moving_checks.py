@@ -208,8 +208,9 @@ def note_moving(problem: ResolvedScenario, source: str) -> None:
 
     The point model keeps the buffer from every moving ``W_i`` (``docs/safety.md``, "Moving
     obstacles"); the MuJoCo robot's braking argument does not survive a moving obstacle,
-    and its clearance is measured, not proven (``python -m bench.moving``: 1 collision in
-    460 generated scenes). A run still reports any contact (exit 3).
+    and its clearance is measured, not proven (``python -m bench.moving``: 0 contacts in 449
+    runs of our family and 25 of the independent one, 1 entry there). A run still reports
+    any contact (exit 3).
     """
     import warnings
 
@@ -220,7 +221,8 @@ def note_moving(problem: ResolvedScenario, source: str) -> None:
         MovingObstaclesNote(
             f"{source}: {count} moving obstacle(s): the point model keeps the safety buffer "
             "from them; the MuJoCo robot's clearance among them is measured, not proven "
-            "(1 collision in 460 generated scenes; docs/safety.md, 'Moving obstacles')"
+            "(0 contacts in 474 generated runs, 1 entry into a W_i; docs/safety.md, "
+            "'Moving obstacles')"
         ),
         stacklevel=3,
     )
