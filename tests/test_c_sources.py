@@ -120,3 +120,32 @@ def test_the_header_is_printed_by_the_module(tmp_path):
     )
     assert result.returncode == 0 and result.stdout == layout_header()
     assert "enum { CAP, GAIN," in result.stdout and "NPARAM };" in result.stdout
+
+
+PLACEHOLDER = re.compile(r"@[A-Z_]+@")
+"""A text-replacement placeholder (what the C files used to hold, filled with ``replace``)."""
+
+
+def test_no_c_source_is_filled_in_by_text_replacement():
+    folders = (Path("controllers/robots/csrc"), Path("patrolnav_mj/mujoco/csrc"))
+    root = Path(__file__).resolve().parents[1]
+    found = [
+        p for f in folders for p in (root / f).glob("*.c") if PLACEHOLDER.search(p.read_text())
+    ]
+    assert found == []
+    assert PLACEHOLDER.search("/* built against MuJoCo @VERSION@ */")  # the check can fail
+
+
+def test_the_build_key_is_part_of_the_cache_key(tmp_path):
+    """The C step's build depends on MuJoCo's headers: their version and folder key the
+    cache (not a comment written into the source); the same key finds the same library."""
+    from controllers.robots.c_build import compile_library
+
+    source = "int patrol_probe(void) { return 1; }\n"
+    one = compile_library(source, tmp_path, build_key="mujoco 1")
+    two = compile_library(source, tmp_path, build_key="mujoco 2")
+    again = compile_library(source, tmp_path, build_key="mujoco 1")
+    header = compile_library(source, tmp_path, include=tmp_path, build_key="mujoco 1")
+    plain = compile_library(source, tmp_path)
+    assert None not in (one, two, again, header, plain)
+    assert one == again and len({one, two, header, plain}) == 4

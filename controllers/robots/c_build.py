@@ -242,18 +242,25 @@ def _write_manifest(library: Path, source_digest: str) -> None:
 
 
 def compile_library(
-    source: str, folder: Path | None = None, include: Path | None = None
+    source: str,
+    folder: Path | None = None,
+    include: Path | None = None,
+    build_key: str = "",
 ) -> Path | None:
     """Compile ``source`` to a shared library (cached); ``None`` when no compiler works.
 
     A cached library is returned only when :func:`verified`; otherwise it is rebuilt.
-    ``include``: a header folder for ``-I`` (the source must name it, e.g. in a comment,
-    since the cache is keyed by the source alone).
+    ``include``: a header folder for ``-I``; ``build_key``: what else the build depends on
+    (the MuJoCo version whose headers it includes). The cache key is the source's digest,
+    with the include folder and ``build_key`` folded in when given.
     """
     cc = compiler()
     if cc is None:
         return None
-    source_digest = hashlib.sha256(source.encode()).hexdigest()
+    keyed = source
+    if include is not None or build_key:
+        keyed = f"{source}\0{include}\0{build_key}"
+    source_digest = hashlib.sha256(keyed.encode()).hexdigest()
     folder = folder or cache_folder()
     library = folder / f"patrol_{source_digest[:24]}.so"
     if verified(library, source_digest):
@@ -278,7 +285,7 @@ def compile_library(
         except OSError:  # junk that will not go: build where nothing is in the way
             if folder in _FALLBACK:
                 return None
-            return compile_library(source, _temporary_folder(), include)
+            return compile_library(source, _temporary_folder(), include, build_key)
     try:
         _write_manifest(library, source_digest)
     except OSError:

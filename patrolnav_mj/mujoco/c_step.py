@@ -176,13 +176,12 @@ def step_library() -> StepLibrary | None:
     with _LOCK:
         if not _LIBRARY:
             include = _mujoco_folder() / "include"
-            source = (
-                source_text()
-                .replace("@VERSION@", mujoco.__version__)
-                .replace("@INCLUDE@", str(include))
+            key = f"mujoco {mujoco.__version__}"  # the headers it is built against
+            path = (
+                compile_library(source_text(), include=include, build_key=key)
+                if include.is_dir()
+                else None
             )
-            # the source names the include folder, so the cache key covers it
-            path = compile_library(source, include=include) if include.is_dir() else None
             try:
                 _LIBRARY.append(None if path is None else StepLibrary(path))
             except (OSError, RuntimeError, AttributeError):

@@ -1,4 +1,5 @@
-/* patrolnav rollout step, built against MuJoCo @VERSION@ (@INCLUDE@) */
+/* patrolnav rollout step (patrolnav_mj/mujoco/c_step.py); built against the installed
+   MuJoCo's headers: its version and include folder are in the build cache's key */
 #include <math.h>
 #include <string.h>
 #include <mujoco/mujoco.h>
