@@ -37,8 +37,10 @@ from tests.hardening_helpers import run_measured
 CPU_BOUND = 3.0 + budget.ALGORITHM1_SECONDS
 """CPU seconds for one ``validate``: start-up and Algorithm 1's budget (degree 60: 3-5 s)."""
 
-WALL_BOUND = 40.0
-"""Wall-clock seconds (two cases run at once on a shared machine)."""
+WALL_BOUND = 3.0 + budget.WALL_FACTOR * budget.ALGORITHM1_SECONDS
+"""Wall-clock seconds: a hang guard, not a speed test (speed is ``bench/``'s). Every verdict
+counts work, and the budget's child is killed after ``WALL_FACTOR`` times its CPU
+backstop; a fixed 40 s failed once at 41.7 s with three processes on two cores."""
 
 
 def scene(path: str, extra: str = "") -> str:
