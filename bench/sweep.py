@@ -152,8 +152,7 @@ def clear_memory_caches() -> None:
     """
     from controllers.fields import path_program
     from controllers.robots import c_controller
-    from controllers.scenario import resolved
-    from patrolnav_mj.scenarios import path_checks
+    from controllers.scenario import path_checks, resolved
 
     for cache in (
         resolved._PATHS,

@@ -100,7 +100,7 @@ class ResolvedScenario:
       start_problems: why the start cannot be simulated (empty when it can):
         inside or too close to a ``W_i``, or next to the singular set.
       path_samples: points ``(M, 2)`` of the real path (m), certified by validation
-        (:func:`patrolnav_mj.scenarios.path_checks.analyse_path`); ``None`` until then.
+        (:func:`controllers.scenario.path_checks.analyse_path`); ``None`` until then.
       curve: the star-shaped curve ``|x - c| = r(theta)`` of a path given by waypoints or
         ``radius_fourier`` (checked closed, simple, regular when built); ``None`` for a
         polynomial path.

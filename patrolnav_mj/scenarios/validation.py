@@ -8,7 +8,7 @@ outside every obstacle), the start is away from the singular set, and the
 gains, robot and render settings are in range.
 
 The path must be what the law can patrol (smooth, bounded, one component) and
-Assumption 1 is certified, not sampled: see :mod:`patrolnav_mj.scenarios.path_checks`
+Assumption 1 is certified, not sampled: see :mod:`controllers.scenario.path_checks`
 and ``docs/validation.md``; both run under one work budget (counted steps,
 :mod:`controllers.support.budget`).
 """
@@ -24,18 +24,18 @@ import numpy as np
 from controllers.fields.supervisory import SPEED_TAPER
 from controllers.fields.switching_law import Out
 from controllers.scenario.config import LAWS, MAX_GAIN, ControlConfig, RobotConfig, Scenario
+from controllers.scenario.path_checks import (
+    analyse_path,
+    check_obstacles,
+    check_path,
+    star_path_analysis,
+)
 from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.scenario.schema import key_of, range_problems
 from controllers.support.budget import CERTIFY_STEPS, Deadline
 from controllers.support.errors import InputError
 from patrolnav_mj.scenarios.buffer_bypass import buffer_crossing, bypass_or_refuse
 from patrolnav_mj.scenarios.moving_checks import check_moving, note_moving, placed_entry
-from patrolnav_mj.scenarios.path_checks import (
-    analyse_path,
-    check_obstacles,
-    check_path,
-    star_path_analysis,
-)
 from patrolnav_mj.scenarios.render_settings import render_problem
 
 MIN_CONTROL_RATE_HZ = 50.0
@@ -212,7 +212,7 @@ def path_samples(problem: ResolvedScenario) -> np.ndarray:
     """Points of the real path ``V``, ``(M, 2)``: its crossings with a grid of lines.
 
     The samples validation certified (:attr:`ResolvedScenario.path_samples`); for a
-    scenario resolved without validation, :func:`patrolnav_mj.scenarios.path_checks.analyse_path`
+    scenario resolved without validation, :func:`controllers.scenario.path_checks.analyse_path`
     (roots of ``p`` on each line, so the accuracy does not depend on the degree).
     """
     if problem.path_samples is not None:
