@@ -177,7 +177,6 @@ def test_a_stateful_law_is_reset_when_a_rollout_starts():
         assert law.calls == 2 * first
     finally:
         CountingLaw.reset = _reset_calls  # type: ignore[method-assign]
-    StraightAtPath(problem.geometry, 1.0, (1.0, 0.0)).command(0.0, 0.0)  # no reset needed
     LawController(StraightAtPath(problem.geometry, 1.0, (1.0, 0.0)), drive, 0.06, 1.0).reset()
 
 

@@ -29,7 +29,6 @@ from controllers.scenario.schema import (
 from controllers.support.errors import InputError
 from patrolnav_mj.scenarios.files import parse_scenario
 from patrolnav_mj.scenarios.render_settings import CAMERA_CHOICES, FPS_RANGE, SIZE_RANGE
-from patrolnav_mj.scenarios.validation import ROBOT_RANGES
 from patrolnav_mj.sweeps.spec_types import AXIS_KEYS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -169,7 +168,7 @@ def test_the_derived_constants_are_the_schema() -> None:
     assert SIZE_RANGE == (key_of(render, "width").low, key_of(render, "width").high) == (16, 4096)
     assert FPS_RANGE == (1, 120)
     assert CAMERA_CHOICES == ("overview", "chase", "follow")
-    assert ROBOT_RANGES["offset"] == (0.01, 1.0, "m")
+    assert key_of(config.RobotConfig, "offset").bounds == (0.01, 1.0)
     assert key_of(config.MotionConfig, "kind").choices == KINDS == tuple(MOTION_KEYS)
 
 

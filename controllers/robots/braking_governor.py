@@ -131,6 +131,20 @@ def geometry_row(
     return (float(center[0]), float(center[1]), math.cos(angle), math.sin(angle), a, b)
 
 
+def closing_share(
+    nx: float, ny: float, vx: float, vy: float, norm: float, spread: float
+) -> float:
+    """The share of ``P``'s motion towards an obstacle of outward normal ``(nx, ny)``.
+
+    ``min(1, max(0, -n . v / |v|) + delta)`` for the command's velocity ``v`` (norm
+    ``|v|``) and the spread ``delta`` of its direction; 1 where the direction is unknown
+    (``delta >= 1`` or ``v = 0``).
+    """
+    if norm <= 0.0 or spread >= 1.0:
+        return 1.0
+    return min(1.0, max(0.0, -(nx * vx + ny * vy) / norm) + spread)
+
+
 @dataclass(frozen=True)
 class BrakingGovernor:
     """The wheel-command stage of the module docstring.
@@ -293,9 +307,7 @@ class BrakingGovernor:
             if known is None:
                 known = exact[index] = ellipse_distance(x, y, geometry)
             distance, nx, ny = known
-            closing = 1.0
-            if spread < 1.0:
-                closing = min(1.0, max(0.0, -(nx * vx + ny * vy) / norm) + spread)
+            closing = closing_share(nx, ny, vx, vy, norm, spread)
             if distance <= travel * closing + error:
                 return False
         return True
@@ -328,9 +340,7 @@ class BrakingGovernor:
         if known is None:
             known = exact[index] = ellipse_distance(x, y, geometry)
         distance, nx, ny = known
-        closing = 1.0
-        if norm > 0.0 and spread < 1.0:
-            closing = min(1.0, max(0.0, -(nx * vx + ny * vy) / norm) + spread)
+        closing = closing_share(nx, ny, vx, vy, norm, spread)
         gap = horizon * (speed * closing + self.speed_error + self.approach[index]) + self.tail
         return distance > gap
 

@@ -33,7 +33,12 @@ MAX_COORDINATE = 1e4
 """Largest accepted ``|x|``, ``|y|`` of a start or a centre (path units)."""
 
 _SIMULATED = "the MuJoCo model is simulated for {low:g} to {high:g} {unit}"
-"""Why the built-in robot's sizes have a range (``patrolnav_mj.scenarios.validation``)."""
+"""Why the built-in robot's sizes have a range: the MJCF model of ``models/`` was run at
+each end (alone and all together) without warnings or non-finite states. Below 0.01 m
+the wheel's inertia heads for MuJoCo's minimum (``wheel_radius = 1e-9`` stops model
+compilation), the tyres (0.0125 m half width) need a track of at least 0.05 m, the
+casters (at 0.7 R, radius 0.015 m) a footprint of at least 0.05 m; ``offset`` below
+0.01 m makes the point-offset linearization's turn rate ``v / l`` unbounded in practice."""
 
 _SIGNED = {"magnitude": True, "axis": "number"}
 """A signed number whose range bounds ``|value|``."""

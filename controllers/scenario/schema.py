@@ -60,6 +60,13 @@ class Key:
     reason: str = ""
     checked_by: str = ""
 
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """``(low, high)`` of a key bounded at both ends (``ValueError`` otherwise)."""
+        if self.low is None or self.high is None:
+            raise ValueError("the key is not bounded at both ends")
+        return self.low, self.high
+
     def range_text(self, name: str) -> str:
         """The range in words, as the table and the refusals print it (``""``: unbounded)."""
         if self.low is None and self.high is None:

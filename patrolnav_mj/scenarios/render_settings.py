@@ -33,13 +33,10 @@ CAMERA_CHOICES = key_of(RenderConfig, "camera").choices
 the schema's choices)."""
 
 PRESETS = ("cpu", "default")
-SIZE_RANGE = (
-    int(key_of(RenderConfig, "width").low or 0),
-    int(key_of(RenderConfig, "width").high or 0),
-)
+SIZE_RANGE = tuple(int(end) for end in key_of(RenderConfig, "width").bounds)
 """Frame width and height (pixels); both even (h264 with yuv420p); the schema's range."""
 
-FPS_RANGE = (int(key_of(RenderConfig, "fps").low or 0), int(key_of(RenderConfig, "fps").high or 0))
+FPS_RANGE = tuple(int(end) for end in key_of(RenderConfig, "fps").bounds)
 VIDEO_SUFFIX = ".mp4"
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from controllers.fields.supervisory import SPEED_TAPER
 from controllers.fields.switching_law import Out
-from controllers.scenario.config import LAWS, MAX_GAIN, ControlConfig, RobotConfig, Scenario
+from controllers.scenario.config import LAWS, MAX_GAIN, ControlConfig, Scenario
 from controllers.scenario.path_checks import (
     analyse_path,
     check_obstacles,
@@ -31,7 +31,7 @@ from controllers.scenario.path_checks import (
     star_path_analysis,
 )
 from controllers.scenario.resolved import ResolvedScenario, resolve
-from controllers.scenario.schema import key_of, range_problems
+from controllers.scenario.schema import range_problems
 from controllers.support.budget import CERTIFY_STEPS, Deadline
 from controllers.support.errors import InputError
 from patrolnav_mj.scenarios.buffer_bypass import buffer_crossing, bypass_or_refuse
@@ -43,25 +43,6 @@ MIN_CONTROL_RATE_HZ = 50.0
 
 paper-fig4 in MuJoCo reaches and patrols the circle at 50 Hz (0.997 m/s); at 30 Hz
 it does not reach the path within its 20 s, at 5-10 Hz it ends stuck.
-"""
-
-ROBOT_RANGES = {
-    name: (
-        key_of(RobotConfig, name).low,
-        key_of(RobotConfig, name).high,
-        key_of(RobotConfig, name).unit,
-    )
-    for name in ("wheel_radius", "track_width", "footprint_radius", "offset", "max_wheel_speed")
-}
-"""``[robot]`` sizes the MJCF model of ``models/`` simulates (``patrolnav_mj.mujoco.scene``);
-the ranges are the schema's (:mod:`controllers.scenario.schema`), read here.
-
-Each end was run in MuJoCo (alone and all together) without warnings or
-non-finite states: below 0.01 m the wheel's inertia heads for MuJoCo's minimum
-(``wheel_radius = 1e-9`` stops model compilation), the tyres (0.0125 m half
-width) need a track of at least 0.05 m, the casters (at 0.7 R, radius 0.015 m) a
-footprint of at least 0.05 m; ``offset`` below 0.01 m makes the point-offset
-linearization's turn rate ``v / l`` unbounded in practice.
 """
 
 

@@ -28,6 +28,7 @@ import json
 import os
 import sys
 import time
+import typing
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass
@@ -57,7 +58,7 @@ def metrics_row(metrics: Metrics) -> dict[str, Any]:
     """The metric columns of a row: ``Metrics.to_dict()`` (what ``run --json`` writes)."""
     document = metrics.to_dict()
     document.pop("scenario", None)
-    approaches: list[dict[str, Any]] = list(document.pop("closest_approach", None) or ())  # type: ignore[call-overload]
+    approaches = typing.cast(list[dict[str, Any]], document.pop("closest_approach", None) or [])
     if approaches:  # moving obstacles: the closest of them (table_schema.MOVING_COLUMNS)
         nearest = min(approaches, key=lambda a: float(a["distance_m"]))
         document["closest_approach_m"] = float(nearest["distance_m"])
