@@ -131,9 +131,7 @@ def geometry_row(
     return (float(center[0]), float(center[1]), math.cos(angle), math.sin(angle), a, b)
 
 
-def closing_share(
-    nx: float, ny: float, vx: float, vy: float, norm: float, spread: float
-) -> float:
+def closing_share(nx: float, ny: float, vx: float, vy: float, norm: float, spread: float) -> float:
     """The share of ``P``'s motion towards an obstacle of outward normal ``(nx, ny)``.
 
     ``min(1, max(0, -n . v / |v|) + delta)`` for the command's velocity ``v`` (norm
