@@ -38,11 +38,13 @@ CONFIGS = (
     config.ObstacleConfig,
     config.MotionConfig,
     config.StartConfig,
+    config.FleetRobotConfig,
+    config.FleetConfig,
     config.ControlConfig,
     config.RobotConfig,
     config.RenderConfig,
 )
-SECTIONS = {"path", "obstacles", "start", "control", "robot", "render"}
+SECTIONS = {"path", "obstacles", "start", "control", "robot", "render", "robots", "fleet"}
 
 
 def readme_table(text: str) -> str:

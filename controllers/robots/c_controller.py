@@ -83,8 +83,8 @@ def controller_source(controller: PatrolController) -> str:
     ``#include <math.h>``, :func:`~controllers.robots.c_layout.layout_header`, the
     path's field (:func:`~controllers.robots.c_field.field_source`), the governor's
     ``csrc/braking_governor.c``, ``csrc/patrol_chain.c`` and the moving obstacles'
-    ``csrc/motions.c`` and ``csrc/moving_chain.c`` (one library serves static and moving
-    scenes on a path).
+    ``csrc/motions.c`` and ``csrc/moving_chain.c``, and the fleet's ``csrc/fleet_chain.c``
+    (one library serves static and moving scenes and fleets on a path).
     """
     program = controller.field.program
     return (
@@ -99,6 +99,8 @@ def controller_source(controller: PatrolController) -> str:
         + source_text("motions.c")
         + "\n"
         + source_text("moving_chain.c")
+        + "\n"
+        + source_text("fleet_chain.c")
     )
 
 
@@ -116,7 +118,9 @@ class NativeController:
         self.library = ctypes.CDLL(str(library_path))
         drive = controller.drive
         safety = controller.field.safety
-        governed = CHAIN_PARAMETERS[CHAIN_PARAMETERS.index("GOVERNOR") :]
+        governed = CHAIN_PARAMETERS[
+            CHAIN_PARAMETERS.index("GOVERNOR") : CHAIN_PARAMETERS.index("TAIL") + 1
+        ]
         chain = {
             "CAP": controller.speed_cap,
             "GAIN": controller.sliding_gain,
@@ -133,6 +137,7 @@ class NativeController:
             "COMMIT": controller.field.commit_sign,
             "APPROACH_RATE": controller.approach_rate,
             **dict(zip(governed, governor_parameters(controller.governor), strict=True)),
+            "PASS_SHARE": 0.0,
         }
         if tuple(chain) != CHAIN_PARAMETERS:  # the C reads them by these names, in this order
             raise RuntimeError("the controller's parameters are not CHAIN_PARAMETERS")

@@ -81,10 +81,12 @@ CHAIN_PARAMETERS = (
     "ERROR_DISTANCE",
     "HEADING_DRIFT",
     "TAIL",
+    "PASS_SHARE",
 )
-"""The chain's own parameters, in order; the field's data follows them, then (with the
-braking governor) one :data:`~controllers.robots.braking_governor.ELLIPSE_GEOMETRY` row
-per obstacle."""
+"""The chain's own parameters, in order (``PASS_SHARE``: a fleet's keep-right share of the
+command at hand, written before each command; 0 for a lone robot); the field's data
+follows them, then (with the braking governor) one
+:data:`~controllers.robots.braking_governor.ELLIPSE_GEOMETRY` row per obstacle."""
 
 NPARAM_CHAIN = len(CHAIN_PARAMETERS)
 """Index of the field's data in the controller's parameters (``NPARAM`` of the C)."""
@@ -159,9 +161,10 @@ SOURCES = (
     "patrol_chain.c",
     "motions.c",
     "moving_chain.c",
+    "fleet_chain.c",
     "dispatch.c",
 )
-"""The C files (``controllers/robots/csrc``): the controller's five, in the order of its
+"""The C files (``controllers/robots/csrc``): the controller's six, in the order of its
 translation unit (after the path), and the control-callback dispatcher's."""
 
 

@@ -40,6 +40,7 @@ Units: m, s, rad; wheel speeds in rad/s.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controllers.fields.supervisory import SupervisoryField
@@ -166,7 +167,7 @@ class PatrolController:
         if not self._switching:
             ux, uy = approach_first(F0x, F0y, Kx, Ky, 1.0, cap, p, px, py, self.approach_rate)
             if safety is not None:
-                ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
+                ux, uy, cap = self._guarded(ux, uy, cap, values, x, y)
             return (*capped(ux, uy, cap), 1.0)
         normal_F0 = dpx * F0x + dpy * F0y
         normal_K = dpx * Kx + dpy * Ky
@@ -184,7 +185,7 @@ class PatrolController:
                 pull = self.sliding_gain * phi / gradient2
                 ux, uy = ux - pull * dpx, uy - pull * dpy
                 if safety is not None:
-                    ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
+                    ux, uy, cap = self._guarded(ux, uy, cap, values, x, y)
                 self._sigma = NO_BRANCH
                 return (*capped(ux, uy, cap), sigma)
             # robust rule: the sliding motion meets the barrier constraint
@@ -199,8 +200,16 @@ class PatrolController:
         sigma = self._sigma
         ux, uy = approach_first(F0x, F0y, Kx, Ky, sigma, cap, p, px, py, self.approach_rate)
         if safety is not None:
-            ux, uy, cap = guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, safety)
+            ux, uy, cap = self._guarded(ux, uy, cap, values, x, y)
         return (*capped(ux, uy, cap), sigma)
+
+    def _guarded(
+        self, ux: float, uy: float, cap: float, values: Sequence[float], x: float, y: float
+    ) -> tuple[float, float, float]:
+        """The robust rule's last stage at ``(x, y)`` (:func:`guarded`; a fleet's adds a turn)."""
+        assert self._safety is not None
+        dbx, dby = values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
+        return guarded(ux, uy, cap, values[Out.SHIELD], dbx, dby, self._safety)
 
     def wheel_command(
         self,

@@ -364,6 +364,56 @@ class RenderConfig:
 
 
 @dataclass(frozen=True)
+class FleetRobotConfig:
+    """One robot of a fleet (``[[robots]]``): its start, optionally its own path and robot.
+
+    ``path``: the robot patrols its own path (no spacing with the others); ``None``: the
+    scenario's ``[path]``, shared with every robot that has none (they spread out along
+    it). ``robot``: its own sizes or MJCF (``None``: the scenario's ``[robot]``).
+    """
+
+    x: float = field(metadata=_coordinate("the robot's controlled point's start"))
+    y: float = field(metadata=_coordinate("the robot's controlled point's start"))
+    theta_deg: float | None = field(
+        default=None,
+        metadata=key("the heading; none: along the loop's first direction", "deg", axis="number"),
+    )
+    name: str | None = field(
+        default=None, metadata=key("the robot's name (default r0, r1, ...): letters, digits, _")
+    )
+    path: PathConfig | None = field(
+        default=None, metadata=key("its own path (a [path] table); none: the shared [path]")
+    )
+    robot: RobotConfig | None = field(
+        default=None, metadata=key("its own robot (a [robot] table); none: the scenario's")
+    )
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    """How the robots of ``[[robots]]`` coordinate (``docs/fleet.md``)."""
+
+    spacing_gain: float = field(
+        default=0.5,
+        metadata=key(
+            "k of the spacing term: the patrol speed changes by -k e (e: the arc to its slot)",
+            "1/s",
+            "[0, 100]",
+            axis="number",
+        ),
+    )
+    speed_share: float = field(
+        default=0.5,
+        metadata=key(
+            "the spacing term changes the patrol speed by at most this share of it",
+            "",
+            "[0, 0.9]",
+            axis="number",
+        ),
+    )
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A complete, validated problem statement."""
 
@@ -378,3 +428,5 @@ class Scenario:
     )
     robot: RobotConfig = field(default_factory=RobotConfig)
     render: RenderConfig = field(default_factory=RenderConfig)
+    robots: tuple[FleetRobotConfig, ...] = ()
+    fleet: FleetConfig = field(default_factory=FleetConfig)

@@ -191,6 +191,8 @@ def _sections() -> list[tuple[str, type]]:
         ("control.", config.ControlConfig),
         ("robot.", config.RobotConfig),
         ("render.", config.RenderConfig),
+        ("robots[].", config.FleetRobotConfig),
+        ("fleet.", config.FleetConfig),
     ]
 
 
@@ -205,6 +207,8 @@ _TYPE_WORDS = {
     "tuple[tuple[float, float], ...]": "list of [x, y]",
     "float | str": "number or text",
     "MotionConfig": "table",
+    "PathConfig": "table",
+    "RobotConfig": "table",
 }
 
 

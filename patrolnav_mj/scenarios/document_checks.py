@@ -23,6 +23,8 @@ from typing import Any
 
 from controllers.scenario.config import (
     ControlConfig,
+    FleetConfig,
+    FleetRobotConfig,
     MotionConfig,
     ObstacleConfig,
     PathConfig,
@@ -52,12 +54,13 @@ SECTIONS: dict[str, type] = {
     "control": ControlConfig,
     "robot": RobotConfig,
     "render": RenderConfig,
+    "fleet": FleetConfig,
 }
 
 
 _FIELD_TYPES: dict[type, dict[str, Any]] = {
     config_type: typing.get_type_hints(config_type)
-    for config_type in (*SECTIONS.values(), ObstacleConfig, MotionConfig)
+    for config_type in (*SECTIONS.values(), ObstacleConfig, MotionConfig, FleetRobotConfig)
 }
 """Field types of every config dataclass, resolved once at import (not while reading a file)."""
 

@@ -67,11 +67,12 @@ import importlib.resources
 import os
 import stat
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from controllers.geometry.closed_curves import MAX_HARMONICS, MAX_WAYPOINTS
-from controllers.scenario.config import ObstacleConfig, Scenario
+from controllers.scenario.config import FleetRobotConfig, ObstacleConfig, Scenario
 from controllers.scenario.schema import ALTERNATIVES
 from patrolnav_mj.scenarios.document_checks import (
     SAFE_NAME,
@@ -104,6 +105,9 @@ __all__ = [
 ]
 
 MAX_FILE_BYTES = 1_000_000
+MAX_ROBOTS = 32
+"""Most robots of a fleet (``[[robots]]``)."""
+
 MAX_OBSTACLES = 64
 MAX_PATH_LISTS = {"waypoints": MAX_WAYPOINTS, "radius_fourier": 2 * MAX_HARMONICS + 1}
 """Longest ``[path] waypoints`` and ``radius_fourier`` lists (refused before type checking)."""
@@ -268,7 +272,7 @@ def scenario_from_document(
         )
     check_depth(document, source)
     context = ValueChecker(source)
-    allowed = {"name", "description", "duration_s", "obstacles", *SECTIONS}
+    allowed = {"name", "description", "duration_s", "obstacles", "robots", *SECTIONS}
     context.reject_unknown(document, allowed, "")
     if "name" not in document:
         raise ScenarioFileError(f"{source}: missing key 'name'")
@@ -312,21 +316,65 @@ def scenario_from_document(
                 item = {**item, "name": f"W{index + 1}"}
             obstacles.append(context.dataclass(ObstacleConfig, item, where))
         values["obstacles"] = tuple(obstacles)
+    if "robots" in document:
+        values["robots"] = _fleet_robots(document, context, source, folder)
     return Scenario(**values)
 
 
-def _check_exclusive(table: dict[str, Any], section: str, source: str) -> None:
-    """Keys of one section that exclude each other, and list sizes, before type checking."""
+def _fleet_robots(
+    document: dict[str, Any], context: ValueChecker, source: str, folder: Path | None
+) -> tuple[FleetRobotConfig, ...]:
+    """The ``[[robots]]`` tables (a fleet, ``docs/fleet.md``), type-checked and named."""
+    items = document["robots"]
+    if not isinstance(items, list) or not items or not all(isinstance(i, dict) for i in items):
+        raise ScenarioFileError(f"{source}: robots: expected one or more [[robots]] tables")
+    if len(items) > MAX_ROBOTS:
+        raise ScenarioFileError(f"{source}: robots: too many ({len(items)} > {MAX_ROBOTS})")
+    if "start" in document:
+        raise ScenarioFileError(
+            f"{source}: start: a fleet gives each robot its start in [[robots]] (remove [start])"
+        )
+    robots = []
+    for index, item in enumerate(items):
+        where = f"robots[{index}]"
+        if isinstance(item.get("path"), dict):
+            _check_exclusive(item["path"], "path", source, f"{where}.path")
+        robot = context.dataclass(FleetRobotConfig, item, where)
+        name = robot.name if robot.name is not None else f"r{index}"
+        check_safe_name(name, f"{source}: {where}.name")
+        if robot.robot is not None and robot.robot.mjcf is not None:
+            from patrolnav_mj.robots.config import configured
+
+            given = set(item["robot"])
+            own = configured(robot.robot, folder=folder, given=given, where=f"{source}: {where}")
+            robot = replace(robot, robot=own)
+        robots.append(replace(robot, name=name))
+    names = [r.name for r in robots]
+    for index, name in enumerate(names):
+        if name in names[:index]:
+            raise ScenarioFileError(f"{source}: robots[{index}].name: {name!r} is used twice")
+    return tuple(robots)
+
+
+def _check_exclusive(
+    table: dict[str, Any], section: str, source: str, where: str | None = None
+) -> None:
+    """Keys of one section that exclude each other, and list sizes, before type checking.
+
+    ``where``: the table's key when it is not the section's own (``robots[0].path``).
+    """
+    where = where or section
     if section == "path":
         given = [key for key in _PATH_FORMS if key in table]
         if len(given) > 1:
             raise ScenarioFileError(
-                f"{source}: path: give one of {', '.join(_PATH_FORMS)} (got {' and '.join(given)})"
+                f"{source}: {where}: give one of {', '.join(_PATH_FORMS)} "
+                f"(got {' and '.join(given)})"
             )
         for key, limit in MAX_PATH_LISTS.items():
             if isinstance(table.get(key), list) and len(table[key]) > limit:
                 raise ScenarioFileError(
-                    f"{source}: path.{key}: too many ({len(table[key])} > {limit})"
+                    f"{source}: {where}.{key}: too many ({len(table[key])} > {limit})"
                 )
     if section == "control" and all(form in table for form in ALTERNATIVES["control"]):
         raise ScenarioFileError(

@@ -91,11 +91,38 @@ static double braking_cap(double cap, double shield, double dbx, double dby, dou
   return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness);
 }
 
-/* controllers.fields.switching_law.guarded: filter the nominal command, brake from it */
+/* controllers.fleet.passing.passing_filtered: filtered_moving plus the keep-right turn of a
+   fleet's robot (share > 0: the other robots' part of grad h, near the kept set's edge) */
+static void passing_filtered(double *ux, double *uy, double dbx, double dby, double allowed,
+                             double rate, double share) {
+  double speed = norm2d(*ux, *uy);
+  double norm2 = dbx * dbx + dby * dby;
+  if (norm2 == 0) return;
+  double vx = *ux, vy = *uy;
+  double excess = dbx * *ux + dby * *uy + rate - allowed * speed;
+  if (excess > 0) {
+    double scale = excess / norm2;
+    vx = *ux - scale * dbx; vy = *uy - scale * dby;
+  }
+  if (share <= 0) { *ux = vx; *uy = vy; return; }
+  double norm = sqrt(norm2);
+  double ex = dby / norm, ey = -dbx / norm;
+  double normal = (vx * dbx + vy * dby) / norm;
+  double along = vx * ex + vy * ey;
+  double limit = sqrt(fmax(0.0, speed * speed - normal * normal));
+  double wanted = fmax(along, share * limit);
+  *ux = vx + (wanted - along) * ex; *uy = vy + (wanted - along) * ey;
+}
+
+/* controllers.fields.switching_law.guarded: filter the nominal command, brake from it (a
+   fleet's robot: the filter with the keep-right turn, share = prm[PASS_SHARE] > 0) */
 static void guarded(double *ux, double *uy, double *cap, double shield, double dbx, double dby,
-                    double allowed, double level) {
+                    double allowed, double level, double share) {
   double nux = *ux, nuy = *uy;
-  filtered(ux, uy, dbx, dby, allowed);
+  if (share > 0)
+    passing_filtered(ux, uy, dbx, dby, allowed, 0.0, share);
+  else
+    filtered(ux, uy, dbx, dby, allowed);
   *cap = braking_cap(*cap, shield, dbx, dby, level, nux, nuy);
 }
 
@@ -117,7 +144,7 @@ static double chain_virtual(const double *prm, const double *v, double *state, d
   if (prm[SWITCHING] == 0.0) {
     approach_first(F0x, F0y, Kx, Ky, 1.0, cap, v[P], v[DP_X], v[DP_Y], prm[APPROACH_RATE], &ux,
                    &uy);
-    if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+    if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm[PASS_SHARE]);
     capped(&ux, &uy, cap); sigma = 1.0;
   } else {
     double nF0 = dpx * F0x + dpy * F0y;
@@ -132,7 +159,7 @@ static double chain_virtual(const double *prm, const double *v, double *state, d
         capped(&ux, &uy, cap);
         double pull = prm[GAIN] * phi / g2;
         ux = ux - pull * dpx; uy = uy - pull * dpy;
-        if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+        if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm[PASS_SHARE]);
         capped(&ux, &uy, cap);
         state[STATE_BRANCH] = 0.0;
         slid = 1;
@@ -151,7 +178,7 @@ static double chain_virtual(const double *prm, const double *v, double *state, d
       sigma = state[STATE_BRANCH];
       approach_first(F0x, F0y, Kx, Ky, sigma, cap, v[P], v[DP_X], v[DP_Y], prm[APPROACH_RATE],
                      &ux, &uy);
-      if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL]);
+      if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm[PASS_SHARE]);
       capped(&ux, &uy, cap);
     }
   }

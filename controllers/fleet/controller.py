@@ -1,0 +1,242 @@
+"""The fleet's control step: every robot's chain among the others, from one snapshot.
+
+:class:`FleetController` holds one sampled controller per robot
+(:class:`~controllers.robots.moving_controller.MovingPatrolController` on the robot's
+:class:`~controllers.fleet.field.FleetField`). At each control step, from the robots'
+controlled points ``P`` ``(N, 2)`` and headings of that instant, in this order:
+
+1. the velocities ``V_k = (P_k - P_k^-) / T`` of the points since the last control step
+   (``T``: the control period; zero at the first step);
+2. the spacing term's factors (:func:`spacing_factors`: the shared loop's phases, the slot
+   errors, the factors);
+3. for each robot ``j`` in order: its field gets the others' ``P_k`` and ``V_k`` and its
+   factor; the braking governor (physical robots) the others' discs as rows
+   ``(P_k, 1, 0, rho_jk, rho_jk)`` with approach speed the other's command cap (it closes
+   at most that fast until the next control step); then its command.
+
+The compiled twin is ``csrc/fleet_chain.c`` (:mod:`controllers.fleet.c_fleet`): the same
+operations in the same order. Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from controllers.fields.moving_field import SHIELD_T
+from controllers.fields.switching_law import Out, braking_cap, length
+from controllers.fleet.field import FleetField
+from controllers.fleet.members import Fleet
+from controllers.fleet.passing import disc_share, passing_filtered, passing_share
+from controllers.fleet.phase import slot_errors, speed_factors
+from controllers.robots.braking_governor import BrakingGovernor
+from controllers.robots.differential_drive import DifferentialDrive, PatrolController
+from controllers.robots.moving_controller import MovingPatrolController, governor_at
+
+SPEED_CAP_FRACTION = 0.75
+"""The command's speed cap: this share of the robot's top speed ``r w_max`` (as in MuJoCo)."""
+
+
+def speed_cap(fleet: Fleet, j: int) -> float:
+    """Robot ``j``'s command cap (m/s): :data:`SPEED_CAP_FRACTION` of ``r w_max``, or the limit."""
+    scenario = fleet.members[j].problem.scenario
+    cap = SPEED_CAP_FRACTION * scenario.robot.max_speed
+    if scenario.control.speed_limit is not None:
+        cap = min(cap, scenario.control.speed_limit)
+    return cap
+
+
+def spacing_factors(fleet: Fleet, positions: np.ndarray) -> np.ndarray:
+    """``(N,)`` patrol-speed factors at points ``(N, 2)`` (1 for robots off the shared loop)."""
+    factors = np.ones(fleet.size)
+    loop = fleet.loop
+    if loop is None:
+        return factors
+    shared = [j for j in range(fleet.size) if fleet.members[j].shared]
+    phases = [loop.phase_of(float(positions[j, 0]), float(positions[j, 1])) for j in shared]
+    control = fleet.scenario.control
+    speed = control.speed if control.speed is not None else 1.0
+    errors = slot_errors(phases, loop.length)
+    settings = fleet.scenario.fleet
+    values = speed_factors(errors, speed, settings.spacing_gain, settings.speed_share)
+    for j, value in zip(shared, values, strict=True):
+        factors[j] = value
+    return factors
+
+
+class FleetPatrolController(MovingPatrolController):
+    """Robot ``j``'s sampled controller: :class:`MovingPatrolController` with the keep-right turn.
+
+    Both filters of the chain (the robust rule's and the moving one) are
+    :func:`~controllers.fleet.passing.passing_filtered`, with the other robots' share of
+    ``grad h`` (:func:`~controllers.fleet.passing.disc_share`).
+    """
+
+    def _share(self, values: Sequence[float], x: float, y: float) -> float:
+        field = self.timed
+        assert isinstance(field, FleetField)
+        shield, dsx, dsy = values[Out.SHIELD], values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
+        discs = disc_share(x, y, field.rows(self.time)[0], field.statics, dsx, dsy)
+        assert self._safety is not None
+        return passing_share(discs, shield, length(dsx, dsy), self._safety.level)
+
+    def _guarded(
+        self, ux: float, uy: float, cap: float, values: Sequence[float], x: float, y: float
+    ) -> tuple[float, float, float]:
+        """:func:`~controllers.fields.switching_law.guarded` with the keep-right turn."""
+        safety = self._safety
+        assert safety is not None
+        shield, dsx, dsy = values[Out.SHIELD], values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
+        share = self._share(values, x, y)
+        vx, vy = passing_filtered(ux, uy, dsx, dsy, safety.bound(shield), 0.0, share)
+        return vx, vy, braking_cap(cap, shield, dsx, dsy, safety.level, ux, uy)
+
+    def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
+        """The chain's command, then the moving filter with the keep-right turn."""
+        ux, uy, sigma = PatrolController.virtual_command(self, x, y)
+        safety = self._safety
+        if safety is None:
+            return ux, uy, sigma
+        values = self._last
+        allowed = safety.bound(values[Out.SHIELD])
+        dsx, dsy = values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
+        share = self._share(values, x, y)
+        vx, vy = passing_filtered(ux, uy, dsx, dsy, allowed, values[SHIELD_T], share)
+        return vx, vy, sigma
+
+
+class FleetController:
+    """The fleet's controllers and their shared step (module docstring).
+
+    Args:
+      fleet: the resolved fleet.
+      governors: per robot its braking governor on its static obstacles (``None``: the
+        kinematic model, or off the robust rule); default none.
+      period: the control period ``T`` (s).
+      feed_forward: ``False``: the discs' ``dh/dt`` is zero (the negative control).
+      approach_rates: per robot the chain's normal gain (1/s); default the chain's.
+    """
+
+    def __init__(
+        self,
+        fleet: Fleet,
+        period: float,
+        *,
+        governors: Sequence[BrakingGovernor | None] | None = None,
+        feed_forward: bool = True,
+        approach_rates: Sequence[float] | None = None,
+    ) -> None:
+        self.fleet = fleet
+        self.period = float(period)
+        n = fleet.size
+        starts = fleet.starts()
+        radii = fleet.radii()
+        self.caps = np.array([speed_cap(fleet, j) for j in range(n)])
+        self.others = [[k for k in range(n) if k != j] for j in range(n)]
+        self.fields: list[FleetField] = []
+        self.controllers: list[FleetPatrolController] = []
+        self._governors: list[BrakingGovernor | None] = []
+        for j, member in enumerate(fleet.members):
+            problem = member.problem
+            robot = problem.scenario.robot
+            others = self.others[j]
+            field = FleetField(
+                problem,
+                [fleet.members[k].name for k in others],
+                starts[others],
+                radii[j, others],
+                feed_forward=feed_forward,
+            )
+            governor = None if governors is None else governors[j]
+            if governor is not None and field.static.safety is not None:
+                governor = dataclasses.replace(
+                    governor,
+                    obstacles=(
+                        *governor.obstacles,
+                        *(_disc_row(starts[k], radii[j, k]) for k in others),
+                    ),
+                    approach=(*(0.0 for _ in governor.obstacles), *self.caps[others]),
+                )
+            else:
+                governor = None
+            extra = {} if approach_rates is None else {"approach_rate": approach_rates[j]}
+            controller = FleetPatrolController(
+                field=field.static,
+                drive=DifferentialDrive(
+                    robot.wheel_radius, robot.track_width, robot.max_wheel_speed
+                ),
+                offset=robot.offset,
+                speed_cap=float(self.caps[j]),
+                governor=governor,
+                timed=field,
+                **extra,  # type: ignore[arg-type]
+            )
+            controller._base_governor = governor  # the rows are the fleet's (observe)
+            self.fields.append(field)
+            self.controllers.append(controller)
+            self._governors.append(governor)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the branches and the last positions (the start of an episode)."""
+        for controller in self.controllers:
+            controller.reset()
+        self._previous: np.ndarray | None = None
+        self.factors = np.ones(self.fleet.size)
+        self.velocities = np.zeros((self.fleet.size, 2))
+
+    def observe(self, positions: np.ndarray, t: float) -> None:
+        """Steps 1-2 and each field's and governor's view of the others (module docstring)."""
+        positions = np.asarray(positions, float)
+        if self._previous is None:
+            velocities = np.zeros_like(positions)
+        else:
+            velocities = (positions - self._previous) / self.period
+        self._previous = positions.copy()
+        self.velocities = velocities
+        self.factors = spacing_factors(self.fleet, positions)
+        radii = self.fleet.radii()
+        for j, (field, controller) in enumerate(zip(self.fields, self.controllers, strict=True)):
+            others = self.others[j]
+            field.track(positions[others], velocities[others], float(self.factors[j]), t)
+            controller.time = t
+            governor = self._governors[j]
+            if governor is not None:
+                statics = len(governor.obstacles) - len(others)
+                rows = governor.obstacles[:statics] + tuple(
+                    _disc_row(positions[k], radii[j, k]) for k in others
+                )
+                controller.governor = governor_at(governor, rows)
+
+    def virtual_commands(self, positions: np.ndarray, t: float) -> np.ndarray:
+        """``(N, 2)``: every robot's command ``u_j`` (m/s) at points ``(N, 2)`` (kinematic)."""
+        self.observe(positions, t)
+        out = np.zeros((self.fleet.size, 2))
+        for j, controller in enumerate(self.controllers):
+            ux, uy, _ = controller.virtual_command(float(positions[j, 0]), float(positions[j, 1]))
+            out[j] = ux, uy
+        return out
+
+    def wheel_commands(
+        self, positions: np.ndarray, headings: np.ndarray, wheels: np.ndarray, t: float
+    ) -> np.ndarray:
+        """``(N, 3)``: every robot's ``(w_left, w_right, sigma)`` (rad/s) (the physical robots).
+
+        ``wheels``: ``(N, 2)`` the measured wheel speeds (rad/s).
+        """
+        self.observe(positions, t)
+        out = np.zeros((self.fleet.size, 3))
+        for j, controller in enumerate(self.controllers):
+            x, y = float(positions[j, 0]), float(positions[j, 1])
+            measured = (float(wheels[j, 0]), float(wheels[j, 1]))
+            out[j] = super(MovingPatrolController, controller).wheel_command(
+                x, y, float(headings[j]), measured
+            )
+        return out
+
+
+def _disc_row(center: np.ndarray, radius: float) -> tuple[float, ...]:
+    """The governor's row of a disc (``ELLIPSE_GEOMETRY`` of the braking governor)."""
+    return float(center[0]), float(center[1]), 1.0, 0.0, float(radius), float(radius)
