@@ -26,14 +26,24 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.fields.moving_field import SHIELD_T
+from controllers.fields.passing import (
+    disc_view,
+    head_on,
+    passing_filtered,
+    passing_share,
+    rear_weight,
+)
 from controllers.fields.switching_law import Out, braking_cap, length
 from controllers.fleet.field import FleetField
 from controllers.fleet.members import Fleet
-from controllers.fleet.passing import disc_share, passing_filtered, passing_share
 from controllers.fleet.phase import slot_errors, speed_factors
 from controllers.robots.braking_governor import BrakingGovernor
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
 from controllers.robots.moving_controller import MovingPatrolController, governor_at
+
+PassingView = tuple[float, float, float, float, float]
+NO_VIEW: PassingView = (0.0, 0.0, 0.0, 0.0, 0.0)
+"""``(share, nx, ny, vx, vy)``: :func:`~controllers.fields.passing.passing_filtered`'s view."""
 
 SPEED_CAP_FRACTION = 0.75
 """The command's speed cap: this share of the robot's top speed ``r w_max`` (as in MuJoCo)."""
@@ -70,17 +80,25 @@ class FleetPatrolController(MovingPatrolController):
     """Robot ``j``'s sampled controller: :class:`MovingPatrolController` with the keep-right turn.
 
     Both filters of the chain (the robust rule's and the moving one) are
-    :func:`~controllers.fleet.passing.passing_filtered`, with the other robots' share of
-    ``grad h`` (:func:`~controllers.fleet.passing.disc_share`).
+    :func:`~controllers.fields.passing.passing_filtered`, with the other robots' share of
+    ``grad h``, their direction and velocity (:func:`~controllers.fields.passing.disc_view`).
     """
 
-    def _share(self, values: Sequence[float], x: float, y: float) -> float:
+    def _view(self, values: Sequence[float], x: float, y: float) -> PassingView:
+        """``(share, nx, ny, vx, vy)`` of the keep-right turn at ``(x, y)`` (:func:`disc_view`)."""
         field = self.timed
-        assert isinstance(field, FleetField)
+        assert isinstance(field, FleetField) and self._safety is not None
         shield, dsx, dsy = values[Out.SHIELD], values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
-        discs = disc_share(x, y, field.rows(self.time)[0], field.statics, dsx, dsy)
-        assert self._safety is not None
-        return passing_share(discs, shield, length(dsx, dsy), self._safety.level)
+        rows, rates = field.rows(self.time)
+        discs, nx, ny, vx, vy = disc_view(x, y, rows, rates, field.statics, dsx, dsy)
+        share = passing_share(discs, shield, length(dsx, dsy), self._safety.level)
+        return share, nx, ny, vx, vy
+
+    def _before_branch(self, values: Sequence[float], x: float, y: float) -> None:
+        """The keep-right view of this command; near another robot, the forward branch."""
+        self._pass_view = self._view(values, x, y) if self._safety is not None else NO_VIEW
+        if head_on(self._pass_view):
+            self._sigma, self._committed = self._commit, True
 
     def _guarded(
         self, ux: float, uy: float, cap: float, values: Sequence[float], x: float, y: float
@@ -89,8 +107,8 @@ class FleetPatrolController(MovingPatrolController):
         safety = self._safety
         assert safety is not None
         shield, dsx, dsy = values[Out.SHIELD], values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
-        share = self._share(values, x, y)
-        vx, vy = passing_filtered(ux, uy, dsx, dsy, safety.bound(shield), 0.0, share)
+        view = self._pass_view
+        vx, vy = passing_filtered(ux, uy, dsx, dsy, safety.bound(shield), 0.0, view)
         return vx, vy, braking_cap(cap, shield, dsx, dsy, safety.level, ux, uy)
 
     def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
@@ -102,8 +120,7 @@ class FleetPatrolController(MovingPatrolController):
         values = self._last
         allowed = safety.bound(values[Out.SHIELD])
         dsx, dsy = values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
-        share = self._share(values, x, y)
-        vx, vy = passing_filtered(ux, uy, dsx, dsy, allowed, values[SHIELD_T], share)
+        vx, vy = passing_filtered(ux, uy, dsx, dsy, allowed, values[SHIELD_T], self._pass_view)
         return vx, vy, sigma
 
 
@@ -200,7 +217,11 @@ class FleetController:
         radii = self.fleet.radii()
         for j, (field, controller) in enumerate(zip(self.fields, self.controllers, strict=True)):
             others = self.others[j]
-            field.track(positions[others], velocities[others], float(self.factors[j]), t)
+            seen = np.array(
+                [rear_weight(positions[j], velocities[j], positions[k]) for k in others]
+            )
+            fed = velocities[others] * seen[:, None] if others else velocities[others]
+            field.track(positions[others], fed, float(self.factors[j]), t)
             controller.time = t
             governor = self._governors[j]
             if governor is not None:

@@ -138,6 +138,10 @@ class NativeController:
             "APPROACH_RATE": controller.approach_rate,
             **dict(zip(governed, governor_parameters(controller.governor), strict=True)),
             "PASS_SHARE": 0.0,
+            "PASS_NX": 0.0,
+            "PASS_NY": 0.0,
+            "PASS_VX": 0.0,
+            "PASS_VY": 0.0,
         }
         if tuple(chain) != CHAIN_PARAMETERS:  # the C reads them by these names, in this order
             raise RuntimeError("the controller's parameters are not CHAIN_PARAMETERS")

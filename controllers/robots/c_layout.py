@@ -25,7 +25,8 @@ definitions:
   the time terms (``T_DSHIELD_DT ... NTIME``); ``G_MX ... NGEOMETRY`` names the governor's
   row;
 * the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``REFINE_STEPS``,
-  ``BRAKE_DISTANCE_M``, ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``).
+  ``BRAKE_DISTANCE_M``, ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``, and the
+  fleet's ``PASSING_ONSET``, ``PASS_COMMIT``, ``REAR_SPEED``).
 
 A C source that reads a name the Python definitions no longer have does not compile
 (tested, with ``-Wall -Wextra -Werror``). ``python -m controllers.robots.c_layout``
@@ -38,6 +39,7 @@ from importlib import resources
 
 from controllers.fields.field_composition import FIELD_HEADER, OBSTACLE_DATA
 from controllers.fields.moving_field import TIME_OUTPUTS
+from controllers.fields.passing import PASS_COMMIT, PASSING_ONSET, REAR_SPEED
 from controllers.fields.path_program import PATH_OUTPUTS
 from controllers.fields.switching_law import (
     APPROACH_SHARE,
@@ -82,9 +84,14 @@ CHAIN_PARAMETERS = (
     "HEADING_DRIFT",
     "TAIL",
     "PASS_SHARE",
+    "PASS_NX",
+    "PASS_NY",
+    "PASS_VX",
+    "PASS_VY",
 )
-"""The chain's own parameters, in order (``PASS_SHARE``: a fleet's keep-right share of the
-command at hand, written before each command; 0 for a lone robot); the field's data
+"""The chain's own parameters, in order (``PASS_SHARE ... PASS_VY``: a fleet's keep-right
+view of the command at hand, :func:`~controllers.fields.passing.passing_filtered`'s, written
+before each command; 0 for a lone robot); the field's data
 follows them, then (with the braking governor) one
 :data:`~controllers.robots.braking_governor.ELLIPSE_GEOMETRY` row per obstacle."""
 
@@ -206,6 +213,9 @@ def layout_header(
         f"#define MIN_SPEED_FRACTION {MIN_SPEED_FRACTION!r}",
         f"#define NORMAL_RATE {NORMAL_RATE!r}",
         f"#define APPROACH_SHARE {APPROACH_SHARE!r}",
+        f"#define PASSING_ONSET {PASSING_ONSET!r}",
+        f"#define PASS_COMMIT {PASS_COMMIT!r}",
+        f"#define REAR_SPEED {REAR_SPEED!r}",
         "#endif",
     ]
     return "\n".join(lines) + "\n"

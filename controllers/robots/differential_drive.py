@@ -155,6 +155,7 @@ class PatrolController:
     def virtual_command(self, x: float, y: float) -> tuple[float, float, float]:
         """``(ux, uy, sigma)``: the capped command of (17) at the controlled point (m/s)."""
         values = self._evaluate(x, y)
+        self._before_branch(values, x, y)
         F0x, F0y, Kx, Ky, phi, dpx, dpy = values[BRANCH_OUTPUTS]
         F0x, F0y = normal_limited(F0x, F0y, values[Out.P], values[Out.DP_X], values[Out.DP_Y])
         cap = self.speed_cap
@@ -202,6 +203,9 @@ class PatrolController:
         if safety is not None:
             ux, uy, cap = self._guarded(ux, uy, cap, values, x, y)
         return (*capped(ux, uy, cap), sigma)
+
+    def _before_branch(self, values: Sequence[float], x: float, y: float) -> None:
+        """What a subclass does with the field's values before rule (14) (a lone robot: none)."""
 
     def _guarded(
         self, ux: float, uy: float, cap: float, values: Sequence[float], x: float, y: float

@@ -82,6 +82,7 @@ import threading
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -100,6 +101,9 @@ CHUNK_STEPS = 2000
 
 CLEARANCE_BOUND_TOLERANCE = 1e-3
 """Margin (m) by which a lower bound must clear a distance before that distance is skipped."""
+
+OBSTACLE_OWNER = -2
+"""A fleet's owner table: the entry of an obstacle geom (``csrc/step.c``)."""
 
 STUCK_MARGIN = 1.0 + 1e-6
 """The C step flags a possible stall below ``STUCK_MARGIN`` times the stuck distance; the
@@ -144,6 +148,8 @@ class StepLibrary:
         self.library.step_bind_sensors.restype = None
         self.library.step_bind_mocap.argtypes = [_P, _P, _P, _P, _LONG, ctypes.c_double, _P, _P]
         self.library.step_bind_mocap.restype = None
+        self.library.step_bind_owners.argtypes = [_P, _P, _LONG]
+        self.library.step_bind_owners.restype = None
         self.context_size = int(self.library.step_ctx_size())
         step = ctypes.cast(self.library.step_run, _P).value
         engine = ctypes.CDLL(_libmujoco())
@@ -189,6 +195,21 @@ def step_library() -> StepLibrary | None:
         return _LIBRARY[0]
 
 
+class SteppedController(Protocol):
+    """What the C step runs each physics step: a step function and its context's address.
+
+    ``rollout_state``: the arrays a chunk's snapshot restores.
+    """
+
+    step_address: int
+    context_address: int
+
+    @property
+    def rollout_state(self) -> tuple[np.ndarray, ...]:
+        """The arrays a chunk's snapshot restores."""
+        ...
+
+
 class BoundStep:
     """One rollout's C step: its context, bound to the ``MjData`` and the logs.
 
@@ -200,7 +221,7 @@ class BoundStep:
     def __init__(
         self,
         library: StepLibrary,
-        compiled: NativeController,
+        compiled: NativeController | SteppedController,
         model: mujoco.MjModel,
         data: mujoco.MjData,
         robot_geoms: tuple[int, ...],
@@ -307,6 +328,20 @@ class BoundStep:
         poses = (int(a.ctypes.data) for a in (data.mocap_pos, data.mocap_quat))
         library.step_bind_mocap(
             context, place_address, *addresses, len(bodies), self._model.opt.timestep, *poses
+        )
+
+    def bind_owners(self, owners: np.ndarray) -> None:
+        """A fleet: per geom its robot (``>= 0``), ``OBSTACLE_OWNER`` or ``-1`` ``(ngeom,)``.
+
+        Every contact is then scanned (no sensor gates it) and a pair is logged between a
+        robot and an obstacle or between two robots; a contact step is a step with one.
+        """
+        table = np.ascontiguousarray(owners, dtype=np.intc)
+        if table.shape != (self._model.ngeom,):
+            raise ValueError(f"one owner per geom ({self._model.ngeom}), got {table.shape}")
+        self._keep += (table,)
+        self.library.library.step_bind_owners(
+            self.context_address, int(table.ctypes.data), len(table)
         )
 
     def lower_bounds(self) -> np.ndarray:

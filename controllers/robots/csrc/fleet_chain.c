@@ -15,24 +15,33 @@
 
 #define FLEET_MAX 32 /* patrolnav_mj.scenarios.files.MAX_ROBOTS */
 
-/* controllers.fleet.passing.disc_share: the discs' part of |grad h| (rows from `first` on) */
-static double disc_share(const double *fp, long first, double x, double y, double dsx,
-                         double dsy) {
-  double gx = 0.0, gy = 0.0;
+/* controllers.fields.passing.disc_view: (share, nx, ny, vx, vy) of the discs (rows from
+   `first` on, their rates) at (x, y) into view */
+static void disc_view(const double *fp, const double *rates, long first, double x, double y,
+                      double dsx, double dsy, double *view) {
+  double gx = 0.0, gy = 0.0, total = 0.0, vx = 0.0, vy = 0.0;
   long count = (long)fp[FCOUNT];
   for (long i = first; i < count; i++) {
-    const double *o = fp + FHEAD + NOBSTACLE * i;
+    const double *o = fp + FHEAD + NOBSTACLE * i, *r = rates + NRATE * i;
     double dx = x - o[O_MX], dy = y - o[O_MY];
     double w = dx * dx + dy * dy - o[O_RHO2];
     double inv2 = 1.0 / (w * w);
-    gx = gx - o[O_WEIGHT] * 2.0 * dx * inv2;
-    gy = gy - o[O_WEIGHT] * 2.0 * dy * inv2;
+    double tx = o[O_WEIGHT] * 2.0 * dx * inv2, ty = o[O_WEIGHT] * 2.0 * dy * inv2;
+    gx = gx - tx; gy = gy - ty;
+    double size = norm2d(tx, ty);
+    total = total + size;
+    vx = vx + size * r[R_DMX]; vy = vy + size * r[R_DMY];
   }
-  double discs = norm2d(gx, gy), rest = norm2d(dsx - gx, dsy - gy), total = discs + rest;
-  return total > 0 ? discs / total : 0.0;
+  double discs = norm2d(gx, gy), rest = norm2d(dsx - gx, dsy - gy), both = discs + rest;
+  if (both <= 0 || discs <= 0) {
+    view[0] = view[1] = view[2] = view[3] = view[4] = 0.0;
+    return;
+  }
+  view[0] = discs / both; view[1] = gx / discs; view[2] = gy / discs;
+  view[3] = vx / total; view[4] = vy / total;
 }
 
-/* controllers.fleet.passing.passing_share */
+/* controllers.fields.passing.passing_share */
 static double passing_share(double discs, double shield, double norm, double level) {
   if (norm == 0 || discs <= 0) return 0.0;
   double distance = shield > 0 ? shield * (1.0 - shield / level) / norm : 0.0;
@@ -40,26 +49,26 @@ static double passing_share(double discs, double shield, double norm, double lev
 }
 
 /* one command of a fleet's robot (FleetPatrolController.wheel_command) on the rows in prm:
-   the field and its time terms, the keep-right share into prm[PASS_SHARE], the chain, the
+   the field and its time terms, the keep-right view into prm[PASS_SHARE ..], the chain, the
    moving filter with the turn, the wheels and the governor (approach: per row its speed) */
 void fleet_command(double *prm, const double *rates, const double *approach, long statics,
                    double x, double y, double theta, double *state, const double *wheels,
                    double *out) {
   double v[NFIELD + NTIME], ux, uy;
   patrol_moving_field(prm, rates, x, y, v);
-  double share = 0.0;
+  double *view = prm + PASS_SHARE;
+  view[0] = view[1] = view[2] = view[3] = view[4] = 0.0;
   if (prm[SAFETY] != 0.0) {
-    double discs = disc_share(prm + NPARAM, statics, x, y, v[DSHIELD_X], v[DSHIELD_Y]);
-    share = passing_share(discs, v[SHIELD], norm2d(v[DSHIELD_X], v[DSHIELD_Y]), prm[LEVEL]);
+    disc_view(prm + NPARAM, rates, statics, x, y, v[DSHIELD_X], v[DSHIELD_Y], view);
+    view[0] = passing_share(view[0], v[SHIELD], norm2d(v[DSHIELD_X], v[DSHIELD_Y]), prm[LEVEL]);
   }
-  prm[PASS_SHARE] = share;
   double sigma = chain_virtual(prm, v, state, &ux, &uy);
   if (prm[SAFETY] != 0.0) {
     double allowed = prm[KAPPA] * (prm[LEVEL] - v[SHIELD]);
     passing_filtered(&ux, &uy, v[DSHIELD_X], v[DSHIELD_Y], allowed, v[NFIELD + T_DSHIELD_DT],
-                     share);
+                     view);
   }
-  prm[PASS_SHARE] = 0.0;
+  view[0] = view[1] = view[2] = view[3] = view[4] = 0.0;
   chain_wheels(prm, x, y, theta, ux, uy, sigma, state, wheels, approach, out);
 }
 
@@ -208,6 +217,14 @@ static void spacing_factors(struct fleet_ctx *c) {
   }
 }
 
+/* controllers.fleet.controller.rear_weight: 1 for a robot ahead, 0 for one behind */
+static double rear_weight(double x, double y, double vx, double vy, double ox, double oy) {
+  double dx = ox - x, dy = oy - y, distance = norm2d(dx, dy);
+  if (distance == 0) return 1.0;
+  double along = (dx * vx + dy * vy) / distance;
+  return fmin(1.0, fmax(0.0, 1.0 + 2.0 * along / fmax(norm2d(vx, vy), REAR_SPEED)));
+}
+
 /* one physics step of the fleet (MuJoCo's control callback, through the dispatcher) */
 void fleet_step(void *opaque) {
   struct fleet_ctx *c = (struct fleet_ctx *)opaque;
@@ -234,7 +251,8 @@ void fleet_step(void *opaque) {
         if (k == j) continue;
         double *o = fp + FHEAD + NOBSTACLE * row, *r = m->rates + NRATE * row;
         o[O_MX] = c->px[k]; o[O_MY] = c->py[k];
-        r[R_DMX] = c->vx[k]; r[R_DMY] = c->vy[k];
+        double seen = rear_weight(c->px[j], c->py[j], c->vx[j], c->vy[j], c->px[k], c->py[k]);
+        r[R_DMX] = c->vx[k] * seen; r[R_DMY] = c->vy[k] * seen;
         if (geometry != NULL) {
           geometry[NGEOMETRY * row + G_MX] = c->px[k];
           geometry[NGEOMETRY * row + G_MY] = c->py[k];

@@ -91,10 +91,26 @@ static double braking_cap(double cap, double shield, double dbx, double dby, dou
   return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness);
 }
 
-/* controllers.fleet.passing.passing_filtered: filtered_moving plus the keep-right turn of a
-   fleet's robot (share > 0: the other robots' part of grad h, near the kept set's edge) */
+/* controllers.fields.passing.head_on */
+static int head_on(const double *view) {
+  double speed = norm2d(view[3], view[4]);
+  return view[0] >= PASS_COMMIT && speed >= REAR_SPEED
+         && -(view[1] * view[3] + view[2] * view[4]) >= 0.5 * speed;
+}
+
+/* controllers.fields.passing.closing_gate */
+static double closing_gate(double ux, double uy, double nx, double ny, double vx, double vy,
+                           double speed) {
+  if (speed <= 0) return 0.0;
+  double scale = PASSING_ONSET * speed;
+  double closing = (nx * (ux - vx) + ny * (uy - vy)) / scale;
+  return fmin(1.0, fmax(0.0, closing));
+}
+
+/* controllers.fields.passing.passing_filtered: filtered_moving plus the keep-right turn of a
+   fleet's robot; view = (share, nx, ny, vx, vy), share > 0 near another robot */
 static void passing_filtered(double *ux, double *uy, double dbx, double dby, double allowed,
-                             double rate, double share) {
+                             double rate, const double *view) {
   double speed = norm2d(*ux, *uy);
   double norm2 = dbx * dbx + dby * dby;
   if (norm2 == 0) return;
@@ -104,6 +120,8 @@ static void passing_filtered(double *ux, double *uy, double dbx, double dby, dou
     double scale = excess / norm2;
     vx = *ux - scale * dbx; vy = *uy - scale * dby;
   }
+  double share = view[0];
+  if (share > 0) share = share * closing_gate(*ux, *uy, view[1], view[2], view[3], view[4], speed);
   if (share <= 0) { *ux = vx; *uy = vy; return; }
   double norm = sqrt(norm2);
   double ex = dby / norm, ey = -dbx / norm;
@@ -115,12 +133,12 @@ static void passing_filtered(double *ux, double *uy, double dbx, double dby, dou
 }
 
 /* controllers.fields.switching_law.guarded: filter the nominal command, brake from it (a
-   fleet's robot: the filter with the keep-right turn, share = prm[PASS_SHARE] > 0) */
+   fleet's robot: the filter with the keep-right turn, view = prm + PASS_SHARE) */
 static void guarded(double *ux, double *uy, double *cap, double shield, double dbx, double dby,
-                    double allowed, double level, double share) {
+                    double allowed, double level, const double *view) {
   double nux = *ux, nuy = *uy;
-  if (share > 0)
-    passing_filtered(ux, uy, dbx, dby, allowed, 0.0, share);
+  if (view[0] > 0)
+    passing_filtered(ux, uy, dbx, dby, allowed, 0.0, view);
   else
     filtered(ux, uy, dbx, dby, allowed);
   *cap = braking_cap(*cap, shield, dbx, dby, level, nux, nuy);
@@ -144,9 +162,12 @@ static double chain_virtual(const double *prm, const double *v, double *state, d
   if (prm[SWITCHING] == 0.0) {
     approach_first(F0x, F0y, Kx, Ky, 1.0, cap, v[P], v[DP_X], v[DP_Y], prm[APPROACH_RATE], &ux,
                    &uy);
-    if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm[PASS_SHARE]);
+    if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm + PASS_SHARE);
     capped(&ux, &uy, cap); sigma = 1.0;
   } else {
+    if (head_on(prm + PASS_SHARE)) { /* a fleet's robot met head-on: the forward branch */
+      state[STATE_BRANCH] = prm[COMMIT]; state[STATE_COMMITTED] = 1.0;
+    }
     double nF0 = dpx * F0x + dpy * F0y;
     double nK = dpx * Kx + dpy * Ky;
     double g2 = dpx * dpx + dpy * dpy;
@@ -159,7 +180,7 @@ static double chain_virtual(const double *prm, const double *v, double *state, d
         capped(&ux, &uy, cap);
         double pull = prm[GAIN] * phi / g2;
         ux = ux - pull * dpx; uy = uy - pull * dpy;
-        if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm[PASS_SHARE]);
+        if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm + PASS_SHARE);
         capped(&ux, &uy, cap);
         state[STATE_BRANCH] = 0.0;
         slid = 1;
@@ -178,7 +199,7 @@ static double chain_virtual(const double *prm, const double *v, double *state, d
       sigma = state[STATE_BRANCH];
       approach_first(F0x, F0y, Kx, Ky, sigma, cap, v[P], v[DP_X], v[DP_Y], prm[APPROACH_RATE],
                      &ux, &uy);
-      if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm[PASS_SHARE]);
+      if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm + PASS_SHARE);
       capped(&ux, &uy, cap);
     }
   }

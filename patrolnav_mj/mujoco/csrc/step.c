@@ -31,7 +31,12 @@ struct step_ctx {
   /* and their poses: mocap body mocap[j] follows obstacle j of the motion table */
   place_fn place; const double *table; const int *mocap; long nmocap;
   double dt, *mocap_pos, *mocap_quat;
+  /* a fleet: per geom its robot (>= 0), OBSTACLE_OWNER or -1; every contact is scanned and
+     a pair counts between a robot and an obstacle or two robots (NULL: a lone robot) */
+  const int *owner; long ngeom;
 };
+
+#define OBSTACLE_OWNER (-2)
 
 long step_ctx_size(void) { return (long)sizeof(struct step_ctx); }
 
@@ -84,7 +89,13 @@ void step_bind_mocap(struct step_ctx *c, void *place, const double *table, const
   c->nmocap = nmocap; c->dt = dt; c->mocap_pos = mocap_pos; c->mocap_quat = mocap_quat;
 }
 
+/* a fleet: the geoms' owners (patrolnav_mj.fleet.rollout) */
+void step_bind_owners(struct step_ctx *c, const int *owner, long ngeom) {
+  c->owner = owner; c->ngeom = ngeom;
+}
+
 static int in_contact(const struct step_ctx *c, const mjData *d) {
+  if (c->owner != NULL) return d->ncon > 0;
   if (d->sensordata[c->sensor]) return 1;
   for (long i = 0; i < c->nsensor; i++)
     if (d->sensordata[c->sensors[i]]) return 1;
@@ -141,12 +152,23 @@ void step_run(void *opaque) {
   c->inner(c->inner_ctx);
   if (in_contact(c, d)) {
     c->contact_steps++;
+    int counted = 0;
     for (int i = 0; i < d->ncon; i++) {
       int g1 = d->contact[i].geom[0], g2 = d->contact[i].geom[1];
-      int robot1 = member(c->robot, c->nrobot, g1), robot2 = member(c->robot, c->nrobot, g2);
-      int obstacle1 = member(c->obstacle, c->nobstacle, g1);
-      int obstacle2 = member(c->obstacle, c->nobstacle, g2);
-      if ((robot1 && obstacle2) || (robot2 && obstacle1)) {
+      int pair;
+      if (c->owner != NULL) {
+        int o1 = g1 >= 0 && g1 < c->ngeom ? c->owner[g1] : -1;
+        int o2 = g2 >= 0 && g2 < c->ngeom ? c->owner[g2] : -1;
+        pair = (o1 >= 0 && o2 == OBSTACLE_OWNER) || (o2 >= 0 && o1 == OBSTACLE_OWNER)
+               || (o1 >= 0 && o2 >= 0 && o1 != o2);
+      } else {
+        int robot1 = member(c->robot, c->nrobot, g1), robot2 = member(c->robot, c->nrobot, g2);
+        int obstacle1 = member(c->obstacle, c->nobstacle, g1);
+        int obstacle2 = member(c->obstacle, c->nobstacle, g2);
+        pair = (robot1 && obstacle2) || (robot2 && obstacle1);
+      }
+      if (pair) {
+        counted = 1;
         if (c->npairs < c->capacity) {
           double *row = c->pairs + 4 * c->npairs;
           row[0] = (double)k; row[1] = g1; row[2] = g2; row[3] = d->contact[i].dist;
@@ -154,6 +176,7 @@ void step_run(void *opaque) {
         c->npairs++;
       }
     }
+    if (c->owner != NULL && !counted) c->contact_steps--; /* a fleet: floor contacts only */
   }
   if (c->nobstacle > 0 && k % c->every == 0) {
     /* skip the step when every obstacle is provably no nearer than the clearance so far,
