@@ -6,6 +6,7 @@ The Python API (:mod:`patrolnav_mj.api`), importable from here:
   TOML text or a dict; every check of ``patrolnav validate``;
 * :func:`rollout`, :func:`kinematic`: a MuJoCo or a kinematic run (numpy arrays and
   the metrics); reentrant (threads give their serial results);
+* :func:`fleet`: a fleet's run (``[[robots]]``: every robot in one rollout, ``docs/fleet.md``);
 * :func:`render`: a video to a file, or its frames for ``mediapy.show_video``;
 * :func:`load`: the dm_control environment;
 * :func:`export_mjcf`: the scenario's complete MJCF;
@@ -30,6 +31,7 @@ __version__ = "0.4.1"
 __all__ = [
     "assert_safe",
     "export_mjcf",
+    "fleet",
     "kinematic",
     "load",
     "render",

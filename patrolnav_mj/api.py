@@ -56,6 +56,7 @@ if TYPE_CHECKING:
 
     from controllers.sim.kinematic import KinematicRun
     from controllers.sim.metrics import Metrics
+    from patrolnav_mj.fleets.result import FleetResult
     from patrolnav_mj.learning.shield import Shield
     from patrolnav_mj.mujoco.rollout import RolloutResult
 
@@ -113,6 +114,10 @@ def validate(
     if isinstance(source, ResolvedScenario) and rule is None and avoidance is None:
         return source
     config = scenario(source)
+    if config.robots:
+        raise InputError(
+            f"{config.name}: a fleet ([[robots]]): run it with fleet() (docs/fleet.md)"
+        )
     if rule is not None:
         config = dataclasses.replace(config, control=dataclasses.replace(config.control, rule=rule))
     return validated_problem(config, avoidance=avoidance, source=config.name)
@@ -152,6 +157,46 @@ def rollout(
     from patrolnav_mj.mujoco.rollout import rollout as simulate
 
     return simulate(problem, duration=seconds, record_states=record, progress=bar)
+
+
+def fleet(
+    source: ScenarioLike,
+    *,
+    duration: float | None = None,
+    kinematic: bool = False,
+    progress: bool = False,
+) -> FleetResult:
+    """A fleet scenario's run (``[[robots]]``, ``docs/fleet.md``): every robot in one rollout.
+
+    Args:
+      source: the scenario (with ``[[robots]]``).
+      duration: simulated seconds (default: the scenario's ``duration_s``).
+      kinematic: the kinematic model (every robot's point, sampled at 100 Hz) instead of
+        MuJoCo.
+      progress: a progress bar on stderr.
+
+    Raises:
+      InputError: a bad scenario (naming the robot), not a fleet, or a bad argument.
+
+    Returns:
+      :class:`patrolnav_mj.fleets.result.FleetResult`: ``t (K,)`` s, ``positions (K, N, 2)``,
+      ``headings (K, N)``, per robot ``robots`` (metrics) and ``outcomes``,
+      ``pair_contacts`` (which robots touched and when), ``min_pair_gap_m``,
+      ``spacing_error``, ``time_to_formation_s`` and the fleet's ``outcome``.
+    """
+    seconds = checked_duration(duration, "fleet")
+    model = checked_flag(kinematic, "kinematic", "fleet")
+    bar = checked_flag(progress, "progress", "fleet")
+    config = scenario(source)
+    if not config.robots:
+        raise InputError(
+            f"fleet(source={shown(source)}): {config.name} has no [[robots]]: use rollout()"
+        )
+    from patrolnav_mj.fleets.run import run_fleet_scenario
+    from patrolnav_mj.fleets.validation import validated_fleet
+
+    members = validated_fleet(config, source=config.name)
+    return run_fleet_scenario(members, duration=seconds, kinematic=model, progress=bar)
 
 
 def kinematic(
@@ -357,7 +402,7 @@ def export_mjcf(source: ScenarioLike, output: str | os.PathLike[str]) -> Path:
 
 
 def assert_safe(
-    result: RolloutResult | KinematicRun | Metrics, *, require_path: bool = True
+    result: RolloutResult | KinematicRun | Metrics | FleetResult, *, require_path: bool = True
 ) -> None:
     """Fail (``AssertionError``) with a readable message unless the run was safe.
 
@@ -368,7 +413,9 @@ def assert_safe(
 
     Args:
       result: a :class:`~patrolnav_mj.mujoco.rollout.RolloutResult`, a
-        :class:`~controllers.sim.kinematic.KinematicRun` or their ``metrics``.
+        :class:`~controllers.sim.kinematic.KinematicRun` or their ``metrics``, or a
+        :class:`~patrolnav_mj.fleets.result.FleetResult` (every robot safe; a robot-robot
+        contact names the pair and the time).
       require_path: also fail a run that did not reach or patrol the path.
 
     Raises:
@@ -380,6 +427,10 @@ def assert_safe(
     from controllers.sim.outcome import outcome
 
     checked_flag(require_path, "require_path", "assert_safe")
+    fleets = sys.modules.get("patrolnav_mj.fleets.result")
+    if fleets is not None and isinstance(result, fleets.FleetResult):
+        fleets.assert_fleet_safe(result, require_path=require_path)
+        return
     # a RolloutResult exists only once its module is imported: recognised without importing mujoco
     simulated = sys.modules.get("patrolnav_mj.mujoco.rollout")
     runs = (KinematicRun,) if simulated is None else (KinematicRun, simulated.RolloutResult)

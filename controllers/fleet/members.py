@@ -16,12 +16,13 @@ without ``[[robots]]`` is a fleet of one: its member is the scenario itself. Uni
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from controllers.fleet.phase import LoopTable, star_loop, traced_loop
-from controllers.scenario.config import Scenario, StartConfig
+from controllers.scenario.config import ObstacleConfig, Scenario, StartConfig
 from controllers.scenario.resolved import ResolvedScenario, resolve
 from controllers.support.errors import InputError
 
@@ -108,20 +109,56 @@ class Fleet:
 
 
 def member_scenario(scenario: Scenario, index: int) -> Scenario:
-    """Robot ``index`` of ``scenario.robots`` as a single-robot scenario."""
+    """Robot ``index`` of ``scenario.robots`` as a single-robot scenario.
+
+    A robot of other sizes than ``[robot]`` avoids the same physical obstacles: a C-space
+    obstacle of the file (C-space for ``[robot]``) becomes its physical shape
+    (:func:`physical_configs`), which its own reach grows.
+    """
     robot = scenario.robots[index]
+    own = robot.robot or scenario.robot
+    obstacles = scenario.obstacles
+    if own != scenario.robot and any(o.space != "physical" for o in obstacles):
+        obstacles = physical_configs(scenario)
     return replace(
         scenario,
         name=f"{scenario.name}.{robot.name}"[:80],
         start=StartConfig(robot.x, robot.y, robot.theta_deg),
-        robot=robot.robot or scenario.robot,
+        robot=own,
         path=robot.path or scenario.path,
+        obstacles=obstacles,
         robots=(),
     )
 
 
-def resolve_fleet(scenario: Scenario, *, avoidance: bool | None = None) -> Fleet:
+def physical_configs(scenario: Scenario) -> tuple[ObstacleConfig, ...]:
+    """The scenario's obstacles as their physical shapes (for ``[robot]``'s reach)."""
+    base = resolve(replace(scenario, robots=()))
+    configs = []
+    for config, shape in zip(scenario.obstacles, base.physical_obstacles, strict=True):
+        a, b, angle = shape.semi_axes()
+        configs.append(
+            ObstacleConfig(
+                name=config.name,
+                center=(float(shape.center[0]), float(shape.center[1])),
+                semi_axes=(float(a), float(b)),
+                angle_deg=math.degrees(angle),
+                space="physical",
+            )
+        )
+    return tuple(configs)
+
+
+def resolve_fleet(
+    scenario: Scenario,
+    *,
+    avoidance: bool | None = None,
+    resolve_member: Callable[[int], ResolvedScenario] | None = None,
+) -> Fleet:
     """Each robot's problem, the shared loop (module docstring).
+
+    ``resolve_member(i)``: robot ``i``'s problem (default: :func:`member_scenario`
+    resolved; validation passes its checked one).
 
     Raises:
       InputError: a robot's path or obstacles cannot be built, two robots start within
@@ -130,12 +167,17 @@ def resolve_fleet(scenario: Scenario, *, avoidance: bool | None = None) -> Fleet
     if not scenario.robots:
         member = FleetMember("r0", resolve(scenario, avoidance=avoidance), True)
         return Fleet(scenario, (member,), None)
+
+    def default(index: int) -> ResolvedScenario:
+        try:
+            return resolve(member_scenario(scenario, index), avoidance=avoidance)
+        except InputError as error:
+            name = scenario.robots[index].name
+            raise InputError(f"robots[{index}] ({name}): {error}") from None
+
     members = []
     for index, robot in enumerate(scenario.robots):
-        try:
-            problem = resolve(member_scenario(scenario, index), avoidance=avoidance)
-        except InputError as error:
-            raise InputError(f"robots[{index}] ({robot.name}): {error}") from None
+        problem = (resolve_member or default)(index)
         members.append(FleetMember(str(robot.name), problem, robot.path is None))
     fleet = Fleet(scenario, tuple(members), None)
     _check_starts(fleet)

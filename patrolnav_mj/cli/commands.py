@@ -13,6 +13,7 @@ import json
 import os
 import sys
 
+from controllers.scenario.config import Scenario
 from controllers.support.errors import InputError
 from patrolnav_mj.cli.command_support import (
     creates_output_folder,
@@ -97,12 +98,41 @@ def scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def validate_fleet(args: argparse.Namespace, scenario: Scenario) -> int:
+    """``patrolnav validate`` of a fleet: each robot's checks, then the fleet's."""
+    from patrolnav_mj.fleets.validation import validated_fleet
+    from patrolnav_mj.mujoco.controller_setup import robot_guarantee
+    from patrolnav_mj.scenarios.validation import describe
+
+    if args.predict:
+        raise InputError("--predict: not available for a fleet (run it: patrolnav run FILE)")
+    fleet = validated_fleet(scenario, source=args.scenario)
+    sharing = int(fleet.shared.sum()) if fleet.loop is not None else 0
+    lines = [
+        f"{args.scenario}: a fleet of {fleet.size} robots"
+        + (
+            f", {sharing} sharing [path] (loop {fleet.loop.length:.3g} m, spacing "
+            f"{fleet.loop.length / sharing:.3g} m)"
+            if fleet.loop is not None
+            else ""
+        )
+    ]
+    for member in fleet.members:
+        text = describe(member.problem, f"{args.scenario}: {member.name}")
+        guarantee = robot_guarantee(member.problem)
+        lines.append(text + (f"\n{guarantee}" if guarantee else ""))
+    print("\n".join(lines))
+    return 0
+
+
 def validate(args: argparse.Namespace) -> int:
     """``patrolnav validate``: the checks alone, and what the scenario contains."""
     from patrolnav_mj.scenarios.files import load_scenario
     from patrolnav_mj.scenarios.validation import describe, validated_problem
 
     scenario = with_rule(load_scenario(args.scenario), args.rule)
+    if scenario.robots:
+        return validate_fleet(args, scenario)
     problem = validated_problem(scenario, source=args.scenario)
     from patrolnav_mj.mujoco.controller_setup import robot_guarantee
 

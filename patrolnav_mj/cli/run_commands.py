@@ -19,7 +19,9 @@ from patrolnav_mj.cli.command_support import exit_status, failed_run_metrics, ou
 if TYPE_CHECKING:
     import numpy as np
 
+    from controllers.scenario.config import Scenario
     from controllers.sim.kinematic import KinematicRun
+    from patrolnav_mj.fleets.result import FleetResult
     from patrolnav_mj.mujoco.rollout import RolloutResult
 
 
@@ -40,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not (0 < args.duration <= 3600):
         raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
     scenario = with_rule(load_scenario(args.scenario), args.rule)
+    if scenario.robots:
+        return run_fleet_command(args, scenario)
     problem = validated_problem(
         scenario, avoidance=False if args.no_avoidance else None, source=args.scenario
     )
@@ -71,6 +75,77 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         write_text_atomic(args.json, metrics.to_json_text() + "\n")
     return exit_status(outcome(metrics), exit_zero=args.exit_zero)
+
+
+def run_fleet_command(args: argparse.Namespace, scenario: Scenario) -> int:
+    """``patrolnav run`` of a fleet: every robot in one rollout, per-robot and fleet lines."""
+    from patrolnav_mj.fleets.run import run_fleet_scenario
+    from patrolnav_mj.fleets.validation import validated_fleet
+    from patrolnav_mj.support.atomic import write_csv_atomic, write_text_atomic
+
+    if args.model not in (None, "integrator"):
+        raise InputError("--model: a fleet's kinematic model is the integrator (sampled)")
+    fleet = validated_fleet(
+        scenario, avoidance=False if args.no_avoidance else None, source=args.scenario
+    )
+    result = run_fleet_scenario(
+        fleet, duration=args.duration, kinematic=args.kinematic, progress=not args.quiet
+    )
+    verdict = result.outcome
+    if not args.quiet:
+        print(fleet_summary(result))
+    if args.csv:
+        header = ["t"] + [f"{n}_{c}" for n in result.names for c in ("x", "y", "theta", "factor")]
+        columns = [result.t]
+        for j in range(len(result.names)):
+            columns += [result.positions[:, j, 0], result.positions[:, j, 1]]
+            columns += [result.headings[:, j], result.factors[:, j]]
+        write_csv_atomic(args.csv, header, columns)
+    if args.json:
+        import json
+
+        write_text_atomic(args.json, json.dumps(result.to_dict(), indent=2) + "\n")
+    return exit_status(verdict, exit_zero=args.exit_zero)
+
+
+def fleet_summary(result: FleetResult) -> str:
+    """The lines ``patrolnav run`` prints for a fleet."""
+    verdict = result.outcome
+    lines = [f"fleet of {len(result.names)} robots: {verdict.name}"]
+    for name, metrics, o in zip(result.names, result.robots, result.outcomes, strict=True):
+        speed = metrics.patrol_speed_mean
+        reached = (
+            f"path at {metrics.time_to_path_s:.3g} s"
+            if metrics.reached_path
+            else "path not reached"
+        )
+        lines.append(
+            f"  {name}: {o.name}; {reached}"
+            + (f", patrol {abs(speed):.3g} m/s" if speed is not None else "")
+            + (f" ({o.message})" if o.message else "")
+        )
+    if result.pair_contacts:
+        first = result.pair_contacts[0]
+        lines.append(
+            f"  robot-robot contacts: {len(result.pair_contacts)}, first {first.robots[0]} - "
+            f"{first.robots[1]} at t = {first.t:.4g} s"
+        )
+    if result.min_pair_gap_m is not None and result.min_pair is not None:
+        lines.append(
+            f"  least gap between robots: {result.min_pair_gap_m:.3g} m ({result.min_pair[0]} - "
+            f"{result.min_pair[1]} at t = {result.min_pair_t:.3g} s)"
+        )
+    if result.spacing_error is not None:
+        formed = result.time_to_formation_s
+        lines.append(
+            f"  spacing error (last 10 %): {100 * result.spacing_error:.3g} % of the spacing; "
+            + (
+                f"formation (below {100 * result.tolerance:g} %) from t = {formed:.3g} s"
+                if formed is not None
+                else f"never below {100 * result.tolerance:g} %"
+            )
+        )
+    return "\n".join(lines)
 
 
 def kinematic_channels(result: KinematicRun) -> tuple[list[str], list[np.ndarray]]:

@@ -24,9 +24,11 @@ from patrolnav_mj.mujoco.scene import (
     OBSTACLE_HEIGHT,
     PATH_MARKER_HALF_SIZE,
     PATH_MARKER_HEIGHT,
+    SceneModel,
     _add_mesh_geom,
     _path_markers,
     apply_robot,
+    build_scene,
     marker_boxes,
     robot_spec,
     scene_bounds,
@@ -75,6 +77,8 @@ class FleetScene:
     model: mujoco.MjModel
     robots: tuple[FleetRobotIds, ...]
     obstacle_geoms: tuple[int, ...]
+    single: SceneModel | None = None
+    """A fleet of one: the single robot's scene (its start pose is set by ``set_initial_state``)."""
 
     def owners(self) -> np.ndarray:
         """``(ngeom,)``: per geom its robot's index, ``-2`` for an obstacle, ``-1`` otherwise."""
@@ -174,7 +178,13 @@ def _frame_overview(spec: mujoco.MjSpec, fleet: Fleet) -> None:
 
 
 def build_fleet_scene(fleet: Fleet, *, visuals: bool = True) -> FleetScene:
-    """Compile the fleet's model and gather each robot's ids."""
+    """Compile the fleet's model and gather each robot's ids.
+
+    A fleet of one is the single robot's scene itself (:func:`build_scene`, its names
+    unprefixed): one robot through the fleet code is today's single-robot run, bit for bit.
+    """
+    if fleet.size == 1:
+        return _single(build_scene(fleet.members[0].problem, visuals=visuals), fleet)
     model = fleet_spec(fleet, visuals=visuals).compile()
 
     def index(kind: mujoco.mjtObj, name: str) -> int:
@@ -210,3 +220,20 @@ def build_fleet_scene(fleet: Fleet, *, visuals: bool = True) -> FleetScene:
         for w in fleet.members[0].problem.obstacles
     )
     return FleetScene(model, tuple(robots), obstacles)
+
+
+def _single(scene: SceneModel, fleet: Fleet) -> FleetScene:
+    """The fleet scene of a single robot's :class:`SceneModel`."""
+    model = scene.model
+    robot = FleetRobotIds(
+        name=fleet.members[0].name,
+        base_body=scene.base_body,
+        control_site=scene.control_site,
+        left_actuator=scene.left_actuator,
+        right_actuator=scene.right_actuator,
+        left_joint_dof=scene.left_joint_dof,
+        right_joint_dof=scene.right_joint_dof,
+        free_qpos=scene.free_qpos,
+        geoms=tuple(scene.robot_geoms),
+    )
+    return FleetScene(model, (robot,), tuple(scene.obstacle_geoms), single=scene)

@@ -12,11 +12,12 @@ Python runs per step, per robot or not. Without a C compiler the same step runs 
 
 After each chunk the state is checked (a MuJoCo warning or a non-finite state ends the run
 ``unstable`` at the chunk's end). Each robot gets its own verdict from its own log and
-the pairs it was in (:mod:`patrolnav_mj.fleet.result`). Units: m, s, rad.
+the pairs it was in (:mod:`patrolnav_mj.fleets.result`). Units: m, s, rad.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -28,11 +29,11 @@ from controllers.fleet.controller import FleetController
 from controllers.fleet.members import Fleet
 from controllers.robots.braking_governor import BrakingGovernor
 from controllers.robots.c_dispatch import dispatcher
-from controllers.robots.c_layout import LOG_COLUMNS
+from controllers.robots.c_layout import LOG_COLUMNS, LOG_HEADING, LOG_POSITION
 from controllers.scenario.config import RobotConfig
-from patrolnav_mj.fleet.scene import FleetScene, build_fleet_scene
+from patrolnav_mj.fleets.scene import FleetScene, build_fleet_scene
 from patrolnav_mj.mujoco.c_step import PAIR_COLUMNS, BoundStep, step_library
-from patrolnav_mj.mujoco.controller_setup import compiled_controller_installed
+from patrolnav_mj.mujoco.controller_setup import compiled_controller_installed, set_initial_state
 from patrolnav_mj.mujoco.governor_setup import approach_rate, braking_governor, control_decimation
 from patrolnav_mj.mujoco.run_checks import instability
 from patrolnav_mj.mujoco.scene import SceneModel, build_scene
@@ -49,10 +50,11 @@ class FleetLog:
     """What a fleet rollout recorded.
 
     Attributes:
-      t: ``(K,)`` s, the control steps' times.
-      log: ``(K, N, 6)`` per control step and robot :data:`LOG_COLUMNS` (``P``, heading,
-        ``sigma``, the wheel commands).
-      factors: ``(K, N)`` the spacing term's patrol-speed factors.
+      t: ``(K + 1,)`` s, the control steps' times and the end.
+      log: ``(K + 1, N, 6)`` per control step and robot :data:`LOG_COLUMNS` (``P``,
+        heading, ``sigma``, the wheel commands), then the state at the end (its ``sigma``
+        and commands the last step's).
+      factors: ``(K + 1, N)`` the spacing term's patrol-speed factors.
       pairs: ``(M, 4)`` the contact pairs ``(physics step, geom, geom, dist)``.
       contact_steps: physics steps with a logged pair.
       steps: physics steps run; status, message: ``"ok"`` or ``"unstable"`` and why.
@@ -113,6 +115,8 @@ def run_fleet(
     scene = scene or build_fleet_scene(fleet, visuals=False)
     model = scene.model
     data = mujoco.MjData(model)
+    if scene.single is not None:  # a fleet of one: the single robot's start, as its rollout's
+        set_initial_state(scene.single, data, fleet.members[0].problem)
     mujoco.mj_forward(model, data)
     duration = fleet.scenario.duration_s if duration is None else duration
     steps = max(1, round(duration / model.opt.timestep))
@@ -163,9 +167,18 @@ def run_fleet(
         raise RuntimeError(f"the C step ran {calls} times for {done} physics steps")
     pairs = step.pairs[: min(pairs_seen, len(step.pairs))].copy()
     controls = native.steps
-    t = np.arange(controls) * commander.period
-    log = native.log[:controls].copy()
-    factors = native.factors[:controls].copy()
+    # the state after the last step closes the log (as a single robot's rollout's does)
+    last = native.log[controls - 1].copy()
+    mujoco.mj_kinematics(model, data)
+    for j, robot in enumerate(scene.robots):
+        site, xmat = data.site_xpos[robot.control_site], data.xmat[robot.base_body]
+        last[j, LOG_POSITION] = site[:2]
+        last[j, LOG_HEADING] = math.atan2(xmat[3], xmat[0])
+    t = np.arange(controls + 1) * commander.period
+    if done % decimation:  # the last control period was cut short
+        t[-1] = done * model.opt.timestep
+    log = np.concatenate([native.log[:controls], last[None]])
+    factors = np.concatenate([native.factors[:controls], native.factors[controls - 1 : controls]])
     if states is not None:
         states = states[:controls]
     end = FleetLog(
