@@ -84,7 +84,7 @@ def _with_header(header: str) -> str:
 @pytest.mark.parametrize(
     ("parameters", "columns", "missing"),
     [
-        (CHAIN_PARAMETERS[:-1], LOG_COLUMNS, "PASS_VY"),
+        (CHAIN_PARAMETERS[:-1], LOG_COLUMNS, "PASS_SIDE"),
         (tuple(p for p in CHAIN_PARAMETERS if p != "ALPHA"), LOG_COLUMNS, "ALPHA"),
         (CHAIN_PARAMETERS, LOG_COLUMNS[:-1], "LOG_RIGHT"),
     ],

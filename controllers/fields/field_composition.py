@@ -59,10 +59,12 @@ FIELD_OUTPUTS = (
 )
 """The field's outputs, in order (:class:`controllers.fields.switching_law.Out` names them)."""
 
-FIELD_HEADER = ("u_p", "delta", "speed_law", "speed", "taper", "count")
+FIELD_HEADER = ("u_p", "delta", "speed_law", "speed", "taper", "barrier", "count")
 """The data before the obstacles: ``u_p``, the numeric ``delta`` (1 when ``delta`` is a
 polynomial of the path program), the speed law on (1/0), its ``v``, its ``1/d_0^2``,
-the number of obstacles the controller avoids (0 without avoidance)."""
+how many of the obstacles (the first) enter the paper's barrier ``beta`` (all of them for
+a lone robot; a fleet's robot keeps the others' discs in the shield ``h`` only,
+``docs/fleet.md``), the number of obstacles the controller avoids (0 without avoidance)."""
 
 OBSTACLE_DATA = ("mx", "my", "e00", "e01", "e11", "rho2", "weight")
 """The data of each obstacle: centre, ``E`` (upper triangle), ``rho^2``, the shield weight."""
@@ -77,6 +79,7 @@ def field_data(
     taper: float,
     obstacles: Sequence[Ellipse],
     weights: Sequence[float],
+    barrier: int | None = None,
 ) -> np.ndarray:
     """The data array of one scenario's field.
 
@@ -87,9 +90,10 @@ def field_data(
       taper: ``1 / d_0^2`` of the speed law.
       obstacles: the ellipses the controller avoids (empty: no avoidance).
       weights: the shield weight ``c_i`` of each (same length).
+      barrier: how many (the first) enter ``beta``; default all.
 
     Returns:
-      ``(6 + 7 n,)`` floats: :data:`FIELD_HEADER`, then :data:`OBSTACLE_DATA` per obstacle.
+      ``(7 + 7 n,)`` floats: :data:`FIELD_HEADER`, then :data:`OBSTACLE_DATA` per obstacle.
     """
     if len(weights) != len(obstacles):
         raise ValueError("one shield weight per obstacle")
@@ -99,6 +103,7 @@ def field_data(
         0.0 if speed is None else 1.0,
         0.0 if speed is None else float(speed),
         float(taper),
+        float(len(obstacles) if barrier is None else barrier),
         float(len(obstacles)),
     ]
     rows = []
@@ -114,10 +119,15 @@ Number = Any
 
 
 def _layout(data: np.ndarray) -> tuple[tuple[float, ...], tuple[tuple[float, ...], ...]]:
-    """The header's first five entries and the obstacle rows, as Python floats."""
-    header = tuple(float(v) for v in data[:5])
-    count = int(data[5])
-    rows = tuple(tuple(float(v) for v in data[6 + 7 * i : 13 + 7 * i]) for i in range(count))
+    """The header (all but ``count``) and the obstacle rows, as Python floats."""
+    head = len(FIELD_HEADER)
+    header = tuple(float(v) for v in data[: head - 1])
+    count = int(data[head - 1])
+    width = len(OBSTACLE_DATA)
+    rows = tuple(
+        tuple(float(v) for v in data[head + width * i : head + width * (i + 1)])
+        for i in range(count)
+    )
     return header, rows
 
 
@@ -138,15 +148,16 @@ def compose(
       x: the point's first coordinate (path units; a float or an array ``(N,)``).
       y: its second coordinate (the same kind).
       path: the 12 values of :data:`~controllers.fields.path_program.PATH_OUTPUTS`.
-      header: ``(u_p, delta, speed_law, speed, taper)`` (:data:`FIELD_HEADER`).
+      header: ``(u_p, delta, speed_law, speed, taper, barrier)`` (:data:`FIELD_HEADER`):
+        the rows from ``barrier`` on enter the shield only.
       rows: per obstacle, :data:`OBSTACLE_DATA`.
       sqrt: the square root for the kind of number.
     """
     fx, fy, gx, gy, gxx, gxy, gyx, gyy, p, dpx, dpy, dl = path
-    u_p, delta_scale, speed_law, speed, taper = header
+    u_p, delta_scale, speed_law, speed, taper, barrier = header
     delta = delta_scale * dl
     beta = bx = by = hxx = hxy = hyy = sh = shx = shy = 0.0
-    for mx, my, e00, e01, e11, rho2, c in rows:
+    for index, (mx, my, e00, e01, e11, rho2, c) in enumerate(rows):
         dx = x - mx
         dy = y - my
         w = e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - rho2
@@ -155,12 +166,13 @@ def compose(
         inv = 1.0 / w
         inv2 = inv * inv
         inv3 = inv2 * inv
-        beta = beta + inv
-        bx = bx - wx * inv2
-        by = by - wy * inv2
-        hxx = hxx + (2.0 * wx * wx * inv3 - 2.0 * e00 * inv2)
-        hxy = hxy + (2.0 * wx * wy * inv3 - 2.0 * e01 * inv2)
-        hyy = hyy + (2.0 * wy * wy * inv3 - 2.0 * e11 * inv2)
+        if index < barrier:
+            beta = beta + inv
+            bx = bx - wx * inv2
+            by = by - wy * inv2
+            hxx = hxx + (2.0 * wx * wx * inv3 - 2.0 * e00 * inv2)
+            hxy = hxy + (2.0 * wx * wy * inv3 - 2.0 * e01 * inv2)
+            hyy = hyy + (2.0 * wy * wy * inv3 - 2.0 * e11 * inv2)
         sh = sh + c * inv
         shx = shx - c * wx * inv2
         shy = shy - c * wy * inv2

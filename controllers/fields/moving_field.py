@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.fields.field_composition import compose
+from controllers.fields.field_composition import FIELD_HEADER, compose
 from controllers.fields.supervisory import SupervisoryField
 from controllers.fields.switching_law import SafetyFilter
 from controllers.geometry.moving_obstacles import MovingEllipse
@@ -55,14 +55,19 @@ def time_terms(
     gy: Number,
     rows: Sequence[Sequence[float]],
     rates: Sequence[Sequence[float]],
+    barrier: float | None = None,
 ) -> tuple[Number, Number, Number]:
     """``(dh/dt, dphi/dt, dbeta/dt)`` at ``(x, y)`` (floats or arrays) for ``g = (gx, gy)``.
 
     ``rows``: per obstacle ``(mx, my, e00, e01, e11, rho2, c)``; ``rates``: its
-    :data:`~controllers.geometry.moving_obstacles.RATE_ROW`.
+    :data:`~controllers.geometry.moving_obstacles.RATE_ROW`; ``barrier``: the rows (the
+    first) in ``beta`` (the rest only in ``h``: a fleet's discs); default all.
     """
     ht = bt = gtx = gty = 0.0
-    for (mx, my, e00, e01, e11, rho2, c), (vx, vy, d00, d01, d11) in zip(rows, rates, strict=True):
+    first = len(rows) if barrier is None else barrier
+    for index, ((mx, my, e00, e01, e11, rho2, c), (vx, vy, d00, d01, d11)) in enumerate(
+        zip(rows, rates, strict=True)
+    ):
         dx = x - mx
         dy = y - my
         w = e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - rho2
@@ -74,9 +79,10 @@ def time_terms(
         inv2 = 1.0 / (w * w)
         inv3 = inv2 / w
         ht = ht - c * wt * inv2
-        bt = bt - wt * inv2
-        gtx = gtx - (wtx * inv2 - 2.0 * wx * wt * inv3)
-        gty = gty - (wty * inv2 - 2.0 * wy * wt * inv3)
+        if index < first:
+            bt = bt - wt * inv2
+            gtx = gtx - (wtx * inv2 - 2.0 * wx * wt * inv3)
+            gty = gty - (wty * inv2 - 2.0 * wy * wt * inv3)
     return ht, gtx * gx + gty * gy, bt
 
 
@@ -121,7 +127,7 @@ class MovingField:
         translating = any(m.motion.max_speed > 0 for m in self.motions)
         self.has_switching = avoiding and (static.has_switching or translating)
         self._avoided = self.motions if avoiding else ()
-        self._header = tuple(float(v) for v in static.data[:5])
+        self._header = tuple(float(v) for v in static.data[: len(FIELD_HEADER) - 1])
         self._path = static.program.compiled.scalar
         self.feed_forward = feed_forward
         self._cached_t: float | None = None
@@ -152,7 +158,7 @@ class MovingField:
         path = self._path(x, y)
         try:
             values = compose(x, y, path, self._header, rows, math.sqrt)
-            extra = time_terms(x, y, path[2], path[3], rows, rates)
+            extra = time_terms(x, y, path[2], path[3], rows, rates, self._header[5])
         except (ZeroDivisionError, OverflowError, ValueError):
             return tuple(float(v) for v in self.batch(np.array([[x, y]]), t)[0])
         return (*values, *extra)
@@ -166,7 +172,7 @@ class MovingField:
             path = tuple(self.program.compiled(points).T)
             columns = (
                 *compose(x, y, path, self._header, rows, np.sqrt),
-                *time_terms(x, y, path[2], path[3], rows, rates),
+                *time_terms(x, y, path[2], path[3], rows, rates, self._header[5]),
             )
         return np.stack([np.broadcast_to(np.asarray(c, float), x.shape) for c in columns], axis=1)
 

@@ -21,10 +21,12 @@ product of three continuous factors, so the turn never switches on at once:
 * the other robots' part of ``|grad h|`` (:func:`disc_view`);
 * how near the kept set's edge the robot is (:func:`passing_share`: from 0 a braking
   distance away to 1 at the edge);
-* whether the pair closes in while the other does not drive away (:func:`closing_gate`,
-  from the command ``u`` and the others' velocities): a robot that follows another
-  driving on ahead is not turned (it slows down behind it), one that meets another head-on
-  or comes up to one that stands is.
+* whether the others block the robot's way (:func:`closing_gate`: the robot's patrol
+  direction along its path at the command's speed, against the others' velocities): a
+  robot that follows another driving on ahead as fast is not turned (it slows down behind
+  it), one that meets another head-on or comes up to one that stands is. (Gated on the
+  command ``u`` itself, the turn chattered behind a robot that stood on the path: the
+  command swung between heading at it and back to the path.)
 
 The result is no faster than ``u``. Without another robot near (``share = 0``) it is the
 filter itself. Units: m/s.
@@ -36,14 +38,6 @@ import math
 from collections.abc import Sequence
 
 from controllers.fields.switching_law import BRAKE_DISTANCE_M, length
-
-PASS_COMMIT = 0.5
-"""From this share (:func:`passing_share`) on, a robot met head-on by another commits to the
-forward branch of rule (14) (:func:`head_on`; the robust rule's commitment,
-``docs/safety.md``): off the path its ``K`` then carries it past the other along the offset
-curve the turn put it on (measured: with rule (14)'s branch, ``K`` pulled both robots back
-and they chattered in place). Committed in a queue, ``K`` carried a follower along behind
-its leader and the spacing never formed: hence "head-on" only."""
 
 PASSING_ONSET = 0.25
 """The closing gate is fully open once the pair closes at this share of the command's speed
@@ -87,16 +81,31 @@ def disc_view(
     return discs / both, gx / discs, gy / discs, vx / total, vy / total
 
 
-def head_on(view: tuple[float, float, float, float, float]) -> bool:
-    """Whether to commit to the forward branch: near the others, and they come at the robot.
+def patrol_direction(dp_x: float, dp_y: float, side: float) -> tuple[float, float]:
+    """The unit patrol direction at a point: ``side J' grad p / |grad p|`` (0 where ``grad p = 0``).
 
-    ``share >= PASS_COMMIT`` and ``-n . v >= |v| / 2`` with ``|v| >= REAR_SPEED``
-    (``view``: :func:`passing_filtered`'s): a robot met head-on (not one followed, nor one
-    that stands in the way: the turn alone takes the robot round that).
+    ``J' grad p = (-dp_y, dp_x)`` is tangent to the level set of ``p`` through the point;
+    ``side`` (+1 or -1) is the sign of ``g . J' grad p`` on the path times the patrol
+    speed's (:func:`patrol_side`).
     """
-    share, nx, ny, vx, vy = view
-    speed = length(vx, vy)
-    return share >= PASS_COMMIT and speed >= REAR_SPEED and -(nx * vx + ny * vy) >= 0.5 * speed
+    norm = length(dp_x, dp_y)
+    if norm == 0:
+        return 0.0, 0.0
+    return -side * dp_y / norm, side * dp_x / norm
+
+
+def patrol_side(
+    g: Sequence[Sequence[float]], grad_p: Sequence[Sequence[float]], sign: float
+) -> float:
+    """``+1`` or ``-1``: the sign of ``sum g . J' grad p`` over path samples, times ``sign``.
+
+    ``g``, ``grad_p``: ``(K, 2)`` at points of the path; ``sign``: the patrol speed's.
+    """
+    total = sum(
+        float(gy) * float(px) - float(gx) * float(py)
+        for (gx, gy), (px, py) in zip(g, grad_p, strict=True)
+    )
+    return (1.0 if total >= 0 else -1.0) * (1.0 if sign >= 0 else -1.0)
 
 
 def passing_share(discs: float, shield: float, norm: float, level: float) -> float:
@@ -113,18 +122,23 @@ def passing_share(discs: float, shield: float, norm: float, level: float) -> flo
 
 
 def closing_gate(
-    ux: float, uy: float, nx: float, ny: float, vx: float, vy: float, speed: float
+    tx: float, ty: float, nx: float, ny: float, vx: float, vy: float, speed: float
 ) -> float:
-    """In ``[0, 1]``: how much the pair closes in (``n . (u - v)``) and the other stays.
+    """In ``[0, 1]``: how much the others stand in the robot's way.
 
-    ``clip(n . (u - v) / (a |u|), 0, 1) (1 - clip(n . v / (a |u|), 0, 1))``, ``a`` =
-    :data:`PASSING_ONSET`; ``n``, ``v``: :func:`disc_view`'s.
+    ``clip(n . (s t - v) / (a s), 0, 1) (1 - clip(t . v / (a s), 0, 1))``: the robot's way
+    ``s t`` (its patrol direction ``t`` at its patrol speed ``s``) closes in on the
+    others and they do not drive on along it; ``a`` = :data:`PASSING_ONSET`; ``n``, ``v``:
+    :func:`disc_view`'s. A robot behind one that patrols the same way (``t . v`` at least
+    ``a s``) is not turned: it waits behind (measured: turned, followers overtook, ran
+    beside the robot they passed, and the spacing never formed).
     """
     if speed <= 0:
         return 0.0
     scale = PASSING_ONSET * speed
-    closing = (nx * (ux - vx) + ny * (uy - vy)) / scale
-    return min(1.0, max(0.0, closing))
+    closing = (nx * (speed * tx - vx) + ny * (speed * ty - vy)) / scale
+    along = (tx * vx + ty * vy) / scale
+    return min(1.0, max(0.0, closing)) * (1.0 - min(1.0, max(0.0, along)))
 
 
 def passing_filtered(
@@ -134,12 +148,16 @@ def passing_filtered(
     dshield_y: float,
     allowed: float,
     rate: float,
-    view: tuple[float, float, float, float, float],
+    view: tuple[float, ...],
 ) -> tuple[float, float]:
     """``filtered_moving`` plus the keep-right turn (module docstring).
 
-    ``view``: ``(share, nx, ny, vx, vy)``: :func:`passing_share`'s share with
-    :func:`disc_view`'s direction and velocity.
+    ``view``: ``(share, nx, ny, vx, vy, tx, ty, pace)``: :func:`passing_share`'s share,
+    :func:`disc_view`'s direction and velocity, ``t`` the path's patrol direction
+    (:func:`patrol_direction`) and ``pace`` the patrol speed (m/s): the gate asks whether
+    the others block the robot's way at its pace, and the turn is at most that fast (far
+    from the path the command is mostly the pull back to it, many times the pace: turned
+    into the turn, it ran a robot beside the one it should have fallen behind).
     """
     speed = length(ux, uy)
     norm2 = dshield_x * dshield_x + dshield_y * dshield_y
@@ -150,37 +168,46 @@ def passing_filtered(
     if excess > 0:
         scale = excess / norm2
         vx, vy = ux - scale * dshield_x, uy - scale * dshield_y
-    share, nx, ny, ox, oy = view
+    share, nx, ny, ox, oy, tx, ty, pace = view
     if share <= 0:
         return vx, vy
-    share = share * closing_gate(ux, uy, nx, ny, ox, oy, speed)
+    share = share * closing_gate(tx, ty, nx, ny, ox, oy, pace)
     if share <= 0:
         return vx, vy
     norm = math.sqrt(norm2)
     ex, ey = dshield_y / norm, -dshield_x / norm  # J grad h / |grad h|: a quarter turn clockwise
     normal = (vx * dshield_x + vy * dshield_y) / norm
     along = vx * ex + vy * ey
-    limit = math.sqrt(max(0.0, speed * speed - normal * normal))  # no faster than u
+    # no faster than u, and the turn at most the patrol speed
+    limit = min(math.sqrt(max(0.0, speed * speed - normal * normal)), pace)
     wanted = max(along, share * limit)
     return vx + (wanted - along) * ex, vy + (wanted - along) * ey
 
 
 REAR_SPEED = 0.05
-"""m/s: below this speed a robot counts as standing (it feeds every other robot forward)."""
+"""m/s: below this speed a robot's heading does not count in :func:`responsibility`."""
 
 
-def rear_weight(here: Sequence[float], velocity: Sequence[float], other: Sequence[float]) -> float:
-    """How much of another robot's velocity robot ``j`` feeds forward: 1 ahead, 0 behind.
+def responsibility(
+    here: Sequence[float],
+    velocity: Sequence[float],
+    other: Sequence[float],
+    moving: Sequence[float],
+) -> float:
+    """Robot ``j``'s share ``lambda_jk`` of the pair's closing that it feeds forward.
 
-    ``clip(1 + 2 n . V_j / max(|V_j|, REAR_SPEED), 0, 1)``, ``n`` the unit vector from
-    ``P_j`` to ``P_k``: a robot does not flee one that comes up behind it (the follower
-    keeps the pair's barrier, seeing the leader's velocity); measured without it, a
-    follower pushed the robot ahead along the loop and the spacing never formed.
+    ``clip(1/2 + (a_j - a_k) / 2, 0, 1)``, ``a_j = n . V_j / max(|V_j|, REAR_SPEED)`` how
+    much ``j`` heads at ``k`` (``n`` the unit vector from ``P_j`` to ``P_k``) and ``a_k``
+    the same for ``k``; ``lambda_jk + lambda_kj = 1``. A robot following another takes it
+    all (the leader does not flee it), two meeting head-on half each. The pair's argument
+    (``docs/safety.md``, "A fleet") sums the two constraints with these shares.
     """
-    dx, dy = float(other[0] - here[0]), float(other[1] - here[1])
+    dx, dy = float(other[0]) - float(here[0]), float(other[1]) - float(here[1])
     distance = length(dx, dy)
     if distance == 0:
-        return 1.0
+        return 0.5
     vx, vy = float(velocity[0]), float(velocity[1])
-    along = (dx * vx + dy * vy) / distance
-    return min(1.0, max(0.0, 1.0 + 2.0 * along / max(length(vx, vy), REAR_SPEED)))
+    ox, oy = float(moving[0]), float(moving[1])
+    mine = (dx * vx + dy * vy) / distance / max(length(vx, vy), REAR_SPEED)
+    theirs = -(dx * ox + dy * oy) / distance / max(length(ox, oy), REAR_SPEED)
+    return min(1.0, max(0.0, 0.5 + 0.5 * (mine - theirs)))

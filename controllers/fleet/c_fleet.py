@@ -22,10 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.fields.field_composition import FIELD_HEADER
 from controllers.fleet.controller import FleetController
 from controllers.fleet.field import FleetField
 from controllers.robots.c_controller import native_controller
-from controllers.robots.c_layout import LOG_COLUMNS
+from controllers.robots.c_layout import CHAIN_PARAMETERS, LOG_COLUMNS, NPARAM_CHAIN
 from controllers.robots.c_moving import MovingNativeController
 
 _P = ctypes.c_void_p
@@ -145,6 +146,9 @@ class NativeFleet:
             compiled.reset()
             field = commander.fields[j]
             assert isinstance(field, FleetField)
+            compiled.params[CHAIN_PARAMETERS.index("PASS_SIDE")] = field.side
+            barrier = NPARAM_CHAIN + FIELD_HEADER.index("barrier")
+            compiled.params[barrier] = field.barrier_rows
             library = compiled.library
             command = ctypes.cast(library.fleet_command, _P).value
             if command is None:

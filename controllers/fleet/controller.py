@@ -28,10 +28,10 @@ import numpy as np
 from controllers.fields.moving_field import SHIELD_T
 from controllers.fields.passing import (
     disc_view,
-    head_on,
     passing_filtered,
     passing_share,
-    rear_weight,
+    patrol_direction,
+    responsibility,
 )
 from controllers.fields.switching_law import Out, braking_cap, length
 from controllers.fleet.field import FleetField
@@ -41,9 +41,10 @@ from controllers.robots.braking_governor import BrakingGovernor
 from controllers.robots.differential_drive import DifferentialDrive, PatrolController
 from controllers.robots.moving_controller import MovingPatrolController, governor_at
 
-PassingView = tuple[float, float, float, float, float]
-NO_VIEW: PassingView = (0.0, 0.0, 0.0, 0.0, 0.0)
-"""``(share, nx, ny, vx, vy)``: :func:`~controllers.fields.passing.passing_filtered`'s view."""
+PassingView = tuple[float, float, float, float, float, float, float, float]
+NO_VIEW: PassingView = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""``(share, nx, ny, vx, vy, tx, ty, pace)``: :func:`~controllers.fields.passing.passing_filtered`'s
+view."""
 
 SPEED_CAP_FRACTION = 0.75
 """The command's speed cap: this share of the robot's top speed ``r w_max`` (as in MuJoCo)."""
@@ -79,26 +80,31 @@ def spacing_factors(fleet: Fleet, positions: np.ndarray) -> np.ndarray:
 class FleetPatrolController(MovingPatrolController):
     """Robot ``j``'s sampled controller: :class:`MovingPatrolController` with the keep-right turn.
 
+    ``passing = False`` leaves the turn out (the negative control of the tie-break; the
+    Python controller only).
+
     Both filters of the chain (the robust rule's and the moving one) are
     :func:`~controllers.fields.passing.passing_filtered`, with the other robots' share of
     ``grad h``, their direction and velocity (:func:`~controllers.fields.passing.disc_view`).
     """
 
+    passing: bool = True
+
     def _view(self, values: Sequence[float], x: float, y: float) -> PassingView:
-        """``(share, nx, ny, vx, vy)`` of the keep-right turn at ``(x, y)`` (:func:`disc_view`)."""
+        """The keep-right turn's view at ``(x, y)`` (:func:`disc_view`, the patrol direction)."""
         field = self.timed
         assert isinstance(field, FleetField) and self._safety is not None
         shield, dsx, dsy = values[Out.SHIELD], values[Out.DSHIELD_X], values[Out.DSHIELD_Y]
         rows, rates = field.rows(self.time)
         discs, nx, ny, vx, vy = disc_view(x, y, rows, rates, field.statics, dsx, dsy)
         share = passing_share(discs, shield, length(dsx, dsy), self._safety.level)
-        return share, nx, ny, vx, vy
+        tx, ty = patrol_direction(values[Out.DP_X], values[Out.DP_Y], field.side)
+        return share, nx, ny, vx, vy, tx, ty, field.pace
 
     def _before_branch(self, values: Sequence[float], x: float, y: float) -> None:
-        """The keep-right view of this command; near another robot, the forward branch."""
-        self._pass_view = self._view(values, x, y) if self._safety is not None else NO_VIEW
-        if head_on(self._pass_view):
-            self._sigma, self._committed = self._commit, True
+        """The keep-right view of this command (both filters of the chain read it)."""
+        passing = self._safety is not None and self.passing
+        self._pass_view = self._view(values, x, y) if passing else NO_VIEW
 
     def _guarded(
         self, ux: float, uy: float, cap: float, values: Sequence[float], x: float, y: float
@@ -134,6 +140,7 @@ class FleetController:
       period: the control period ``T`` (s).
       feed_forward: ``False``: the discs' ``dh/dt`` is zero (the negative control).
       approach_rates: per robot the chain's normal gain (1/s); default the chain's.
+      passing: ``False``: no keep-right turn (the negative control of the tie-break).
     """
 
     def __init__(
@@ -144,6 +151,7 @@ class FleetController:
         governors: Sequence[BrakingGovernor | None] | None = None,
         feed_forward: bool = True,
         approach_rates: Sequence[float] | None = None,
+        passing: bool = True,
     ) -> None:
         self.fleet = fleet
         self.period = float(period)
@@ -191,6 +199,7 @@ class FleetController:
                 **extra,  # type: ignore[arg-type]
             )
             controller._base_governor = governor  # the rows are the fleet's (observe)
+            controller.passing = passing
             self.fields.append(field)
             self.controllers.append(controller)
             self._governors.append(governor)
@@ -218,7 +227,10 @@ class FleetController:
         for j, (field, controller) in enumerate(zip(self.fields, self.controllers, strict=True)):
             others = self.others[j]
             seen = np.array(
-                [rear_weight(positions[j], velocities[j], positions[k]) for k in others]
+                [
+                    responsibility(positions[j], velocities[j], positions[k], velocities[k])
+                    for k in others
+                ]
             )
             fed = velocities[others] * seen[:, None] if others else velocities[others]
             field.track(positions[others], fed, float(self.factors[j]), t)

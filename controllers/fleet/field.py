@@ -8,8 +8,12 @@ disc per other robot ``k``:
 
 with ``P_k`` and ``V_k`` (``k``'s controlled point and its velocity) what ``j`` knows of
 ``k`` at each control step (:meth:`FleetField.track`), not a prescribed motion. The
-shield weight of a disc is the one of any ``W_i`` (``c = rho^2 ((1 + buffer/rho)^2 - 1)``),
-so the kept set ``{h <= 1}`` keeps ``|P_j - P_k| >= rho_jk + buffer``. The spacing term
+discs enter the robust rule's shield ``h`` (and ``dh/dt``), with the shield weight of any
+``W_i`` (``c = rho^2 ((1 + buffer/rho)^2 - 1)``), so the kept set ``{h <= 1}`` keeps
+``|P_j - P_k| >= rho_jk + buffer``; they stay out of the paper's ``beta`` (the header's
+``barrier``: the static obstacles only), whose ``K = beta p^2 g`` moves a robot along
+the level set of ``p`` round an obstacle: round a robot that patrols the same way it
+carried the two side by side along the loop (measured, 20 robots on an ellipse). The spacing term
 scales the patrol speed ``v`` of the speed law (the header's ``speed``) by the robot's
 factor (:func:`controllers.fleet.phase.speed_factors`). The argument is in
 ``docs/safety.md``, "A fleet". Units: m, s.
@@ -23,6 +27,7 @@ import numpy as np
 
 from controllers.fields.field_composition import FIELD_HEADER
 from controllers.fields.moving_field import MovingField
+from controllers.fields.passing import patrol_side
 from controllers.fields.supervisory import SupervisoryField
 from controllers.geometry.motions import Motion
 from controllers.geometry.moving_obstacles import MovingEllipse
@@ -34,6 +39,28 @@ SPEED = FIELD_HEADER.index("speed")
 
 U_P = FIELD_HEADER.index("u_p")
 """Where ``u_p`` sits (the header scaled when the path has no speed law)."""
+
+BARRIER = FIELD_HEADER.index("barrier")
+"""Where the count of rows in ``beta`` sits: a fleet's robot's static obstacles."""
+
+
+def path_side(problem: ResolvedScenario) -> float:
+    """The sign that turns ``J' grad p`` into the patrol direction on ``problem``'s path.
+
+    From the path's samples (the certified ones, or the curve's): ``g`` and ``grad p`` of
+    the path program, and the sign of the patrol speed (``speed``, else ``u_p``).
+    """
+    if problem.curve is not None:
+        samples = problem.curve.samples(64)
+    elif problem.path_samples is not None:
+        samples = problem.path_samples
+    else:
+        from controllers.scenario.path_checks import analyse_path
+
+        samples = analyse_path(problem).samples
+    values = np.asarray(problem.field.program.compiled(np.atleast_2d(samples)))
+    sign = problem.field.speed if problem.field.speed is not None else problem.field.u_p
+    return patrol_side(values[:, 2:4].tolist(), values[:, 9:11].tolist(), sign)
 
 
 def disc(name: str, center: Sequence[float], radius: float) -> Ellipse:
@@ -88,9 +115,24 @@ class FleetField(MovingField):
         self.has_switching = bool(field.shield_weights)
         self.statics = len(base.obstacles)
         self.radii = np.asarray(radii, float)
+        header = list(self._header)
+        header[BARRIER] = float(self.statics if self._avoided else 0)  # the discs: h only
+        self._header = tuple(header)
         self._base_header = self._header
         self._scaled = SPEED if base.speed is not None else U_P
+        self.side = path_side(problem)
+        """``+1``/``-1``: the patrol direction is ``side J' grad p`` (:func:`patrol_direction`)."""
         self.track(np.asarray(starts, float), np.zeros((len(discs), 2)))
+
+    @property
+    def pace(self) -> float:
+        """The patrol speed (m/s) of the last :meth:`track`: ``|v|`` (scaled), else ``|u_p|``."""
+        return abs(self._header[self._scaled])
+
+    @property
+    def barrier_rows(self) -> float:
+        """The rows in ``beta`` (the header's ``barrier``): the static obstacles avoided."""
+        return self._base_header[BARRIER]
 
     @property
     def scaled_entry(self) -> int:

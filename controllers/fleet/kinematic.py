@@ -57,15 +57,18 @@ def run_fleet_kinematic(
     rate_hz: float = CONTROL_RATE_HZ,
     feed_forward: bool = True,
     stopped: tuple[int, ...] = (),
+    passing: bool = True,
 ) -> FleetTrace:
     """Simulate the fleet's points (module docstring); ``stopped``: robots held still.
 
     A stopped robot does not move (a robot that broke down in the way); the others see it.
+    ``feed_forward=False`` / ``passing=False``: the negative controls of the discs' ``dh/dt``
+    and of the keep-right turn.
     """
     duration = fleet.scenario.duration_s if duration is None else duration
     dt = 1.0 / rate_hz
     steps = math.ceil(duration * rate_hz - 1e-9)
-    commander = FleetController(fleet, dt, feed_forward=feed_forward)
+    commander = FleetController(fleet, dt, feed_forward=feed_forward, passing=passing)
     n = fleet.size
     positions = np.zeros((steps + 1, n, 2))
     factors = np.ones((steps + 1, n))

@@ -142,6 +142,10 @@ class NativeController:
             "PASS_NY": 0.0,
             "PASS_VX": 0.0,
             "PASS_VY": 0.0,
+            "PASS_TX": 0.0,
+            "PASS_TY": 0.0,
+            "PASS_PACE": 0.0,
+            "PASS_SIDE": 0.0,
         }
         if tuple(chain) != CHAIN_PARAMETERS:  # the C reads them by these names, in this order
             raise RuntimeError("the controller's parameters are not CHAIN_PARAMETERS")

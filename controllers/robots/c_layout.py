@@ -26,7 +26,7 @@ definitions:
   row;
 * the numbers the chain uses (``BISECTION_STEPS``, ``SCALE_STEPS``, ``REFINE_STEPS``,
   ``BRAKE_DISTANCE_M``, ``MIN_SPEED_FRACTION``, ``NORMAL_RATE``, ``APPROACH_SHARE``, and the
-  fleet's ``PASSING_ONSET``, ``PASS_COMMIT``, ``REAR_SPEED``).
+  fleet's ``PASSING_ONSET``, ``REAR_SPEED``).
 
 A C source that reads a name the Python definitions no longer have does not compile
 (tested, with ``-Wall -Wextra -Werror``). ``python -m controllers.robots.c_layout``
@@ -39,7 +39,7 @@ from importlib import resources
 
 from controllers.fields.field_composition import FIELD_HEADER, OBSTACLE_DATA
 from controllers.fields.moving_field import TIME_OUTPUTS
-from controllers.fields.passing import PASS_COMMIT, PASSING_ONSET, REAR_SPEED
+from controllers.fields.passing import PASSING_ONSET, REAR_SPEED
 from controllers.fields.path_program import PATH_OUTPUTS
 from controllers.fields.switching_law import (
     APPROACH_SHARE,
@@ -88,10 +88,14 @@ CHAIN_PARAMETERS = (
     "PASS_NY",
     "PASS_VX",
     "PASS_VY",
+    "PASS_TX",
+    "PASS_TY",
+    "PASS_PACE",
+    "PASS_SIDE",
 )
-"""The chain's own parameters, in order (``PASS_SHARE ... PASS_VY``: a fleet's keep-right
+"""The chain's own parameters, in order (``PASS_SHARE ... PASS_PACE``: a fleet's keep-right
 view of the command at hand, :func:`~controllers.fields.passing.passing_filtered`'s, written
-before each command; 0 for a lone robot); the field's data
+before each command, and ``PASS_SIDE`` its path's patrol side; 0 for a lone robot); the field's data
 follows them, then (with the braking governor) one
 :data:`~controllers.robots.braking_governor.ELLIPSE_GEOMETRY` row per obstacle."""
 
@@ -214,7 +218,6 @@ def layout_header(
         f"#define NORMAL_RATE {NORMAL_RATE!r}",
         f"#define APPROACH_SHARE {APPROACH_SHARE!r}",
         f"#define PASSING_ONSET {PASSING_ONSET!r}",
-        f"#define PASS_COMMIT {PASS_COMMIT!r}",
         f"#define REAR_SPEED {REAR_SPEED!r}",
         "#endif",
     ]

@@ -19,7 +19,7 @@ static void field_at(const double *fp, double x, double y, const double *pv, dou
   double delta = fp[FDELTA] * pv[PATH_DELTA];
   double beta = 0.0, bx = 0.0, by = 0.0, hxx = 0.0, hxy = 0.0, hyy = 0.0;
   double sh = 0.0, shx = 0.0, shy = 0.0;
-  long count = (long)fp[FCOUNT];
+  long count = (long)fp[FCOUNT], barrier = (long)fp[FBARRIER];
   for (long i = 0; i < count; i++) {
     const double *o = fp + FHEAD + NOBSTACLE * i;
     double dx = x - o[O_MX], dy = y - o[O_MY];
@@ -27,11 +27,13 @@ static void field_at(const double *fp, double x, double y, const double *pv, dou
     double w = e00 * dx * dx + 2.0 * e01 * dx * dy + e11 * dy * dy - o[O_RHO2];
     double wx = 2.0 * (e00 * dx + e01 * dy), wy = 2.0 * (e01 * dx + e11 * dy);
     double inv = 1.0 / w, inv2 = inv * inv, inv3 = inv2 * inv;
-    beta += inv;
-    bx -= wx * inv2; by -= wy * inv2;
-    hxx += 2.0 * wx * wx * inv3 - 2.0 * e00 * inv2;
-    hxy += 2.0 * wx * wy * inv3 - 2.0 * e01 * inv2;
-    hyy += 2.0 * wy * wy * inv3 - 2.0 * e11 * inv2;
+    if (i < barrier) { /* a fleet's robot: the other robots' discs are in the shield only */
+      beta += inv;
+      bx -= wx * inv2; by -= wy * inv2;
+      hxx += 2.0 * wx * wx * inv3 - 2.0 * e00 * inv2;
+      hxy += 2.0 * wx * wy * inv3 - 2.0 * e01 * inv2;
+      hyy += 2.0 * wy * wy * inv3 - 2.0 * e11 * inv2;
+    }
     sh += c * inv; shx -= c * wx * inv2; shy -= c * wy * inv2;
   }
   double f0x, f0y;

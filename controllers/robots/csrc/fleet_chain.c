@@ -41,6 +41,13 @@ static void disc_view(const double *fp, const double *rates, long first, double 
   view[3] = vx / total; view[4] = vy / total;
 }
 
+/* controllers.fields.passing.patrol_direction: into t[0], t[1] */
+static void patrol_direction(double dpx, double dpy, double side, double *t) {
+  double norm = norm2d(dpx, dpy);
+  if (norm == 0) { t[0] = t[1] = 0.0; return; }
+  t[0] = -side * dpy / norm; t[1] = side * dpx / norm;
+}
+
 /* controllers.fields.passing.passing_share */
 static double passing_share(double discs, double shield, double norm, double level) {
   if (norm == 0 || discs <= 0) return 0.0;
@@ -52,15 +59,17 @@ static double passing_share(double discs, double shield, double norm, double lev
    the field and its time terms, the keep-right view into prm[PASS_SHARE ..], the chain, the
    moving filter with the turn, the wheels and the governor (approach: per row its speed) */
 void fleet_command(double *prm, const double *rates, const double *approach, long statics,
-                   double x, double y, double theta, double *state, const double *wheels,
-                   double *out) {
+                   long scaled, double x, double y, double theta, double *state,
+                   const double *wheels, double *out) {
   double v[NFIELD + NTIME], ux, uy;
   patrol_moving_field(prm, rates, x, y, v);
   double *view = prm + PASS_SHARE;
-  view[0] = view[1] = view[2] = view[3] = view[4] = 0.0;
+  view[0] = view[1] = view[2] = view[3] = view[4] = view[5] = view[6] = view[7] = 0.0;
   if (prm[SAFETY] != 0.0) {
     disc_view(prm + NPARAM, rates, statics, x, y, v[DSHIELD_X], v[DSHIELD_Y], view);
     view[0] = passing_share(view[0], v[SHIELD], norm2d(v[DSHIELD_X], v[DSHIELD_Y]), prm[LEVEL]);
+    patrol_direction(v[DP_X], v[DP_Y], prm[PASS_SIDE], view + 5);
+    view[7] = fabs(prm[NPARAM + scaled]);
   }
   double sigma = chain_virtual(prm, v, state, &ux, &uy);
   if (prm[SAFETY] != 0.0) {
@@ -68,13 +77,13 @@ void fleet_command(double *prm, const double *rates, const double *approach, lon
     passing_filtered(&ux, &uy, v[DSHIELD_X], v[DSHIELD_Y], allowed, v[NFIELD + T_DSHIELD_DT],
                      view);
   }
-  view[0] = view[1] = view[2] = view[3] = view[4] = 0.0;
+  view[0] = view[1] = view[2] = view[3] = view[4] = view[5] = view[6] = view[7] = 0.0;
   chain_wheels(prm, x, y, theta, ux, uy, sigma, state, wheels, approach, out);
 }
 
 typedef void (*fleet_command_fn)(double *prm, const double *rates, const double *approach,
-                                 long statics, double x, double y, double theta, double *state,
-                                 const double *wheels, double *out);
+                                 long statics, long scaled, double x, double y, double theta,
+                                 double *state, const double *wheels, double *out);
 
 /* one robot of the fleet: its library's fleet_command, its parameters (rewritten), rates,
    approach speeds, branch state, the MjData arrays it reads and writes */
@@ -217,12 +226,14 @@ static void spacing_factors(struct fleet_ctx *c) {
   }
 }
 
-/* controllers.fleet.controller.rear_weight: 1 for a robot ahead, 0 for one behind */
-static double rear_weight(double x, double y, double vx, double vy, double ox, double oy) {
+/* controllers.fields.passing.responsibility: robot j's share of the pair's closing */
+static double responsibility(double x, double y, double vx, double vy, double ox, double oy,
+                             double wx, double wy) {
   double dx = ox - x, dy = oy - y, distance = norm2d(dx, dy);
-  if (distance == 0) return 1.0;
-  double along = (dx * vx + dy * vy) / distance;
-  return fmin(1.0, fmax(0.0, 1.0 + 2.0 * along / fmax(norm2d(vx, vy), REAR_SPEED)));
+  if (distance == 0) return 0.5;
+  double mine = (dx * vx + dy * vy) / distance / fmax(norm2d(vx, vy), REAR_SPEED);
+  double theirs = -(dx * wx + dy * wy) / distance / fmax(norm2d(wx, wy), REAR_SPEED);
+  return fmin(1.0, fmax(0.0, 0.5 + 0.5 * (mine - theirs)));
 }
 
 /* one physics step of the fleet (MuJoCo's control callback, through the dispatcher) */
@@ -251,7 +262,8 @@ void fleet_step(void *opaque) {
         if (k == j) continue;
         double *o = fp + FHEAD + NOBSTACLE * row, *r = m->rates + NRATE * row;
         o[O_MX] = c->px[k]; o[O_MY] = c->py[k];
-        double seen = rear_weight(c->px[j], c->py[j], c->vx[j], c->vy[j], c->px[k], c->py[k]);
+        double seen = responsibility(c->px[j], c->py[j], c->vx[j], c->vy[j], c->px[k], c->py[k],
+                                     c->vx[k], c->vy[k]);
         r[R_DMX] = c->vx[k] * seen; r[R_DMY] = c->vy[k] * seen;
         if (geometry != NULL) {
           geometry[NGEOMETRY * row + G_MX] = c->px[k];
@@ -260,8 +272,8 @@ void fleet_step(void *opaque) {
         row++;
       }
       double wheels[2] = {m->qvel[m->left_dof], m->qvel[m->right_dof]};
-      m->command(m->prm, m->rates, m->approach, m->statics, c->px[j], c->py[j], theta[j],
-                 m->state, wheels, m->last);
+      m->command(m->prm, m->rates, m->approach, m->statics, m->scaled, c->px[j], c->py[j],
+                 theta[j], m->state, wheels, m->last);
       m->ctrl[m->left] = m->last[CMD_LEFT];
       m->ctrl[m->right] = m->last[CMD_RIGHT];
       if (c->steps < c->capacity) {

@@ -17,7 +17,7 @@
 static void time_terms(const double *fp, const double *rates, double x, double y, double gx,
                        double gy, double *out) {
   double ht = 0.0, bt = 0.0, gtx = 0.0, gty = 0.0;
-  long count = (long)fp[FCOUNT];
+  long count = (long)fp[FCOUNT], barrier = (long)fp[FBARRIER];
   for (long i = 0; i < count; i++) {
     const double *o = fp + FHEAD + NOBSTACLE * i, *r = rates + NRATE * i;
     double dx = x - o[O_MX], dy = y - o[O_MY];
@@ -31,9 +31,11 @@ static void time_terms(const double *fp, const double *rates, double x, double y
     double inv2 = 1.0 / (w * w);
     double inv3 = inv2 / w;
     ht = ht - c * wt * inv2;
-    bt = bt - wt * inv2;
-    gtx = gtx - (wtx * inv2 - 2.0 * wx * wt * inv3);
-    gty = gty - (wty * inv2 - 2.0 * wy * wt * inv3);
+    if (i < barrier) {
+      bt = bt - wt * inv2;
+      gtx = gtx - (wtx * inv2 - 2.0 * wx * wt * inv3);
+      gty = gty - (wty * inv2 - 2.0 * wy * wt * inv3);
+    }
   }
   out[T_DSHIELD_DT] = ht; out[T_DPHI_DT] = gtx * gx + gty * gy; out[T_DBETA_DT] = bt;
 }

@@ -91,24 +91,18 @@ static double braking_cap(double cap, double shield, double dbx, double dby, dou
   return cap * (1.0 - (1.0 - MIN_SPEED_FRACTION) * heading_in * closeness);
 }
 
-/* controllers.fields.passing.head_on */
-static int head_on(const double *view) {
-  double speed = norm2d(view[3], view[4]);
-  return view[0] >= PASS_COMMIT && speed >= REAR_SPEED
-         && -(view[1] * view[3] + view[2] * view[4]) >= 0.5 * speed;
-}
-
 /* controllers.fields.passing.closing_gate */
-static double closing_gate(double ux, double uy, double nx, double ny, double vx, double vy,
+static double closing_gate(double tx, double ty, double nx, double ny, double vx, double vy,
                            double speed) {
   if (speed <= 0) return 0.0;
   double scale = PASSING_ONSET * speed;
-  double closing = (nx * (ux - vx) + ny * (uy - vy)) / scale;
-  return fmin(1.0, fmax(0.0, closing));
+  double closing = (nx * (speed * tx - vx) + ny * (speed * ty - vy)) / scale;
+  double along = (tx * vx + ty * vy) / scale;
+  return fmin(1.0, fmax(0.0, closing)) * (1.0 - fmin(1.0, fmax(0.0, along)));
 }
 
 /* controllers.fields.passing.passing_filtered: filtered_moving plus the keep-right turn of a
-   fleet's robot; view = (share, nx, ny, vx, vy), share > 0 near another robot */
+   fleet's robot; view = (share, nx, ny, vx, vy, tx, ty, pace), share > 0 near another robot */
 static void passing_filtered(double *ux, double *uy, double dbx, double dby, double allowed,
                              double rate, const double *view) {
   double speed = norm2d(*ux, *uy);
@@ -121,13 +115,14 @@ static void passing_filtered(double *ux, double *uy, double dbx, double dby, dou
     vx = *ux - scale * dbx; vy = *uy - scale * dby;
   }
   double share = view[0];
-  if (share > 0) share = share * closing_gate(*ux, *uy, view[1], view[2], view[3], view[4], speed);
+  if (share <= 0) { *ux = vx; *uy = vy; return; }
+  share = share * closing_gate(view[5], view[6], view[1], view[2], view[3], view[4], view[7]);
   if (share <= 0) { *ux = vx; *uy = vy; return; }
   double norm = sqrt(norm2);
   double ex = dby / norm, ey = -dbx / norm;
   double normal = (vx * dbx + vy * dby) / norm;
   double along = vx * ex + vy * ey;
-  double limit = sqrt(fmax(0.0, speed * speed - normal * normal));
+  double limit = fmin(sqrt(fmax(0.0, speed * speed - normal * normal)), view[7]);
   double wanted = fmax(along, share * limit);
   *ux = vx + (wanted - along) * ex; *uy = vy + (wanted - along) * ey;
 }
@@ -165,9 +160,6 @@ static double chain_virtual(const double *prm, const double *v, double *state, d
     if (safety) guarded(&ux, &uy, &cap, v[SHIELD], dbx, dby, allowed, prm[LEVEL], prm + PASS_SHARE);
     capped(&ux, &uy, cap); sigma = 1.0;
   } else {
-    if (head_on(prm + PASS_SHARE)) { /* a fleet's robot met head-on: the forward branch */
-      state[STATE_BRANCH] = prm[COMMIT]; state[STATE_COMMITTED] = 1.0;
-    }
     double nF0 = dpx * F0x + dpy * F0y;
     double nK = dpx * Kx + dpy * Ky;
     double g2 = dpx * dpx + dpy * dpy;
