@@ -3,16 +3,18 @@
 Registered through the ``pytest11`` entry point of the package, so it is active
 wherever patrolnav is installed. It gives:
 
-* the fixture ``patrolnav``: ``patrolnav.rollout(scenario, ...)`` and
-  ``patrolnav.kinematic(scenario, ...)`` (the :mod:`patrolnav_mj.api` functions,
-  scenario files resolved relative to the test file), and
-  ``patrolnav.assert_safe(result)``;
+* the fixture ``patrolnav``: ``patrolnav.rollout(scenario, ...)``,
+  ``patrolnav.kinematic(scenario, ...)`` and ``patrolnav.fleet(scenario, ...)`` (the
+  :mod:`patrolnav_mj.api` functions, scenario files resolved relative to the test file),
+  and ``patrolnav.assert_safe(result)`` (a fleet's names the robots and the pair that
+  touched, and when);
 * the marker ``@pytest.mark.patrolnav_scenario("file.toml", duration=None,
   require_path=True, kinematic=False)``: the scenario is run before the test's
   body, which fails with a readable message (the first contact's time, the geoms,
   the clearance, the entry into a ``W_i``) when the run was not safe; the body
   gets the finished run as the ``patrolnav_run`` fixture. ``rule=`` overrides the
-  switching rule, ``model=`` the kinematic model (with ``kinematic=True``).
+  switching rule, ``model=`` the kinematic model (with ``kinematic=True``). A fleet
+  scenario (``[[robots]]``) runs as a fleet (``duration`` and ``kinematic`` only).
 
 A marker with a bad argument (an unknown keyword, ``duration=-5``, ``kinematic="yes"``)
 or a scenario the checks refuse makes the test an error, with one line naming the
@@ -60,6 +62,18 @@ class PatrolnavHelper:
 
         return api.rollout(self.resolve(scenario), **options)
 
+    def fleet(self, scenario: Any, **options: Any) -> Any:
+        """:func:`patrolnav_mj.api.fleet` (a scenario with ``[[robots]]``)."""
+        from patrolnav_mj import api
+
+        return api.fleet(self.resolve(scenario), **options)
+
+    def is_fleet(self, scenario: Any) -> bool:
+        """Whether the scenario has ``[[robots]]`` (the marker then runs :meth:`fleet`)."""
+        from patrolnav_mj import api
+
+        return bool(api.scenario(self.resolve(scenario)).robots)
+
     def kinematic(self, scenario: Any, **options: Any) -> Any:
         """:func:`patrolnav_mj.api.kinematic`."""
         from patrolnav_mj import api
@@ -93,7 +107,13 @@ def patrolnav_run(request: pytest.FixtureRequest, patrolnav: PatrolnavHelper) ->
     from controllers.support.errors import InputError
 
     try:
-        run = (patrolnav.kinematic if kinematic else patrolnav.rollout)(scenario, **options)
+        if patrolnav.is_fleet(scenario):  # a fleet: every robot, the pair that touched
+            extra = sorted(set(options) - {"duration"})
+            if extra:
+                pytest.fail(f"{_shown(marker)}: {extra[0]}: not for a fleet", pytrace=False)
+            run = patrolnav.fleet(scenario, kinematic=kinematic, **options)
+        else:
+            run = (patrolnav.kinematic if kinematic else patrolnav.rollout)(scenario, **options)
     except InputError as error:  # the API names the argument; say it was the marker's
         pytest.fail(f"{_shown(marker)}: {error}", pytrace=False)
     try:

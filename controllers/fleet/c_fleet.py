@@ -155,7 +155,10 @@ class NativeFleet:
                 raise RuntimeError("fleet_command has no address")
             self._keep += [where]
             bind = self.library.fleet_bind_member
-            bind.argtypes = [_P, _LONG, _P, _P, _P, _P, _P, _P, _P, _P, _P, *(_LONG,) * 7]
+            others = [k for k in range(commander.fleet.size) if k != j]
+            radii = np.ascontiguousarray(commander.fleet.radii()[j, others], dtype=float)
+            self._keep += [radii]
+            bind.argtypes = [_P, _LONG, _P, _P, _P, _P, _P, _P, _P, _P, _P, *(_LONG,) * 7, _P]
             bind.restype = None
             bind(
                 self.context_address,
@@ -176,6 +179,7 @@ class NativeFleet:
                 field.statics,
                 field.scaled_entry,
                 1 if commander.fleet.members[j].shared else 0,
+                int(radii.ctypes.data),
             )
 
     @property

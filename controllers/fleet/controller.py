@@ -182,7 +182,7 @@ class FleetController:
                         *governor.obstacles,
                         *(_disc_row(starts[k], radii[j, k]) for k in others),
                     ),
-                    approach=(*(0.0 for _ in governor.obstacles), *self.caps[others]),
+                    approach=(0.0,) * (len(governor.obstacles) + len(others)),
                 )
             else:
                 governor = None
@@ -224,6 +224,10 @@ class FleetController:
         self.velocities = velocities
         self.factors = spacing_factors(self.fleet, positions)
         radii = self.fleet.radii()
+        self.reaches = [
+            stopping_reach(governor, length(float(v[0]), float(v[1])))
+            for governor, v in zip(self._governors, velocities, strict=True)
+        ]
         for j, (field, controller) in enumerate(zip(self.fields, self.controllers, strict=True)):
             others = self.others[j]
             seen = np.array(
@@ -239,7 +243,7 @@ class FleetController:
             if governor is not None:
                 statics = len(governor.obstacles) - len(others)
                 rows = governor.obstacles[:statics] + tuple(
-                    _disc_row(positions[k], radii[j, k]) for k in others
+                    _disc_row(positions[k], radii[j, k] + self.reaches[k]) for k in others
                 )
                 controller.governor = governor_at(governor, rows)
 
@@ -268,6 +272,25 @@ class FleetController:
                 x, y, float(headings[j]), measured
             )
         return out
+
+
+def stopping_reach(governor: BrakingGovernor | None, speed: float) -> float:
+    """How far (m) a robot's ``P`` may still go if it brakes now, at ``P``'s speed ``speed``.
+
+    ``speed (T + w_top / (2 alpha)) + min(e_v (2 T + share w_top / alpha), E_w) + tail``
+    (``share = min(1, speed / (r w_top))``), from its governor: one period at the speed,
+    then the wheels ramp down at ``alpha`` from at most ``w_top`` with ``P``'s speed
+    falling alike, plus the wheels' errors over that time as its own certificate counts
+    them (``docs/fleet.md``, "Robots as moving discs"). 0 without a governor (kinematic).
+    """
+    if governor is None:
+        return 0.0
+    ramp = governor.period + governor.max_wheel_speed / (2.0 * governor.wheel_accel)
+    top = governor.wheel_radius * governor.max_wheel_speed
+    share = min(1.0, speed / top)
+    window = 2.0 * governor.period + share * governor.max_wheel_speed / governor.wheel_accel
+    error = min(governor.speed_error * window, governor.error_distance)
+    return speed * ramp + error + governor.tail
 
 
 def _disc_row(center: np.ndarray, radius: float) -> tuple[float, ...]:

@@ -4,8 +4,8 @@ Each robot gets the single-robot metrics record
 (:func:`~patrolnav_mj.mujoco.rollout_metrics.rollout_metrics`) of its own log, with as
 contacts the pairs it was in (an obstacle or another robot: a robot-robot contact is a
 collision of both) and as status ``stuck`` when its controlled
-point moved less than ``STUCK_DISTANCE`` over ``STUCK_TIME_S`` (the single robot's test, on
-its log; the message names the nearest other robot then, the pair of a deadlock). The
+point moved less than ``STUCK_DISTANCE`` over :data:`WAIT_TIME_S` (the single robot's test,
+on its log, with a longer window: a robot of a fleet may wait for others to pass; the message names the nearest other robot then, the pair of a deadlock). The
 fleet's own figures:
 
 * ``min_pair_gap_m``: the least ``|c_j - c_k| - R_j - R_k`` over the run (``c``: the axle
@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from controllers.fleet.kinematic import FleetTrace
-from controllers.fleet.members import Fleet
+from controllers.fleet.members import Fleet, FleetMember
 from controllers.fleet.phase import spacing_error
 from controllers.robots.c_layout import LOG_HEADING, LOG_POSITION, LOG_SIGMA
 from controllers.sim.metrics import (
@@ -44,13 +44,18 @@ from controllers.sim.outcome import EXIT_TABLE, Outcome, outcome
 from patrolnav_mj.fleets.rollout import FleetLog
 from patrolnav_mj.fleets.scene import FleetScene
 from patrolnav_mj.mujoco.rollout_metrics import rollout_metrics
-from patrolnav_mj.mujoco.run_checks import STUCK_DISTANCE, STUCK_TIME_S
+from patrolnav_mj.mujoco.run_checks import STUCK_DISTANCE
 
 MUJOCO_TOLERANCE = 0.05
 """The spacing error (a share of ``L / N``) a MuJoCo fleet's formation must stay below."""
 
 KINEMATIC_TOLERANCE = 0.01
 """The same for the kinematic model."""
+
+WAIT_TIME_S = 10.0
+"""A robot of a fleet is stuck once its point moved less than ``STUCK_DISTANCE`` over this
+long (s): a lone robot's 3 s (``STUCK_TIME_S``) called 20 robots that waited for each
+other while they spread out "stuck" though they all formed up (measured)."""
 
 TAIL_SHARE = 0.1
 """The share of the run (at its end) over which ``spacing_error`` is the largest."""
@@ -142,6 +147,20 @@ def axle_centres(fleet: Fleet, positions: np.ndarray, headings: np.ndarray) -> n
     return positions - offsets[None, :, None] * np.stack([np.cos(headings), np.sin(headings)], -1)
 
 
+def obstacle_clearance(member: FleetMember, centres: np.ndarray) -> float | None:
+    """A lower bound (m) of the robot's least gap to the physical obstacles over the run.
+
+    ``min_k dist(c_k, O_i) - R``: the chassis lies within ``R`` of its axle centre ``c``
+    (``centres``: ``(K, 2)``); ``None`` without obstacles. A single robot's rollout
+    measures the exact gap (``mj_geomDistance``); a fleet's reports this bound.
+    """
+    shapes = member.problem.physical_obstacles
+    if not shapes or len(centres) == 0:
+        return None
+    radius = member.problem.scenario.robot.footprint_radius
+    return float(min(np.min(shape.distance(centres)) for shape in shapes) - radius)
+
+
 def closest_pair(
     fleet: Fleet, t: np.ndarray, positions: np.ndarray, headings: np.ndarray
 ) -> tuple[float | None, tuple[str, str] | None, float | None]:
@@ -190,7 +209,7 @@ def stuck_status(
     fleet: Fleet, j: int, t: np.ndarray, positions: np.ndarray, period: float
 ) -> tuple[str, str]:
     """``("stuck", why)`` at the first window robot ``j`` moved too little, else ``("ok", "")``."""
-    window = max(1, round(STUCK_TIME_S / period))
+    window = max(1, round(WAIT_TIME_S / period))
     if len(t) <= window:
         return "ok", ""
     moved = np.hypot(*(positions[window:, j] - positions[:-window, j]).T)
@@ -210,7 +229,7 @@ def stuck_status(
         near = f"; nearest robot {name} at {distance:.3g} m (the pair {fleet.names[j]}-{name})"
     return "stuck", (
         f"t = {t[k]:.3f} s: the controlled point moved {moved[k - window]:.3g} m in the last "
-        f"{STUCK_TIME_S:g} s (at {here[0]:.3f}, {here[1]:.3f}){near}"
+        f"{WAIT_TIME_S:g} s (at {here[0]:.3f}, {here[1]:.3f}){near}"
     )
 
 
@@ -261,6 +280,11 @@ def fleet_result(fleet: Fleet, log: FleetLog, scene: FleetScene) -> FleetResult:
                 message,
             )
         )
+    centres = axle_centres(fleet, positions, headings)
+    robots = [
+        replace(metrics, min_clearance_m=obstacle_clearance(member, centres[:, j]))
+        for j, (member, metrics) in enumerate(zip(fleet.members, robots, strict=True))
+    ]
     gap, pair, closest_t = closest_pair(fleet, t, positions, headings)
     error, formed = formation(fleet, positions, t, MUJOCO_TOLERANCE)
     return FleetResult(
@@ -274,7 +298,7 @@ def kinematic_fleet_result(fleet: Fleet, trace: FleetTrace) -> FleetResult:
 
     Per robot the kinematic metrics record: an entry is its point inside a ``W_i`` or inside
     another robot's disc (``|P_j - P_k| < rho_jk``, named ``robot <name>``); stuck as in
-    MuJoCo (its point moved less than ``STUCK_DISTANCE`` over ``STUCK_TIME_S``); the spacing
+    MuJoCo (its point moved less than ``STUCK_DISTANCE`` over :data:`WAIT_TIME_S`); the spacing
     tolerance is :data:`KINEMATIC_TOLERANCE`.
     """
     t, positions = trace.t, trace.positions

@@ -90,7 +90,7 @@ typedef void (*fleet_command_fn)(double *prm, const double *rates, const double 
 struct fleet_member {
   fleet_command_fn command;
   double *prm, *rates, *state;
-  const double *approach, *site, *xmat, *qvel;
+  const double *approach, *site, *xmat, *qvel, *radii;
   double *ctrl;
   long left, right, left_dof, right_dof, statics, scaled, shared;
   double base; /* the header entry the factor scales, at factor 1 */
@@ -130,8 +130,9 @@ void fleet_bind_member(struct fleet_ctx *c, long j, void *command, double *prm, 
                        const double *approach, double *state, const double *site,
                        const double *xmat, const double *qvel, double *ctrl, long left,
                        long right, long left_dof, long right_dof, long statics, long scaled,
-                       long shared) {
+                       long shared, const double *radii) {
   struct fleet_member *m = &c->m[j];
+  m->radii = radii;
   m->command = (fleet_command_fn)command; m->prm = prm; m->rates = rates;
   m->approach = approach; m->state = state; m->site = site; m->xmat = xmat; m->qvel = qvel;
   m->ctrl = ctrl; m->left = left; m->right = right; m->left_dof = left_dof;
@@ -236,6 +237,18 @@ static double responsibility(double x, double y, double vx, double vy, double ox
   return fmin(1.0, fmax(0.0, 0.5 + 0.5 * (mine - theirs)));
 }
 
+/* controllers.fleet.controller.stopping_reach: how far robot m's P may still go braking now */
+static double stopping_reach(const struct fleet_member *m, double speed) {
+  const double *prm = m->prm;
+  if (prm[GOVERNOR] == 0.0) return 0.0;
+  double ramp = prm[PERIOD] + prm[WHEEL_TOP] / (2.0 * prm[ALPHA]);
+  double top = prm[RADIUS] * prm[WHEEL_TOP];
+  double share = fmin(1.0, speed / top);
+  double window = 2.0 * prm[PERIOD] + share * prm[WHEEL_TOP] / prm[ALPHA];
+  double error = fmin(prm[SPEED_ERROR] * window, prm[ERROR_DISTANCE]);
+  return speed * ramp + error + prm[TAIL];
+}
+
 /* one physics step of the fleet (MuJoCo's control callback, through the dispatcher) */
 void fleet_step(void *opaque) {
   struct fleet_ctx *c = (struct fleet_ctx *)opaque;
@@ -251,6 +264,8 @@ void fleet_step(void *opaque) {
     }
     c->seen = 1;
     spacing_factors(c);
+    double reach[FLEET_MAX];
+    for (long k = 0; k < c->n; k++) reach[k] = stopping_reach(&c->m[k], norm2d(c->vx[k], c->vy[k]));
     for (long j = 0; j < c->n; j++) {
       struct fleet_member *m = &c->m[j];
       double *fp = m->prm + NPARAM;
@@ -265,9 +280,10 @@ void fleet_step(void *opaque) {
         double seen = responsibility(c->px[j], c->py[j], c->vx[j], c->vy[j], c->px[k], c->py[k],
                                      c->vx[k], c->vy[k]);
         r[R_DMX] = c->vx[k] * seen; r[R_DMY] = c->vy[k] * seen;
-        if (geometry != NULL) {
-          geometry[NGEOMETRY * row + G_MX] = c->px[k];
-          geometry[NGEOMETRY * row + G_MY] = c->py[k];
+        if (geometry != NULL) { /* the disc grown by k's stopping reach (docs/fleet.md) */
+          double *g = geometry + NGEOMETRY * row;
+          g[G_MX] = c->px[k]; g[G_MY] = c->py[k];
+          g[G_A] = g[G_B] = m->radii[row - m->statics] + reach[k];
         }
         row++;
       }
