@@ -22,7 +22,6 @@ import pytest
 
 import patrolnav_mj as pn
 from controllers.fleet.c_fleet import MemberArrays, NativeFleet
-from controllers.fleet.controller import FleetController
 from controllers.fleet.kinematic import run_fleet_kinematic
 from patrolnav_mj.fleets.rollout import fleet_controller, run_fleet
 from patrolnav_mj.fleets.scene import build_fleet_scene

@@ -3,10 +3,10 @@
 Each robot gets the single-robot metrics record
 (:func:`~patrolnav_mj.mujoco.rollout_metrics.rollout_metrics`) of its own log, with as
 contacts the pairs it was in (an obstacle or another robot: a robot-robot contact is a
-collision of both) and as status ``stuck`` when its controlled
-point moved less than ``STUCK_DISTANCE`` over :data:`WAIT_TIME_S` (the single robot's test,
-on its log, with a longer window: a robot of a fleet may wait for others to pass; the message names the nearest other robot then, the pair of a deadlock). The
-fleet's own figures:
+collision of both) and as status ``stuck`` when its controlled point moved less than
+``STUCK_DISTANCE`` over :data:`WAIT_TIME_S` (the single robot's test, on its log, with a
+longer window: a robot of a fleet may wait for others to pass; the message names the
+nearest other robot then, the pair of a deadlock). The fleet's own figures:
 
 * ``min_pair_gap_m``: the least ``|c_j - c_k| - R_j - R_k`` over the run (``c``: the axle
   centres, ``R``: the footprint radii; every body point lies within ``R`` of ``c``, so it
