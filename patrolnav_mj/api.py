@@ -33,7 +33,6 @@ from __future__ import annotations
 import dataclasses
 import numbers
 import os
-import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -55,10 +54,24 @@ if TYPE_CHECKING:
     from dm_control.rl import control
 
     from controllers.sim.kinematic import KinematicRun
-    from controllers.sim.metrics import Metrics
-    from patrolnav_mj.fleets.result import FleetResult
     from patrolnav_mj.learning.shield import Shield
     from patrolnav_mj.mujoco.rollout import RolloutResult
+
+from patrolnav_mj.api_fleet import fleet
+from patrolnav_mj.api_safety import assert_safe
+
+__all__ = [
+    "assert_safe",
+    "export_mjcf",
+    "fleet",
+    "kinematic",
+    "load",
+    "render",
+    "rollout",
+    "scenario",
+    "shield",
+    "validate",
+]
 
 # MuJoCo reads MUJOCO_GL once, when it is imported, and the API's functions import it:
 # choose the offscreen backend now, so that a rollout followed by a render works headless.
@@ -157,46 +170,6 @@ def rollout(
     from patrolnav_mj.mujoco.rollout import rollout as simulate
 
     return simulate(problem, duration=seconds, record_states=record, progress=bar)
-
-
-def fleet(
-    source: ScenarioLike,
-    *,
-    duration: float | None = None,
-    kinematic: bool = False,
-    progress: bool = False,
-) -> FleetResult:
-    """A fleet scenario's run (``[[robots]]``, ``docs/fleet.md``): every robot in one rollout.
-
-    Args:
-      source: the scenario (with ``[[robots]]``).
-      duration: simulated seconds (default: the scenario's ``duration_s``).
-      kinematic: the kinematic model (every robot's point, sampled at 100 Hz) instead of
-        MuJoCo.
-      progress: a progress bar on stderr.
-
-    Raises:
-      InputError: a bad scenario (naming the robot), not a fleet, or a bad argument.
-
-    Returns:
-      :class:`patrolnav_mj.fleets.result.FleetResult`: ``t (K,)`` s, ``positions (K, N, 2)``,
-      ``headings (K, N)``, per robot ``robots`` (metrics) and ``outcomes``,
-      ``pair_contacts`` (which robots touched and when), ``min_pair_gap_m``,
-      ``spacing_error``, ``time_to_formation_s`` and the fleet's ``outcome``.
-    """
-    seconds = checked_duration(duration, "fleet")
-    model = checked_flag(kinematic, "kinematic", "fleet")
-    bar = checked_flag(progress, "progress", "fleet")
-    config = scenario(source)
-    if not config.robots:
-        raise InputError(
-            f"fleet(source={shown(source)}): {config.name} has no [[robots]]: use rollout()"
-        )
-    from patrolnav_mj.fleets.run import run_fleet_scenario
-    from patrolnav_mj.fleets.validation import validated_fleet
-
-    members = validated_fleet(config, source=config.name)
-    return run_fleet_scenario(members, duration=seconds, kinematic=model, progress=bar)
 
 
 def kinematic(
@@ -399,68 +372,3 @@ def export_mjcf(source: ScenarioLike, output: str | os.PathLike[str]) -> Path:
     target = check_output_target(Path(output))
     write_text_atomic(target, scene_xml(validate(source)))
     return target
-
-
-def assert_safe(
-    result: RolloutResult | KinematicRun | Metrics | FleetResult, *, require_path: bool = True
-) -> None:
-    """Fail (``AssertionError``) with a readable message unless the run was safe.
-
-    Safe: no contact between the robot and an obstacle, the controlled point never
-    inside a ``W_i``, not stuck, not unstable; with ``require_path`` also the path
-    reached and patrolled. The message names the first contact's time, the geoms,
-    the clearance, the entry into a ``W_i`` (obstacle, time, ``min w``).
-
-    Args:
-      result: a :class:`~patrolnav_mj.mujoco.rollout.RolloutResult`, a
-        :class:`~controllers.sim.kinematic.KinematicRun` or their ``metrics``, or a
-        :class:`~patrolnav_mj.fleets.result.FleetResult` (every robot safe; a robot-robot
-        contact names the pair and the time).
-      require_path: also fail a run that did not reach or patrol the path.
-
-    Raises:
-      AssertionError: the run was not safe (the message above).
-      InputError: ``result`` is not a run or its metrics (named).
-    """
-    from controllers.sim.kinematic import KinematicRun
-    from controllers.sim.metrics import Metrics
-    from controllers.sim.outcome import outcome
-
-    checked_flag(require_path, "require_path", "assert_safe")
-    fleets = sys.modules.get("patrolnav_mj.fleets.result")
-    if fleets is not None and isinstance(result, fleets.FleetResult):
-        fleets.assert_fleet_safe(result, require_path=require_path)
-        return
-    # a RolloutResult exists only once its module is imported: recognised without importing mujoco
-    simulated = sys.modules.get("patrolnav_mj.mujoco.rollout")
-    runs = (KinematicRun,) if simulated is None else (KinematicRun, simulated.RolloutResult)
-    if isinstance(result, Metrics):
-        metrics = result
-    elif isinstance(result, runs):
-        metrics = result.metrics
-    else:
-        raise InputError(
-            f"assert_safe(result={shown(result)}): expected a RolloutResult, a KinematicRun "
-            f"or their metrics, not {type(result).__name__}"
-        )
-    verdict = outcome(metrics)
-    lenient = {"path not reached", "not patrolling"}
-    if verdict.ok or (not require_path and verdict.name in lenient):
-        return
-    lines = [f"scenario {metrics.scenario!r} ({metrics.mode}) is not safe: {verdict.message}"]
-    # only a RolloutResult has contacts (checked without importing mujoco)
-    contacts: list[tuple[float, str, str, float]] = getattr(result, "contacts", None) or []
-    if contacts:
-        t, robot_geom, obstacle_geom, distance = contacts[0]
-        lines.append(
-            f"  first contact: t = {t:.4g} s, {robot_geom} - {obstacle_geom}, "
-            f"penetration {-distance * 1000:.3g} mm ({len(contacts)} contacts)"
-        )
-    if metrics.min_clearance_m is not None:
-        lines.append(f"  min clearance: {metrics.min_clearance_m:.4g} m")
-    if metrics.entered_obstacle:
-        lines.append(
-            f"  entered W_i: {metrics.first_entry_obstacle} at t = {metrics.first_entry_s:.4g}"
-            f" (min w = {metrics.min_w:.4g})"
-        )
-    raise AssertionError("\n".join(lines))

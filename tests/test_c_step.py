@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from patrolnav_mj.mujoco import c_step
+from patrolnav_mj.mujoco import c_chunks, c_step
 from patrolnav_mj.mujoco.run_checks import WARNING_CHECK_EVERY, instability
 
 XML = """<mujoco><option timestep="0.002"/><worldbody><body><joint name="j" type="slide"
@@ -75,7 +75,7 @@ def _chunked(model, steps, check_enabled=True):
             stops.append(text)
         return bool(text)
 
-    done = c_step.run_chunks(model, data, _Step(), steps, check, WARNING_CHECK_EVERY)
+    done = c_chunks.run_chunks(model, data, _Step(), steps, check, WARNING_CHECK_EVERY)
     return done, stops[0] if stops else ""
 
 

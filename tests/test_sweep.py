@@ -441,7 +441,7 @@ def test_the_chunked_c_loop_is_the_stepwise_loop(case, monkeypatch, tmp_path):
 def test_a_chunk_that_raises_a_warning_is_replayed(monkeypatch, tmp_path):
     """Negative control of the snapshots: without the rollback, the unstable run differs."""
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT here
-    from patrolnav_mj.mujoco import c_step
+    from patrolnav_mj.mujoco import c_chunks, c_step
     from patrolnav_mj.mujoco.rollout import rollout
     from patrolnav_mj.scenarios.files import load_builtin
     from patrolnav_mj.scenarios.validation import validated_problem
@@ -451,7 +451,7 @@ def test_a_chunk_that_raises_a_warning_is_replayed(monkeypatch, tmp_path):
     problem = validated_problem(load_builtin("paper-fig4"))
     _nan_controller(monkeypatch)
     expected = rollout(problem, duration=2.0, loop="python")
-    monkeypatch.setattr(c_step.Snapshot, "restore", lambda self: None)
+    monkeypatch.setattr(c_chunks.Snapshot, "restore", lambda self: None)
     try:
         broken = rollout(problem, duration=2.0)
     except RuntimeError as error:  # the step count no longer matches: caught

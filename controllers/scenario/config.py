@@ -24,6 +24,7 @@ from controllers.fields.switching_law import (
 )
 from controllers.geometry.motions import KINDS
 from controllers.scenario import law_registry as _law_registry
+from controllers.scenario.fleet_config import FleetConfig
 from controllers.scenario.schema import Key, key
 
 MAX_GAIN = 1e3
@@ -386,30 +387,6 @@ class FleetRobotConfig:
     )
     robot: RobotConfig | None = field(
         default=None, metadata=key("its own robot (a [robot] table); none: the scenario's")
-    )
-
-
-@dataclass(frozen=True)
-class FleetConfig:
-    """How the robots of ``[[robots]]`` coordinate (``docs/fleet.md``)."""
-
-    spacing_gain: float = field(
-        default=0.5,
-        metadata=key(
-            "k of the spacing term: the patrol speed changes by -k e (e: the arc to its slot)",
-            "1/s",
-            "[0, 100]",
-            axis="number",
-        ),
-    )
-    speed_share: float = field(
-        default=0.5,
-        metadata=key(
-            "the spacing term changes the patrol speed by at most this share of it",
-            "",
-            "[0, 0.9]",
-            axis="number",
-        ),
     )
 
 

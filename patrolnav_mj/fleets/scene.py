@@ -11,6 +11,7 @@ obstacle and start. Units: m.
 
 from __future__ import annotations
 
+import importlib.resources
 import math
 from dataclasses import dataclass
 
@@ -30,7 +31,6 @@ from patrolnav_mj.mujoco.scene import (
     apply_robot,
     build_scene,
     marker_boxes,
-    robot_spec,
     scene_bounds,
     scene_spec_of,
 )
@@ -48,6 +48,13 @@ ROBOT_COLOURS = (
     (0.74, 0.74, 0.13, 1.0),
 )
 """The robots' chassis colours, in order (the eleventh robot takes the first again)."""
+
+
+def shipped_robot_spec() -> mujoco.MjSpec:
+    """The shipped robot alone (``models/robot.xml``) as an editable spec."""
+    folder = importlib.resources.files("patrolnav_mj.models")
+    with importlib.resources.as_file(folder / names.ROBOT_FILE) as path:
+        return mujoco.MjSpec.from_file(str(path))
 
 
 def robot_colour(index: int) -> tuple[float, float, float, float]:
@@ -107,7 +114,7 @@ def fleet_spec(fleet: Fleet, *, visuals: bool = True) -> mujoco.MjSpec:
     spec.delete(spec.body(names.BASE_BODY))
     seen = {_path_key(base)}
     for index, member in enumerate(fleet.members):
-        child = robot_spec()
+        child = shipped_robot_spec()
         robot = member.problem.scenario.robot
         apply_robot(child, robot)
         colour = list(robot_colour(index))

@@ -49,12 +49,12 @@ from controllers.robots.c_dispatch import Dispatcher, dispatcher
 from controllers.robots.differential_drive import PatrolController
 from controllers.robots.law_controller import LawController
 from controllers.scenario.resolved import ResolvedScenario
+from patrolnav_mj.mujoco.c_chunks import run_chunks
 from patrolnav_mj.mujoco.c_step import (
     CLEARANCE_BOUND_TOLERANCE,
     STUCK_MARGIN,
     BoundStep,
     StepLibrary,
-    run_chunks,
     step_library,
 )
 from patrolnav_mj.mujoco.contacts import (

@@ -87,13 +87,6 @@ def scene_spec() -> mujoco.MjSpec:
         return mujoco.MjSpec.from_file(str(path))
 
 
-def robot_spec() -> mujoco.MjSpec:
-    """The shipped robot alone (``models/robot.xml``) as an editable spec (a fleet's robots)."""
-    folder = importlib.resources.files("patrolnav_mj.models")
-    with importlib.resources.as_file(folder / names.ROBOT_FILE) as path:
-        return mujoco.MjSpec.from_file(str(path))
-
-
 @dataclass(frozen=True)
 class ShippedRobot:
     """The robot as ``models/robot.xml`` defines it: the source of truth for its shape.
