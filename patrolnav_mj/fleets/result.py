@@ -208,29 +208,39 @@ def formation(
 def stuck_status(
     fleet: Fleet, j: int, t: np.ndarray, positions: np.ndarray, period: float
 ) -> tuple[str, str]:
-    """``("stuck", why)`` at the first window robot ``j`` moved too little, else ``("ok", "")``."""
+    """``("stuck", why)`` at the first window robot ``j`` stayed put in, else ``("ok", "")``.
+
+    A window of :data:`WAIT_TIME_S` from every whole second on: stuck when the point never
+    got ``STUCK_DISTANCE`` away from where the window began (its greatest distance from
+    there, not where it ends: a robot that runs round a loop in about that time ends where
+    it began; measured, a 7.6 m loop at 0.79 m/s).
+    """
     window = max(1, round(WAIT_TIME_S / period))
     if len(t) <= window:
         return "ok", ""
-    moved = np.hypot(*(positions[window:, j] - positions[:-window, j]).T)
-    low = np.flatnonzero(moved < STUCK_DISTANCE)
-    if len(low) == 0:
-        return "ok", ""
-    k = int(low[0]) + window
-    here = positions[k, j]
-    near = ""
-    if fleet.size > 1:
-        distances = [
-            (math.hypot(*(positions[k, i] - here)), fleet.names[i])
-            for i in range(fleet.size)
-            if i != j
-        ]
-        distance, name = min(distances)
-        near = f"; nearest robot {name} at {distance:.3g} m (the pair {fleet.names[j]}-{name})"
-    return "stuck", (
-        f"t = {t[k]:.3f} s: the controlled point moved {moved[k - window]:.3g} m in the last "
-        f"{WAIT_TIME_S:g} s (at {here[0]:.3f}, {here[1]:.3f}){near}"
-    )
+    every = max(1, round(1.0 / period))
+    points = positions[:, j]
+    for start in range(0, len(t) - window, every):
+        span = points[start : start + window + 1]
+        farthest = float(np.max(np.hypot(*(span - points[start]).T)))
+        if farthest >= STUCK_DISTANCE:
+            continue
+        k = start + window
+        here = points[k]
+        near = ""
+        if fleet.size > 1:
+            distances = [
+                (math.hypot(*(positions[k, i] - here)), fleet.names[i])
+                for i in range(fleet.size)
+                if i != j
+            ]
+            distance, name = min(distances)
+            near = f"; nearest robot {name} at {distance:.3g} m (the pair {fleet.names[j]}-{name})"
+        return "stuck", (
+            f"t = {t[k]:.3f} s: the controlled point stayed within {farthest:.3g} m for "
+            f"{WAIT_TIME_S:g} s (at {here[0]:.3f}, {here[1]:.3f}){near}"
+        )
+    return "ok", ""
 
 
 def fleet_result(fleet: Fleet, log: FleetLog, scene: FleetScene) -> FleetResult:
