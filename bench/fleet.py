@@ -3,7 +3,8 @@
 ``python -m bench.fleet family --count 600 --workers 2 -o bench-output/fleet.json``: the
 scenes of ``tests/families/independent_fleet_family.py`` (written by a session that saw
 only the docs and the format), each validated (a refusal is recorded with its reason) and
-every accepted scene run in MuJoCo with the paper's fleet (``pn.fleet``). Per scene: the
+every accepted scene run in MuJoCo with the paper's fleet (``pn.fleet``) and, on the first
+``--baseline`` scenes, the barrier-certificate baseline beside it. Per scene: the
 fleet's outcome, each robot's, the robot-robot and robot-obstacle contact steps (MuJoCo's
 contact list), the least gap bound between two robots, the spacing error over the last
 10 % of the run and the time to formation. Prints a table per class.
@@ -41,14 +42,14 @@ def family_scenes(count: int, seed: int = 0) -> list[str]:
     return list(module.generate(seed, count))
 
 
-def run_scene(job: tuple[int, str]) -> dict[str, Any]:
-    """One scene: validated, then run (the row of the table)."""
+def run_scene(job: tuple[int, str, bool]) -> dict[str, Any]:
+    """One scene: validated, then run with the paper's fleet (and the baseline)."""
     import patrolnav_mj as pn
     from controllers.support.errors import InputError
     from patrolnav_mj.fleets.run import run_fleet_scenario
     from patrolnav_mj.fleets.validation import validated_fleet
 
-    index, text = job
+    index, text, baseline = job
     document = tomllib.loads(text)
     description = str(document.get("description", ""))
     row: dict[str, Any] = {"index": index, "name": document.get("name")}
@@ -77,13 +78,27 @@ def run_scene(job: tuple[int, str]) -> dict[str, Any]:
     row["min_pair_gap_m"] = result.min_pair_gap_m
     row["spacing_error"] = result.spacing_error
     row["time_to_formation_s"] = result.time_to_formation_s
+    if baseline:
+        from patrolnav_mj.fleets.certificates import run_certificate_fleet
+
+        started = time.perf_counter()
+        other = run_certificate_fleet(fleet)
+        row["baseline"] = {
+            "outcome": other.outcome.name,
+            "message": other.outcome.message[:240],
+            "pair_contacts": len(other.pair_contacts),
+            "contact_steps": sum(m.contact_steps or 0 for m in other.robots),
+            "min_pair_gap_m": other.min_pair_gap_m,
+            "spacing_error": other.spacing_error,
+            "wall_s": time.perf_counter() - started,
+        }
     return row
 
 
 def family(args: argparse.Namespace) -> int:
     """The independent family (module docstring)."""
     scenes = family_scenes(args.count, args.seed)
-    jobs = list(enumerate(scenes))
+    jobs = [(i, text, i < args.baseline) for i, text in enumerate(scenes)]
     rows: list[dict[str, Any]] = []
     if args.workers > 1:
         with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
@@ -96,6 +111,9 @@ def family(args: argparse.Namespace) -> int:
             _progress(len(rows), len(jobs), rows[-1])
     rows.sort(key=lambda r: r["index"])
     print(table(rows))
+    compared = [r for r in rows if "baseline" in r and not r["control"]]
+    if compared:
+        print(comparison(compared))
     if args.output:
         Path(args.output).parent.mkdir(parents=True, exist_ok=True)
         Path(args.output).write_text(json.dumps(rows, indent=1) + "\n")
@@ -130,6 +148,28 @@ def table(rows: list[dict[str, Any]]) -> str:
             f"| {name} | {len(group)} | {len(group) - len(run)} | {len(run)} | {counts['ok']} | "
             f"{counts['collision']} | {counts['entered W_i']} | {counts['stuck']} | {other} | "
             f"{sum(1 for r in run if r['pair_contacts'])} | {formed}/{len(spaced)} |"
+        )
+    return "\n".join(lines)
+
+
+def comparison(rows: list[dict[str, Any]]) -> str:
+    """The paper's fleet beside the barrier-certificate baseline, on the same scenes."""
+    lines = [
+        "| law | scenes | ok | collision | entered W_i | stuck | other | robot-robot contact "
+        "scenes | contact steps | spacing < 5 % |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, pick in (("paper", lambda r: r), ("barrier certificates", lambda r: r["baseline"])):
+        picked = [pick(r) for r in rows]
+        counts = Counter(p["outcome"] for p in picked)
+        other = len(picked) - sum(counts[k] for k in ("ok", "collision", "entered W_i", "stuck"))
+        spaced = [p for p in picked if p["spacing_error"] is not None]
+        formed = sum(1 for p in spaced if p["spacing_error"] < 0.05)
+        lines.append(
+            f"| {label} | {len(picked)} | {counts['ok']} | {counts['collision']} | "
+            f"{counts['entered W_i']} | {counts['stuck']} | {other} | "
+            f"{sum(1 for p in picked if p['pair_contacts'])} | "
+            f"{sum(p['contact_steps'] for p in picked)} | {formed}/{len(spaced)} |"
         )
     return "\n".join(lines)
 
@@ -184,6 +224,12 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--seed", type=int, default=0, help="the family's seed (default 0)")
     run.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     run.add_argument("-o", "--output", help="write the rows as JSON here")
+    run.add_argument(
+        "--baseline",
+        type=int,
+        default=0,
+        help="also run the barrier-certificate baseline on the first N scenes (default 0)",
+    )
     cost = commands.add_parser("speed", help="the fleet's step against bare steps")
     cost.add_argument("--robots", type=int, default=20, help="robots (default 20)")
     cost.add_argument("--seconds", type=float, default=10.0, help="simulated s (default 10)")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from controllers.scenario.config import Scenario
 from controllers.support.errors import InputError
 from patrolnav_mj.cli.command_support import creates_output_folder, exit_status, outcome, with_rule
 from patrolnav_mj.scenarios.render_settings import video_target
@@ -34,6 +35,8 @@ def render(args: argparse.Namespace) -> int:
     video_target(output)
     if args.duration is not None and not (0 < args.duration <= 3600):
         raise InputError(f"--duration must be in (0, 3600] seconds (got {args.duration})")
+    if scenario.robots:
+        return _render_fleet(args, scenario, output)
     problem = validated_problem(scenario, source=args.scenario)
     from patrolnav_mj.scenarios.render_settings import settings_from_scenario
 
@@ -64,6 +67,33 @@ def render(args: argparse.Namespace) -> int:
         f"{report.fps} fps, {report.duration_s:g} s)"
     )
     return exit_status(outcome(result.metrics), exit_zero=args.exit_zero)
+
+
+def _render_fleet(args: argparse.Namespace, scenario: Scenario, output: Path) -> int:
+    """``patrolnav render`` of a fleet: every robot in its colour with its trail (overview)."""
+    from patrolnav_mj.fleets.validation import validated_fleet
+    from patrolnav_mj.scenarios.render_settings import RenderSettings
+    from patrolnav_mj.video.fleet_video import render_fleet_video
+
+    if args.camera not in (None, "overview"):
+        raise InputError("--camera: a fleet's video is the overview (it frames every robot)")
+    fleet = validated_fleet(scenario, source=args.scenario)
+    render = scenario.render
+    settings = RenderSettings(
+        width=args.width or render.width,
+        height=args.height or render.height,
+        fps=args.fps or render.fps,
+        camera="overview",
+        inset=False,
+        legend=False,
+    )
+    video = render_fleet_video(fleet, output, settings, duration=args.duration)
+    report = video.report
+    print(
+        f"wrote {report.path} ({report.frames} frames, {report.width}x{report.height}, "
+        f"{report.fps} fps, {report.duration_s:g} s, {fleet.size} robots)"
+    )
+    return exit_status(video.result.outcome, exit_zero=args.exit_zero)
 
 
 def demo(args: argparse.Namespace) -> int:
