@@ -29,7 +29,7 @@ HAVE_GL = gl.probe(os.environ.get("MUJOCO_GL", "egl")) or gl.probe("osmesa")
 
 def near(frame: np.ndarray, column: float, row: float, rgba: tuple, radius: int = 25) -> int:
     """Pixels within ``radius`` of ``(column, row)`` that are close to ``rgba``'s colour."""
-    c, r = int(round(column)), int(round(row))
+    c, r = round(column), round(row)
     patch = frame[max(0, r - radius) : r + radius, max(0, c - radius) : c + radius].astype(float)
     target = 255.0 * np.array(rgba[:3])
     return int(np.sum(np.linalg.norm(patch - target, axis=2) < 40.0))
