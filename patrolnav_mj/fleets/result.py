@@ -147,6 +147,21 @@ def axle_centres(fleet: Fleet, positions: np.ndarray, headings: np.ndarray) -> n
     return positions - offsets[None, :, None] * np.stack([np.cos(headings), np.sin(headings)], -1)
 
 
+def spaced_speed(metrics: Metrics, t: np.ndarray, factors: np.ndarray) -> float | None:
+    """The patrol speed the fleet's law asks of a robot: the lone law's times its mean factor.
+
+    The spacing term scales the patrol speed (a robot ahead of its slot slows down to let
+    the formation form); the verdict's "not patrolling" compares the robot with what it
+    was asked, so the single robot's expected speed is scaled by the mean of the robot's
+    factors over its patrol (from the time it reached the path on).
+    """
+    asked = metrics.patrol_speed_expected
+    if asked is None or metrics.time_to_path_s is None or len(t) == 0:
+        return asked
+    window = factors[t >= metrics.time_to_path_s]
+    return asked * float(window.mean()) if len(window) else asked
+
+
 def obstacle_clearance(member: FleetMember, centres: np.ndarray) -> float | None:
     """A lower bound (m) of the robot's least gap to the physical obstacles over the run.
 
@@ -292,7 +307,11 @@ def fleet_result(fleet: Fleet, log: FleetLog, scene: FleetScene) -> FleetResult:
         )
     centres = axle_centres(fleet, positions, headings)
     robots = [
-        replace(metrics, min_clearance_m=obstacle_clearance(member, centres[:, j]))
+        replace(
+            metrics,
+            min_clearance_m=obstacle_clearance(member, centres[:, j]),
+            patrol_speed_expected=spaced_speed(metrics, t, log.factors[:, j]),
+        )
         for j, (member, metrics) in enumerate(zip(fleet.members, robots, strict=True))
     ]
     gap, pair, closest_t = closest_pair(fleet, t, positions, headings)
