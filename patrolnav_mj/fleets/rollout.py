@@ -92,7 +92,7 @@ def fleet_controller(fleet: Fleet, model: mujoco.MjModel) -> tuple[FleetControll
     governors: list[BrakingGovernor | None] = []
     rates = []
     for member, scene in zip(fleet.members, scenes, strict=True):
-        governors.append(braking_governor(member.problem, scene))
+        governors.append(braking_governor(member.problem, scene, others=fleet.size > 1))
         rates.append(approach_rate(member.problem, scene))
     decimation = control_decimation(fleet.members[0].problem, model)
     period = decimation * model.opt.timestep

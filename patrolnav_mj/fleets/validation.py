@@ -4,7 +4,8 @@ Each robot must be acceptable on its own: the single-robot scenario with its sta
 and robot passes every check of :func:`~patrolnav_mj.scenarios.validation.validated_problem`
 (named ``robots[i] (<name>)``). Then what only a fleet has: the ranges of ``[fleet]`` and
 of each ``[[robots]]`` table (the schema's), no moving obstacle and no robot of its own
-MJCF (not supported in a fleet yet: refused, never half-simulated), the exact patrol speed
+MJCF (not supported in a fleet yet: refused, never half-simulated), the robust rule (the
+other robots are kept off by its barrier ``h``), the exact patrol speed
 for robots that share ``[path]``, and every pair of starts at least ``rho_jk +
 safety_buffer`` apart (:func:`controllers.fleet.members.resolve_fleet`).
 """
@@ -43,6 +44,11 @@ def validated_fleet(
                 "the built-in robot (its sizes may differ); a robot of its own MJCF is not "
                 "supported in a fleet yet"
             )
+    if len(scenario.robots) > 1 and scenario.control.rule != "robust":
+        raise InputError(
+            f"{source}: control.rule: a fleet keeps its robots apart with the robust rule's "
+            f"barrier (rule {scenario.control.rule!r} has none): use rule = \"robust\""
+        )
     if has_motion(scenario):
         raise InputError(
             f"{source}: obstacles: moving obstacles (motion) are not supported in a fleet yet"

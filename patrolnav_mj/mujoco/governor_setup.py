@@ -82,15 +82,19 @@ def approach_rate(problem: ResolvedScenario, scene: SceneModel) -> float:
     return APPROACH_YAW_SHARE * scene_dynamics(problem, scene).max_yaw_rate
 
 
-def braking_governor(problem: ResolvedScenario, scene: SceneModel) -> BrakingGovernor | None:
+def braking_governor(
+    problem: ResolvedScenario, scene: SceneModel, *, others: bool = False
+) -> BrakingGovernor | None:
     """The robot's braking governor, from the scene's model; ``None`` off the robust rule.
 
     The governor guards the C-space ellipses the field avoids (none without avoidance:
     the negative control stays one), with the drive's ``alpha`` and ``e_s``
     (:mod:`patrolnav_mj.mujoco.drive_dynamics`) at the scenario's control period.
+    ``others``: a fleet's robot, which has the other robots to guard even where its own
+    scene has no obstacle (the fleet adds their rows).
     """
     field = problem.field
-    if field.safety is None:
+    if field.safety is None and not (others and field.avoidance and field.rule == "robust"):
         return None
     robot = problem.scenario.robot
     model = scene.model
