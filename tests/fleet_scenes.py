@@ -30,7 +30,7 @@ def random_fleet(count: int, path: str, seed: int, *, duration: float = 60.0) ->
 
 
 HEAD_ON = """name = 'head-on'
-duration_s = 20.0
+duration_s = 30.0
 [path]
 expressions = ['(x - 2)^2 + y^2 - 4']
 [control]

@@ -103,3 +103,8 @@ def test_the_independent_familys_refusal_class_is_refused(tmp_path: Path) -> Non
     for path in refused:
         with pytest.raises(InputError):
             validated_fleet(parse_scenario(path.read_text()), source=path.name)
+
+
+def test_a_fleet_needs_the_robust_rule() -> None:
+    message = refusal(FIVE.replace("speed = 0.5", "speed = 0.5\nrule = 'rule14'"))
+    assert "control.rule: a fleet keeps its robots apart with the robust rule" in message

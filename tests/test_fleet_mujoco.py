@@ -119,6 +119,11 @@ def test_twenty_robots_in_mujoco_keep_the_spacing_without_contact(path: str) -> 
 
 
 def test_head_on_pair_passes_in_mujoco() -> None:
+    # no obstacle in this scene: each robot still has its governor (it guards the other)
+    fleet = fleet_of(HEAD_ON)
+    controller, _ = fleet_controller(fleet, build_fleet_scene(fleet, visuals=False).model)
+    assert all(c.governor is not None for c in controller.controllers)
+    assert all(len(c.governor.obstacles) == 1 for c in controller.controllers)
     result = pn.fleet(HEAD_ON)
     assert result.outcome.ok, result.outcome.message
     assert result.pair_contacts == ()
