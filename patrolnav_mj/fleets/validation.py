@@ -47,7 +47,7 @@ def validated_fleet(
     if len(scenario.robots) > 1 and scenario.control.rule != "robust":
         raise InputError(
             f"{source}: control.rule: a fleet keeps its robots apart with the robust rule's "
-            f"barrier (rule {scenario.control.rule!r} has none): use rule = \"robust\""
+            f'barrier (rule {scenario.control.rule!r} has none): use rule = "robust"'
         )
     if has_motion(scenario):
         raise InputError(
