@@ -121,6 +121,8 @@ class FleetResult:
         verdict = self.outcome
         return {
             "fleet": True,
+            "status": self.status,
+            "status_message": self.message,
             "outcome": verdict.name,
             "exit_status": verdict.exit_status,
             "message": verdict.message,

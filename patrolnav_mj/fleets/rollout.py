@@ -6,9 +6,9 @@ MuJoCo's control callback (the process-wide dispatcher) runs the C step of
 scanned: a robot against an obstacle or two robots is a logged pair), which runs the
 compiled fleet step (:class:`~controllers.fleet.c_fleet.NativeFleet`: every
 ``decimation`` physics steps, each robot's command from one snapshot of the fleet). No
-Python runs per step, per robot or not. Without a C compiler the same step runs in Python
-(:class:`~controllers.fleet.controller.FleetController` between ``mj_step1`` and
-``mj_step2``; the same commands, tested), slowly.
+Python runs per step, per robot or not. Without a C compiler a fleet rollout is refused
+(``RuntimeError``); the Python fleet (:class:`~controllers.fleet.controller.FleetController`,
+the same commands bit for bit, tested) serves the kinematic model and the tests.
 
 After each chunk the state is checked (a MuJoCo warning or a non-finite state ends the run
 ``unstable`` at the chunk's end). Each robot gets its own verdict from its own log and
