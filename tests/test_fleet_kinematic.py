@@ -17,7 +17,8 @@ import pytest
 
 from controllers.fleet.kinematic import run_fleet_kinematic
 from controllers.fleet.phase import slot_errors, spacing_error, speed_factors
-from patrolnav_mj.fleets.result import FleetResult, kinematic_fleet_result
+from patrolnav_mj.fleets.kinematic_result import kinematic_fleet_result
+from patrolnav_mj.fleets.result import FleetResult
 from patrolnav_mj.fleets.validation import validated_fleet
 from patrolnav_mj.scenarios.files import parse_scenario
 from tests.fleet_scenes import FIVE, HEAD_ON, PATHS, STOPPED, random_fleet

@@ -43,7 +43,8 @@ from controllers.robots.c_layout import (
 )
 from controllers.robots.differential_drive import DifferentialDrive
 from controllers.support.errors import InputError
-from patrolnav_mj.fleets.result import FleetResult, fleet_result, kinematic_fleet_result
+from patrolnav_mj.fleets.kinematic_result import kinematic_fleet_result
+from patrolnav_mj.fleets.result import FleetResult, fleet_result
 from patrolnav_mj.fleets.rollout import CHUNK_STEPS, FleetLog
 from patrolnav_mj.fleets.scene import FleetScene, build_fleet_scene
 from patrolnav_mj.mujoco.c_step import OBSTACLE_OWNER

@@ -4,14 +4,15 @@
 :func:`~patrolnav_mj.fleets.validation.validated_fleet`, then
 :func:`~patrolnav_mj.fleets.rollout.run_fleet` and :func:`~patrolnav_mj.fleets.result.fleet_result`
 (MuJoCo), or :func:`~controllers.fleet.kinematic.run_fleet_kinematic` and
-:func:`~patrolnav_mj.fleets.result.kinematic_fleet_result`.
+:func:`~patrolnav_mj.fleets.kinematic_result.kinematic_fleet_result`.
 """
 
 from __future__ import annotations
 
 from controllers.fleet.kinematic import run_fleet_kinematic
 from controllers.fleet.members import Fleet
-from patrolnav_mj.fleets.result import FleetResult, fleet_result, kinematic_fleet_result
+from patrolnav_mj.fleets.kinematic_result import kinematic_fleet_result
+from patrolnav_mj.fleets.result import FleetResult, fleet_result
 from patrolnav_mj.fleets.rollout import run_fleet
 from patrolnav_mj.mujoco.run_checks import shared_progress_bar
 
