@@ -19,7 +19,7 @@ import sympy as sp
 from controllers.algebra.algorithm1 import synthesize
 from controllers.algebra.star_paths import star_synthesis
 from controllers.fields import path_program as programs
-from controllers.fields.field_composition import FIELD_OUTPUTS, scalar_field
+from controllers.fields.field_composition import FIELD_HEADER, FIELD_OUTPUTS, scalar_field
 from controllers.fields.supervisory import SupervisoryField
 from controllers.fields.switching_law import Out
 from controllers.fields.symbolic_field import reference_outputs
@@ -93,7 +93,7 @@ def test_the_composed_field_is_the_exact_symbolic_field(syntheses, path, option)
     # negative control: an obstacle moved by 1e-6 in the data is seen
     if field.shield_weights:
         moved = field.data.copy()
-        moved[6] += 1e-6
+        moved[len(FIELD_HEADER)] += 1e-6  # the first obstacle's centre
         point = _points(field, rng, 1)[0]
         exact = _exact(field, point)
         shifted = np.array(scalar_field(field.program, moved)(*point))

@@ -43,7 +43,7 @@ RANDOM_FIVE = random_fleet(5, "circle", seed=4, duration=30.0)
 change about 15 000 of the 75 000 MuJoCo QPs)."""
 
 OPPOSITE = """name = 'opposite'
-duration_s = 20.0
+duration_s = 30.0
 [path]
 expressions = ['x^2 + y^2 - 9']
 [control]
@@ -57,7 +57,8 @@ y = 0.0
 path = { expressions = ['9 - x^2 - y^2'] }
 """
 """One circle run both ways (``-p`` turns ``g`` round): the two robots meet head-on at
-``(0, 3)``, mirror images of each other about the y axis."""
+``(0, 3)``, mirror images of each other about the y axis (at about 9 s: the run is long
+enough for a deadlock to outlast the fleet's 10 s stuck window)."""
 
 
 def fleet_of(text: str):
