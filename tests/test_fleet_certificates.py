@@ -289,6 +289,7 @@ def test_the_known_deadlocks_head_on_and_behind_a_stopped_robot():
 # -- MuJoCo ------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("text", "duration"),
     [(HEAD_ON, None), (RANDOM_FIVE, None), (FIVE, 15.0)],
@@ -312,6 +313,7 @@ def test_no_robot_robot_contact_in_mujoco(text, duration):
     assert run.log.period <= 10 * run.log.timestep
 
 
+@pytest.mark.slow
 def test_the_head_on_deadlock_in_mujoco():
     result = certificate_rollout(fleet_of(OPPOSITE)).result
     assert [o.name for o in result.outcomes] == ["stuck", "stuck"]

@@ -47,7 +47,7 @@ def pair_gaps(result: FleetResult, fleet) -> np.ndarray:
 
 
 @pytest.mark.parametrize("path", sorted(PATHS))
-@pytest.mark.parametrize("count", [2, 5])
+@pytest.mark.parametrize("count", [2, pytest.param(5, marks=pytest.mark.slow)])
 def test_robots_spread_out_and_keep_the_spacing(path: str, count: int) -> None:
     text = random_fleet(count, path, seed=count, duration=40.0)
     fleet = fleet_of(text)

@@ -99,7 +99,7 @@ def test_the_compiled_fleet_step_is_the_python_fleet_bit_for_bit() -> None:
 
 
 @pytest.mark.parametrize("path", sorted(PATHS))
-@pytest.mark.parametrize("count", [2, 5])
+@pytest.mark.parametrize("count", [2, pytest.param(5, marks=pytest.mark.slow)])
 def test_robots_in_mujoco_keep_the_spacing_without_contact(path: str, count: int) -> None:
     result = pn.fleet(random_fleet(count, path, seed=count, duration=40.0))
     assert result.outcome.ok, result.outcome.message

@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.fleet_scenes import HEAD_ON
 
 USER_TESTS = """
@@ -42,6 +44,7 @@ def _run(tmp_path: Path, text: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow
 def test_the_plugin_runs_a_fleet(tmp_path: Path) -> None:
     process = _run(tmp_path, HEAD_ON)
     assert process.returncode == 0, process.stdout + process.stderr
