@@ -22,7 +22,6 @@ from controllers.fleet.members import Fleet
 from controllers.scenario.resolved import ResolvedScenario
 from patrolnav_mj.mujoco import names
 from patrolnav_mj.mujoco.scene import (
-    OBSTACLE_HEIGHT,
     PATH_MARKER_HALF_SIZE,
     PATH_MARKER_HEIGHT,
     SceneModel,
@@ -30,6 +29,7 @@ from patrolnav_mj.mujoco.scene import (
     _path_markers,
     apply_robot,
     build_scene,
+    frame_overview,
     marker_boxes,
     scene_bounds,
     scene_spec_of,
@@ -144,7 +144,7 @@ def fleet_spec(fleet: Fleet, *, visuals: bool = True) -> mujoco.MjSpec:
                     collides=False,
                 )
     if visuals:
-        _frame_overview(spec, fleet)
+        frame_overview(spec, fleet_bounds(fleet))
     return spec
 
 
@@ -161,27 +161,6 @@ def fleet_bounds(fleet: Fleet) -> tuple[float, float, float, float]:
         float(boxes[:, 2].min()),
         float(boxes[:, 3].max()),
     )
-
-
-def _frame_overview(spec: mujoco.MjSpec, fleet: Fleet) -> None:
-    """The overview camera on :func:`fleet_bounds` (as the single robot's scene frames its)."""
-    from patrolnav_mj.scenarios.render_settings import (
-        OVERVIEW_FOVY_DEG,
-        Window,
-        fit_camera,
-        overview_rotation,
-    )
-
-    x0, x1, y0, y1 = fleet_bounds(fleet)
-    corners = np.array(
-        [[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (0.0, OBSTACLE_HEIGHT)]
-    )
-    rotation = overview_rotation()
-    position = fit_camera(
-        corners, rotation, OVERVIEW_FOVY_DEG, 4 / 3, Window(0.05, 0.95, 0.05, 0.95)
-    )
-    camera = spec.camera(names.OVERVIEW_CAMERA)
-    camera.pos = position.tolist()
 
 
 def build_fleet_scene(fleet: Fleet, *, visuals: bool = True) -> FleetScene:

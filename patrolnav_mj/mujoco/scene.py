@@ -394,6 +394,11 @@ def _place_overview(spec: mujoco.MjSpec, problem: ResolvedScenario) -> None:
     (:func:`render_settings.fit_camera`). Videos re-fit it to the recorded trajectory and
     their own size (:mod:`patrolnav_mj.video.framing`).
     """
+    frame_overview(spec, scene_bounds(problem))
+
+
+def frame_overview(spec: mujoco.MjSpec, bounds: tuple[float, float, float, float]) -> None:
+    """The overview camera on ``bounds`` ``(xmin, xmax, ymin, ymax)`` (m): ``_place_overview``."""
     from patrolnav_mj.scenarios.render_settings import (
         OVERVIEW_FOVY_DEG,
         Window,
@@ -401,7 +406,7 @@ def _place_overview(spec: mujoco.MjSpec, problem: ResolvedScenario) -> None:
         overview_rotation,
     )
 
-    x0, x1, y0, y1 = scene_bounds(problem)
+    x0, x1, y0, y1 = bounds
     corners = np.array(
         [[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (0.0, OBSTACLE_HEIGHT)]
     )
